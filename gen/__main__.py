@@ -1,0 +1,50 @@
+"""Command line of the generator: ``python -m gen SUBCOMMAND [options]``.
+
+Each subcommand lives in its own module, which provides ``add_arguments(parser)`` and
+``run(args) -> int``. A ConfigError anywhere ends the run with one line on stderr and exit code 2.
+"""
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+from gen.config import ConfigError
+
+# subcommand -> (module, one-line help)
+SUBCOMMANDS = {
+    "rotor": ("gen.rotor_cli", "FE model of the rotor: totals and free-free modes against the paper"),
+    "actuator": ("gen.actuator_cli", "AMB actuator: force law, linearisation, force and inverse tables"),
+    "statespace": ("gen.statespace_cli", "overall state-space model, ZOH, per-unit; writes plant.json"),
+    "build": ("gen.build", "write every model artefact into a folder (CMake runs this)"),
+    "report": ("gen.report", "print the model report (the main job until the bench exists)"),
+}
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m gen", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True, metavar="SUBCOMMAND")
+    modules = {}
+    for name, (module_name, help_text) in SUBCOMMANDS.items():
+        p = sub.add_parser(name, help=help_text, description=help_text)
+        try:
+            module = importlib.import_module(module_name)
+        except ModuleNotFoundError as exc:
+            if exc.name != module_name:
+                raise
+            continue  # subcommand not built yet
+        module.add_arguments(p)
+        modules[name] = module
+    args = parser.parse_args(argv)
+    if args.command not in modules:
+        print(f"error: subcommand '{args.command}' is not available in this build", file=sys.stderr)
+        return 2
+    try:
+        return int(modules[args.command].run(args) or 0)
+    except ConfigError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,44 @@
+"""``python -m gen build --out DIR``: writes every model artefact into DIR and a manifest.
+
+Each part of the generator has a ``write_artefacts(out_dir: Path, config_dir: Path) -> list[Path]``;
+they run in data-flow order (rotor, actuator, state space, interpolator tables, MAC programs).
+"""
+from __future__ import annotations
+
+import importlib
+import json
+from pathlib import Path
+
+from gen.config import CONFIG_DIR
+
+WRITERS = [
+    "gen.rotor_cli",
+    "gen.actuator_cli",
+    "gen.statespace_cli",
+    "gen.interp_tables",
+    "gen.emit",
+]
+
+
+def add_arguments(p):
+    p.add_argument("--out", required=True, type=Path, help="folder for the artefacts (build/model)")
+    p.add_argument("--config-dir", type=Path, default=CONFIG_DIR, help="folder of the TOML configs")
+
+
+def run(args) -> int:
+    out = args.out
+    out.mkdir(parents=True, exist_ok=True)
+    written: list[str] = []
+    for name in WRITERS:
+        try:
+            module = importlib.import_module(name)
+        except ModuleNotFoundError as exc:
+            if exc.name != name:
+                raise
+            continue
+        for path in module.write_artefacts(out, args.config_dir):
+            written.append(str(Path(path).relative_to(out)))
+    manifest = out / "manifest.json"
+    manifest.write_text(json.dumps({"files": sorted(written)}, indent=1) + "\n")
+    print(f"gen build: {len(written)} artefacts in {out}")
+    return 0

@@ -1,0 +1,27 @@
+"""``python -m gen report``: the model report, the main job until the bench exists."""
+from __future__ import annotations
+
+import importlib
+from pathlib import Path
+
+from gen.config import CONFIG_DIR
+
+PARTS = ["gen.rotor_cli", "gen.actuator_cli", "gen.statespace_cli"]
+
+
+def add_arguments(p):
+    p.add_argument("--model", type=Path, default=Path("build/model"), help="folder of the artefacts")
+    p.add_argument("--config-dir", type=Path, default=CONFIG_DIR, help="folder of the TOML configs")
+
+
+def run(args) -> int:
+    for name in PARTS:
+        try:
+            module = importlib.import_module(name)
+        except ModuleNotFoundError as exc:
+            if exc.name != name:
+                raise
+            continue
+        module.print_report(args.config_dir)
+        print()
+    return 0

@@ -1,0 +1,1 @@
+# hdl: targets are added by later parts.

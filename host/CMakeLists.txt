@@ -1,0 +1,1 @@
+# host: targets are added by later parts.

@@ -1,0 +1,1 @@
+# tests: targets are added by later parts.

@@ -1,0 +1,1 @@
+# verilator: targets are added by later parts.
