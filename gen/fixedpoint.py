@@ -1,0 +1,123 @@
+"""Fixed-point formats and quantisation (Table IV), and .memh images for block RAM.
+
+Variables are 24-bit signed, coefficients 28-bit signed, both with 22 fractional bits.
+Quantisation is to the nearest value; a value outside its format is an error, never silently
+clipped (FormatError names what and where). Write-back rounding in the HDL and the golden models
+is round-half-up: (acc + 2**(s-1)) >> s.
+
+>>> quantise([0.5, -1.0], Q_VARIABLE, "x").tolist()
+[2097152, -4194304]
+>>> to_word(-1, 24)
+16777215
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+
+class FormatError(ValueError):
+    """A value, table or image that does not fit its fixed-point format or memory."""
+
+
+@dataclass(frozen=True)
+class QFormat:
+    bits: int   # total width, signed two's complement
+    frac: int   # fractional bits
+    name: str
+
+    @property
+    def max_int(self) -> int:
+        return (1 << (self.bits - 1)) - 1
+
+    @property
+    def min_int(self) -> int:
+        return -(1 << (self.bits - 1))
+
+    @property
+    def max_value(self) -> float:
+        return self.max_int / (1 << self.frac)
+
+    @property
+    def min_value(self) -> float:
+        return self.min_int / (1 << self.frac)
+
+    @property
+    def lsb(self) -> float:
+        return 2.0 ** -self.frac
+
+
+Q_VARIABLE = QFormat(24, 22, "variable Q1.22 (24-bit)")        # Table IV
+Q_COEFFICIENT = QFormat(28, 22, "coefficient Q5.22 (28-bit)")  # Table IV
+
+
+def quantise(values, fmt: QFormat, what: str) -> np.ndarray:
+    """Nearest integers of ``values * 2**frac`` as int64; FormatError if any is NaN or out of range."""
+    arr = np.asarray(values, dtype=float)
+    if not np.all(np.isfinite(arr)):
+        bad = np.argwhere(~np.isfinite(arr))[0]
+        raise FormatError(f"{what}: entry {tuple(int(i) for i in bad)} is {arr[tuple(bad)]} "
+                          f"(not finite); fix the model that produced it")
+    scaled = np.round(arr * (1 << fmt.frac))
+    over = (scaled > fmt.max_int) | (scaled < fmt.min_int)
+    if np.any(over):
+        idx = tuple(int(i) for i in np.argwhere(over)[0])
+        raise FormatError(f"{what}: entry {idx} = {arr[idx]:.6g} is outside {fmt.name} "
+                          f"[{fmt.min_value:g}, {fmt.max_value:g}); rescale (per-unit bases) or widen the format")
+    return scaled.astype(np.int64)
+
+
+def to_word(value: int, bits: int) -> int:
+    """Signed integer to its ``bits``-bit two's-complement word."""
+    return int(value) & ((1 << bits) - 1)
+
+
+def from_word(word: int, bits: int) -> int:
+    word &= (1 << bits) - 1
+    return word - (1 << bits) if word >> (bits - 1) else word
+
+
+def write_memh(path: Path | str, words, bits: int, depth: int, what: str) -> Path:
+    """Write one word a line as hex for ``$readmemh``; FormatError if it does not fit.
+
+    ``words`` are signed or unsigned integers that must fit in ``bits`` bits; the image must have
+    at most ``depth`` words (the rest of the RAM is zero-filled explicitly, so nothing is left to
+    the simulator's initial value).
+    """
+    words = [int(w) for w in words]
+    if len(words) > depth:
+        raise FormatError(f"{what}: {len(words)} words do not fit a RAM of depth {depth}; "
+                          f"shorten the program/table or enlarge the RAM")
+    lo, hi = -(1 << (bits - 1)), (1 << bits) - 1
+    for n, w in enumerate(words):
+        if w < lo or w > hi:
+            raise FormatError(f"{what}: word {n} = {w} does not fit {bits} bits")
+    digits = (bits + 3) // 4
+    lines = [f"{to_word(w, bits):0{digits}x}" for w in words]
+    lines += ["0" * digits] * (depth - len(words))
+    path = Path(path)
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def read_memh(path: Path | str, bits: int, depth: int | None = None, what: str | None = None) -> list[int]:
+    """Read a .memh image back as signed integers; FormatError on a malformed or wrong-size file."""
+    path = Path(path)
+    what = what or str(path)
+    words = []
+    for lineno, line in enumerate(path.read_text().splitlines(), 1):
+        text = line.split("//")[0].strip()
+        if not text:
+            continue
+        try:
+            w = int(text, 16)
+        except ValueError:
+            raise FormatError(f"{what}: line {lineno}: {text!r} is not a hex word") from None
+        if w >> bits:
+            raise FormatError(f"{what}: line {lineno}: {text} does not fit {bits} bits")
+        words.append(from_word(w, bits))
+    if depth is not None and len(words) != depth:
+        raise FormatError(f"{what}: {len(words)} words, expected {depth}")
+    return words

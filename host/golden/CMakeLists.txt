@@ -1,0 +1,11 @@
+# amb_golden: C++ golden models of the HDL blocks, the reference the Verilated models must match
+# bit for bit. Every .cpp here joins the library; headers are included as "golden/<name>.h".
+file(GLOB AMB_GOLDEN_SOURCES CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/*.cpp")
+if(AMB_GOLDEN_SOURCES)
+  add_library(amb_golden STATIC ${AMB_GOLDEN_SOURCES})
+  target_include_directories(amb_golden PUBLIC "${CMAKE_SOURCE_DIR}/host")
+  target_compile_options(amb_golden PRIVATE -Wall -Wextra)
+else()
+  add_library(amb_golden INTERFACE)
+  target_include_directories(amb_golden INTERFACE "${CMAKE_SOURCE_DIR}/host")
+endif()

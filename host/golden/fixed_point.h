@@ -1,0 +1,60 @@
+// Fixed-point arithmetic shared by the golden models and the HDL (DESIGN.md, "Time and numbers").
+// Variables are 24-bit signed, coefficients 28-bit signed, both with 22 fractional bits (Table IV).
+// Rounding on write-back is round-half-up: (acc + 2^(s-1)) >> s, arithmetic shift, the same as the
+// HDL's `>>>` after adding the half LSB; then saturation to the destination width.
+#pragma once
+#include <cmath>
+#include <cstdint>
+
+namespace amb::fx {
+
+constexpr int kVariableBits = 24;     // variables, Table IV
+constexpr int kCoefficientBits = 28;  // model coefficients, Table IV
+constexpr int kFractionBits = 22;     // fraction of both, Table IV
+
+constexpr int64_t max_of(int bits) { return (int64_t{1} << (bits - 1)) - 1; }
+constexpr int64_t min_of(int bits) { return -(int64_t{1} << (bits - 1)); }
+
+// Two's-complement word of `bits` bits (as stored in a .memh or a port) to a signed value.
+constexpr int64_t sign_extend(uint64_t word, int bits) {
+  const uint64_t mask = (bits == 64) ? ~uint64_t{0} : ((uint64_t{1} << bits) - 1);
+  word &= mask;
+  const uint64_t sign = uint64_t{1} << (bits - 1);
+  return static_cast<int64_t>((word ^ sign) - sign);
+}
+
+// Signed value to its `bits`-bit two's-complement word.
+constexpr uint64_t to_word(int64_t value, int bits) {
+  const uint64_t mask = (bits == 64) ? ~uint64_t{0} : ((uint64_t{1} << bits) - 1);
+  return static_cast<uint64_t>(value) & mask;
+}
+
+// Clamp to the range of a signed `bits`-bit number; *saturated is set when it clamped.
+constexpr int64_t saturate(int64_t value, int bits, bool* saturated = nullptr) {
+  const int64_t hi = max_of(bits), lo = min_of(bits);
+  if (value > hi) { if (saturated) *saturated = true; return hi; }
+  if (value < lo) { if (saturated) *saturated = true; return lo; }
+  if (saturated) *saturated = false;
+  return value;
+}
+
+// Round half up and shift right by `shift` bits (shift >= 1).
+constexpr int64_t round_shift(int64_t value, int shift) {
+  return (value + (int64_t{1} << (shift - 1))) >> shift;
+}
+
+inline double to_double(int64_t value, int frac = kFractionBits) {
+  return std::ldexp(static_cast<double>(value), -frac);
+}
+
+// Nearest representable value (ties away from zero), saturated to `bits`.
+inline int64_t from_double(double x, int bits, int frac = kFractionBits, bool* saturated = nullptr) {
+  const double scaled = std::round(std::ldexp(x, frac));
+  if (std::isnan(scaled)) { if (saturated) *saturated = true; return 0; }
+  if (scaled >= static_cast<double>(max_of(bits))) { if (saturated) *saturated = scaled > max_of(bits); return max_of(bits); }
+  if (scaled <= static_cast<double>(min_of(bits))) { if (saturated) *saturated = scaled < min_of(bits); return min_of(bits); }
+  if (saturated) *saturated = false;
+  return static_cast<int64_t>(scaled);
+}
+
+}  // namespace amb::fx
