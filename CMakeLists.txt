@@ -29,3 +29,27 @@ add_subdirectory(hdl)
 add_subdirectory(verilator)
 add_subdirectory(host)
 add_subdirectory(tests)
+
+# build/reports/hdl_gates.json: every part that measures HDL gate figures adds a custom target
+# writing build/reports/hdl_gates.d/<part>.json and registers it with
+#   set_property(GLOBAL APPEND PROPERTY AMB_HDL_GATE_PARTS <target>)
+# `cmake --build build --target hdl_gates` runs them all and merges the parts.
+get_property(AMB_HDL_GATE_PARTS GLOBAL PROPERTY AMB_HDL_GATE_PARTS)
+add_custom_target(hdl_gates
+  COMMAND ${AMB_PYTHON} "${CMAKE_SOURCE_DIR}/scripts/merge_gates.py"
+          --parts "${AMB_REPORT_DIR}/hdl_gates.d" --out "${AMB_REPORT_DIR}/hdl_gates.json"
+  WORKING_DIRECTORY "${CMAKE_SOURCE_DIR}"
+  COMMENT "Merging HDL gate figures into build/reports/hdl_gates.json")
+if(AMB_HDL_GATE_PARTS)
+  add_dependencies(hdl_gates ${AMB_HDL_GATE_PARTS})
+endif()
+# Same for the controller (issue 4): AMB_CONTROLLER_GATE_PARTS -> controller_gates.json.
+get_property(AMB_CONTROLLER_GATE_PARTS GLOBAL PROPERTY AMB_CONTROLLER_GATE_PARTS)
+add_custom_target(controller_gates
+  COMMAND ${AMB_PYTHON} "${CMAKE_SOURCE_DIR}/scripts/merge_gates.py"
+          --parts "${AMB_REPORT_DIR}/controller_gates.d" --out "${AMB_REPORT_DIR}/controller_gates.json"
+  WORKING_DIRECTORY "${CMAKE_SOURCE_DIR}"
+  COMMENT "Merging controller gate figures into build/reports/controller_gates.json")
+if(AMB_CONTROLLER_GATE_PARTS)
+  add_dependencies(controller_gates ${AMB_CONTROLLER_GATE_PARTS})
+endif()

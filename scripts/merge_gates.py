@@ -1,0 +1,57 @@
+#!/usr/bin/env python3
+"""Merge the per-part gate figures (DIR/*.json) into one report.
+
+Top-level keys of the parts are united; objects under the same key (e.g. "resources") are merged
+one level deep. A key that two parts both set to different values is an error: a figure has one
+owner.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+
+def merge(parts: list[tuple[str, dict]]) -> dict:
+    out: dict = {}
+    owner: dict = {}
+    for name, data in parts:
+        for key, value in data.items():
+            if isinstance(value, dict) and isinstance(out.get(key), dict):
+                for sub, v in value.items():
+                    if sub in out[key] and out[key][sub] != v:
+                        raise SystemExit(f"merge_gates: {key}.{sub} set by {owner[key]} and {name}")
+                    out[key][sub] = v
+            elif key in out and out[key] != value:
+                raise SystemExit(f"merge_gates: {key} set by {owner[key]} and {name}")
+            else:
+                out[key] = json.loads(json.dumps(value))
+                owner[key] = name
+    return out
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--parts", type=Path, required=True)
+    ap.add_argument("--out", type=Path, required=True)
+    args = ap.parse_args(argv)
+    files = sorted(args.parts.glob("*.json")) if args.parts.is_dir() else []
+    if not files:
+        print(f"merge_gates: no part reports in {args.parts}: build the gate targets first", file=sys.stderr)
+        return 1
+    parts = []
+    for f in files:
+        try:
+            parts.append((f.name, json.loads(f.read_text())))
+        except json.JSONDecodeError as exc:
+            print(f"merge_gates: {f}: not valid JSON ({exc})", file=sys.stderr)
+            return 1
+    merged = merge(parts)
+    args.out.write_text(json.dumps(merged, indent=1, sort_keys=True) + "\n")
+    print(f"merge_gates: {len(files)} parts -> {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
