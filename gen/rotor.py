@@ -461,7 +461,8 @@ def parse_rotor_config(data: dict, path: Path | str, overrides: dict[str, float]
             zd = res.number(t, "z_mm", nonnegative=True) * MM
             if zd > end + Z_TOL_M:
                 raise ConfigError(path, t.field("z_mm"),
-                                  f"disc {name!r} at {zd / MM:g} mm is beyond the modelled rotor (0..{end / MM:g} mm)")
+                                  f"disc {name!r} at {zd / MM:g} mm is beyond the described part (0..{end / MM:g} mm)"
+                                  + ("; with mirror = true give the first half only" if mirror else ""))
             discs.append(Disc(name, zd,
                               res.number(t, "mass_kg", positive=True, hi=1e4),
                               res.number(t, "ip_kgm2", nonnegative=True, hi=1e4),
@@ -700,9 +701,6 @@ class RotorModel:
             full[d] = v
             self._plane_modes[plane] = (w2, full)
         return self._plane_modes[plane]
-
-    def n_rigid_modes_per_plane(self) -> int:
-        return 2
 
     def free_free_hz(self, n: int = 4) -> np.ndarray:
         """Lowest ``n`` free-free bending frequencies (Hz), one per pair of the two planes."""

@@ -230,6 +230,10 @@ def test_stiffness_psd_with_exactly_four_rigid_modes(rotor):
     assert w2.min() > -1e-9 * scale
     assert int(zero.sum()) == 4
     assert math.sqrt(w2[4]) / (2 * math.pi) > 100.0
+    # Both planes: every bending frequency appears twice (axisymmetric rotor).
+    pairs = np.sqrt(w2[4:12]).reshape(4, 2) / (2 * math.pi)
+    assert np.allclose(pairs[:, 0], pairs[:, 1], rtol=1e-9)
+    assert np.allclose(pairs[:, 0], rotor.free_free_hz(4), rtol=1e-9)
     # The rigid motions are in the null space of K.
     red = rotor.modal_reduction(0)
     for j in range(4):
