@@ -82,11 +82,12 @@ class StateSpace:
     def nonzero_coefficients(self, tol: float = 0.0) -> int:
         return int(sum(np.count_nonzero(np.abs(m) > tol) for m in (self.A, self.B, self.C, self.D)))
 
-    def to_json(self) -> dict:
+    def to_json(self, tol: float = 0.0) -> dict:
+        """``nonzero_coefficients`` counts entries above ``tol`` (e.g. half a coefficient LSB)."""
         return {"states": self.states, "inputs": self.inputs, "outputs": self.outputs,
                 "ts_s": self.ts, "A": self.A.tolist(), "B": self.B.tolist(),
                 "C": self.C.tolist(), "D": self.D.tolist(),
-                "nonzero_coefficients": self.nonzero_coefficients()}
+                "nonzero_coefficients": self.nonzero_coefficients(tol)}
 
     @staticmethod
     def from_json(data: dict) -> "StateSpace":

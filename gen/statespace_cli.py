@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from gen.config import CONFIG_DIR
+from gen.fixedpoint import Q_COEFFICIENT
 from gen.statespace import emulator_model, load_plant_config, overall_model, write_json
 
 
@@ -66,7 +67,7 @@ def build_plant(config_dir: Path) -> dict:
                                       for k, v in zip("ABCD", (A, B, C, D))}},
         "sensor_filter": {"order": cfg.filter_order, "cutoff_hz": cfg.filter_cutoff_hz},
         "continuous": model.continuous.to_json(),
-        "emulator": emu.to_json(),
+        "emulator": emu.to_json(tol=Q_COEFFICIENT.lsb / 2),
     }
 
 
@@ -78,7 +79,7 @@ def summary(config_dir: Path) -> dict:
     poles = np.linalg.eigvals(cont.A)
     dpoles = np.linalg.eigvals(emu.A)
     coef = np.concatenate([m.ravel() for m in (emu.A, emu.B, emu.C, emu.D)])
-    coef = coef[coef != 0]
+    coef = coef[np.abs(coef) >= Q_COEFFICIENT.lsb / 2]   # what survives quantisation
     return {
         "states": len(cont.states), "inputs": len(cont.inputs), "outputs": len(cont.outputs),
         "flexible_modes": int(sum(k == "flexible" for k in modal.kind)),
@@ -86,7 +87,7 @@ def summary(config_dir: Path) -> dict:
         "unstable_poles": int(np.sum(poles.real > 1e-9)),
         "fastest_pole_hz": float(np.max(np.abs(poles)) / (2 * np.pi)),
         "max_discrete_pole_radius": float(np.max(np.abs(dpoles))),
-        "emulator_nonzero_coefficients": emu.nonzero_coefficients(),
+        "emulator_nonzero_coefficients": emu.nonzero_coefficients(Q_COEFFICIENT.lsb / 2),
         "emulator_max_abs_coefficient": float(np.max(np.abs(coef))),
         "emulator_min_abs_coefficient": float(np.min(np.abs(coef))),
         "ts_s": cfg.ts_s, "clocks_per_sample": cfg.clocks_per_sample,
