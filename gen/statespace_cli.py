@@ -120,7 +120,4 @@ def run(args) -> int:
 
 
 def write_artefacts(out_dir: Path, config_dir: Path) -> list[Path]:
-    import importlib.util
-    if importlib.util.find_spec("gen.rotor") is None or importlib.util.find_spec("gen.actuator") is None:
-        return []  # the rotor and actuator models are not in this tree yet
     return [write_json(out_dir / "plant.json", build_plant(config_dir))]
