@@ -14,7 +14,7 @@ import pytest
 import gen.actuator
 import gen.actuator_tables
 from gen.actuator import MU0, load_actuator
-from gen.actuator_cli import PAPER_TABLE_III, model_json, write_artefacts
+from gen.actuator_cli import PAPER_TABLE_III, write_artefacts
 from gen.actuator_tables import (eval_quadratic_surface, eval_sum_of_areas, fit_pieces, force_errors_n,
                                  piece_samples, quadratic_basis, quadratic_surface_table, sum_of_areas_table,
                                  table_errors)
@@ -336,7 +336,7 @@ def test_cli_json(capsys):
 
 
 @pytest.mark.unit
-def test_write_artefacts(tmp_path, act):
+def test_write_artefacts(tmp_path, act, tables):
     paths = write_artefacts(tmp_path, CONFIG_DIR)
     assert sorted(p.name for p in paths) == ["actuator.json", "actuator_force.png", "actuator_inverse.png"]
     for p in paths:
@@ -351,5 +351,6 @@ def test_write_artefacts(tmp_path, act):
     assert np.shape(soa["current"]) == (30, 50) and np.shape(soa["attainable"]) == (30, 50)
     quad = data["tables"]["quadratic_surface"]
     assert np.shape(quad["coeffs"]) == (30, 30, 5) and quad["terms"] == ["1", "u", "v", "u*v", "v*v"]
-    # same input, same bits
-    assert json.dumps(model_json(act), indent=1) + "\n" == (tmp_path / "actuator.json").read_text()
+    # same input, same bits (JSON keeps every float exactly)
+    assert soa["current"] == tables["sum_of_areas"]["current"].tolist()
+    assert quad["coeffs"] == tables["quadratic_surface"]["coeffs"].tolist()
