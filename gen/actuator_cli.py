@@ -205,11 +205,11 @@ def format_report(s: dict, config: Path | str) -> str:
     fe = s["float_error_n"]
     lines.append(f"Float tables' own interpolation error |F(i_interp(F, x), x) - F| before quantisation, "
                  f"{fe['points']} attainable points of a {fe['grid'][0]} x {fe['grid'][1]} operating grid:")
-    lines.append(f"  {'method':<20} {'table':<15} {'ours rms / max (N)':<20} {'paper Table III (N)':<20} margin rms / max (N)")
+    lines.append(f"  {'method':<22} {'table':<15} {'ours rms / max (N)':<20} {'paper Table III (N)':<20} margin rms / max (N)")
     names = {"sum_of_areas": "1) sum of areas", "quadratic_surface": "2) 2nd-order surfaces"}
     for key, label in names.items():
         e = fe[key]
-        lines.append(f"  {label:<20} {PAPER_TABLE_III[key]['size']:<15} "
+        lines.append(f"  {label:<22} {PAPER_TABLE_III[key]['size']:<15} "
                      f"{e['rms_n']:.3f} / {e['max_n']:.3f}{'':<6} {e['paper_rms_n']:.2f} / {e['paper_max_n']:.2f}{'':<8} "
                      f"{e['paper_rms_n'] - e['rms_n']:+.3f} / {e['paper_max_n'] - e['max_n']:+.3f}")
     return "\n".join(lines)
