@@ -1,0 +1,53 @@
+#!/usr/bin/env bash
+# Starts lcm-spy (the real one from the lcm==1.5.3 wheel in .venv; Debian's fails on Java 17) with
+# the project's LCM types on its classpath, so AMB_SIGNALS / AMB_COUNTERS decode into their fields
+# instead of showing "?? <hash>".
+#
+#   scripts/lcm_spy.sh [URL] [lcm-spy options...]
+#
+# URL: default $LCM_DEFAULT_URL, else udpm://239.255.76.67:7667?ttl=0 (LCM's default, DESIGN.md).
+# Builds build/lcm/amb_types.jar first (target amb_types_jar: lcm-gen --java, javac against the
+# wheel's lcm.jar, jar cf), configuring build/ if needed. An LCM log can be watched with
+# lcm-logplayer on the same URL. Note: listening on udpm joins the multicast group on whatever
+# interface the route to 239.0.0.0/8 uses; this script warns when that is not the loopback.
+set -euo pipefail
+root=$(cd "$(dirname "$0")/.." && pwd)
+die() { echo "lcm_spy.sh: $*" >&2; exit 2; }
+
+python="$root/.venv/bin/python"
+[ -x "$python" ] || die "no $python: run scripts/setup.sh first"
+prefix=$("$python" -c 'import lcm,os;print(os.path.dirname(os.path.dirname(lcm.__file__)))') ||
+  die "the venv has no lcm package: run scripts/setup.sh (it installs lcm==1.5.3)"
+spy="$prefix/bin/lcm-spy"
+lcm_jar="$prefix/share/java/lcm.jar"
+jchart_jar="$prefix/share/java/jchart2d-3.2.2.jar"
+types_jar="$root/build/lcm/amb_types.jar"
+for f in "$spy" "$lcm_jar" "$jchart_jar"; do
+  [ -e "$f" ] || die "the lcm wheel lacks $f: reinstall it (scripts/setup.sh)"
+done
+command -v java >/dev/null || die "no java on PATH: install a JRE (apt-get install -y default-jre)"
+
+# The jar: build it (a no-op when it is up to date with host/lcm/types/*.lcm).
+if [ ! -f "$root/build/CMakeCache.txt" ]; then
+  "$root/scripts/configure.sh"
+fi
+cmake --build "$root/build" --target amb_types_jar >/dev/null ||
+  die "building target amb_types_jar failed: run cmake --build build --target amb_types_jar to see why"
+[ -f "$types_jar" ] ||
+  die "no $types_jar (javac/jar missing? apt-get install -y default-jdk-headless, then re-run cmake -S . -B build)"
+
+url="${1:-${LCM_DEFAULT_URL:-udpm://239.255.76.67:7667?ttl=0}}"
+[ $# -gt 0 ] && shift
+case "$url" in
+  udpm://*|mpudpm://*)
+    group=${url#*://}; group=${group%%:*}; group=${group%%\?*}
+    if command -v ip >/dev/null && route=$(ip route get "$group" 2>/dev/null) &&
+       ! grep -q " dev lo" <<<"$route"; then
+      echo "lcm_spy.sh: warning: multicast to $group leaves through: ${route%%$'\n'*}" >&2
+    fi
+    ;;
+esac
+
+export CLASSPATH="$lcm_jar:$jchart_jar:$types_jar${CLASSPATH:+:$CLASSPATH}"
+echo "lcm_spy.sh: lcm-spy on $url with $types_jar" >&2
+exec "$spy" --lcm-url "$url" "$@"
