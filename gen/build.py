@@ -14,6 +14,7 @@ from gen.config import CONFIG_DIR
 WRITERS = [
     "gen.rotor_cli",
     "gen.actuator_cli",
+    "gen.force_field",
     "gen.statespace_cli",
     "gen.interp_tables",
     "gen.emit",
