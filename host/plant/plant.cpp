@@ -1,0 +1,474 @@
+#include "plant/plant.h"
+
+#include <algorithm>
+#include <cmath>
+#include <complex>
+#include <sstream>
+#include <stdexcept>
+#include <string>
+
+#include "golden/fixed_point.h"
+
+namespace amb::plant {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+constexpr double kTwoPi = 2.0 * kPi;
+// RK4 is stable up to |lambda h| = 2.83 on the imaginary axis, but accurate only well below it:
+// its relative error per step is ~|lambda h|^5 / 120, 2.6e-4 at 0.5 (the default step has 0.16).
+constexpr double kRk4Limit = 0.5;
+
+[[noreturn]] void bad_option(const std::string& name, const std::string& problem) {
+  throw std::invalid_argument("PlantOptions." + name + ": " + problem);
+}
+
+std::string str(double x) {
+  std::ostringstream s;
+  s << x;
+  return s.str();
+}
+
+// Butterworth low-pass of `order` with unit DC gain, cutoff `wc` (rad/s), in controllable
+// canonical form of the normalised filter with time scaled by wc: H(s) = H_n(s / wc).
+void butterworth(int order, double wc, Eigen::MatrixXd& a, Eigen::VectorXd& b, Eigen::RowVectorXd& c) {
+  std::vector<std::complex<double>> poly{1.0};  // monic, highest power first
+  for (int k = 0; k < order; ++k) {
+    const std::complex<double> pole = std::polar(1.0, kPi * (2.0 * k + order + 1.0) / (2.0 * order));
+    std::vector<std::complex<double>> next(poly.size() + 1, 0.0);
+    for (size_t n = 0; n < poly.size(); ++n) {
+      next[n] += poly[n];
+      next[n + 1] -= pole * poly[n];
+    }
+    poly = next;
+  }
+  a = Eigen::MatrixXd::Zero(order, order);
+  b = Eigen::VectorXd::Zero(order);
+  c = Eigen::RowVectorXd::Zero(order);
+  for (int n = 0; n + 1 < order; ++n) a(n, n + 1) = 1.0;
+  for (int n = 0; n < order; ++n) a(order - 1, n) = -poly[static_cast<size_t>(order - n)].real();  // -a_n
+  b(order - 1) = 1.0;
+  c(0) = poly[static_cast<size_t>(order)].real();  // a_0 (= 1): unit DC gain
+  a *= wc;
+  b *= wc;
+}
+
+void check_converter(const std::string& name, int bits, double range_pu) {
+  if (bits < 2 || bits > 24) bad_option(name + "_bits", "must be in [2, 24], got " + std::to_string(bits));
+  if (!(range_pu > 0.0 && range_pu < 2.0)) bad_option(name + "_range_pu", "must be in (0, 2) pu, got " + str(range_pu));
+  if (2.0 * range_pu / std::ldexp(1.0, bits) < std::ldexp(1.0, -fx::kFractionBits))
+    bad_option(name + "_bits", "the LSB is finer than the Q22 word; use fewer bits or a wider range");
+}
+
+// Nearest converter code of `value_pu` (round half up, like the HDL), clipped to the range.
+int64_t converter_code(double value_pu, double lsb_pu, int64_t code_max) {
+  const double code = std::floor(value_pu / lsb_pu + 0.5);
+  if (!(code <= static_cast<double>(code_max))) return std::isnan(code) ? 0 : code_max;
+  if (code < static_cast<double>(-code_max - 1)) return -code_max - 1;
+  return static_cast<int64_t>(code);
+}
+
+}  // namespace
+
+Plant::Plant(const PlantModel& m, const PlantOptions& o)
+    : options_(o),
+      position_base_m_(m.position_base_m),
+      current_base_a_(m.current_base_a),
+      force_base_n_(m.force_base_n),
+      clock_hz_(m.clock_hz),
+      ts_s_(m.ts_s),
+      field_(m.force_field),
+      current_stiffness_(m.current_stiffness),
+      position_stiffness_(m.position_stiffness) {
+  // ---- options
+  if (o.step_clocks < 1) bad_option("step_clocks", "must be >= 1, got " + std::to_string(o.step_clocks));
+  check_converter("adc", o.adc_bits, o.adc_range_pu);
+  check_converter("dac", o.dac_bits, o.dac_range_pu);
+  if (!(o.process_force_std_n >= 0.0) || !std::isfinite(o.process_force_std_n))
+    bad_option("process_force_std_n", "must be finite and >= 0, got " + str(o.process_force_std_n));
+  if (!(o.measurement_std_m >= 0.0) || !std::isfinite(o.measurement_std_m))
+    bad_option("measurement_std_m", "must be finite and >= 0, got " + str(o.measurement_std_m));
+  if (o.touchdown) {
+    if (!(o.touchdown_clearance_m > 0.0 && o.touchdown_clearance_m < m.air_gap_m))
+      bad_option("touchdown_clearance_m", str(o.touchdown_clearance_m) + " m must lie in (0, air gap " +
+                                              str(m.air_gap_m) + " m)");
+    if (!(o.touchdown_stiffness_n_per_m > 0.0)) bad_option("touchdown_stiffness_n_per_m", "must be positive");
+    if (!(o.touchdown_damping_n_s_per_m >= 0.0)) bad_option("touchdown_damping_n_s_per_m", "must be >= 0");
+  }
+  if (!(o.gravity_m_s2 >= 0.0) || !std::isfinite(o.gravity_m_s2)) bad_option("gravity_m_s2", "must be finite and >= 0");
+  if (!std::isfinite(o.speed_rpm)) bad_option("speed_rpm", "must be finite");
+  if (o.unbalance.size() > 4) bad_option("unbalance", "at most 4 entries, got " + std::to_string(o.unbalance.size()));
+
+  step_s_ = o.step_clocks / clock_hz_;
+  nl_ = static_cast<int>(m.loop_a.rows());
+  nm_ = m.n_modes;
+  nf_ = m.filter_order;
+  off_p_ = kAxes * nl_;
+  off_dp_ = off_p_ + nm_;
+  off_f_ = off_dp_ + nm_;
+  n_ = off_f_ + kAxes * nf_;
+
+  // ---- current loop (3), one axis; sensor filter, one axis
+  loop_a_ = m.loop_a;
+  loop_b_ = m.loop_b.col(0);
+  loop_c_ = m.loop_c.row(0);
+  loop_d_ = m.loop_d(0, 0);
+  butterworth(nf_, kTwoPi * m.filter_cutoff_hz, filt_a_, filt_b_, filt_c_);
+  filt_steady_ = -filt_a_.partialPivLu().solve(filt_b_);
+
+  // ---- rotor (8): M p'' + (C + Omega G) p' + K p = Phi^T F
+  const Eigen::LDLT<Eigen::MatrixXd> mass(m.mass);
+  minv_k_ = mass.solve(m.stiffness);
+  minv_c_ = mass.solve(m.damping);
+  minv_g_ = mass.solve(m.gyroscopic);
+  minv_cg_ = minv_c_;
+  bearing_shapes_ = m.bearing_shapes;
+  sensor_shapes_ = m.sensor_shapes;
+  minv_bearing_ = mass.solve(Eigen::MatrixXd(m.bearing_shapes.transpose()));
+  minv_unbalance_ = Eigen::MatrixXd::Zero(nm_, 2 * static_cast<Eigen::Index>(o.unbalance.size()));
+  for (size_t e = 0; e < o.unbalance.size(); ++e) {
+    const Unbalance& u = o.unbalance[e];
+    const auto it = m.shapes.find(u.station);
+    if (it == m.shapes.end()) bad_option("unbalance[" + std::to_string(e) + "].station", "unknown station \"" + u.station + "\"");
+    if (!(u.mass_eccentricity_kg_m >= 0.0) || !std::isfinite(u.mass_eccentricity_kg_m) || !std::isfinite(u.phase_rad))
+      bad_option("unbalance[" + std::to_string(e) + "]", "mass_eccentricity_kg_m must be finite and >= 0, phase finite");
+    minv_unbalance_.middleCols(2 * static_cast<Eigen::Index>(e), 2) = mass.solve(Eigen::MatrixXd(it->second.transpose()));
+    unbalance_u_.push_back(u.mass_eccentricity_kg_m);
+    unbalance_phase_.push_back(u.phase_rad);
+  }
+  unbalance_force_ = Eigen::VectorXd::Zero(minv_unbalance_.cols());
+
+  // Rigid modes of each plane: bearing placement and gravity.
+  std::vector<int> rigid_x, rigid_y;
+  for (int k = 0; k < nm_; ++k) {
+    const bool x_plane = m.mode_plane[static_cast<size_t>(k)] == "x";
+    if (m.mode_kind[static_cast<size_t>(k)] == "rigid") {
+      (x_plane ? rigid_x : rigid_y).push_back(k);
+    } else {
+      (x_plane ? flexible_x_ : flexible_y_).push_back(k);
+    }
+  }
+  rigid_placement_ = Eigen::MatrixXd::Zero(nm_, kAxes);
+  if (rigid_x.size() == 2 && rigid_y.size() == 2) {
+    // Bearing axes A.x, B.x (rows 0, 2) from the x rigid modes; A.y, B.y (rows 1, 3) from the y ones.
+    for (int plane = 0; plane < 2; ++plane) {
+      const std::vector<int>& modes = plane == 0 ? rigid_x : rigid_y;
+      Eigen::Matrix2d phi;
+      for (int r = 0; r < 2; ++r)
+        for (int c = 0; c < 2; ++c) phi(r, c) = bearing_shapes_(2 * r + plane, modes[static_cast<size_t>(c)]);
+      const Eigen::Matrix2d inv = phi.inverse();
+      for (int r = 0; r < 2; ++r)
+        for (int c = 0; c < 2; ++c) rigid_placement_(modes[static_cast<size_t>(r)], 2 * c + plane) = inv(r, c);
+    }
+  }
+  gravity_accel_ = Eigen::VectorXd::Zero(nm_);
+  if (o.gravity) {
+    // A uniform translation in y lies in the span of the y rigid modes (free-free modes are
+    // M-orthogonal, so gravity excites no flexible mode): solve at the four stations.
+    if (rigid_y.empty()) bad_option("gravity", "the model has no rigid y modes to carry the weight");
+    Eigen::MatrixXd phi(4, static_cast<Eigen::Index>(rigid_y.size()));
+    int row = 0;
+    for (const char* station : kStations) {
+      for (size_t c = 0; c < rigid_y.size(); ++c) phi(row, static_cast<Eigen::Index>(c)) = m.shapes.at(station)(1, rigid_y[c]);
+      ++row;
+    }
+    const Eigen::VectorXd ones = Eigen::VectorXd::Ones(4);
+    const Eigen::VectorXd a = phi.colPivHouseholderQr().solve(ones);
+    if ((phi * a - ones).cwiseAbs().maxCoeff() > 1e-6)
+      bad_option("gravity", "the rigid y modes do not represent a uniform translation at the stations");
+    for (size_t c = 0; c < rigid_y.size(); ++c) gravity_accel_(rigid_y[c]) = -o.gravity_m_s2 * a(static_cast<Eigen::Index>(c));
+  }
+
+  // ---- converters
+  adc_lsb_pu_ = 2.0 * o.adc_range_pu / std::ldexp(1.0, o.adc_bits);
+  dac_lsb_pu_ = 2.0 * o.dac_range_pu / std::ldexp(1.0, o.dac_bits);
+  adc_code_max_ = (int64_t{1} << (o.adc_bits - 1)) - 1;
+  dac_code_max_ = (int64_t{1} << (o.dac_bits - 1)) - 1;
+
+  // ---- the step must suit RK4: fastest mode with the contact and magnet stiffness, filter, loop
+  {
+    const double contact = (o.touchdown ? o.touchdown_stiffness_n_per_m : 0.0) + std::abs(position_stiffness_);
+    Eigen::MatrixXd k_aug = m.stiffness + contact * (m.bearing_shapes.transpose() * m.bearing_shapes);
+    k_aug = 0.5 * (k_aug + k_aug.transpose()).eval();
+    const Eigen::GeneralizedSelfAdjointEigenSolver<Eigen::MatrixXd> modes(k_aug, m.mass, Eigen::EigenvaluesOnly);
+    double w_max = std::sqrt(modes.eigenvalues().cwiseAbs().maxCoeff());
+    w_max = std::max(w_max, kTwoPi * m.filter_cutoff_hz);
+    w_max = std::max(w_max, loop_a_.eigenvalues().cwiseAbs().maxCoeff());
+    if (w_max * step_s_ > kRk4Limit) {
+      const int most = static_cast<int>(std::floor(kRk4Limit / w_max * clock_hz_));
+      bad_option("step_clocks", std::to_string(o.step_clocks) + " clocks (" + str(step_s_ * 1e6) +
+                                    " us) is too long for an accurate RK4 step with the fastest dynamics (" +
+                                    str(w_max / kTwoPi) + " Hz, omega h <= " + str(kRk4Limit) + "); use at most " + std::to_string(most) + " clocks");
+    }
+  }
+
+  // ---- modulation delay: a whole number of steps
+  int delay_steps = 0;
+  if (o.modulation_delay) {
+    const double steps = m.modulation_delay_s / step_s_;
+    if (std::abs(steps - std::round(steps)) > 1e-6)
+      bad_option("step_clocks", "the modulation delay " + str(m.modulation_delay_s * 1e6) + " us is " + str(steps) +
+                                    " steps, not a whole number; choose a step that divides it");
+    delay_steps = static_cast<int>(std::round(steps));
+  }
+  delay_line_.assign(static_cast<size_t>(delay_steps) + 1, Axes{});
+  noise_hold_steps_ = std::max(1, static_cast<int>(std::lround(ts_s_ / step_s_)));
+
+  x_ = Eigen::VectorXd::Zero(n_);
+  k1_ = k2_ = k3_ = k4_ = stage_ = x_;
+  reset();
+}
+
+void Plant::reset() {
+  x_.setZero();
+  steps_ = 0;
+  angle_ = 0.0;
+  reference_a_ = effective_reference_a_ = process_force_n_ = Axes{};
+  std::fill(delay_line_.begin(), delay_line_.end(), Axes{});
+  delay_pos_ = 0;
+  disturbance_x_n_ = disturbance_y_n_ = 0.0;
+  process_noise_.reseed(mix_seed(options_.seed ^ 0x70726f63657373ULL));      // "process"
+  measurement_noise_.reseed(mix_seed(options_.seed ^ 0x6d65617375726eULL));  // "measurn"
+  touchdown_ = TouchdownState{};
+  field_clamped_ = false;
+  set_speed_rpm(options_.speed_rpm);
+  update_outputs();
+}
+
+double Plant::clip_current(double amps) const {
+  const double limit = options_.dac_range_pu * current_base_a_;
+  return std::clamp(amps, -limit, limit);
+}
+
+void Plant::set_current_reference_words(const Words& words) {
+  for (int a = 0; a < kAxes; ++a) {
+    const int64_t value = fx::sign_extend(static_cast<uint32_t>(words[static_cast<size_t>(a)]), fx::kVariableBits);
+    const double pu = fx::to_double(value);
+    const int64_t code = converter_code(pu, dac_lsb_pu_, dac_code_max_);
+    reference_a_[static_cast<size_t>(a)] = static_cast<double>(code) * dac_lsb_pu_ * current_base_a_;
+  }
+}
+
+void Plant::set_current_reference_a(const Axes& current_a) {
+  for (int a = 0; a < kAxes; ++a) {
+    const double i = current_a[static_cast<size_t>(a)];
+    if (!std::isfinite(i)) throw std::invalid_argument("Plant::set_current_reference_a: axis " + std::to_string(a) + " is not finite");
+    reference_a_[static_cast<size_t>(a)] = clip_current(i);
+  }
+}
+
+void Plant::set_disturbance_n(double force_x_n, double force_y_n) {
+  if (!std::isfinite(force_x_n) || !std::isfinite(force_y_n))
+    throw std::invalid_argument("Plant::set_disturbance_n: the force must be finite");
+  disturbance_x_n_ = force_x_n;
+  disturbance_y_n_ = force_y_n;
+}
+
+void Plant::set_speed_rpm(double speed_rpm) {
+  if (!std::isfinite(speed_rpm)) throw std::invalid_argument("Plant::set_speed_rpm: the speed must be finite");
+  speed_rpm_ = speed_rpm;
+  omega_ = kTwoPi * speed_rpm / 60.0;
+  minv_cg_ = minv_c_;
+  minv_cg_ += omega_ * minv_g_;
+}
+
+void Plant::place_rotor_m(const Axes& bearing_displacement_m) {
+  if (rigid_placement_.isZero(0.0))
+    throw std::logic_error("Plant::place_rotor_m: the model needs two rigid modes per plane");
+  Eigen::Matrix<double, kAxes, 1> xb;
+  for (int a = 0; a < kAxes; ++a) xb(a) = bearing_displacement_m[static_cast<size_t>(a)];
+  x_.segment(off_p_, nm_) = rigid_placement_ * xb;
+  x_.segment(off_dp_, nm_).setZero();
+  const Eigen::Matrix<double, kAxes, 1> ys = sensor_shapes_ * x_.segment(off_p_, nm_);
+  for (int s = 0; s < kAxes; ++s) x_.segment(off_f_ + s * nf_, nf_) = filt_steady_ * ys(s);
+  update_outputs();
+}
+
+void Plant::bearing_forces(const Eigen::VectorXd& x, Outputs& out, Eigen::Matrix<double, kAxes, 1>& total) {
+  // Closed current loops (3): coil current i_m = C x_a + D i_ref (delayed reference).
+  for (int a = 0; a < kAxes; ++a) {
+    const int o = a * nl_;
+    const double ref = effective_reference_a_[static_cast<size_t>(a)];
+    out.coil_current_a[static_cast<size_t>(a)] =
+        (nl_ == 1 ? loop_c_(0) * x(o) : loop_c_.dot(x.segment(o, nl_))) + loop_d_ * ref;
+  }
+  Eigen::Matrix<double, kAxes, 1> xb, vb;
+  xb.noalias() = bearing_shapes_ * x.segment(off_p_, nm_);
+  vb.noalias() = bearing_shapes_ * x.segment(off_dp_, nm_);
+
+  // Magnets (force field or eq. (2)), process noise, touchdown contact, disturbance at bearing A.
+  for (int a = 0; a < kAxes; ++a) {
+    const double i = out.coil_current_a[static_cast<size_t>(a)];
+    const double magnet = options_.linear_forces ? current_stiffness_ * i + position_stiffness_ * xb(a)
+                                                 : field_.force(i, xb(a), &field_clamped_);
+    out.magnetic_force_n[static_cast<size_t>(a)] = magnet;
+    out.contact_force_n[static_cast<size_t>(a)] = 0.0;
+    total(a) = magnet + process_force_n_[static_cast<size_t>(a)];
+  }
+  if (options_.touchdown) {
+    for (int b = 0; b < 2; ++b) {
+      const double bx = xb(2 * b), by = xb(2 * b + 1);
+      const double r = std::hypot(bx, by);
+      const double penetration = r - options_.touchdown_clearance_m;
+      if (penetration > 0.0) {
+        const double nx = bx / r, ny = by / r;
+        const double rate = nx * vb(2 * b) + ny * vb(2 * b + 1);
+        // spring-damper along the normal, pushing only (no adhesion); no friction (see plant.h)
+        const double normal = std::max(0.0, options_.touchdown_stiffness_n_per_m * penetration +
+                                                options_.touchdown_damping_n_s_per_m * rate);
+        out.contact_force_n[static_cast<size_t>(2 * b)] = -normal * nx;
+        out.contact_force_n[static_cast<size_t>(2 * b + 1)] = -normal * ny;
+        total(2 * b) -= normal * nx;
+        total(2 * b + 1) -= normal * ny;
+      }
+    }
+  }
+  total(0) += disturbance_x_n_;
+  total(1) += disturbance_y_n_;
+}
+
+void Plant::derivative(const Eigen::VectorXd& x, double tau, Eigen::VectorXd& dx) {
+  // Closed current loops (3), driven by the delayed reference.
+  for (int a = 0; a < kAxes; ++a) {
+    const int o = a * nl_;
+    const double ref = effective_reference_a_[static_cast<size_t>(a)];
+    if (nl_ == 1) {
+      dx(o) = loop_a_(0, 0) * x(o) + loop_b_(0) * ref;
+    } else {
+      dx.segment(o, nl_).noalias() = loop_a_ * x.segment(o, nl_);
+      dx.segment(o, nl_) += loop_b_ * ref;
+    }
+  }
+  Outputs scratch;
+  Eigen::Matrix<double, kAxes, 1> fb;
+  bearing_forces(x, scratch, fb);
+  const auto p = x.segment(off_p_, nm_);
+  const auto v = x.segment(off_dp_, nm_);
+
+  // Modal rotor (8).
+  dx.segment(off_p_, nm_) = v;
+  auto acc = dx.segment(off_dp_, nm_);
+  acc.noalias() = minv_bearing_ * fb;
+  acc.noalias() -= minv_k_ * p;
+  acc.noalias() -= minv_cg_ * v;
+  if (!unbalance_u_.empty() && omega_ != 0.0) {
+    const double angle = angle_ + omega_ * tau;
+    for (size_t e = 0; e < unbalance_u_.size(); ++e) {
+      const double f = unbalance_u_[e] * omega_ * omega_;  // U Omega^2
+      unbalance_force_(2 * static_cast<Eigen::Index>(e)) = f * std::cos(angle + unbalance_phase_[e]);
+      unbalance_force_(2 * static_cast<Eigen::Index>(e) + 1) = f * std::sin(angle + unbalance_phase_[e]);
+    }
+    acc.noalias() += minv_unbalance_ * unbalance_force_;
+  }
+  if (options_.gravity) acc += gravity_accel_;
+
+  // Sensor filters, driven by the rotor displacement at the sensors.
+  Eigen::Matrix<double, kAxes, 1> ys;
+  ys.noalias() = sensor_shapes_ * p;
+  for (int s = 0; s < kAxes; ++s) {
+    const int o = off_f_ + s * nf_;
+    if (nf_ == 1) {
+      dx(o) = filt_a_(0, 0) * x(o) + filt_b_(0) * ys(s);
+    } else {
+      dx.segment(o, nf_).noalias() = filt_a_ * x.segment(o, nf_);
+      dx.segment(o, nf_) += filt_b_ * ys(s);
+    }
+  }
+}
+
+void Plant::step() {
+  // Inputs of this step: the delayed current reference and the held process noise.
+  delay_line_[delay_pos_] = reference_a_;
+  delay_pos_ = (delay_pos_ + 1) % delay_line_.size();
+  effective_reference_a_ = delay_line_[delay_pos_];  // written delay_line_.size() - 1 steps ago
+  if (options_.process_force_std_n > 0.0 && steps_ % static_cast<uint64_t>(noise_hold_steps_) == 0) {
+    for (double& f : process_force_n_) f = options_.process_force_std_n * process_noise_.next();
+  }
+
+  const double h = step_s_;
+  derivative(x_, 0.0, k1_);
+  stage_ = x_;
+  stage_ += (0.5 * h) * k1_;
+  derivative(stage_, 0.5 * h, k2_);
+  stage_ = x_;
+  stage_ += (0.5 * h) * k2_;
+  derivative(stage_, 0.5 * h, k3_);
+  stage_ = x_;
+  stage_ += h * k3_;
+  derivative(stage_, h, k4_);
+  x_ += (h / 6.0) * k1_;
+  x_ += (h / 3.0) * k2_;
+  x_ += (h / 3.0) * k3_;
+  x_ += (h / 6.0) * k4_;
+
+  ++steps_;
+  angle_ = std::fmod(angle_ + omega_ * h, kTwoPi);
+  update_outputs();
+}
+
+void Plant::update_outputs() {
+  Outputs out;
+  Eigen::Matrix<double, kAxes, 1> total;
+  bearing_forces(x_, out, total);
+  coil_current_a_ = out.coil_current_a;
+  magnetic_force_n_ = out.magnetic_force_n;
+  contact_force_n_ = out.contact_force_n;
+  Eigen::Matrix<double, kAxes, 1> xb, xs;
+  xb.noalias() = bearing_shapes_ * x_.segment(off_p_, nm_);
+  xs.noalias() = sensor_shapes_ * x_.segment(off_p_, nm_);
+  for (int a = 0; a < kAxes; ++a) {
+    bearing_m_[static_cast<size_t>(a)] = xb(a);
+    sensor_station_m_[static_cast<size_t>(a)] = xs(a);
+    sensor_m_[static_cast<size_t>(a)] = filt_c_.dot(x_.segment(off_f_ + a * nf_, nf_));
+  }
+  for (int b = 0; b < 2; ++b) {
+    const double r = std::hypot(xb(2 * b), xb(2 * b + 1));
+    touchdown_.max_radial_displacement_m[static_cast<size_t>(b)] =
+        std::max(touchdown_.max_radial_displacement_m[static_cast<size_t>(b)], r);
+    const double penetration = options_.touchdown ? r - options_.touchdown_clearance_m : 0.0;
+    const bool contact = penetration > 0.0;
+    touchdown_.in_contact[static_cast<size_t>(b)] = contact;
+    touchdown_.penetration_m[static_cast<size_t>(b)] = contact ? penetration : 0.0;
+    if (contact) {
+      if (!touchdown_.touched[static_cast<size_t>(b)]) touchdown_.first_contact_s[static_cast<size_t>(b)] = time_s();
+      touchdown_.touched[static_cast<size_t>(b)] = true;
+      touchdown_.max_penetration_m[static_cast<size_t>(b)] =
+          std::max(touchdown_.max_penetration_m[static_cast<size_t>(b)], penetration);
+    }
+  }
+  sample_adc();
+}
+
+void Plant::sample_adc() {
+  for (int s = 0; s < kAxes; ++s) {
+    double measured = sensor_m_[static_cast<size_t>(s)];
+    if (options_.measurement_std_m > 0.0) measured += options_.measurement_std_m * measurement_noise_.next();
+    measured_m_[static_cast<size_t>(s)] = measured;
+    const int64_t code = converter_code(measured / position_base_m_, adc_lsb_pu_, adc_code_max_);
+    const double word = std::round(std::ldexp(static_cast<double>(code) * adc_lsb_pu_, fx::kFractionBits));
+    adc_words_[static_cast<size_t>(s)] = static_cast<int32_t>(fx::saturate(static_cast<int64_t>(word), fx::kVariableBits));
+  }
+}
+
+int Plant::flexible_mode_index(char plane, int n) const {
+  const std::vector<int>& modes = plane == 'y' ? flexible_y_ : flexible_x_;
+  if (plane != 'x' && plane != 'y') return -1;
+  if (n < 1 || n > static_cast<int>(modes.size())) return -1;
+  return modes[static_cast<size_t>(n - 1)];
+}
+
+std::array<double, 4> Plant::modal_weighting_factors_m(char plane) const {
+  std::array<double, 4> out;
+  for (int n = 1; n <= 4; ++n) {
+    const int k = flexible_mode_index(plane, n);
+    out[static_cast<size_t>(n - 1)] = k < 0 ? std::numeric_limits<double>::quiet_NaN() : x_(off_p_ + k);
+  }
+  return out;
+}
+
+std::array<double, 4> Plant::modal_weighting_factors_pu(char plane) const {
+  std::array<double, 4> out = modal_weighting_factors_m(plane);
+  for (double& w : out) w /= position_base_m_;
+  return out;
+}
+
+}  // namespace amb::plant

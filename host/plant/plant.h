@@ -1,0 +1,183 @@
+// The nonlinear flexible-rotor plant: the physical half of the HIL bench (DESIGN.md, host/plant).
+//
+//   DAC words (Q22 pu) -> DAC quantisation, amplifier limit -> modulation delay (whole steps) ->
+//   closed current loops (3), one per bearing axis -> coil currents i_m ->
+//   bearing forces F(i_m, x_b) from the force field (or the linearisation (2) as an option)
+//   + touchdown contact + process noise + disturbance (bearing A) -> modal rotor (8) at speed
+//   Omega with gyroscopic coupling, modal damping, unbalance, gravity (option) ->
+//   sensor displacements -> sensor filter -> + measurement noise -> ADC -> ADC words (Q22 pu).
+//
+// Integration: classical fourth-order Runge-Kutta on the whole nonlinear state (current loops,
+// modal coordinates and velocities, sensor filters) with a fixed step of a whole number of 10 ns
+// clocks; the inputs (DAC words, disturbance, speed, process noise) are held over a step, the
+// unbalance force rotates within it. RK4 rather than an exact transition of the linear part with
+// the forces held: the force field, the contact and the unbalance all change within a step, and
+// holding them would cost first-order accuracy. tests/host_plant bounds RK4's error against the
+// exact ZOH solution of plant.json's linear model and against a 20x finer step (both ~1e-9 of
+// the response at the default 5 us step; the gate is 1e-6, which a second-order method fails).
+//
+// Modelling choices (the paper gives none of these): the modulation delay is a pure transport
+// delay of the current reference ahead of the closed loop (3), a whole number of steps; the
+// touchdown bearings are a radial spring-damper that only pushes, without friction (no
+// backward whirl); the unbalance force is U Omega^2 rotating with the rotor angle (no term from
+// angular acceleration when the speed changes); gravity acts through the rigid y modes (free-free
+// modes are mass-orthogonal, so it excites no bending mode); process noise is a force on every
+// bearing axis held over one sample period Ts, measurement noise a new sample every step.
+//
+// Axis order everywhere: bearing A x, bearing A y, bearing B x, bearing B y (DAC words, coil
+// currents, bearing forces, bearing displacements) and sensor A x, A y, B x, B y (ADC words,
+// sensor displacements). Signs: x and y of plant.json's modal shapes; a positive control current
+// pulls toward +x / +y; the rotor spins from +x toward +y at Omega >= 0.
+//
+// step() allocates nothing; one step costs about a microsecond (tests/host_plant prints it).
+#pragma once
+
+#include <Eigen/Dense>
+#include <array>
+#include <cstdint>
+#include <limits>
+#include <vector>
+
+#include "plant/force_field.h"
+#include "plant/model.h"
+#include "plant/noise.h"
+
+namespace amb::plant {
+
+using Axes = std::array<double, kAxes>;
+using Words = std::array<int32_t, kAxes>;
+
+// Touchdown (retainer) bearings: index 0 = bearing A, 1 = bearing B.
+struct TouchdownState {
+  std::array<bool, 2> in_contact{};                // radial displacement beyond the clearance now
+  std::array<bool, 2> touched{};                   // ever since the start (the touchdown flag)
+  std::array<double, 2> first_contact_s{std::numeric_limits<double>::quiet_NaN(),
+                                        std::numeric_limits<double>::quiet_NaN()};  // end of the first step in contact
+  std::array<double, 2> penetration_m{};           // radial displacement beyond the clearance now
+  std::array<double, 2> max_penetration_m{};       // largest so far
+  std::array<double, 2> max_radial_displacement_m{};  // largest radial bearing displacement so far
+  bool any() const { return touched[0] || touched[1]; }
+};
+
+class Plant {
+ public:
+  // Throws std::invalid_argument (one line naming the option) when the options do not fit the model.
+  Plant(const PlantModel& model, const PlantOptions& options);
+  explicit Plant(const PlantModel& model) : Plant(model, model.defaults) {}
+
+  // Advance one integration step (options.step_clocks clocks).
+  void step();
+  // Back to t = 0: rotor centred at rest, currents zero, noise re-seeded (same bits again).
+  void reset();
+
+  // ---- inputs (held until changed; take effect at the next step)
+  // DAC: the controller's 24-bit Q22 words in pu of the maximum control current (the low 24 bits
+  // are used, two's complement, so a port's unsigned word or a signed value both work), quantised
+  // to the DAC resolution and clipped to its range (the amplifiers' current limit).
+  void set_current_reference_words(const Words& words);
+  // The same in amperes without the DAC quantisation (still clipped), for a float reference controller.
+  void set_current_reference_a(const Axes& current_a);
+  void set_disturbance_n(double force_x_n, double force_y_n);  // at bearing A
+  void set_speed_rpm(double speed_rpm);
+  // Put the rotor at rest at the given bearing displacements (m, bearing axis order) by its rigid
+  // modes only (flexible modes and velocities zero, filters settled), e.g. resting on the retainers.
+  void place_rotor_m(const Axes& bearing_displacement_m);
+
+  // ---- ADC: 4 x Q22 words (pu of the air gap, signed) at the sensors after filter, noise and
+  // quantisation, as of the end of the last step.
+  const Words& adc_words() const { return adc_words_; }
+
+  // ---- physical read-outs (end of the last step)
+  double time_s() const { return static_cast<double>(clock()) / clock_hz_; }
+  uint64_t clock() const { return steps_ * static_cast<uint64_t>(options_.step_clocks); }
+  uint64_t steps() const { return steps_; }
+  int step_clocks() const { return options_.step_clocks; }
+  double step_s() const { return step_s_; }
+  double speed_rpm() const { return speed_rpm_; }
+  const PlantOptions& options() const { return options_; }
+
+  const Axes& sensor_displacement_m() const { return sensor_m_; }      // after the filter, noise-free
+  Axes sensor_displacement_pu() const { return scaled(sensor_m_, 1.0 / position_base_m_); }
+  const Axes& measured_displacement_m() const { return measured_m_; }  // + measurement noise, before the ADC
+  const Axes& sensor_station_displacement_m() const { return sensor_station_m_; }  // rotor at the sensors, unfiltered
+  const Axes& bearing_displacement_m() const { return bearing_m_; }
+  Axes bearing_displacement_pu() const { return scaled(bearing_m_, 1.0 / position_base_m_); }
+  const Axes& current_reference_a() const { return reference_a_; }     // after the DAC, before the delay
+  const Axes& coil_current_a() const { return coil_current_a_; }       // control current i_m (bias excluded)
+  const Axes& bearing_force_n() const { return magnetic_force_n_; }    // magnetic force of each axis
+  const Axes& contact_force_n() const { return contact_force_n_; }     // touchdown bearing force
+  const TouchdownState& touchdown() const { return touchdown_; }
+  // True once any force-field lookup fell outside the table's grid (and was clamped onto it).
+  bool force_field_clamped() const { return field_clamped_; }
+
+  int n_modes() const { return nm_; }
+  Eigen::Map<const Eigen::VectorXd> modal_coordinates() const {  // m
+    return Eigen::Map<const Eigen::VectorXd>(x_.data() + off_p_, nm_);
+  }
+  Eigen::Map<const Eigen::VectorXd> modal_velocities() const {  // m/s
+    return Eigen::Map<const Eigen::VectorXd>(x_.data() + off_dp_, nm_);
+  }
+  // Modal weighting factors of the flexible modes 1-4 of a plane ('x' or 'y'), as in the paper's
+  // Figs. 5-7: the modal coordinate, i.e. the mode's largest deformation (shapes are scaled to
+  // max 1), in m and in pu of the air gap. NaN where the model has fewer flexible modes.
+  std::array<double, 4> modal_weighting_factors_m(char plane = 'x') const;
+  std::array<double, 4> modal_weighting_factors_pu(char plane = 'x') const;
+  // Index into modal_coordinates() of flexible mode n (1-based) of a plane, -1 if absent.
+  int flexible_mode_index(char plane, int n) const;
+
+ private:
+  struct Outputs {
+    Axes coil_current_a, magnetic_force_n, contact_force_n;
+  };
+
+  // Coil currents and bearing forces at state x; `total` = all forces on each bearing axis.
+  void bearing_forces(const Eigen::VectorXd& x, Outputs& out, Eigen::Matrix<double, kAxes, 1>& total);
+  // dx/dt at state x, `tau` seconds into the current step.
+  void derivative(const Eigen::VectorXd& x, double tau, Eigen::VectorXd& dx);
+  void update_outputs();
+  void sample_adc();
+  static Axes scaled(const Axes& a, double k) { return {a[0] * k, a[1] * k, a[2] * k, a[3] * k}; }
+  double clip_current(double amps) const;
+
+  PlantOptions options_;
+  double position_base_m_, current_base_a_, force_base_n_, clock_hz_, ts_s_, step_s_;
+  int nl_, nm_, nf_, n_;              // states: per loop axis, modes, per filter axis, total
+  int off_p_, off_dp_, off_f_;        // offsets in the state vector (loops start at 0)
+  Eigen::MatrixXd loop_a_, filt_a_;
+  Eigen::VectorXd loop_b_, filt_b_, filt_steady_;
+  Eigen::RowVectorXd loop_c_, filt_c_;
+  double loop_d_;
+  Eigen::MatrixXd minv_k_, minv_c_, minv_g_, minv_cg_;       // M^-1 K, M^-1 C, M^-1 G, M^-1 (C + Omega G)
+  Eigen::Matrix<double, Eigen::Dynamic, kAxes> minv_bearing_;  // M^-1 Phi_b^T
+  Eigen::MatrixXd minv_unbalance_;                           // M^-1 Phi_u^T, two columns per entry
+  Eigen::Matrix<double, kAxes, Eigen::Dynamic> bearing_shapes_, sensor_shapes_;
+  Eigen::MatrixXd rigid_placement_;                          // bearing displacement -> rigid modal coordinates
+  Eigen::VectorXd gravity_accel_;                            // modal acceleration of gravity
+  std::vector<double> unbalance_u_, unbalance_phase_;        // kg m, rad per entry
+  ForceField field_;
+  double current_stiffness_, position_stiffness_;
+  double adc_lsb_pu_, dac_lsb_pu_;
+  int64_t adc_code_max_, dac_code_max_;
+  std::vector<int> flexible_x_, flexible_y_;  // mode indices of each plane's flexible modes, in order
+
+  // state
+  Eigen::VectorXd x_, k1_, k2_, k3_, k4_, stage_;
+  Eigen::VectorXd unbalance_force_;  // scratch, 2 per entry
+  uint64_t steps_ = 0;
+  double speed_rpm_ = 0.0, omega_ = 0.0, angle_ = 0.0;  // rotor angle at the start of the step
+  Axes reference_a_{}, effective_reference_a_{}, process_force_n_{};
+  std::vector<Axes> delay_line_;
+  size_t delay_pos_ = 0;
+  int noise_hold_steps_ = 1;
+  double disturbance_x_n_ = 0.0, disturbance_y_n_ = 0.0;
+  NormalSource process_noise_, measurement_noise_;
+
+  // outputs
+  Words adc_words_{};
+  Axes sensor_m_{}, measured_m_{}, sensor_station_m_{}, bearing_m_{}, coil_current_a_{}, magnetic_force_n_{},
+      contact_force_n_{};
+  TouchdownState touchdown_;
+  bool field_clamped_ = false;
+};
+
+}  // namespace amb::plant
