@@ -3,7 +3,8 @@
 
     yosys_resources.py --top NAME --out FILE.json [--param NAME=VALUE ...] [--define D ...] FILES...
 
-Runs ``synth_xilinx -family xc2vp -noiopad`` and ``stat -json`` and writes
+Runs ``synth_xilinx -family xc2vp -noiopad -flatten`` (flattened: one module to count, and Yosys 0.23
+``stat -json`` breaks on a hierarchy) and ``stat -json`` and writes
 {"top", "slices", "lut4", "flip_flops", "mult18x18", "ramb16", "cells": {...}}.
 Slices are estimated: a Virtex-II Pro slice holds 2 LUT4s and 2 flip-flops, so
 slices = ceil(max(LUT-equivalents, flip-flops) / 2) (a lower bound a good packer approaches).
@@ -62,7 +63,7 @@ def main(argv=None) -> int:
     with tempfile.TemporaryDirectory() as tmp:
         stat = Path(tmp) / "stat.json"
         log = Path(tmp) / "yosys.log"
-        script = (f"{reads}{chparam}; synth_xilinx -family xc2vp -noiopad -top {args.top}; "
+        script = (f"{reads}{chparam}; synth_xilinx -family xc2vp -noiopad -flatten -top {args.top}; "
                   f"tee -q -o {stat} stat -json")
         proc = subprocess.run([args.yosys, "-q", "-l", str(log), "-p", script],
                               capture_output=True, text=True)
