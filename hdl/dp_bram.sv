@@ -1,0 +1,60 @@
+// dp_bram: inferred dual-port block RAM with registered reads (Virtex-II Pro RAMB16 style).
+//
+// Port A is a read port (the engine fetches through it every clock); port B reads and writes
+// (the host rewrites coefficients or variables through it, the engine writes results back).
+// Both reads are registered, one clock of latency, and hold their value while the enable is low.
+// Port B is read-first: a read and a write of the same address in one clock return the old word.
+// A port-A read of the word port B writes in the same clock also returns the old word here; on
+// the real RAMB16 that cross-port collision is undefined, so the users of this RAM never rely on
+// it (the engine never reads the state bank it writes; a host rewriting a coefficient while that
+// very instruction is fetched gets the old or the new word, both well-formed).
+//
+// INIT_FILE: "" fills the RAM with zeros (so no simulator's idea of an initial value leaks in);
+// otherwise $readmemh(INIT_FILE), one word a line, DEPTH lines (gen/emit.py writes them so).
+module dp_bram #(
+  parameter int WIDTH = 24,
+  parameter int DEPTH = 512,
+  parameter INIT_FILE = "",
+  localparam int AddrBits = (DEPTH > 1) ? $clog2(DEPTH) : 1
+) (
+  input  logic                clk_i,
+  // port A: read
+  input  logic                a_en_i,
+  input  logic [AddrBits-1:0] a_addr_i,
+  output logic [WIDTH-1:0]    a_rdata_o,
+  // port B: read and write
+  input  logic                b_en_i,
+  input  logic                b_we_i,
+  input  logic [AddrBits-1:0] b_addr_i,
+  input  logic [WIDTH-1:0]    b_wdata_i,
+  output logic [WIDTH-1:0]    b_rdata_o
+);
+
+  logic [WIDTH-1:0] mem_q [DEPTH];
+
+  initial begin
+    if (INIT_FILE == "") begin
+      for (int i = 0; i < DEPTH; i++) begin
+        mem_q[i] = '0;
+      end
+    end else begin
+      $readmemh(INIT_FILE, mem_q);
+    end
+  end
+
+  always_ff @(posedge clk_i) begin
+    if (a_en_i) begin
+      a_rdata_o <= mem_q[a_addr_i];
+    end
+  end
+
+  always_ff @(posedge clk_i) begin
+    if (b_en_i) begin
+      b_rdata_o <= mem_q[b_addr_i];
+      if (b_we_i) begin
+        mem_q[b_addr_i] <= b_wdata_i;
+      end
+    end
+  end
+
+endmodule

@@ -1,0 +1,69 @@
+# MAC engine, dual-port BRAM, plant emulator (section VI-B, Table IV):
+#  - hdl_lint_mac: verilator --lint-only -Wall and iverilog -g2012 on every top / parameter set
+#  - hdl_resources_mac: Yosys synth_xilinx -family xc2vp of plant_emulator (1/2/4 lanes, with the
+#    plant's images) and mac_engine (1 lane) -> build/reports/yosys/*.json
+#  - hdl_gates_mac: those resources plus the plant update latency measured by the Verilated HDL
+#    (tests/hdl_mac/plant_latency) -> build/reports/hdl_gates.d/mac.json (merged by `hdl_gates`)
+set(AMB_MAC_HDL "${AMB_HDL_DIR}/mac_engine.sv" "${AMB_HDL_DIR}/mac_lane.sv" "${AMB_HDL_DIR}/dp_bram.sv")
+set(AMB_MAC_CHECK "${CMAKE_SOURCE_DIR}/tests/hdl_mac/check_hdl.py")
+set(AMB_YOSYS_RESOURCES "${CMAKE_SOURCE_DIR}/scripts/yosys_resources.py")
+set(AMB_MAC_YOSYS_DIR "${AMB_REPORT_DIR}/yosys")
+
+add_custom_target(hdl_lint_mac
+  COMMAND ${AMB_PYTHON} "${AMB_MAC_CHECK}" --tool verilator --hdl "${AMB_HDL_DIR}"
+  COMMAND ${AMB_PYTHON} "${AMB_MAC_CHECK}" --tool iverilog --hdl "${AMB_HDL_DIR}"
+  COMMENT "hdl: lint and Icarus compile of the MAC engine tops"
+  VERBATIM)
+
+set(AMB_MAC_RESOURCE_FILES "")
+set(AMB_MAC_RESOURCE_ARGS "")
+function(amb_mac_yosys name top)
+  cmake_parse_arguments(Y "" "" "PARAMS;FILES;DEPENDS" ${ARGN})
+  set(out "${AMB_MAC_YOSYS_DIR}/${name}.json")
+  set(params "")
+  foreach(p IN LISTS Y_PARAMS)
+    list(APPEND params --param "${p}")
+  endforeach()
+  add_custom_command(
+    OUTPUT "${out}"
+    COMMAND ${AMB_PYTHON} "${AMB_YOSYS_RESOURCES}" --top ${top} --out "${out}" ${params} ${Y_FILES}
+    DEPENDS ${Y_FILES} "${AMB_YOSYS_RESOURCES}" ${Y_DEPENDS}
+    COMMENT "yosys: ${name} (synth_xilinx -family xc2vp)"
+    VERBATIM)
+  set(AMB_MAC_RESOURCE_FILES ${AMB_MAC_RESOURCE_FILES} "${out}" PARENT_SCOPE)
+  set(AMB_MAC_RESOURCE_ARGS ${AMB_MAC_RESOURCE_ARGS} --resources "${name}=${out}" PARENT_SCOPE)
+endfunction()
+
+amb_mac_yosys(mac_engine mac_engine PARAMS LANES=1 FILES ${AMB_MAC_HDL})
+foreach(lanes 1 2 4)
+  if(lanes EQUAL 1)
+    set(name plant_emulator)   # the Table IV configuration
+  else()
+    set(name plant_emulator_lanes${lanes})
+  endif()
+  amb_mac_yosys(${name} plant_emulator
+    PARAMS LANES=${lanes} "IMAGE_DIR=\"${AMB_MODEL_DIR}/plant_emulator/lanes${lanes}\""
+    FILES "${AMB_HDL_DIR}/plant_emulator.sv" ${AMB_MAC_HDL}
+    DEPENDS "${AMB_MODEL_DIR}/manifest.json")
+endforeach()
+add_custom_target(hdl_resources_mac DEPENDS ${AMB_MAC_RESOURCE_FILES})
+add_dependencies(hdl_resources_mac model)
+
+set(AMB_MAC_LATENCY "${AMB_REPORT_DIR}/mac_latency.json")
+add_custom_command(
+  OUTPUT "${AMB_MAC_LATENCY}"
+  COMMAND $<TARGET_FILE:plant_latency> --out "${AMB_MAC_LATENCY}"
+  DEPENDS plant_latency "${AMB_MODEL_DIR}/manifest.json"
+  COMMENT "plant emulator: one ZOH update per lane count, HDL cycle counter"
+  VERBATIM)
+set(AMB_MAC_GATES "${AMB_REPORT_DIR}/hdl_gates.d/mac.json")
+add_custom_command(
+  OUTPUT "${AMB_MAC_GATES}"
+  COMMAND ${AMB_PYTHON} "${CMAKE_SOURCE_DIR}/tests/hdl_mac/write_mac_gates.py"
+          --latency "${AMB_MAC_LATENCY}" ${AMB_MAC_RESOURCE_ARGS} --out "${AMB_MAC_GATES}"
+  DEPENDS "${AMB_MAC_LATENCY}" ${AMB_MAC_RESOURCE_FILES} "${CMAKE_SOURCE_DIR}/tests/hdl_mac/write_mac_gates.py"
+  COMMENT "hdl gates: MAC engine / plant emulator part"
+  VERBATIM)
+add_custom_target(hdl_gates_mac DEPENDS "${AMB_MAC_GATES}")
+add_dependencies(hdl_gates_mac model plant_latency)
+set_property(GLOBAL APPEND PROPERTY AMB_HDL_GATE_PARTS hdl_gates_mac)

@@ -1,0 +1,110 @@
+// Golden model of hdl/mac_engine.sv: bit-exact values, saturations, conflicts and cycle counts.
+//
+// It executes the same instruction words (see the header of hdl/mac_engine.sv) over the same
+// variable memory (two state banks and the io region), with the engine's timing: instruction n of
+// a lane reads its operand at clock edge n + 2 after start (before that edge's writes: the RAM is
+// read-first) and, on row_end, is written back at edge n + 5; two write-backs at one edge are a
+// conflict (the lowest lane is written). Arithmetic is amb::fx (fixed_point.h): exact products and
+// sums, round_shift by 22 (round half up), saturate to 24 bits. The accumulator of the HDL has
+// 52 + log2(prog_depth) bits and a row has at most prog_depth terms of magnitude <= 2^50, so it
+// never wraps; neither does the int64 sum here.
+#pragma once
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace amb::golden {
+
+// Parameters of one mac_engine instance (its HDL parameters LANES, PROG_DEPTH, INDEX_BITS).
+struct MacLayout {
+  int lanes = 1;
+  int prog_depth = 1024;
+  int index_bits = 7;
+
+  int address_bits() const { return index_bits + 1; }
+  int instruction_bits() const { return 28 + 2 * address_bits() + 2; }
+  int max_states() const { return 1 << index_bits; }
+  int max_io() const { return 1 << (index_bits - 1); }
+  // Logical addresses (hdl/mac_engine.sv): 0iiiiiii state, 10iiiiii input, 11iiiiii output.
+  unsigned state_address(int i) const { return static_cast<unsigned>(i); }
+  unsigned input_address(int i) const { return (2u << (index_bits - 1)) | static_cast<unsigned>(i); }
+  unsigned output_address(int i) const { return (3u << (index_bits - 1)) | static_cast<unsigned>(i); }
+};
+
+struct MacInstruction {
+  int64_t coefficient = 0;   // 28-bit Q22
+  unsigned source = 0;       // logical address
+  unsigned destination = 0;  // logical address
+  bool row_end = false;
+  bool stop = false;
+
+  static MacInstruction decode(uint64_t word, const MacLayout& layout);
+  uint64_t encode(const MacLayout& layout) const;
+};
+
+// One output write, as the engine's out_valid_o strobe shows it.
+struct MacOutputWrite {
+  int edge;       // clock edge after start at which it was written
+  int index;      // output number
+  int64_t word;   // 24-bit signed
+};
+
+struct MacRunResult {
+  int cycles = 0;            // run_cycles_o
+  int saturations = 0;       // saturated write-backs in this run
+  bool conflict = false;     // two lanes wrote at one edge in this run
+  std::vector<MacOutputWrite> output_writes;  // in time order
+};
+
+class MacEngineModel {
+ public:
+  // Clocks of a run minus the length of its longest lane when that ends with a row_end.
+  static constexpr int kPipelineOverhead = 4;
+  // Instruction n is written back at clock edge n + kWriteBackDelay after start.
+  static constexpr int kWriteBackDelay = 5;
+
+  explicit MacEngineModel(MacLayout layout);
+
+  const MacLayout& layout() const { return layout_; }
+
+  // Program RAM of a lane (port B of the HDL). load_program zero-fills the rest of the RAM and
+  // throws std::invalid_argument when the words do not fit (count or width).
+  void load_program(int lane, const std::vector<uint64_t>& words);
+  // A .memh image as gen/emit.py writes it: exactly prog_depth words (throws otherwise).
+  void load_program_memh(int lane, const std::string& path);
+  void write_program_word(int lane, int address, uint64_t word);
+  uint64_t program_word(int lane, int address) const;
+
+  // Host variable port (logical addresses; states are those of the bank holding x[k]).
+  void write_variable(unsigned logical_address, int64_t value);
+  int64_t read_variable(unsigned logical_address) const;
+  void set_state(int i, int64_t v) { write_variable(layout_.state_address(i), v); }
+  void set_input(int i, int64_t v) { write_variable(layout_.input_address(i), v); }
+  int64_t state(int i) const { return read_variable(layout_.state_address(i)); }
+  int64_t input(int i) const { return read_variable(layout_.input_address(i)); }
+  int64_t output(int i) const { return read_variable(layout_.output_address(i)); }
+
+  // One start-to-done run.
+  MacRunResult run();
+
+  bool bank() const { return bank_; }
+  uint32_t saturation_count() const { return saturation_count_; }
+  bool conflict() const { return conflict_; }
+
+ private:
+  unsigned physical(unsigned logical, bool write_back) const;
+
+  MacLayout layout_;
+  std::vector<std::vector<uint64_t>> programs_;
+  std::vector<int64_t> variables_;  // physical: {region(2), index}
+  bool bank_ = false;
+  uint32_t saturation_count_ = 0;
+  bool conflict_ = false;
+};
+
+// Reads a .memh image (one hex word a line, `//` comments); throws std::runtime_error naming the
+// file when a line is not hex, a word is wider than `bits`, or the count differs from `depth`
+// (depth < 0: any count).
+std::vector<uint64_t> read_memh(const std::string& path, int bits, int depth);
+
+}  // namespace amb::golden

@@ -1,0 +1,169 @@
+// Test harness around a Verilated mac_engine (Vmac_engine_l1/_l2/_l4): host-port program and
+// variable access, one run per call with the output strobes and the cycle counter, in the
+// terms of the golden model (amb::golden::MacRunResult) so the two compare directly.
+#pragma once
+#include <cstdint>
+#include <memory>
+#include <stdexcept>
+#include <vector>
+
+#include "golden/fixed_point.h"
+#include "golden/mac_engine_model.h"
+#include "verilated.h"
+
+namespace amb::test {
+
+// Interface so one test body drives every lane count.
+class MacEngineDut {
+ public:
+  virtual ~MacEngineDut() = default;
+  virtual int lanes() const = 0;
+  virtual void write_program(int lane, int address, uint64_t word) = 0;
+  virtual uint64_t read_program(int lane, int address) = 0;
+  virtual void write_variable(unsigned address, int64_t value) = 0;
+  virtual int64_t read_variable(unsigned address) = 0;
+  // Things the host does during a run, at a given clock after the start edge.
+  struct RunEvents {
+    int second_start_at = -1;    // a start pulse while busy (must be ignored)
+    int program_write_at = -1;   // a program-port write while running
+    int program_lane = 0;
+    int program_address = 0;
+    uint64_t program_word = 0;
+  };
+  // One run (start, clock until done), with the output strobes and the cycle counter.
+  virtual golden::MacRunResult run(const RunEvents& events) = 0;
+  golden::MacRunResult run() { return run(RunEvents{}); }
+  virtual uint32_t saturation_count() const = 0;
+  virtual bool conflict() const = 0;
+  virtual bool bank() const = 0;
+  virtual bool busy() const = 0;
+
+  void load_program(int lane, const std::vector<uint64_t>& words, int depth) {
+    for (int a = 0; a < depth; ++a)
+      write_program(lane, a, a < static_cast<int>(words.size()) ? words[a] : 0);
+  }
+};
+
+template <class V>
+class MacEngineHarness final : public MacEngineDut {
+ public:
+  explicit MacEngineHarness(int lanes) : lanes_(lanes), context_(std::make_unique<VerilatedContext>()) {
+    top_ = std::make_unique<V>(context_.get(), "mac_engine");
+    top_->clk_i = 0;
+    top_->start_i = 0;
+    top_->var_en_i = 0;
+    top_->var_we_i = 0;
+    top_->prog_en_i = 0;
+    top_->prog_we_i = 0;
+    top_->rst_ni = 0;
+    top_->eval();
+    tick();
+    top_->rst_ni = 1;
+    tick();
+  }
+  ~MacEngineHarness() override { top_->final(); }
+
+  int lanes() const override { return lanes_; }
+
+  void write_program(int lane, int address, uint64_t word) override {
+    top_->prog_en_i = 1;
+    top_->prog_we_i = 1;
+    top_->prog_lane_i = static_cast<uint8_t>(lane);
+    top_->prog_addr_i = static_cast<uint16_t>(address);
+    top_->prog_wdata_i = word;
+    tick();
+    top_->prog_en_i = 0;
+    top_->prog_we_i = 0;
+  }
+
+  uint64_t read_program(int lane, int address) override {
+    top_->prog_en_i = 1;
+    top_->prog_we_i = 0;
+    top_->prog_lane_i = static_cast<uint8_t>(lane);
+    top_->prog_addr_i = static_cast<uint16_t>(address);
+    tick();
+    top_->prog_en_i = 0;
+    return top_->prog_rdata_o;
+  }
+
+  void write_variable(unsigned address, int64_t value) override {
+    if (!top_->var_ready_o) throw std::logic_error("variable port used while busy");
+    top_->var_en_i = 1;
+    top_->var_we_i = 1;
+    top_->var_addr_i = static_cast<uint8_t>(address);
+    top_->var_wdata_i = static_cast<uint32_t>(fx::to_word(value, fx::kVariableBits));
+    tick();
+    top_->var_en_i = 0;
+    top_->var_we_i = 0;
+  }
+
+  int64_t read_variable(unsigned address) override {
+    if (!top_->var_ready_o) throw std::logic_error("variable port used while busy");
+    top_->var_en_i = 1;
+    top_->var_we_i = 0;
+    top_->var_addr_i = static_cast<uint8_t>(address);
+    tick();
+    top_->var_en_i = 0;
+    return fx::sign_extend(top_->var_rdata_o, fx::kVariableBits);
+  }
+
+  using MacEngineDut::run;
+  golden::MacRunResult run(const RunEvents& ev) override {
+    golden::MacRunResult r;
+    const uint32_t sat0 = top_->saturation_count_o;
+    const bool conflict0 = top_->conflict_o;
+    top_->start_i = 1;
+    tick();  // edge 0
+    top_->start_i = 0;
+    if (!top_->busy_o) throw std::runtime_error("mac_engine did not start");
+    for (int edge = 1; edge < (1 << 16); ++edge) {
+      top_->start_i = (edge == ev.second_start_at) ? 1 : 0;
+      if (edge == ev.program_write_at) {
+        top_->prog_en_i = 1;
+        top_->prog_we_i = 1;
+        top_->prog_lane_i = static_cast<uint8_t>(ev.program_lane);
+        top_->prog_addr_i = static_cast<uint16_t>(ev.program_address);
+        top_->prog_wdata_i = ev.program_word;
+      }
+      tick();
+      top_->start_i = 0;
+      top_->prog_en_i = 0;
+      top_->prog_we_i = 0;
+      if (top_->out_valid_o)
+        r.output_writes.push_back({edge, static_cast<int>(top_->out_index_o),
+                                   fx::sign_extend(top_->out_word_o, fx::kVariableBits)});
+      if (top_->done_o) {
+        if (top_->busy_o) throw std::runtime_error("done_o while busy_o");
+        r.cycles = top_->run_cycles_o;
+        if (r.cycles != edge) throw std::runtime_error("run_cycles_o disagrees with the clocks counted");
+        r.saturations = static_cast<int>(top_->saturation_count_o - sat0);
+        r.conflict = top_->conflict_o && !conflict0;
+        return r;
+      }
+    }
+    throw std::runtime_error("mac_engine: no done within 65536 clocks");
+  }
+
+  uint32_t saturation_count() const override { return top_->saturation_count_o; }
+  bool conflict() const override { return top_->conflict_o; }
+  bool bank() const override { return top_->bank_o; }
+  bool busy() const override { return top_->busy_o; }
+
+ private:
+  void tick() {
+    top_->clk_i = 1;
+    top_->eval();
+    context_->timeInc(5000);
+    top_->clk_i = 0;
+    top_->eval();
+    context_->timeInc(5000);
+  }
+
+  int lanes_;
+  std::unique_ptr<VerilatedContext> context_;
+  std::unique_ptr<V> top_;
+};
+
+std::unique_ptr<MacEngineDut> make_mac_engine(int lanes);  // 1, 2 or 4
+
+}  // namespace amb::test

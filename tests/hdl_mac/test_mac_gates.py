@@ -1,0 +1,79 @@
+"""Table IV gates of the plant emulator, read from build/reports/hdl_gates.json (written by the
+`hdl_gates` target; the ctest fixture hdl.gates.build builds it first). Each prints the paper's
+figure, ours and the margin."""
+from __future__ import annotations
+
+import json
+import math
+import os
+from pathlib import Path
+
+import pytest
+
+REPORT = Path(os.environ.get("AMB_REPORT_DIR", Path(__file__).resolve().parents[2] / "build" / "reports"))
+PAPER_UPDATE_CLOCKS = 1007                                     # Table IV, one ZOH update
+PAPER_SLICES, PAPER_MULT18X18, PAPER_RAMB16 = 1078, 4, 6       # Table IV
+SLICE_ALLOWANCE = 1.5                                          # our slice estimate may be 1.5x the paper
+MULTS_PER_LANE = 4                                             # 24 x 28 bits = 2 x 2 MULT18X18
+
+
+@pytest.fixture(scope="module")
+def gates() -> dict:
+    path = REPORT / "hdl_gates.json"
+    if not path.is_file():
+        pytest.fail(f"{path} missing: run `cmake --build build --target hdl_gates` (ctest fixture hdl.gates.build)")
+    data = json.loads(path.read_text())
+    for key in ("plant_update_cycles", "plant_nonzero_coefficients", "plant_pipeline_overhead", "resources"):
+        if key not in data:
+            pytest.fail(f"{path}: no '{key}' (the hdl_gates_mac part did not run)")
+    return data
+
+
+@pytest.mark.latency
+def test_one_lane_update_within_table_iv(gates):
+    ours = gates["plant_update_cycles"]["1"]
+    print(f"\n[gate] plant ZOH update, 1 lane: paper {PAPER_UPDATE_CLOCKS} clk, ours {ours} clk, "
+          f"margin {PAPER_UPDATE_CLOCKS - ours} clk")
+    assert ours <= PAPER_UPDATE_CLOCKS
+
+
+@pytest.mark.latency
+def test_update_is_nonzeros_per_lane_plus_overhead(gates):
+    nnz = gates["plant_nonzero_coefficients"]
+    overhead = gates["plant_pipeline_overhead"]
+    assert overhead == 4   # hdl/mac_lane.sv: fetch, operand, multiply, accumulate, write-back
+    cycles = {int(k): v for k, v in gates["plant_update_cycles"].items()}
+    assert sorted(cycles) == [1, 2, 4]
+    print(f"\n[gate] non-zero coefficients {nnz}, pipeline overhead {overhead} clk")
+    assert cycles[1] == nnz + overhead
+    for lanes in (2, 4):
+        ideal = math.ceil(nnz / lanes) + overhead
+        print(f"[gate] {lanes} lanes: paper - (one MAC), ours {cycles[lanes]} clk, ideal nnz/{lanes} + {overhead} = "
+              f"{ideal} clk, excess {cycles[lanes] - ideal} clk (whole rows, one write port)")
+        assert ideal <= cycles[lanes] < cycles[1]
+        assert cycles[lanes] == gates["plant_update_cycles_predicted"][str(lanes)]
+
+
+@pytest.mark.accuracy
+@pytest.mark.parametrize("block", ["plant_emulator", "mac_engine"])
+def test_resources_within_table_iv(gates, block):
+    r = gates["resources"][block]
+    limit = int(SLICE_ALLOWANCE * PAPER_SLICES)
+    print(f"\n[gate] {block} (1 lane, Yosys xc2vp): paper {PAPER_SLICES} slices / {PAPER_MULT18X18} MULT18X18 / "
+          f"{PAPER_RAMB16} RAMB16; ours {r['slices']} / {r['mult18x18']} / {r['ramb16']}; margin "
+          f"{limit - r['slices']} slices (limit {limit}), {PAPER_MULT18X18 - r['mult18x18']} MULT18X18, "
+          f"{PAPER_RAMB16 - r['ramb16']} RAMB16")
+    assert r["mult18x18"] <= PAPER_MULT18X18
+    assert r["mult18x18"] == MULTS_PER_LANE, "the 24x28 multiply must sit in MULT18X18s, not LUTs"
+    assert r["ramb16"] <= PAPER_RAMB16
+    assert r["slices"] <= limit
+
+
+@pytest.mark.accuracy
+def test_more_lanes_reported(gates):
+    for lanes in (2, 4):
+        r = gates["resources"].get(f"plant_emulator_lanes{lanes}")
+        assert r is not None, f"plant_emulator_lanes{lanes} missing from the report"
+        print(f"\n[info] plant_emulator {lanes} lanes: {r['slices']} slices / {r['mult18x18']} MULT18X18 / "
+              f"{r['ramb16']} RAMB16 (paper: one MAC only)")
+        assert r["mult18x18"] == MULTS_PER_LANE * lanes
