@@ -2,12 +2,12 @@
 
 #include <algorithm>
 #include <cmath>
-#include <complex>
 #include <sstream>
 #include <stdexcept>
 #include <string>
 
 #include "golden/fixed_point.h"
+#include "plant/sensor_filter.h"
 
 namespace amb::plant {
 namespace {
@@ -26,30 +26,6 @@ std::string str(double x) {
   std::ostringstream s;
   s << x;
   return s.str();
-}
-
-// Butterworth low-pass of `order` with unit DC gain, cutoff `wc` (rad/s), in controllable
-// canonical form of the normalised filter with time scaled by wc: H(s) = H_n(s / wc).
-void butterworth(int order, double wc, Eigen::MatrixXd& a, Eigen::VectorXd& b, Eigen::RowVectorXd& c) {
-  std::vector<std::complex<double>> poly{1.0};  // monic, highest power first
-  for (int k = 0; k < order; ++k) {
-    const std::complex<double> pole = std::polar(1.0, kPi * (2.0 * k + order + 1.0) / (2.0 * order));
-    std::vector<std::complex<double>> next(poly.size() + 1, 0.0);
-    for (size_t n = 0; n < poly.size(); ++n) {
-      next[n] += poly[n];
-      next[n + 1] -= pole * poly[n];
-    }
-    poly = next;
-  }
-  a = Eigen::MatrixXd::Zero(order, order);
-  b = Eigen::VectorXd::Zero(order);
-  c = Eigen::RowVectorXd::Zero(order);
-  for (int n = 0; n + 1 < order; ++n) a(n, n + 1) = 1.0;
-  for (int n = 0; n < order; ++n) a(order - 1, n) = -poly[static_cast<size_t>(order - n)].real();  // -a_n
-  b(order - 1) = 1.0;
-  c(0) = poly[static_cast<size_t>(order)].real();  // a_0 (= 1): unit DC gain
-  a *= wc;
-  b *= wc;
 }
 
 void check_converter(const std::string& name, int bits, double range_pu) {
@@ -112,7 +88,10 @@ Plant::Plant(const PlantModel& m, const PlantOptions& o)
   loop_b_ = m.loop_b.col(0);
   loop_c_ = m.loop_c.row(0);
   loop_d_ = m.loop_d(0, 0);
-  butterworth(nf_, kTwoPi * m.filter_cutoff_hz, filt_a_, filt_b_, filt_c_);
+  const LowPass filter = butterworth_lowpass(nf_, kTwoPi * m.filter_cutoff_hz);
+  filt_a_ = filter.a;
+  filt_b_ = filter.b;
+  filt_c_ = filter.c;
   filt_steady_ = -filt_a_.partialPivLu().solve(filt_b_);
 
   // ---- rotor (8): M p'' + (C + Omega G) p' + K p = Phi^T F

@@ -67,6 +67,16 @@ class Plant {
 
   // Advance one integration step (options.step_clocks clocks).
   void step();
+  // Lock-step helper: take every whole step that ends at or before FPGA clock `clock` (the plant's
+  // clock() never passes it); returns the number of steps taken. Call it on every bench clock.
+  int advance_to_clock(uint64_t clock) {
+    int taken = 0;
+    while (this->clock() + static_cast<uint64_t>(options_.step_clocks) <= clock) {
+      step();
+      ++taken;
+    }
+    return taken;
+  }
   // Back to t = 0: rotor centred at rest, currents zero, noise re-seeded (same bits again).
   void reset();
 

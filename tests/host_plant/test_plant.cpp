@@ -8,6 +8,7 @@
 
 #include "alloc_counter.h"
 #include "common.h"
+#include "plant/sensor_filter.h"
 
 namespace {
 
@@ -306,6 +307,78 @@ TEST(Gravity, FreeFallOfTheRigidRotorWithoutMagnets) {
   for (int a = 1; a < 4; a += 2) EXPECT_NEAR(plant.bearing_displacement_m()[a], expected, 1e-6 * std::abs(expected));
   for (int s = 1; s < 4; s += 2) EXPECT_NEAR(plant.sensor_station_displacement_m()[s], expected, 1e-6 * std::abs(expected));
   for (int a = 0; a < 4; a += 2) EXPECT_EQ(plant.bearing_displacement_m()[a], 0.0);
+}
+
+// Gyroscopic coupling at speed: a free rotor (magnets' stiffness removed, linear-force option)
+// spinning at Omega and kicked at bearing A nutates at Omega Ip / Id in the direction of the spin
+// (+x toward +y), with the paper's Ip = 0.06 kg m^2 and Id = 7.24 kg m^2 (section III).
+TEST(Gyroscopics, SpinningFreeRotorNutatesForwardAtOmegaIpOverId) {
+  amb::plant::PlantModel m = amb_test::model();
+  m.position_stiffness = 0.0;
+  PlantOptions o = amb_test::quiet_options();
+  o.linear_forces = true;
+  o.touchdown = false;
+  o.speed_rpm = 30000.0;
+  Plant plant(m, o);
+  plant.set_disturbance_n(100.0, 0.0);
+  plant.step();
+  plant.set_disturbance_n(0.0, 0.0);
+  // Heading of the tilt rate (B minus A) unwrapped over 0.3 s; its slope is the nutation rate.
+  double previous_dx = 0.0, previous_dy = 0.0, heading = 0.0, last = 0.0;
+  std::vector<double> t, angle;
+  for (int k = 0; k < 60000; ++k) {
+    plant.step();
+    const auto& b = plant.bearing_displacement_m();
+    const double dx = b[2] - b[0], dy = b[3] - b[1];
+    const double a = std::atan2(dy - previous_dy, dx - previous_dx);
+    previous_dx = dx;
+    previous_dy = dy;
+    if (k == 0) { last = a; heading = a; continue; }
+    double d = a - last;
+    d -= 2 * kPi * std::round(d / (2 * kPi));
+    heading += d;
+    last = a;
+    if (k % 10 == 0) { t.push_back(plant.time_s()); angle.push_back(heading); }
+  }
+  const double n = static_cast<double>(t.size());
+  double st = 0, sa = 0, stt = 0, sta = 0;
+  for (size_t k = 0; k < t.size(); ++k) { st += t[k]; sa += angle[k]; stt += t[k] * t[k]; sta += t[k] * angle[k]; }
+  const double rate_hz = (n * sta - st * sa) / (n * stt - st * st) / (2 * kPi);
+  const double expected_hz = o.speed_rpm / 60.0 * 0.06 / 7.24;
+  std::cout << "    nutation at " << o.speed_rpm << " rpm: " << rate_hz << " Hz (Omega Ip/Id = " << expected_hz
+            << " Hz with the paper's Ip, Id; " << (rate_hz / expected_hz - 1) * 100 << " %), positive = forward\n";
+  EXPECT_NEAR(rate_hz / expected_hz, 1.0, 0.03);
+}
+
+// The sensor filter is a Butterworth low-pass: |H(j w)|^2 = 1 / (1 + (w / wc)^(2 n)), stable.
+TEST(SensorFilter, ButterworthMagnitudeOfEveryOrder) {
+  const double wc = 2 * kPi * 5000.0;
+  for (int order = 1; order <= 8; ++order) {
+    const auto f = amb::plant::butterworth_lowpass(order, wc);
+    EXPECT_LT(f.a.eigenvalues().real().maxCoeff(), 0.0);
+    for (double ratio : {0.0, 0.1, 0.5, 1.0, 2.0, 4.0}) {
+      const std::complex<double> s(0.0, ratio * wc);
+      const Eigen::MatrixXcd m = s * Eigen::MatrixXcd::Identity(order, order) - f.a.cast<std::complex<double>>();
+      const std::complex<double> h =
+          (f.c.cast<std::complex<double>>() * m.partialPivLu().solve(f.b.cast<std::complex<double>>()))(0, 0);
+      EXPECT_NEAR(std::abs(h), 1.0 / std::sqrt(1.0 + std::pow(ratio, 2.0 * order)), 1e-9)
+          << "order " << order << " at " << ratio << " wc";
+    }
+  }
+  EXPECT_THROW(amb::plant::butterworth_lowpass(0, wc), std::invalid_argument);
+}
+
+TEST(LockStep, AdvanceToClockNeverPassesTheBench) {
+  Plant plant(amb_test::model(), amb_test::quiet_options());
+  const uint64_t step = static_cast<uint64_t>(plant.step_clocks());
+  int taken = 0;
+  for (uint64_t clock = 0; clock <= 10 * step + 7; ++clock) {
+    taken += plant.advance_to_clock(clock);
+    ASSERT_LE(plant.clock(), clock);
+    ASSERT_GT(plant.clock() + step, clock);
+  }
+  EXPECT_EQ(taken, 10);
+  EXPECT_EQ(plant.steps(), 10u);
 }
 
 TEST(Readouts, PlacementWeightingFactorsAndTime) {
