@@ -27,14 +27,26 @@ for f in "$spy" "$lcm_jar" "$jchart_jar"; do
 done
 command -v java >/dev/null || die "no java on PATH: install a JRE (apt-get install -y default-jre)"
 
-# The jar: build it (a no-op when it is up to date with host/lcm/types/*.lcm).
+# The jar: build target amb_types_jar (a no-op when it is up to date with host/lcm/types/*.lcm).
+# When the build tree cannot build right now (e.g. another part's generator fails while build.ninja
+# regenerates), make the jar directly with the same three steps instead.
+direct_jar() {
+  command -v javac >/dev/null && command -v jar >/dev/null ||
+    die "no javac/jar for $types_jar: apt-get install -y default-jdk-headless"
+  local tmp; tmp=$(mktemp -d)
+  "$prefix/bin/lcm-gen" --java --jpath "$tmp/java" "$root"/host/lcm/types/*.lcm >/dev/null
+  mkdir -p "$tmp/classes" "$(dirname "$types_jar")"
+  javac -nowarn -encoding UTF-8 -cp "$lcm_jar" -d "$tmp/classes" "$tmp"/java/amb/*.java
+  jar cf "$types_jar" -C "$tmp/classes" .
+  rm -rf "$tmp"
+}
 if [ ! -f "$root/build/CMakeCache.txt" ]; then
-  "$root/scripts/configure.sh"
+  "$root/scripts/configure.sh" || true
 fi
-cmake --build "$root/build" --target amb_types_jar >/dev/null ||
-  die "building target amb_types_jar failed: run cmake --build build --target amb_types_jar to see why"
-[ -f "$types_jar" ] ||
-  die "no $types_jar (javac/jar missing? apt-get install -y default-jdk-headless, then re-run cmake -S . -B build)"
+if ! cmake --build "$root/build" --target amb_types_jar >/dev/null 2>&1 || [ ! -f "$types_jar" ]; then
+  echo "lcm_spy.sh: cmake could not build amb_types_jar now; making $types_jar directly" >&2
+  direct_jar
+fi
 
 url="${1:-${LCM_DEFAULT_URL:-udpm://239.255.76.67:7667?ttl=0}}"
 [ $# -gt 0 ] && shift

@@ -12,5 +12,6 @@ set_tests_properties(host_lcm.publisher PROPERTIES LABELS unit TIMEOUT 60)
 amb_add_pytest(NAME host_lcm.log FILE tests/host_lcm/test_lcm_log.py MARK unit LABELS unit)
 set_property(TEST host_lcm.log APPEND PROPERTY ENVIRONMENT
   "AMB_LCM_DEMO=$<TARGET_FILE:lcm_publish_demo>"
-  "AMB_LCM_PYTHON_DIR=${CMAKE_BINARY_DIR}/lcm/python")
+  "AMB_LCM_PYTHON_DIR=${CMAKE_BINARY_DIR}/lcm/python"
+  "AMB_LCM_TYPES_JAR=${CMAKE_BINARY_DIR}/lcm/amb_types.jar")
 set_tests_properties(host_lcm.log PROPERTIES TIMEOUT 60)

@@ -282,3 +282,21 @@ def test_udpm_without_a_multicast_route_is_an_lcm_error():
     print(f"  udpm with no route: rc {result.returncode}: {ours}")
     assert result.returncode == 2
     assert len(ours) == 1 and UDPM_URL in ours[0] and "add a multicast route" in ours[0], result.stderr
+
+
+# ------------------------------------------------------------------ the jar lcm-spy needs
+
+@pytest.mark.unit
+def test_types_jar_holds_both_classes():
+    """build/lcm/amb_types.jar (target amb_types_jar) is what scripts/lcm_spy.sh puts on lcm-spy's
+    classpath; without it lcm-spy shows `?? <hash>` for our channels."""
+    import zipfile
+
+    jar = Path(os.environ.get("AMB_LCM_TYPES_JAR", ROOT / "build" / "lcm" / "amb_types.jar"))
+    if not jar.is_file():
+        if shutil.which("javac") is None or shutil.which("jar") is None:
+            pytest.skip("no javac/jar on this machine: amb_types_jar is skipped (lcm-spy cannot decode)")
+        pytest.fail(f"javac is here but {jar} is missing: cmake --build build --target amb_types_jar")
+    names = set(zipfile.ZipFile(jar).namelist())
+    print(f"  {jar.name}: {sorted(n for n in names if n.endswith('.class'))}")
+    assert {"amb/signals_t.class", "amb/counters_t.class"} <= names
