@@ -1,0 +1,287 @@
+// interp_quadratic: the inverse force-field nonlinearity i_c(F, x) by piecewise 2nd-order
+// surfaces (section VI-A, method 2; Table III): a (30 position x 30 force) grid of pieces, each
+// with five coefficients fitted in gen (gen/actuator_tables.py), evaluated straight from
+//   i = c0 + c1 u + c2 v + c3 u v + c4 v^2 = c0 + u (c1 + c3 v) + v (c2 + c4 v)   (Horner)
+// with u (position) and v (force) the local coordinates in the piece, in [0, 1).
+//
+// Numbers (the golden model amb::golden::QuadraticModel does the same integer steps):
+//   ports      position, force, current: 24-bit signed Q1.22 pu
+//   axes       as interp_bilinear (interp_axis_clamp, offset x scale >> 10 = index . 16-bit u/v)
+//   table      c0..c4: 18-bit signed Q2.16, one single-clock block RAM each, address ix * 32 + iy
+//   t1 = sat18((c1 2^16 + c3 v + 2^15) >> 16)    Q2.16, round half up
+//   t2 = sat18((c2 2^16 + c4 v + 2^15) >> 16)
+//   acc = c0 2^16 + 2^9 + u t1                    Q2.32 (+ the result's rounding half)
+//   i_c = limit((acc + v t2) >> 10)               Q1.22, limited to +-1 pu (interp_limit)
+// gen/interp_tables.py refuses coefficients for which t1 or t2 would leave Q2.16, so their
+// saturation is a safety net that no accepted table reaches; the sum cannot overflow (36 bits).
+//
+// Schedule: ONE MULT18X18 and one adder, both shared; one request takes them at these clocks
+// after the accepting edge (step_q, one-hot):
+//   0 offset_x * scale_x -> x coordinate     1 offset_F * scale_F -> F coordinate
+//   2 RAM read of c0..c4 at (ix, iy)         3 c3 * v + c1 -> t (t1)
+//   4 u * t + c0 -> acc                      5 c4 * v + c2 -> t (t2)
+//   6 v * t + acc -> i_c
+// The result is registered 7 clocks after the accepting edge (8 clocks for one request); a new
+// request is accepted at the edge that registers the previous result, so requests go in every
+// 7 clocks (5 requests: 8 + 4 * 7 = 36 clocks; the paper's VHDL took 10 and 50). The operands
+// are selected by AND-OR of the one-hot step: Yosys maps a case mux on this family to a MUXF
+// tree fed by LUT1s, twice the size.
+//
+// Tables: $readmemh of TABLE_DIR/{geometry,c0,c1,c2,c3,c4}.memh (gen/interp_tables.py); in
+// simulation +interp_quadratic_dir=DIR overrides TABLE_DIR.
+module interp_quadratic #(
+  parameter TABLE_DIR = "interp/quadratic",
+  parameter int X_PIECES = 30,
+  parameter int F_PIECES = 30,
+  parameter int TAG_BITS = 3
+) (
+  input  logic                clk_i,
+  input  logic                rst_ni,
+  // requests
+  input  logic                req_valid_i,
+  output logic                req_ready_o,
+  input  logic [23:0]         req_position_i,  // x / x0, Q1.22
+  input  logic [23:0]         req_force_i,     // F / F_1pu, Q1.22
+  input  logic [TAG_BITS-1:0] req_tag_i,
+  // results, in request order, no back-pressure
+  output logic                res_valid_o,
+  output logic [23:0]         res_current_o,   // i_c / i_c,max, Q1.22
+  output logic                res_clamped_o,   // position or force was outside the table
+  output logic                res_saturated_o, // the current was limited to +-1 pu
+  output logic [TAG_BITS-1:0] res_tag_o,
+  // batch counters (interp_batch_stats)
+  output logic                busy_o,
+  output logic                batch_done_o,
+  output logic [15:0]         batch_cycles_o,
+  output logic [7:0]          batch_requests_o,
+  output logic [7:0]          batch_clamps_o
+);
+
+  localparam int VarBits = 24;
+  localparam int CoeffBits = 18;                  // Q2.16
+  localparam int FracBits = 16;
+  localparam int OffsetBits = 17;
+  localparam int ScaleFrac = 10;
+  localparam int ProductBits = 36;
+  localparam int XBits = $clog2(X_PIECES);
+  localparam int FBits = $clog2(F_PIECES);
+  localparam int AddrBits = XBits + FBits;
+  localparam int Depth = 1 << AddrBits;
+  localparam int XCoordBits = XBits + FracBits;
+  localparam int FCoordBits = FBits + FracBits;
+  localparam int SumBits = 36;                    // |c0 2^16| + |u t1| + |v t2| < 2^35
+
+  // ---------------------------------------------------------------- tables
+  logic [VarBits-1:0] geometry [8];
+  logic [CoeffBits-1:0] c0_rom [Depth];
+  logic [CoeffBits-1:0] c1_rom [Depth];
+  logic [CoeffBits-1:0] c2_rom [Depth];
+  logic [CoeffBits-1:0] c3_rom [Depth];
+  logic [CoeffBits-1:0] c4_rom [Depth];
+
+  initial begin : load_tables
+`ifndef SYNTHESIS
+    string dir;
+    if (!$value$plusargs("interp_quadratic_dir=%s", dir)) begin
+      dir = TABLE_DIR;
+    end
+    $readmemh({dir, "/geometry.memh"}, geometry);
+    $readmemh({dir, "/c0.memh"}, c0_rom);
+    $readmemh({dir, "/c1.memh"}, c1_rom);
+    $readmemh({dir, "/c2.memh"}, c2_rom);
+    $readmemh({dir, "/c3.memh"}, c3_rom);
+    $readmemh({dir, "/c4.memh"}, c4_rom);
+`else
+    $readmemh({TABLE_DIR, "/geometry.memh"}, geometry);
+    $readmemh({TABLE_DIR, "/c0.memh"}, c0_rom);
+    $readmemh({TABLE_DIR, "/c1.memh"}, c1_rom);
+    $readmemh({TABLE_DIR, "/c2.memh"}, c2_rom);
+    $readmemh({TABLE_DIR, "/c3.memh"}, c3_rom);
+    $readmemh({TABLE_DIR, "/c4.memh"}, c4_rom);
+`endif
+  end
+
+  logic [VarBits-1:0] x_base, f_base;
+  logic [OffsetBits-1:0] x_scale, x_limit, x_edge, f_scale, f_limit, f_edge;
+  assign x_base = geometry[0];
+  assign x_scale = geometry[1][OffsetBits-1:0];
+  assign x_limit = geometry[2][OffsetBits-1:0];
+  assign x_edge = geometry[3][OffsetBits-1:0];
+  assign f_base = geometry[4];
+  assign f_scale = geometry[5][OffsetBits-1:0];
+  assign f_limit = geometry[6][OffsetBits-1:0];
+  assign f_edge = geometry[7][OffsetBits-1:0];
+
+  // ---------------------------------------------------------------- sequencer
+  localparam int Steps = 7;
+  logic [Steps-1:0] step_q;  // one-hot: the clock of the request in the schedule; 0 when idle
+  logic accept, last;
+  assign last = step_q[Steps-1];
+  assign req_ready_o = (step_q[Steps-2:0] == '0);  // idle, or the last step
+  assign accept = req_valid_i && req_ready_o;
+
+  // ---------------------------------------------------------------- offsets (at accept)
+  logic [OffsetBits-1:0] x_offset, f_offset;
+  logic x_clamped, f_clamped;
+
+  interp_axis_clamp #(
+    .VALUE_BITS(VarBits),
+    .SHIFT(7),
+    .OFFSET_BITS(OffsetBits)
+  ) u_x_axis (
+    .value_i(req_position_i),
+    .base_i(x_base),
+    .edge_i(x_edge),
+    .limit_i(x_limit),
+    .offset_o(x_offset),
+    .clamped_o(x_clamped)
+  );
+
+  interp_axis_clamp #(
+    .VALUE_BITS(VarBits),
+    .SHIFT(7),
+    .OFFSET_BITS(OffsetBits)
+  ) u_f_axis (
+    .value_i(req_force_i),
+    .base_i(f_base),
+    .edge_i(f_edge),
+    .limit_i(f_limit),
+    .offset_o(f_offset),
+    .clamped_o(f_clamped)
+  );
+
+  logic [OffsetBits-1:0] x_offset_q, f_offset_q;
+  logic clamped_q;
+  logic [TAG_BITS-1:0] tag_q;
+  logic [XCoordBits-1:0] x_coord_q;
+  logic [FCoordBits-1:0] f_coord_q;
+  logic [FracBits-1:0] u, v;
+  logic [AddrBits-1:0] addr;
+  assign u = x_coord_q[FracBits-1:0];
+  assign v = f_coord_q[FracBits-1:0];
+  assign addr = {x_coord_q[XCoordBits-1:FracBits], f_coord_q[FCoordBits-1:FracBits]};
+
+  logic signed [CoeffBits-1:0] c0_q, c1_q, c2_q, c3_q, c4_q;  // RAM outputs
+  always_ff @(posedge clk_i) begin
+    if (step_q[2]) begin
+      c0_q <= c0_rom[addr];
+      c1_q <= c1_rom[addr];
+      c2_q <= c2_rom[addr];
+      c3_q <= c3_rom[addr];
+      c4_q <= c4_rom[addr];
+    end
+  end
+
+  // ---------------------------------------------------------------- the multiplier and adder
+  logic signed [CoeffBits-1:0] t_q;   // t1, then t2
+  logic signed [SumBits-1:0] acc_q;
+  logic [17:0] mul_a, mul_b;
+  logic signed [ProductBits-1:0] product;
+  logic [SumBits-1:0] addend;
+  logic signed [SumBits-1:0] sum;
+  logic [CoeffBits-1:0] sum_q16;  // sat18(sum >> 16)
+  logic [VarBits-1:0] sum_q22;    // limit(sum >> 10)
+  logic sum_limited;
+  logic use_v;
+
+  assign use_v = step_q[3] || step_q[5] || step_q[6];
+  assign mul_a = ({18{step_q[0]}} & {1'b0, x_offset_q})
+               | ({18{step_q[1]}} & {1'b0, f_offset_q})
+               | ({18{step_q[3]}} & c3_q)
+               | ({18{step_q[5]}} & c4_q)
+               | ({18{step_q[4] || step_q[6]}} & t_q);
+  assign mul_b = ({18{step_q[0]}} & {1'b0, x_scale})
+               | ({18{step_q[1]}} & {1'b0, f_scale})
+               | ({18{step_q[4]}} & {2'b0, u})
+               | ({18{use_v}} & {2'b0, v});
+  assign addend = ({SumBits{step_q[3]}} & SumBits'($signed({c1_q, 16'h8000})))
+                | ({SumBits{step_q[4]}} & SumBits'($signed({c0_q, 16'h0200})))
+                | ({SumBits{step_q[5]}} & SumBits'($signed({c2_q, 16'h8000})))
+                | ({SumBits{step_q[6]}} & acc_q);
+  assign product = $signed(mul_a) * $signed(mul_b);
+  assign sum = $signed(addend) + SumBits'(product);
+
+  interp_saturate #(.IN_BITS(SumBits - 16), .OUT_BITS(CoeffBits)) u_sat_t (
+    .value_i(sum[SumBits-1:16]),
+    .value_o(sum_q16)
+  );
+  interp_limit #(.IN_BITS(SumBits - 10), .OUT_BITS(VarBits), .LIMIT(1 << 22)) u_limit (
+    .value_i(sum[SumBits-1:10]),
+    .value_o(sum_q22),
+    .limited_o(sum_limited)
+  );
+
+  // ---------------------------------------------------------------- registers
+  logic res_valid_q, res_clamped_q, res_saturated_q;
+  logic [VarBits-1:0] res_current_q;
+  logic [TAG_BITS-1:0] res_tag_q;
+
+  always_ff @(posedge clk_i or negedge rst_ni) begin
+    if (!rst_ni) begin
+      step_q <= '0;
+      res_valid_q <= 1'b0;
+    end else begin
+      step_q <= {step_q[Steps-2:0], accept};
+      res_valid_q <= last;
+    end
+  end
+
+  always_ff @(posedge clk_i) begin
+    if (accept) begin
+      x_offset_q <= x_offset;
+      f_offset_q <= f_offset;
+      clamped_q <= x_clamped || f_clamped;
+      tag_q <= req_tag_i;
+    end
+    if (step_q[0]) begin
+      x_coord_q <= product[ScaleFrac +: XCoordBits];
+    end
+    if (step_q[1]) begin
+      f_coord_q <= product[ScaleFrac +: FCoordBits];
+    end
+    if (step_q[3] || step_q[5]) begin
+      t_q <= sum_q16;
+    end
+    if (step_q[4]) begin
+      acc_q <= sum;
+    end
+    if (step_q[6]) begin
+      res_current_q <= sum_q22;
+      res_saturated_q <= sum_limited;
+      res_clamped_q <= clamped_q;
+      res_tag_q <= tag_q;
+    end
+  end
+
+  assign res_valid_o = res_valid_q;
+  assign res_current_o = res_current_q;
+  assign res_clamped_o = res_clamped_q;
+  assign res_saturated_o = res_saturated_q;
+  assign res_tag_o = res_tag_q;
+
+  interp_batch_stats #(
+    .CYCLE_BITS(16),
+    .COUNT_BITS(8),
+    .PENDING_BITS(4)
+  ) u_stats (
+    .clk_i(clk_i),
+    .rst_ni(rst_ni),
+    .accept_i(accept),
+    .result_i(last),
+    .clamped_i(clamped_q),
+    .busy_o(busy_o),
+    .batch_done_o(batch_done_o),
+    .batch_cycles_o(batch_cycles_o),
+    .batch_requests_o(batch_requests_o),
+    .batch_clamps_o(batch_clamps_o)
+  );
+
+  // Bits without information: the sum's bits below the 2^-22 of the result (rounded off); the
+  // geometry words' spare high bits.
+  logic unused_bits;
+  assign unused_bits = ^{sum[9:0],
+                         geometry[1][VarBits-1:OffsetBits], geometry[2][VarBits-1:OffsetBits],
+                         geometry[3][VarBits-1:OffsetBits], geometry[5][VarBits-1:OffsetBits],
+                         geometry[6][VarBits-1:OffsetBits], geometry[7][VarBits-1:OffsetBits]};
+
+endmodule
