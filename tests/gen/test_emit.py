@@ -2,6 +2,7 @@
 write-back scheduling, integer model) and its refusals of bad input."""
 from __future__ import annotations
 
+import doctest
 import json
 import math
 import subprocess
@@ -11,6 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import gen.emit
 from gen.config import ConfigError
 from gen.emit import (DEFAULT_LAYOUT, PIPELINE_OVERHEAD, WRITE_BACK_DELAY, EngineLayout, Instruction,
                       compile_state_space, read_program_image, round_saturate, write_artefacts)
@@ -28,6 +30,12 @@ def random_system(rng, n=16, m=3, p=3, density=0.3, scale=0.5):
 
 def q(a):
     return np.round(np.asarray(a) * 2 ** 22).astype(np.int64)
+
+
+@pytest.mark.unit
+def test_doctests():
+    result = doctest.testmod(gen.emit)
+    assert result.attempted >= 5 and result.failed == 0
 
 
 @pytest.mark.unit

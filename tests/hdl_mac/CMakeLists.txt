@@ -60,3 +60,6 @@ amb_add_pytest(NAME hdl.mac.gates.latency FILE tests/hdl_mac/test_mac_gates.py M
                LABELS latency DEPENDS_FIXTURES hdl_gates)
 amb_add_pytest(NAME hdl.mac.gates.resources FILE tests/hdl_mac/test_mac_gates.py MARK accuracy
                LABELS accuracy DEPENDS_FIXTURES hdl_gates)
+
+# ---- a second simulator: Icarus runs compiled programs against gen/emit's integer model ---------
+amb_add_pytest(NAME hdl.mac.iverilog_sim FILE tests/hdl_mac/test_iverilog_sim.py MARK unit LABELS unit)

@@ -8,8 +8,11 @@
 //    a discrete LQR, 20,000 steps, against an error bound derived from the formats (accuracy).
 #include <gtest/gtest.h>
 
+#include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
+#include <fstream>
 #include <random>
 
 #include <Eigen/Dense>
@@ -58,6 +61,23 @@ TEST(PlantEmulatorImages, HoldThePlantQuantisedToQ22) {
     EXPECT_EQ(emu.program().inputs, p.inputs);
     EXPECT_EQ(emu.program().outputs, p.outputs);
   }
+}
+
+TEST(PlantEmulatorTrace, WritesAnFstOnlyWhenAsked) {
+  const std::filesystem::path fst = std::filesystem::path(::testing::TempDir()) / "plant_emulator_trace.fst";
+  std::filesystem::remove(fst);
+  {
+    PlantEmulatorModel emu(1, fst.string());
+    emu.set_input(0, 0.5);
+    emu.update();
+  }   // the destructor calls final() and closes the trace
+  ASSERT_TRUE(std::filesystem::exists(fst));
+  EXPECT_GT(std::filesystem::file_size(fst), 1000u);
+  std::ifstream in(fst, std::ios::binary);
+  EXPECT_EQ(in.get(), 0) << "an FST file starts with its header block (type 0)";
+  std::filesystem::remove(fst);
+  { PlantEmulatorModel emu(1); emu.update(); }
+  EXPECT_FALSE(std::filesystem::exists(fst));
 }
 
 // ---- bit-exact against the golden model on the real images -------------------------------------
@@ -213,6 +233,7 @@ TEST(PlantEmulatorAccuracy, ClosedLoopAgainstDoublePrecision) {
   const Eigen::VectorXd b_row = p.B.cwiseAbs().rowwise().sum(), d_row = p.D.cwiseAbs().rowwise().sum();
 
   PlantEmulatorModel emu(1);
+  const auto t0 = std::chrono::steady_clock::now();
   std::mt19937_64 rng(2024);
   std::uniform_real_distribution<double> force(-0.5, 0.5);
   constexpr int kSteps = 20000;
@@ -255,6 +276,9 @@ TEST(PlantEmulatorAccuracy, ClosedLoopAgainstDoublePrecision) {
       err_x(i) = std::max(err_x(i), std::abs(x_fx(i) - x_ref(i)));
     }
   }
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  std::printf("[ info ] %llu clocks in %.2f s with the host loop: %.1f M clocks/s (Release, no threads)\n",
+              static_cast<unsigned long long>(emu.clocks()), seconds, emu.clocks() / seconds * 1e-6);
   const Eigen::MatrixXd S = abs_power_sum_bound(M);
   const Eigen::VectorXd bound_x = S * delta_x;
   const Eigen::VectorXd bound_y = My.cwiseAbs() * bound_x + delta_y;
