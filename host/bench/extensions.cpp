@@ -1,0 +1,132 @@
+#include "bench/extensions.h"
+
+#include <cerrno>
+#include <cmath>
+#include <cstring>
+#include <thread>
+
+#include "lcm/sample_csv.h"
+
+namespace amb::bench {
+
+void SignalSink::open_csv(const std::string& path) {
+  csv_ = std::fopen(path.c_str(), "w");
+  if (!csv_)
+    throw OutputError(path + ": cannot create the CSV (" + std::strerror(errno) +
+                      "; check that the folder exists and is writable)");
+  csv_path_ = path;
+  csv_buffer_.resize(1 << 20);
+  std::setvbuf(csv_, csv_buffer_.data(), _IOFBF, csv_buffer_.size());
+  const std::string header = lcm::signals_csv_header();
+  std::fputs(header.c_str(), csv_);
+  std::fputc('\n', csv_);
+}
+
+void SignalSink::add_publisher(const std::string& url, double rate_hz) {
+  publishers_.push_back(std::make_unique<lcm::Publisher>(url, rate_hz));
+}
+
+void SignalSink::keep_trajectory(uint64_t expected_samples) {
+  keep_ = true;
+  trajectory_.cycle.reserve(expected_samples);
+  trajectory_.sensor_pu.reserve(expected_samples);
+}
+
+void SignalSink::on_start(const Scheduler&) { start_ = std::chrono::steady_clock::now(); }
+
+void SignalSink::on_sample(const Scheduler& s, const SampleEvent&) {
+  const lcm::SignalSample sample = signal_sample(s);
+  if (csv_) {
+    const std::string row = lcm::signals_csv_row(sample);
+    std::fputs(row.c_str(), csv_);
+    std::fputc('\n', csv_);
+  }
+  if (!publishers_.empty()) {
+    const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+    last_counters_ = counter_sample(s, wall);
+    for (auto& p : publishers_) {
+      p->publish(sample);
+      p->publish(last_counters_);
+    }
+  }
+  if (keep_) {
+    trajectory_.cycle.push_back(s.cycle());
+    trajectory_.sensor_pu.push_back(sample.sensor_position_pu);
+  }
+  ++rows_;
+}
+
+void SignalSink::on_finish(const Scheduler& s) {
+  if (!publishers_.empty()) {
+    const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+    last_counters_ = counter_sample(s, wall);
+    for (auto& p : publishers_) p->publish_now(last_counters_);
+  }
+  close();
+}
+
+void SignalSink::close() {
+  if (csv_) {
+    const bool failed = std::ferror(csv_) != 0;
+    const bool close_failed = std::fclose(csv_) != 0;
+    csv_ = nullptr;
+    if ((failed || close_failed) && std::uncaught_exceptions() == 0)
+      throw OutputError(csv_path_ + ": writing the CSV failed (disk full?)");
+  }
+  for (auto& p : publishers_) p->close();
+}
+
+namespace {
+std::atomic<bool> g_interrupt{false};
+}
+
+void request_interrupt() { g_interrupt.store(true, std::memory_order_relaxed); }
+bool interrupt_requested() { return g_interrupt.load(std::memory_order_relaxed); }
+
+void InterruptCheck::on_sample(const Scheduler& s, const SampleEvent&) {
+  if (interrupt_requested()) s.request_stop("interrupted (SIGINT)");
+}
+
+void RealtimePacer::on_start(const Scheduler&) { start_ = std::chrono::steady_clock::now(); }
+
+void RealtimePacer::on_sample(const Scheduler& s, const SampleEvent& e) {
+  if (e.sample % 20 != 0) return;  // every 1 ms of simulated time
+  const auto target = start_ + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                                   std::chrono::duration<double>(s.time_s()));
+  if (std::chrono::steady_clock::now() < target) std::this_thread::sleep_until(target);
+}
+
+void ProgressBar::on_start(const Scheduler& s) {
+  start_ = last_draw_ = std::chrono::steady_clock::now();
+  draw(s, 0.0);
+}
+
+void ProgressBar::on_sample(const Scheduler& s, const SampleEvent& e) {
+  if (e.sample % 50 != 0) return;
+  const auto now = std::chrono::steady_clock::now();
+  if (now - last_draw_ < std::chrono::milliseconds(100)) return;
+  last_draw_ = now;
+  const double planned = static_cast<double>(s.planned_cycles());
+  draw(s, planned > 0 ? static_cast<double>(s.cycle()) / planned : 1.0);
+}
+
+void ProgressBar::on_finish(const Scheduler& s) {
+  const double planned = static_cast<double>(s.planned_cycles());
+  draw(s, planned > 0 ? static_cast<double>(s.cycle()) / planned : 1.0);
+  std::fputc('\n', stderr);
+}
+
+void ProgressBar::draw(const Scheduler& s, double fraction) {
+  constexpr int kWidth = 30;
+  fraction = std::min(1.0, std::max(0.0, fraction));
+  const int filled = static_cast<int>(std::lround(fraction * kWidth));
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+  char bar[kWidth + 1];
+  for (int i = 0; i < kWidth; ++i) bar[i] = i < filled ? '#' : '.';
+  bar[kWidth] = '\0';
+  std::fprintf(stderr, "\r%s [%s] %3d%%  %.4f / %.4f s simulated  %.1f s wall", label_.c_str(), bar,
+               static_cast<int>(std::lround(fraction * 100.0)), s.time_s(), seconds_of_cycle(s.planned_cycles()), wall);
+  std::fflush(stderr);
+}
+
+}  // namespace amb::bench

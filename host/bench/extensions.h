@@ -1,0 +1,101 @@
+// The scheduler's standard extensions: per-sample signals out (CSV, LCM, trajectory kept for
+// comparisons), wall-clock pacing (--realtime) and the progress bar (stderr, terminals only).
+#pragma once
+
+#include <atomic>
+#include <chrono>
+#include <cstdio>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "bench/scheduler.h"
+#include "bench/signals.h"
+#include "lcm/publisher.h"
+
+namespace amb::bench {
+
+// Thrown by the bench for a file it cannot write (one line: the path, the problem, the fix).
+class OutputError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+// Sensor positions (pu, axis order) at every sample instant: what --compare-float compares.
+struct Trajectory {
+  std::vector<uint64_t> cycle;
+  std::vector<std::array<double, kAxes>> sensor_pu;
+};
+
+// Builds the SignalSample once per sample and hands it to the CSV, the LCM publishers and the
+// trajectory. Everything is opened by the constructor / add_publisher (so a bad path or URL fails
+// before the run starts) and closed by close() (also called by on_finish and the destructor).
+class SignalSink final : public Extension {
+ public:
+  SignalSink() = default;
+  ~SignalSink() override { close(); }
+  // CSV of one row per sample (host/lcm/sample_csv.h columns). Throws OutputError.
+  void open_csv(const std::string& path);
+  // Publish on `url` at `rate_hz` of simulated time. Throws lcm::LcmError.
+  void add_publisher(const std::string& url, double rate_hz);
+  void keep_trajectory(uint64_t expected_samples);
+  unsigned events() const override { return kSample; }
+  void on_start(const Scheduler& s) override;
+  void on_sample(const Scheduler& s, const SampleEvent& e) override;
+  void on_finish(const Scheduler& s) override;
+  void close();
+  const Trajectory& trajectory() const { return trajectory_; }
+  uint64_t rows() const { return rows_; }
+
+ private:
+  std::FILE* csv_ = nullptr;
+  std::string csv_path_;
+  std::vector<char> csv_buffer_;
+  std::vector<std::unique_ptr<lcm::Publisher>> publishers_;
+  bool keep_ = false;
+  Trajectory trajectory_;
+  uint64_t rows_ = 0;
+  std::chrono::steady_clock::time_point start_;
+  lcm::CounterSample last_counters_;
+};
+
+// --realtime: the simulated time never runs ahead of the wall clock (checked every millisecond
+// of simulated time). A run slower than real time is not slowed further.
+class RealtimePacer final : public Extension {
+ public:
+  unsigned events() const override { return kSample; }
+  void on_start(const Scheduler& s) override;
+  void on_sample(const Scheduler& s, const SampleEvent& e) override;
+
+ private:
+  std::chrono::steady_clock::time_point start_;
+};
+
+// A progress bar on stderr, redrawn at most 10 times a second; only when stderr is a terminal
+// (the caller checks isatty) so logs and pipes get no control characters.
+class ProgressBar final : public Extension {
+ public:
+  explicit ProgressBar(std::string label) : label_(std::move(label)) {}
+  unsigned events() const override { return kSample; }
+  void on_start(const Scheduler& s) override;
+  void on_sample(const Scheduler& s, const SampleEvent& e) override;
+  void on_finish(const Scheduler& s) override;
+
+ private:
+  void draw(const Scheduler& s, double fraction);
+  std::string label_;
+  std::chrono::steady_clock::time_point start_, last_draw_;
+};
+
+// SIGINT: the handler calls request_interrupt(); this extension then stops the run at the next
+// sample, so the report, CSV and LCM log are completed rather than cut off.
+void request_interrupt();          // async-signal-safe
+bool interrupt_requested();
+
+class InterruptCheck final : public Extension {
+ public:
+  unsigned events() const override { return kSample; }
+  void on_sample(const Scheduler& s, const SampleEvent& e) override;
+};
+
+}  // namespace amb::bench

@@ -1,0 +1,113 @@
+#include "bench/float_loop.h"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+#include "bench/hdl_loop.h"
+
+namespace amb::bench {
+
+std::array<int, kAxes> measure_hdl_dac_offsets(const std::string& model_dir, const std::string& variant,
+                                               bool compensation, verilated::Interpolator interpolator) {
+  HdlLoopOptions o;
+  o.model_dir = model_dir;
+  o.variant = variant;
+  o.compensation = compensation;
+  o.interpolator = interpolator;
+  HdlLoop probe(o);
+  std::vector<DacWrite> writes;
+  writes.reserve(64);
+  probe.set_adc_words({0, 0, 0, 0});
+  probe.enable();
+  probe.run(2 * kSampleClocks, writes);
+  std::array<int, kAxes> offsets{-1, -1, -1, -1};
+  for (const DacWrite& w : writes) {
+    const int offset = static_cast<int>(w.cycle - w.tick_cycle);
+    int& slot = offsets[static_cast<size_t>(w.channel)];
+    if (slot < 0) slot = offset;
+    else if (slot != offset)
+      throw std::runtime_error("controller " + variant + ": DAC channel " + std::to_string(w.channel) +
+                               " was written at different offsets (" + std::to_string(slot) + ", " +
+                               std::to_string(offset) + " clocks) in two samples");
+  }
+  for (int j = 0; j < kAxes; ++j)
+    if (offsets[static_cast<size_t>(j)] < 0)
+      throw std::runtime_error("controller " + variant + ": the HDL never wrote DAC channel " + std::to_string(j) +
+                               " in two samples (program and compensation switch do not match?)");
+  return offsets;
+}
+
+FloatLoop::FloatLoop(controller::FloatController controller, std::string variant,
+                     const std::array<int, kAxes>& dac_offsets)
+    : controller_(std::move(controller)), variant_(std::move(variant)), offsets_(dac_offsets) {
+  for (int o : offsets_)
+    if (o < 1 || o >= static_cast<int>(kSampleClocks))
+      throw std::invalid_argument("FloatLoop: a DAC offset must lie in [1, 5000) clocks");
+  latency_max_ = *std::max_element(offsets_.begin(), offsets_.end());
+  latency_min_ = latency_max_;
+  controller_.reset();
+}
+
+void FloatLoop::set_adc_words(const plant::Words& words) {
+  for (int j = 0; j < kAxes; ++j)
+    adc_pu_[j] = static_cast<double>(words[static_cast<size_t>(j)]) * verilated::AmbControllerModel::kLsb;
+}
+
+void FloatLoop::set_reference_pu(int axis, double pu) {
+  // The HDL holds the reference as a Q22 word: give the float controller the same input.
+  ref_pu_[axis] = static_cast<double>(verilated::AmbControllerModel::to_word(pu)) * verilated::AmbControllerModel::kLsb;
+}
+
+void FloatLoop::run(uint64_t clocks, std::vector<DacWrite>& writes) {
+  const uint64_t first = next_edge_, last = next_edge_ + clocks - 1;  // edges [first, last]
+  next_edge_ += clocks;
+  if (!enabled_) return;
+  auto emit = [&](uint64_t upto) {
+    for (int j = 0; j < kAxes; ++j) {
+      const auto jj = static_cast<size_t>(j);
+      const uint64_t at = pending_tick_ + static_cast<uint64_t>(offsets_[jj]);
+      if (pending_[jj] && at <= upto) {
+        DacWrite w;
+        w.cycle = at;
+        w.tick_cycle = pending_tick_;
+        w.channel = j;
+        w.pu = pending_pu_[jj];
+        const double scaled = std::round(w.pu / verilated::AmbControllerModel::kLsb);
+        w.word = static_cast<int64_t>(std::clamp(scaled, -8388608.0, 8388607.0));
+        writes.push_back(w);
+        pending_[jj] = false;
+      }
+    }
+  };
+  // Ticks inside [first, last]: every multiple of the sample period.
+  uint64_t tick = (first + kSampleClocks - 1) / kSampleClocks * kSampleClocks;
+  for (; tick <= last; tick += kSampleClocks) {
+    emit(tick - 1);
+    for (bool p : pending_)
+      if (p) ++overruns_;  // cannot happen: every offset < Ts
+    latched_adc_ = adc_pu_;
+    latched_ref_ = ref_pu_;
+    const Eigen::Vector4d out = controller_.step(latched_adc_, latched_ref_);
+    for (int j = 0; j < kAxes; ++j) {
+      pending_[static_cast<size_t>(j)] = true;
+      pending_pu_[static_cast<size_t>(j)] = out[j];
+    }
+    pending_tick_ = tick;
+    ++samples_;
+  }
+  emit(last);
+}
+
+LoopCounters FloatLoop::counters() const {
+  LoopCounters c;
+  c.samples = samples_;
+  c.overruns = overruns_;
+  c.compute_cycles_last = c.compute_cycles_max = 0;  // no hardware: nothing computes in clocks
+  c.adc_to_dac_cycles_last = latency_max_;
+  c.adc_to_dac_cycles_max = latency_max_;
+  c.adc_to_dac_cycles_min = latency_min_;
+  return c;
+}
+
+}  // namespace amb::bench

@@ -1,0 +1,239 @@
+// hil_bench: the HIL bench's command line (README.md, "hil_bench").
+//
+//   hil_bench --scenario disturbance [--controller VARIANT|float|float:VARIANT] [--compensation on|off]
+//             [--duration S] [--speed RPM] [--seed N] [--report FILE.json] [--csv FILE]
+//             [--trace FILE.fst] [--lcm [URL]] [--lcm-log FILE] [--realtime] [--model DIR] ...
+//
+// Exit codes: 0 the job ran (whatever its figures), 2 bad input (option, model file, LCM URL,
+// output file), 1 the run failed, 130 interrupted. Every error is one line on stderr; a report
+// that was started (--report) is always completed, with "status" and "error" saying why.
+#include <unistd.h>
+
+#include <csignal>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <string>
+
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
+#include "bench/extensions.h"
+#include "bench/run.h"
+#include "bench/scenario.h"
+#include "controller/float_controller.h"
+#include "lcm/publisher.h"
+#include "plant/model.h"
+
+#ifndef AMB_DEFAULT_MODEL_DIR
+#define AMB_DEFAULT_MODEL_DIR "build/model"
+#endif
+
+namespace {
+
+using ojson = nlohmann::ordered_json;
+
+// Writes the report atomically (a temporary file renamed over it): never half-written.
+bool write_report(const std::string& path, const ojson& report, std::string* problem) {
+  const std::string tmp = path + ".tmp";
+  {
+    std::ofstream out(tmp, std::ios::trunc);
+    if (!out) {
+      *problem = path + ": cannot write the report (check that the folder exists and is writable)";
+      return false;
+    }
+    out << report.dump(2) << '\n';
+    out.flush();
+    if (!out) {
+      *problem = path + ": writing the report failed (disk full?)";
+      return false;
+    }
+  }
+  std::error_code ec;
+  std::filesystem::rename(tmp, path, ec);
+  if (ec) {
+    *problem = path + ": cannot replace the report (" + ec.message() + ")";
+    return false;
+  }
+  return true;
+}
+
+void list_scenarios() {
+  for (const amb::bench::Scenario& s : amb::bench::scenarios()) {
+    std::printf("%-13s %s\n", s.name.c_str(), s.summary.c_str());
+    std::printf("%-13s   controller %s%s, %g s", "", s.variant.c_str(), s.compensation ? " (compensation on)" : "",
+                s.duration_s);
+    if (s.reference_step_pu != 0.0) std::printf(", reference step %g pu at %g s", s.reference_step_pu, s.event_time_s);
+    if (s.disturbance_pu != 0.0) std::printf(", step force %g pu at %g s", s.disturbance_pu, s.event_time_s);
+    if (s.speed_rpm != 0.0) std::printf(", %g rpm", s.speed_rpm);
+    if (!s.uncompensated_variant.empty()) std::printf(", and %s without compensation", s.uncompensated_variant.c_str());
+    if (!s.touchdown_bearings) std::printf(", no retainer bearings");
+    std::printf("\n");
+  }
+}
+
+std::string yes_no(const ojson& j, const char* key) {
+  return j.contains(key) && j[key].is_boolean() ? (j[key].get<bool>() ? "yes" : "no") : "?";
+}
+
+std::string number(const ojson& j, const char* key, const char* format) {
+  if (!j.contains(key) || !j[key].is_number()) return "-";
+  char b[64];
+  std::snprintf(b, sizeof b, format, j[key].get<double>());
+  return b;
+}
+
+void print_run(const std::string& title, const ojson& r) {
+  std::printf("%s: %s (%s%s), %s s simulated, %s clocks, %s s wall (%s x real time)\n", title.c_str(),
+              r.value("variant", "?").c_str(), r.value("implementation", "?").c_str(),
+              r.value("compensation", false) ? ", compensation on" : "", number(r, "simulated_s", "%.4g").c_str(),
+              number(r, "cycles", "%.0f").c_str(), number(r, "wall_s", "%.3g").c_str(),
+              number(r, "real_time_factor", "%.3g").c_str());
+  std::printf("  stable %s, touchdown %s; sensor one peak %s pu (%s um), peak error %s pu, settling %s s, "
+              "steady-state error %s pu (%s ADC LSB)\n",
+              yes_no(r, "stable").c_str(), yes_no(r, "touchdown").c_str(), number(r, "sensor1_peak_pu", "%.4g").c_str(),
+              number(r, "sensor1_peak_um", "%.4g").c_str(), number(r, "sensor1_peak_error_pu", "%.4g").c_str(),
+              number(r, "settling_time_s", "%.4g").c_str(), number(r, "steady_state_error_pu", "%.3g").c_str(),
+              number(r, "steady_state_error_lsb", "%.3g").c_str());
+  if (r.contains("overshoot_percent") && r["overshoot_percent"].is_number())
+    std::printf("  overshoot %s pu (%s %%)\n", number(r, "overshoot_pu", "%.4g").c_str(),
+                number(r, "overshoot_percent", "%.3g").c_str());
+  std::printf("  max current %s A; ADC-to-DAC %s clocks, compute %s clocks, overruns %s, saturations %s\n",
+              number(r, "max_current_a", "%.4g").c_str(), number(r, "adc_to_dac_cycles", "%.0f").c_str(),
+              number(r, "compute_cycles", "%.0f").c_str(), number(r, "overruns", "%.0f").c_str(),
+              number(r, "saturations", "%.0f").c_str());
+  if (r.contains("hdl_vs_float_rms_pu"))
+    std::printf("  HDL vs float in the loop: sensor one rms %s pu, max %s pu (%s %% of the peak)\n",
+                number(r, "hdl_vs_float_rms_pu", "%.3g").c_str(), number(r, "hdl_vs_float_max_pu", "%.3g").c_str(),
+                number(r, "hdl_vs_float_rms_percent_of_peak", "%.3g").c_str());
+}
+
+void print_summary(const ojson& report) {
+  if (report.contains("runs")) {
+    for (auto it = report["runs"].begin(); it != report["runs"].end(); ++it)
+      print_run(report.value("scenario", "?") + ", " + it.key(), it.value());
+    std::printf("  compensated / uncompensated peak error: %s\n", number(report, "compensation_peak_ratio", "%.3g").c_str());
+  } else {
+    print_run(report.value("scenario", "?"), report);
+  }
+}
+
+extern "C" void on_sigint(int) { amb::bench::request_interrupt(); }
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  amb::bench::BenchRequest rq;
+  rq.model_dir = AMB_DEFAULT_MODEL_DIR;
+  rq.scenario = "disturbance";
+  std::string report_path, lcm_url, lcm_log;
+  double duration = 0, speed = 0;
+  uint64_t seed = 0;
+  bool list = false;
+
+  CLI::App app{"hil_bench: the AMB flexible-rotor HIL bench (Verilated controller HDL + C++ plant, lock-step at 100 MHz)"};
+  app.add_option("--scenario", rq.scenario, "scenario to run (--list-scenarios)")->capture_default_str();
+  app.add_flag("--list-scenarios", list, "list the scenarios and exit");
+  app.add_option("--controller", rq.controller,
+                 "controller variant of controller.json, or float / float:VARIANT (the C++ float reference in the loop)");
+  app.add_option("--compensation", rq.compensation, "inverse nonlinearity compensation on|off")
+      ->check(CLI::IsMember({"on", "off"}));
+  auto* duration_opt = app.add_option("--duration", duration, "simulated time, s")->check(CLI::PositiveNumber);
+  auto* speed_opt = app.add_option("--speed", speed, "rotor speed, rpm");
+  double force = 0, reference = 0;
+  auto* force_opt = app.add_option("--force", force, "step force through bearing A, x, pu (overrides the scenario's)");
+  auto* reference_opt = app.add_option("--reference", reference, "reference step at sensor one, x, pu (overrides the scenario's)");
+  auto* seed_opt = app.add_option("--seed", seed, "noise seed (default: config/bench_plant.toml)");
+  app.add_option("--report", report_path, "write the report JSON here");
+  app.add_option("--csv", rq.csv, "write one row per sample here");
+  app.add_option("--trace", rq.trace, "FST trace of the controller HDL (slow: ~18x)");
+  auto* lcm_opt = app.add_option("--lcm", lcm_url, "publish on LCM (default URL: $LCM_DEFAULT_URL or udpm://239.255.76.67:7667?ttl=0)")
+                      ->expected(0, 1);
+  app.add_option("--lcm-log", lcm_log, "write the LCM messages to this log file (file://FILE?mode=w)");
+  app.add_option("--lcm-rate", rq.lcm_rate_hz, "LCM signal rate, Hz of simulated time")->capture_default_str();
+  app.add_flag("--realtime", rq.realtime, "pace the simulation to wall-clock time");
+  app.add_option("--model", rq.model_dir, "model folder (gen build output)")->capture_default_str();
+  app.add_option("--touchdown", rq.touchdown, "retainer bearings on|off (default: the scenario's)")
+      ->check(CLI::IsMember({"on", "off"}));
+  app.add_option("--interpolator", rq.interpolator, "inverse-nonlinearity interpolator: sum_of_areas|quadratic")
+      ->check(CLI::IsMember({"sum_of_areas", "quadratic"}))
+      ->capture_default_str();
+  app.add_flag("--compare-float", rq.compare_float, "also run the float reference in the loop and report the difference");
+  app.add_flag("--skip-idle", rq.skip_idle, "skip evaluating the controller's idle clocks (same bits, faster)");
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp&) {
+    std::cout << app.help();
+    return 0;
+  } catch (const CLI::ParseError& e) {
+    std::fprintf(stderr, "hil_bench: error: %s (see hil_bench --help)\n", e.what());
+    return 2;
+  }
+  if (list) {
+    list_scenarios();
+    return 0;
+  }
+  if (duration_opt->count()) rq.duration_s = duration;
+  if (speed_opt->count()) rq.speed_rpm = speed;
+  if (seed_opt->count()) rq.seed = seed;
+  if (force_opt->count()) rq.force_pu = force;
+  if (reference_opt->count()) rq.reference_pu = reference;
+  rq.progress = isatty(STDERR_FILENO) != 0;
+
+  ojson report;
+  report["status"] = "running";
+  report["error"] = nullptr;
+  std::string problem;
+  if (!report_path.empty() && !write_report(report_path, report, &problem)) {
+    std::fprintf(stderr, "hil_bench: error: %s\n", problem.c_str());
+    return 2;
+  }
+
+  int code = 0;
+  std::string error;
+  std::signal(SIGINT, on_sigint);
+  try {
+    if (lcm_opt->count()) rq.lcm_urls.push_back(lcm_url.empty() ? amb::lcm::Publisher::default_url() : lcm_url);
+    if (!lcm_log.empty()) rq.lcm_urls.push_back(amb::lcm::Publisher::log_url(lcm_log));
+    code = amb::bench::run_bench(rq, report);
+    if (amb::bench::interrupt_requested()) {
+      code = 130;
+      error = "interrupted (SIGINT): the run stopped early";
+    }
+  } catch (const amb::bench::UsageError& e) {
+    code = 2;
+    error = e.what();
+  } catch (const amb::plant::ModelError& e) {
+    code = 2;
+    error = e.what();
+  } catch (const amb::controller::ConfigError& e) {
+    code = 2;
+    error = e.what();
+  } catch (const amb::lcm::LcmError& e) {
+    code = 2;
+    error = e.what();
+  } catch (const amb::bench::OutputError& e) {
+    code = 2;
+    error = e.what();
+  } catch (const std::exception& e) {
+    code = 1;
+    error = e.what();
+  }
+  // Messages of the parts are one line already; make sure of it.
+  for (char& c : error)
+    if (c == '\n') c = ' ';
+
+  report["status"] = error.empty() ? "ok" : "error";
+  report["error"] = error.empty() ? ojson(nullptr) : ojson(error);
+  if (!error.empty()) std::fprintf(stderr, "hil_bench: error: %s\n", error.c_str());
+  if (error.empty() || report.contains("stable")) print_summary(report);
+  if (!report_path.empty()) {
+    if (!write_report(report_path, report, &problem)) {
+      std::fprintf(stderr, "hil_bench: error: %s\n", problem.c_str());
+      return code ? code : 2;
+    }
+  }
+  return code;
+}

@@ -1,0 +1,405 @@
+#include "bench/run.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <memory>
+
+#include "bench/float_loop.h"
+#include "bench/hdl_loop.h"
+#include "controller/float_controller.h"
+#include "plant/plant.h"
+
+namespace amb::bench {
+
+namespace {
+
+using ojson = nlohmann::ordered_json;
+
+// Judging a run (metrics.h). The gate "back within 1 % of its reference" is read as 1 % of 1 pu
+// (5 um): a disturbance's reference is 0, and 1 % of 0 would be no band at all.
+constexpr double kSettlingBandPu = 0.01;
+// "stable": in the final window every sensor axis within 0.05 pu (25 um, a tenth of the retainer
+// clearance) of its reference; a diverging or limit-cycling loop is far outside it.
+constexpr double kStableBandPu = 0.05;
+// The steady-state figures average the last 20 ms (400 samples, > 10 periods of the slowest
+// closed-loop rigid-body mode), or the second half of the time after the event if that is shorter.
+constexpr double kFinalWindowS = 0.02;
+constexpr double kMaxDurationS = 60.0;       // 6e9 clocks: several minutes; beyond it use several runs
+constexpr double kMaxSpeedRpm = 30000.0;     // 500 Hz: past the 3rd bending mode; the model's validity ends
+
+std::string fmt(double v) {
+  char b[64];
+  std::snprintf(b, sizeof b, "%g", v);
+  return b;
+}
+
+bool is_compensated(const std::string& controller_json, const std::string& variant) {
+  return controller::load_system(controller_json, variant).compensated();
+}
+
+ojson nullable(const std::optional<double>& v) { return v ? ojson(*v) : ojson(nullptr); }
+ojson finite_or_null(double v) { return std::isfinite(v) ? ojson(v) : ojson(nullptr); }
+
+verilated::Interpolator interpolator_of(const std::string& name) {
+  if (name == "sum_of_areas") return verilated::Interpolator::kSumOfAreas;
+  if (name == "quadratic") return verilated::Interpolator::kQuadratic;
+  throw UsageError("--interpolator " + name + ": not a method (choose sum_of_areas or quadratic)");
+}
+
+controller::InverseMethod inverse_of(verilated::Interpolator i) {
+  return i == verilated::Interpolator::kQuadratic ? controller::InverseMethod::kQuadratic
+                                                   : controller::InverseMethod::kSumOfAreas;
+}
+
+bool on_off(const std::string& option, const std::string& value, bool fallback) {
+  if (value.empty()) return fallback;
+  if (value == "on") return true;
+  if (value == "off") return false;
+  throw UsageError(option + " " + value + ": must be on or off");
+}
+
+}  // namespace
+
+const std::vector<std::string>& wall_clock_keys() {
+  static const std::vector<std::string> keys = {"wall_s", "real_time_factor", "clocks_per_s"};
+  return keys;
+}
+
+std::string with_suffix(const std::string& path, const std::string& label) {
+  if (path.empty() || label.empty()) return path;
+  const std::filesystem::path p(path);
+  return (p.parent_path() / (p.stem().string() + "." + label + p.extension().string())).string();
+}
+
+RunResult run_once(const plant::PlantModel& model, const std::string& model_dir, const Scenario& scenario,
+                   const BenchRequest& request, const RunSpec& spec) {
+  RunResult result;
+  result.spec = spec;
+
+  plant::PlantOptions po = model.defaults;
+  if (request.seed) po.seed = *request.seed;
+  po.speed_rpm = request.speed_rpm.value_or(scenario.speed_rpm);
+  po.touchdown = on_off("--touchdown", request.touchdown, scenario.touchdown_bearings);
+  plant::Plant plant(model, po);
+
+  const verilated::Interpolator interp = interpolator_of(request.interpolator);
+  std::unique_ptr<LoopController> loop;
+  if (spec.implementation == "hdl") {
+    HdlLoopOptions o;
+    o.model_dir = model_dir;
+    o.variant = spec.variant;
+    o.compensation = spec.compensation;
+    o.interpolator = interp;
+    o.fst_path = spec.trace;
+    o.skip_idle = request.skip_idle;
+    loop = std::make_unique<HdlLoop>(o);
+  } else {
+    result.dac_offsets = measure_hdl_dac_offsets(model_dir, spec.variant, spec.compensation, interp);
+    controller::FloatController fc = controller::FloatController::load(model_dir, spec.variant, inverse_of(interp));
+    fc.set_compensation(spec.compensation);
+    loop = std::make_unique<FloatLoop>(std::move(fc), spec.variant, result.dac_offsets);
+  }
+
+  Scheduler scheduler(model, plant, *loop);
+  const double duration = request.duration_s.value_or(scenario.duration_s);
+  const uint64_t cycles = sample_cycle_at_or_after(duration);
+  const bool has_event = scenario.reference_step_pu != 0.0 || scenario.disturbance_pu != 0.0;
+  const uint64_t event_cycle = has_event ? sample_cycle_at_or_after(scenario.event_time_s) : 0;
+  if (scenario.reference_step_pu != 0.0)
+    scheduler.schedule_reference(scenario.event_time_s, scenario.reference_axis, scenario.reference_step_pu);
+  if (scenario.disturbance_pu != 0.0)
+    scheduler.schedule_disturbance(scenario.event_time_s, scenario.disturbance_pu * model.force_base_n, 0.0);
+
+  MetricsOptions mo;
+  mo.event_cycle = event_cycle;
+  mo.reference_step_pu = scenario.reference_step_pu;
+  mo.settling_band_pu = kSettlingBandPu;
+  mo.stable_band_pu = kStableBandPu;
+  mo.run_cycles = cycles;
+  mo.final_window_cycles =
+      std::min(sample_cycle_at_or_after(kFinalWindowS), (cycles - std::min(cycles, event_cycle)) / 2 / kSampleClocks * kSampleClocks);
+  MetricsExtension metrics(mo);
+  scheduler.add(metrics);
+
+  SignalSink sink;
+  if (!spec.csv.empty()) sink.open_csv(spec.csv);
+  for (const std::string& url : spec.lcm_urls) sink.add_publisher(url, request.lcm_rate_hz);
+  if (spec.keep_trajectory) sink.keep_trajectory(cycles / kSampleClocks + 2);
+  scheduler.add(sink);
+  InterruptCheck interrupt;
+  scheduler.add(interrupt);
+  RealtimePacer pacer;
+  if (request.realtime) scheduler.add(pacer);
+  ProgressBar progress(scenario.name + (spec.label.empty() ? "" : " (" + spec.label + ")") + " " +
+                       spec.implementation);
+  if (spec.progress) scheduler.add(progress);
+
+  const auto t0 = std::chrono::steady_clock::now();
+  scheduler.run(cycles);
+  result.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  sink.close();
+
+  result.metrics = metrics.metrics();
+  result.counters = scheduler.counters();
+  result.cycles = scheduler.cycle();
+  result.simulated_s = scheduler.time_s();
+  result.stop_reason = scheduler.stop_reason();
+  result.trajectory = sink.trajectory();
+  result.csv_rows = sink.rows();
+  return result;
+}
+
+HdlFloatDifference compare_trajectories(const Trajectory& hdl, const Trajectory& flt) {
+  HdlFloatDifference d;
+  const size_t n = std::min(hdl.cycle.size(), flt.cycle.size());
+  double sum_sq = 0.0;
+  for (size_t i = 0; i < n; ++i) {
+    if (hdl.cycle[i] != flt.cycle[i]) throw std::logic_error("compare_trajectories: the runs' samples differ");
+    const double e = hdl.sensor_pu[i][0] - flt.sensor_pu[i][0];
+    sum_sq += e * e;
+    d.max_pu = std::max(d.max_pu, std::fabs(e));
+    d.peak_pu = std::max(d.peak_pu, std::fabs(hdl.sensor_pu[i][0]));
+  }
+  d.samples = n;
+  d.rms_pu = n ? std::sqrt(sum_sq / static_cast<double>(n)) : 0.0;
+  return d;
+}
+
+ojson run_json(const plant::PlantModel& model, const Scenario& scenario, const RunResult& r) {
+  const Metrics& m = r.metrics;
+  const LoopCounters& c = r.counters;
+  const double lsb_pu = 2.0 * model.defaults.adc_range_pu / std::ldexp(1.0, model.defaults.adc_bits);
+  ojson j;
+  j["controller"] = r.spec.implementation == "float" ? "float" : r.spec.variant;
+  j["implementation"] = r.spec.implementation;
+  j["variant"] = r.spec.variant;
+  j["compensation"] = r.spec.compensation;
+  j["cycles"] = r.cycles;
+  j["samples"] = c.samples;
+  j["simulated_s"] = r.simulated_s;
+  j["wall_s"] = r.wall_s;
+  j["real_time_factor"] = r.wall_s > 0 ? r.simulated_s / r.wall_s : 0.0;
+  j["clocks_per_s"] = r.wall_s > 0 ? static_cast<double>(r.cycles) / r.wall_s : 0.0;
+  j["stable"] = m.stable;
+  j["touchdown"] = m.touchdown;
+  j["touchdown_time_s"] = m.touchdown ? ojson(m.touchdown_first_s) : ojson(nullptr);
+  j["stopped"] = r.stop_reason.empty() ? ojson(nullptr) : ojson(r.stop_reason);
+  j["sensor1_peak_pu"] = m.sensor1_peak_pu;
+  j["sensor1_peak_um"] = m.sensor1_peak_pu * model.position_base_m * 1e6;
+  j["sensor1_peak_time_s"] = m.sensor1_peak_time_s;
+  j["sensor1_peak_error_pu"] = m.sensor1_peak_error_pu;
+  j["sensor1_peak_error_um"] = m.sensor1_peak_error_pu * model.position_base_m * 1e6;
+  j["sensor1_peak_per_pu_force"] =
+      scenario.disturbance_pu != 0.0 ? ojson(m.sensor1_peak_error_pu / std::fabs(scenario.disturbance_pu)) : ojson(nullptr);
+  if (scenario.reference_step_pu != 0.0) {
+    j["overshoot_pu"] = m.overshoot_pu;
+    j["overshoot_percent"] = 100.0 * m.overshoot_pu / std::fabs(scenario.reference_step_pu);
+  } else {
+    j["overshoot_pu"] = nullptr;
+    j["overshoot_percent"] = nullptr;
+  }
+  j["settling_time_s"] = nullable(m.settling_time_s);
+  j["settling_band_pu"] = kSettlingBandPu;
+  j["steady_state_error_pu"] = m.steady_state_error_pu;
+  j["steady_state_error_lsb"] = m.steady_state_error_pu / lsb_pu;
+  j["steady_state_rms_pu"] = m.steady_state_rms_pu;
+  j["adc_lsb_pu"] = lsb_pu;
+  j["final_window_max_error_pu"] = finite_or_null(m.final_window_max_error_pu);
+  j["stable_band_pu"] = kStableBandPu;
+  j["max_current_a"] = m.max_current_a;
+  j["max_current_pu"] = m.max_current_a / model.current_base_a;
+  j["max_bearing_displacement_pu"] = m.max_bearing_displacement_pu;
+  j["adc_to_dac_cycles"] = c.adc_to_dac_cycles_max;
+  j["adc_to_dac_cycles_min"] = c.adc_to_dac_cycles_min;
+  j["compute_cycles"] = c.compute_cycles_max;
+  j["overruns"] = c.overruns;
+  j["saturations"] = c.mac_saturations + c.interp_saturations;
+  j["saturation_detail"] = {{"mac", c.mac_saturations},
+                            {"interp", c.interp_saturations},
+                            {"interp_clamps", c.interp_clamps},
+                            {"dac_missing", c.dac_missing}};
+  if (r.spec.implementation == "hdl") {
+    j["latency_source"] = "counted by the HDL in this run (max over samples)";
+    j["hdl_evaluations"] = c.evaluations;
+  } else {
+    j["latency_source"] = "HDL probe of the same variant: DAC channel j written dac_offsets_cycles[j] clocks after the tick";
+    j["dac_offsets_cycles"] = r.dac_offsets;
+  }
+  j["outputs"] = {{"csv", r.spec.csv.empty() ? ojson(nullptr) : ojson(r.spec.csv)},
+                  {"csv_rows", r.csv_rows},
+                  {"trace", r.spec.trace.empty() ? ojson(nullptr) : ojson(r.spec.trace)},
+                  {"lcm", r.spec.lcm_urls}};
+  return j;
+}
+
+int run_bench(const BenchRequest& rq, ojson& report) {
+  const Scenario* found = find_scenario(rq.scenario);
+  if (!found)
+    throw UsageError("--scenario " + rq.scenario + ": no such scenario (choose one of " + scenario_names() +
+                     "; hil_bench --list-scenarios)");
+  Scenario scenario = *found;
+  const Scenario* sc = &scenario;
+  if (rq.force_pu) {
+    if (!(std::fabs(*rq.force_pu) <= 2.0))
+      throw UsageError("--force " + fmt(*rq.force_pu) + ": the step force must be within +-2 pu");
+    scenario.disturbance_pu = *rq.force_pu;
+  }
+  if (rq.reference_pu) {
+    if (!(std::fabs(*rq.reference_pu) <= 0.9))
+      throw UsageError("--reference " + fmt(*rq.reference_pu) + ": the reference step must be within +-0.9 pu (the air gap is 1 pu)");
+    scenario.reference_step_pu = *rq.reference_pu;
+  }
+  if ((scenario.disturbance_pu != 0.0 || scenario.reference_step_pu != 0.0) && scenario.event_time_s == 0.0)
+    scenario.event_time_s = 0.005;  // a step added to a scenario without one: after 100 samples, as the others
+  report["scenario"] = sc->name;
+  report["description"] = sc->summary;
+  report["paper"] = sc->paper;
+
+  // ---- options that need no model
+  interpolator_of(rq.interpolator);
+  on_off("--touchdown", rq.touchdown, true);
+  on_off("--compensation", rq.compensation, true);
+  const double duration = rq.duration_s.value_or(sc->duration_s);
+  if (!(duration > 0.0 && duration <= kMaxDurationS))
+    throw UsageError("--duration " + fmt(duration) + ": must be in (0, " + fmt(kMaxDurationS) + "] s");
+  const bool has_event = sc->reference_step_pu != 0.0 || sc->disturbance_pu != 0.0;
+  if (has_event && sample_cycle_at_or_after(duration) <= sample_cycle_at_or_after(sc->event_time_s) + kSampleClocks)
+    throw UsageError("--duration " + fmt(duration) + ": ends before the scenario's step at " + fmt(sc->event_time_s) +
+                     " s (give more)");
+  const double speed = rq.speed_rpm.value_or(sc->speed_rpm);
+  if (!(std::fabs(speed) <= kMaxSpeedRpm))
+    throw UsageError("--speed " + fmt(speed) + ": must be within +-" + fmt(kMaxSpeedRpm) + " rpm");
+  if (!(rq.lcm_rate_hz > 0.0 && rq.lcm_rate_hz <= 20000.0))
+    throw UsageError("--lcm-rate " + fmt(rq.lcm_rate_hz) + ": must be in (0, 20000] Hz (at most one message a sample)");
+
+  // ---- the model
+  const std::string& md = rq.model_dir;
+  if (!std::filesystem::is_directory(md))
+    throw plant::ModelError(md + ": no such model folder (build it: cmake --build build --target model, or give --model DIR)");
+  const plant::PlantModel model = plant::load_plant_model(md);
+  const std::string controller_json = md + "/controller.json";
+  const std::vector<std::string> variants = controller::variant_names(controller_json);
+  auto known = [&](const std::string& v) { return std::find(variants.begin(), variants.end(), v) != variants.end(); };
+  std::string variant_list;
+  for (const auto& v : variants) variant_list += (variant_list.empty() ? "" : ", ") + v;
+
+  // ---- the controller(s)
+  std::string implementation = "hdl", chosen;
+  if (rq.controller == "float") {
+    implementation = "float";
+  } else if (rq.controller.rfind("float:", 0) == 0) {
+    implementation = "float";
+    chosen = rq.controller.substr(6);
+  } else {
+    chosen = rq.controller;
+  }
+  if (!chosen.empty() && !known(chosen))
+    throw UsageError("--controller " + rq.controller + ": no such controller (choose one of " + variant_list +
+                     ", float or float:VARIANT)");
+  if (implementation == "float" && !rq.trace.empty())
+    throw UsageError("--trace needs the HDL in the loop (not --controller float); use --compare-float to trace the HDL run");
+  if (implementation == "float" && rq.compare_float)
+    throw UsageError("--compare-float runs the HDL and the float controller: leave out --controller float");
+
+  std::vector<RunSpec> runs;
+  auto make_run = [&](const std::string& label, const std::string& variant, bool comp) {
+    if (!known(variant))
+      throw plant::ModelError(controller_json + ": no controller variant " + variant + " for scenario " + sc->name +
+                              " (has " + variant_list + "; run python -m gen build)");
+    const bool compensated = is_compensated(controller_json, variant);
+    if (comp && !compensated)
+      throw UsageError("--compensation on: controller " + variant +
+                       " outputs currents; the compensation needs a force-reference variant (e.g. flexible_compensated)");
+    if (!comp && compensated)
+      throw UsageError("--compensation off: controller " + variant +
+                       " outputs force references, which need the compensation; use a current-input variant (e.g. flexible_balanced)");
+    RunSpec r;
+    r.label = label;
+    r.implementation = implementation;
+    r.variant = variant;
+    r.compensation = comp;
+    r.csv = with_suffix(rq.csv, label == "uncompensated" ? label : "");
+    r.trace = with_suffix(rq.trace, label == "uncompensated" ? label : "");
+    r.lcm_urls = rq.lcm_urls;
+    r.keep_trajectory = rq.compare_float;
+    r.progress = rq.progress;
+    runs.push_back(r);
+  };
+  auto first_compensated = [&](bool want) {
+    for (const auto& v : variants)
+      if (is_compensated(controller_json, v) == want && v != "rigid") return v;
+    throw plant::ModelError(controller_json + ": no " + std::string(want ? "compensated" : "current-input") +
+                            " flexible controller variant");
+  };
+
+  if (!sc->uncompensated_variant.empty() && rq.compensation.empty()) {
+    // The paired scenario: --controller VARIANT replaces the half of its kind.
+    std::string comp_v = sc->variant, plain_v = sc->uncompensated_variant;
+    if (!chosen.empty()) (is_compensated(controller_json, chosen) ? comp_v : plain_v) = chosen;
+    make_run("compensated", comp_v, true);
+    make_run("uncompensated", plain_v, false);
+  } else {
+    std::string v = chosen;
+    bool comp;
+    if (!v.empty()) {
+      comp = on_off("--compensation", rq.compensation, is_compensated(controller_json, v));
+    } else if (!sc->uncompensated_variant.empty()) {  // paired scenario, one half
+      comp = on_off("--compensation", rq.compensation, true);
+      v = comp ? sc->variant : sc->uncompensated_variant;
+    } else {
+      v = sc->variant;
+      comp = on_off("--compensation", rq.compensation, sc->compensation);
+      if (comp != is_compensated(controller_json, v)) v = first_compensated(comp);
+    }
+    make_run("", v, comp);
+  }
+
+  report["seed"] = rq.seed.value_or(model.defaults.seed);
+  report["duration_s"] = duration;
+  report["speed_rpm"] = speed;
+  report["event_time_s"] = has_event ? ojson(seconds_of_cycle(sample_cycle_at_or_after(sc->event_time_s))) : ojson(nullptr);
+  report["reference_step_pu"] = sc->reference_step_pu;
+  report["disturbance_pu"] = sc->disturbance_pu;
+  report["disturbance_n"] = sc->disturbance_pu * model.force_base_n;
+  report["touchdown_bearings"] = on_off("--touchdown", rq.touchdown, sc->touchdown_bearings);
+  report["interpolator"] = rq.interpolator;
+  report["model"] = std::filesystem::absolute(md).lexically_normal().string();
+  report["position_base_um"] = model.position_base_m * 1e6;
+  report["force_base_n"] = model.force_base_n;
+
+  // ---- run (each result goes into the report as soon as it is there)
+  bool first = true;
+  for (const RunSpec& spec : runs) {
+    RunResult r = run_once(model, md, *sc, rq, spec);
+    ojson j = run_json(model, *sc, r);
+    if (rq.compare_float) {
+      RunSpec fs = spec;
+      fs.implementation = "float";
+      fs.csv = with_suffix(spec.csv, "float");
+      fs.trace.clear();
+      fs.lcm_urls.clear();
+      fs.label = spec.label.empty() ? "float" : spec.label + ", float";
+      RunResult f = run_once(model, md, *sc, rq, fs);
+      const HdlFloatDifference d = compare_trajectories(r.trajectory, f.trajectory);
+      j["hdl_vs_float_rms_pu"] = d.rms_pu;
+      j["hdl_vs_float_max_pu"] = d.max_pu;
+      j["hdl_vs_float_rms_percent_of_peak"] = d.peak_pu > 0 ? 100.0 * d.rms_pu / d.peak_pu : 0.0;
+      j["hdl_vs_float_samples"] = d.samples;
+      j["float"] = run_json(model, *sc, f);
+    }
+    if (first)
+      for (auto it = j.begin(); it != j.end(); ++it) report[it.key()] = it.value();
+    first = false;
+    if (!spec.label.empty()) report["runs"][spec.label] = j;
+  }
+  if (runs.size() > 1) {
+    const double comp_peak = report["runs"]["compensated"]["sensor1_peak_error_pu"].get<double>();
+    const double plain_peak = report["runs"]["uncompensated"]["sensor1_peak_error_pu"].get<double>();
+    report["compensation_peak_ratio"] = plain_peak > 0 ? comp_peak / plain_peak : 0.0;
+  }
+  return 0;
+}
+
+}  // namespace amb::bench

@@ -1,0 +1,95 @@
+// One bench job as hil_bench runs it: resolve the scenario and options against the model, run
+// the closed loop(s) with the scheduler, and build the report JSON (keys in README.md,
+// "hil_bench"). The report is filled as the job goes, so a failure leaves a report that says
+// what was known and why it stopped (run_bench throws; the caller adds "error" and writes it).
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "amb_controller_model.h"
+#include "bench/extensions.h"
+#include "bench/metrics.h"
+#include "bench/scenario.h"
+#include "plant/model.h"
+
+namespace amb::bench {
+
+// A bad option value or combination, found after the command line was parsed (one line).
+class UsageError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+// The command line, before it is checked against the model.
+struct BenchRequest {
+  std::string model_dir;
+  std::string scenario;
+  std::string controller;          // "" (scenario default), a variant, "float" or "float:VARIANT"
+  std::string compensation;        // "" (scenario default), "on", "off"
+  std::optional<double> duration_s, speed_rpm;
+  std::optional<double> force_pu, reference_pu;  // override the scenario's step force / reference step
+  std::optional<uint64_t> seed;
+  std::string touchdown;           // "" (scenario default), "on", "off"
+  std::string interpolator = "sum_of_areas";
+  bool compare_float = false;
+  bool skip_idle = false;
+  bool realtime = false;
+  bool progress = false;
+  std::string csv, trace;
+  std::vector<std::string> lcm_urls;  // --lcm URL and --lcm-log FILE (as file:// URLs)
+  double lcm_rate_hz = 1000.0;
+};
+
+// One closed-loop run, resolved.
+struct RunSpec {
+  std::string label;               // "" for a single run, "compensated" / "uncompensated"
+  std::string implementation;      // "hdl" | "float"
+  std::string variant;
+  bool compensation = false;
+  std::string csv, trace;
+  std::vector<std::string> lcm_urls;
+  bool keep_trajectory = false;
+  bool progress = false;
+};
+
+struct RunResult {
+  RunSpec spec;
+  Metrics metrics;
+  LoopCounters counters;
+  uint64_t cycles = 0;
+  double simulated_s = 0.0, wall_s = 0.0;
+  std::array<int, kAxes> dac_offsets{};  // float: the HDL-measured latency used per channel
+  Trajectory trajectory;
+  std::string stop_reason;
+  uint64_t csv_rows = 0;
+};
+
+struct HdlFloatDifference {
+  double rms_pu = 0.0, max_pu = 0.0, peak_pu = 0.0;  // sensor one, per sample; peak of the HDL run
+  uint64_t samples = 0;
+};
+
+// Runs the job described by `request`, filling `report` as it goes. Throws UsageError (bad option
+// value or combination), plant::ModelError / controller::ConfigError (model files), lcm::LcmError
+// (an LCM URL that cannot be opened), OutputError (a file that cannot be written) or
+// std::runtime_error. Returns the process exit code for a completed job (0).
+int run_bench(const BenchRequest& request, nlohmann::ordered_json& report);
+
+// The pieces, for tests.
+RunResult run_once(const plant::PlantModel& model, const std::string& model_dir, const Scenario& scenario,
+                   const BenchRequest& request, const RunSpec& spec);
+HdlFloatDifference compare_trajectories(const Trajectory& hdl, const Trajectory& flt);
+nlohmann::ordered_json run_json(const plant::PlantModel& model, const Scenario& scenario, const RunResult& run);
+// Keys that depend on the wall clock (left out when comparing two reports for determinism).
+const std::vector<std::string>& wall_clock_keys();
+// "path/run.csv" -> "path/run.uncompensated.csv" (the second run's outputs).
+std::string with_suffix(const std::string& path, const std::string& label);
+
+}  // namespace amb::bench

@@ -1,0 +1,139 @@
+#include "bench/scheduler.h"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+namespace amb::bench {
+
+uint64_t sample_cycle_at_or_after(double t_s) {
+  if (!(t_s >= 0.0) || !std::isfinite(t_s)) throw std::invalid_argument("a scheduled time must be finite and >= 0 s");
+  // Round to the nearest clock first so that e.g. 0.005 s is exactly sample 100.
+  const auto cycle = static_cast<uint64_t>(std::llround(t_s * static_cast<double>(kClockHz)));
+  return (cycle + kSampleClocks - 1) / kSampleClocks * kSampleClocks;
+}
+
+Scheduler::Scheduler(const plant::PlantModel& model, plant::Plant& plant, LoopController& controller)
+    : model_(model), plant_(plant), controller_(controller) {
+  if (plant_.steps() != 0) throw std::logic_error("Scheduler: the plant must start at t = 0 (call reset())");
+  if (plant_.step_clocks() <= 0 || kSampleClocks % static_cast<uint64_t>(plant_.step_clocks()) != 0)
+    throw std::invalid_argument("Scheduler: the plant step (" + std::to_string(plant_.step_clocks()) +
+                                " clocks) must divide the sample period of 5000 clocks");
+  writes_.reserve(256);
+}
+
+void Scheduler::add(Extension& extension) {
+  const unsigned e = extension.events();
+  if (e & Extension::kClock) clock_ext_.push_back(&extension);
+  if (e & Extension::kPlantStep) step_ext_.push_back(&extension);
+  if (e & Extension::kSample) sample_ext_.push_back(&extension);
+  if (e & Extension::kDacWrite) dac_ext_.push_back(&extension);
+  all_ext_.push_back(&extension);
+}
+
+void Scheduler::schedule_reference(double time_s, int axis, double pu) {
+  if (axis < 0 || axis >= kAxes) throw std::invalid_argument("schedule_reference: sensor axis 0..3");
+  if (!std::isfinite(pu)) throw std::invalid_argument("schedule_reference: the reference must be finite");
+  actions_.push_back({sample_cycle_at_or_after(time_s), Action::Kind::kReference, axis, pu, 0.0});
+}
+
+void Scheduler::schedule_disturbance(double time_s, double fx, double fy) {
+  if (!std::isfinite(fx) || !std::isfinite(fy)) throw std::invalid_argument("schedule_disturbance: finite forces only");
+  actions_.push_back({sample_cycle_at_or_after(time_s), Action::Kind::kDisturbance, 0, fx, fy});
+}
+
+void Scheduler::schedule_speed(double time_s, double rpm) {
+  if (!std::isfinite(rpm)) throw std::invalid_argument("schedule_speed: the speed must be finite");
+  actions_.push_back({sample_cycle_at_or_after(time_s), Action::Kind::kSpeed, 0, rpm, 0.0});
+}
+
+void Scheduler::request_stop(const std::string& reason) const {
+  if (stop_reason_.empty()) stop_reason_ = reason.empty() ? "stopped" : reason;
+}
+
+void Scheduler::apply_actions(uint64_t cycle) {
+  while (next_action_ < actions_.size() && actions_[next_action_].cycle <= cycle) {
+    const Action& a = actions_[next_action_++];
+    switch (a.kind) {
+      case Action::Kind::kReference:
+        reference_pu_[static_cast<size_t>(a.axis)] = a.value;
+        controller_.set_reference_pu(a.axis, a.value);
+        break;
+      case Action::Kind::kDisturbance:
+        disturbance_x_n_ = a.value;
+        disturbance_y_n_ = a.value_y;
+        plant_.set_disturbance_n(a.value, a.value_y);
+        break;
+      case Action::Kind::kSpeed:
+        plant_.set_speed_rpm(a.value);
+        break;
+    }
+  }
+}
+
+void Scheduler::sample_instant(uint64_t cycle) {
+  apply_actions(cycle);
+  counters_ = controller_.counters();
+  const SampleEvent event{cycle, cycle / kSampleClocks, seconds_of_cycle(cycle)};
+  for (Extension* e : sample_ext_) e->on_sample(*this, event);
+  controller_.set_adc_words(plant_.adc_words());
+}
+
+void Scheduler::run_edges(uint64_t clocks) {
+  if (clock_ext_.empty()) {
+    controller_.run(clocks, writes_);
+    next_edge_ += clocks;
+    return;
+  }
+  for (uint64_t i = 0; i < clocks; ++i) {
+    controller_.run(1, writes_);
+    for (Extension* e : clock_ext_) e->on_clock(*this, next_edge_);
+    ++next_edge_;
+  }
+}
+
+void Scheduler::apply_dac_writes() {
+  if (writes_.empty()) return;
+  for (const DacWrite& w : writes_) {
+    const auto j = static_cast<size_t>(w.channel);
+    dac_pu_[j] = w.pu;
+    dac_words_[j] = static_cast<int32_t>(w.word);
+    for (Extension* e : dac_ext_) e->on_dac_write(*this, w);
+  }
+  if (controller_.quantised_dac()) {
+    plant_.set_current_reference_words(dac_words_);
+  } else {
+    const double base = model_.current_base_a;
+    plant_.set_current_reference_a({dac_pu_[0] * base, dac_pu_[1] * base, dac_pu_[2] * base, dac_pu_[3] * base});
+  }
+  writes_.clear();
+}
+
+void Scheduler::run(uint64_t cycles) {
+  if (ran_) throw std::logic_error("Scheduler::run: call it once per scheduler");
+  ran_ = true;
+  std::stable_sort(actions_.begin(), actions_.end(),
+                   [](const Action& a, const Action& b) { return a.cycle < b.cycle; });
+  const auto step = static_cast<uint64_t>(plant_.step_clocks());
+  planned_cycles_ = (cycles + step - 1) / step * step;
+
+  for (Extension* e : all_ext_) e->on_start(*this);
+  // Cycle 0: the first tick, with the plant at t = 0.
+  sample_instant(0);
+  controller_.enable();
+  run_edges(1);  // edge 0
+  apply_dac_writes();
+
+  while (plant_cycle_ < planned_cycles_ && !stopped()) {
+    plant_.step();
+    plant_cycle_ += step;
+    for (Extension* e : step_ext_) e->on_plant_step(*this);
+    if (plant_cycle_ % kSampleClocks == 0) sample_instant(plant_cycle_);
+    run_edges(step);  // edges plant_cycle_ - step + 1 .. plant_cycle_
+    apply_dac_writes();
+  }
+  counters_ = controller_.counters();
+  for (Extension* e : all_ext_) e->on_finish(*this);
+}
+
+}  // namespace amb::bench
