@@ -57,6 +57,7 @@ from pathlib import Path
 
 import numpy as np
 
+from gen.config import ConfigError
 from gen.fixedpoint import Q_VARIABLE, FormatError, QFormat, quantise, write_memh
 
 Q_ENTRY = QFormat(18, 16, "table entry Q2.16 (18-bit)")  # entries, coefficients, t1, t2
@@ -312,10 +313,15 @@ def write_artefacts(out_dir: Path, config_dir: Path) -> list[Path]:
     from gen.actuator import load_actuator
     from gen.actuator_tables import quadratic_surface_table, sum_of_areas_table
 
-    act = load_actuator(Path(config_dir) / "actuator.toml")
+    config = Path(config_dir) / "actuator.toml"
+    act = load_actuator(config)
     root = Path(out_dir) / "interp"
-    bilinear = bilinear_image(sum_of_areas_table(act))
-    quadratic = quadratic_image(quadratic_surface_table(act))
+    try:
+        bilinear = bilinear_image(sum_of_areas_table(act))
+        quadratic = quadratic_image(quadratic_surface_table(act))
+    except FormatError as exc:
+        # the tables follow from the config's [tables]: report it as one line naming the file
+        raise ConfigError(config, "tables", f"the interpolator tables do not fit the HDL: {exc}") from None
     paths = write_image(root / "bilinear", bilinear) + write_image(root / "quadratic", quadratic)
     doc = {
         "formats": formats(),

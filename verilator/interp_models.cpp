@@ -23,12 +23,24 @@ int32_t sign_extend24(uint32_t word) {
   return static_cast<int32_t>(word ^ 0x800000u) - 0x800000;
 }
 
+// The images the HDL's $readmemh will read: present, and one word a line for every RAM word
+// (geometry.memh 8, the tables 1024 for the default table sizes), checked here so that a bad
+// folder is a clear exception rather than a simulator warning and a half-filled RAM.
 void require_tables(const std::string& dir, const std::vector<std::string>& names) {
   for (const auto& name : names) {
-    std::ifstream f(dir + "/" + name);
+    const std::string path = dir + "/" + name;
+    std::ifstream f(path);
     if (!f) {
-      throw std::runtime_error("interpolator tables: " + dir + "/" + name +
+      throw std::runtime_error("interpolator tables: " + path +
                                " is missing (build the `model` target: python -m gen build --out build/model)");
+    }
+    size_t lines = 0;
+    std::string line;
+    while (std::getline(f, line)) lines += line.find_first_not_of(" \t\r") != std::string::npos;
+    const size_t want = name == "geometry.memh" ? 8 : 1024;
+    if (lines != want) {
+      throw std::runtime_error("interpolator tables: " + path + " has " + std::to_string(lines) + " words, the RAM " +
+                               std::to_string(want) + " (regenerate: python -m gen build --out build/model)");
     }
   }
 }

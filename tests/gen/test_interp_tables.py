@@ -17,7 +17,7 @@ import gen.interp_tables as it
 from gen.actuator import load_actuator
 from gen.actuator_tables import (eval_quadratic_surface, eval_sum_of_areas, quadratic_surface_table,
                                  sum_of_areas_table)
-from gen.config import CONFIG_DIR
+from gen.config import CONFIG_DIR, ConfigError
 from gen.fixedpoint import FormatError, read_memh
 
 Q22 = 1 << 22
@@ -207,3 +207,16 @@ def test_write_artefacts(tmp_path):
         for name in d["files"][1:]:
             assert len(read_memh(tmp_path / "interp" / method / name, 18, d["depth"])) == 1024
         assert axes["position"]["lo_pu"] == -0.5 and axes["force"]["hi_pu"] == 1.0
+
+
+@pytest.mark.unit
+def test_a_config_the_hdl_cannot_take_is_one_config_error(tmp_path):
+    text = (CONFIG_DIR / "actuator.toml").read_text()
+    assert "sum_of_areas_breakpoints = [30, 50]" in text
+    (tmp_path / "actuator.toml").write_text(text.replace("sum_of_areas_breakpoints = [30, 50]",
+                                                         "sum_of_areas_breakpoints = [40, 50]"))
+    with pytest.raises(ConfigError) as err:
+        it.write_artefacts(tmp_path / "out", tmp_path)
+    message = str(err.value)
+    assert "\n" not in message and "actuator.toml: tables:" in message and "X_BREAKS" in message
+    assert not (tmp_path / "out" / "interp").exists()

@@ -306,6 +306,18 @@ TEST(InterpModel, MissingTablesGiveAClearError) {
         << e.what();
   }
   EXPECT_THROW(BilinearModel::load("/nonexistent"), std::runtime_error);
+  // a short image: refused before the simulator would half-fill its RAM
+  ScratchTables scratch("short");
+  scratch.copy_geometry(InterpMethod::kBilinear);
+  scratch.write("rows_even.memh", std::vector<int64_t>(1024, 0));
+  scratch.write("rows_odd.memh", std::vector<int64_t>(1000, 0));
+  try {
+    amb::hdl::make_interp_model(InterpMethod::kBilinear, scratch.dir());
+    FAIL() << "no exception";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("rows_odd.memh has 1000 words, the RAM 1024"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(BilinearModel::load(scratch.dir()), std::runtime_error);
 }
 
 TEST(InterpGolden, ReadMemhRejectsBadImages) {
