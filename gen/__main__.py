@@ -1,7 +1,7 @@
 """Command line of the generator: ``python -m gen SUBCOMMAND [options]``.
 
 Each subcommand lives in its own module, which provides ``add_arguments(parser)`` and
-``run(args) -> int``. A ConfigError anywhere ends the run with one line on stderr and exit code 2.
+``run(args) -> int``. A ConfigError or FormatError anywhere ends the run with one line on stderr and exit code 2.
 """
 from __future__ import annotations
 
@@ -10,12 +10,14 @@ import importlib
 import sys
 
 from gen.config import ConfigError
+from gen.fixedpoint import FormatError
 
 # subcommand -> (module, one-line help)
 SUBCOMMANDS = {
     "rotor": ("gen.rotor_cli", "FE model of the rotor: totals and free-free modes against the paper"),
     "actuator": ("gen.actuator_cli", "AMB actuator: force law, linearisation, force and inverse tables"),
     "statespace": ("gen.statespace_cli", "overall state-space model, ZOH, per-unit; writes plant.json"),
+    "control": ("gen.control_cli", "LQ controllers (section V): design, closed-loop analysis; writes controller.json"),
     "build": ("gen.build", "write every model artefact into a folder (CMake runs this)"),
     "report": ("gen.report", "print the model report (the main job until the bench exists)"),
 }
@@ -41,7 +43,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     try:
         return int(modules[args.command].run(args) or 0)
-    except ConfigError as exc:
+    except (ConfigError, FormatError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
 
