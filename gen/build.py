@@ -16,6 +16,7 @@ WRITERS = [
     "gen.actuator_cli",
     "gen.force_field",
     "gen.statespace_cli",
+    "gen.control_cli",
     "gen.interp_tables",
     "gen.emit",
 ]

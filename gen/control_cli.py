@@ -1,0 +1,219 @@
+"""``python -m gen control``: the LQ controllers of section V, their analysis and ``controller.json``.
+
+controller.json (read by gen/emit, the HDL controller build and the bench; keys documented in the
+README):
+
+* ``ts_s``, ``clock_hz``, ``clocks_per_sample``; ``format``: ``variable_bits`` 24,
+  ``coefficient_bits`` 28, ``fraction_bits`` 22 (Table IV); ``variants``: the variant keys in order
+* one entry per variant key (``rigid``, ``flexible_balanced``, ``flexible_attenuating``,
+  ``flexible_compensated``), each the ONE discrete controller system, per-unit:
+  ``states``, ``inputs`` (``x_m.*`` then ``x_ref.*``), ``outputs`` (``i_c.*``, or ``F_r.*`` then
+  ``x_b.*`` with compensation), ``A``, ``B``, ``C``, ``D``, ``ts_s``, ``nonzero_coefficients``;
+  ``control_input`` ("current" | "force"), ``regulator`` ("18" | "19");
+  ``bases``: SI value of one unit of each ``state`` / ``input`` / ``output`` and the power-of-two
+  ``state_scale`` applied (stored state = scale x per-unit state);
+  ``compensation``: null, or the linearised inverse nonlinearity ``force_gain``, ``position_gain``
+  (i_c = force_gain F_r - position_gain x_b, pu) that the interpolator replaces;
+  ``program``: ``instructions``, ``cycles``, ``lanes``, ``source`` ("gen.emit" | "estimate");
+  ``design``: ``K_s``, ``K_I``, ``L_p``, ``L_c``, ``L_w`` (and ``summary`` norms), the design
+  model's ``states``, ``weights``, ``noise``, ``prefilter``, ``lq_poles_hz_damping``,
+  ``observer_poles_hz_damping``;
+  ``analysis``: ``closed_loop_stable``, ``spectral_radius``, ``min_flexible_mode_damping``,
+  ``flexible_mode_damping`` (list: ``plane``, ``mode``, ``open_loop_hz``, ``closed_loop_hz``,
+  ``damping_ratio``, ``participation``), ``margins``, ``quantised``, ``scenarios``,
+  ``measurement_noise_gain`` (rms control per rms sensor noise, pu),
+  ``closed_loop_poles_hz_damping`` and, for a variant with a prefilter, ``spillover``
+  (``with_prefilter`` / ``without_prefilter``).
+"""
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+from gen.config import CONFIG_DIR, ConfigError
+from gen.fixedpoint import Q_COEFFICIENT, Q_VARIABLE
+from gen.statespace import write_json
+
+
+def _variants(config_dir: Path, only: str | None):
+    from gen.control import VARIANTS, load_controller_config
+
+    path = Path(config_dir) / "controller.toml"
+    cc = load_controller_config(path)
+    if only is not None:
+        if only not in VARIANTS:
+            raise ConfigError(path, "--variant", f"unknown variant {only!r} (known: {', '.join(VARIANTS)})")
+        if only not in cc.variants:
+            raise ConfigError(path, only, "variant not configured (add its table)")
+        return cc, {only: cc.variants[only]}
+    return cc, cc.variants
+
+
+def build_controllers(config_dir: Path = CONFIG_DIR, only: str | None = None) -> dict:
+    """Design, check and analyse every configured variant; the controller.json document."""
+    from gen import control as ctl
+
+    cc, variants = _variants(config_dir, only)
+    parts = ctl.load_parts(config_dir)
+    cfg = parts.cfg
+    doc = {"ts_s": cfg.ts_s, "clock_hz": cfg.clock_hz, "clocks_per_sample": cfg.clocks_per_sample,
+           "format": {"variable_bits": Q_VARIABLE.bits, "coefficient_bits": Q_COEFFICIENT.bits,
+                      "fraction_bits": Q_VARIABLE.frac},
+           "variants": list(variants)}
+    for name, spec in variants.items():
+        t0 = time.perf_counter()
+        ctrl = ctl.design_controller(name, spec, parts)
+        q = ctl.quantised_system(ctrl.system, name, cc.path)   # BudgetError if a coefficient does not fit
+        program = ctl.compile_program(ctrl, q, cc.lanes, cc.program_depth, cc.path)
+        ctl.check_budget(ctrl, program, cc.program_depth, cfg.clocks_per_sample, cc.path)
+        analysis = ctl.analyse_controller(ctrl, parts)
+        entry = ctrl.system.to_json()
+        entry["nonzero_coefficients"] = q.nonzero_coefficients()
+        entry.update({
+            "control_input": spec.control_input,
+            "regulator": spec.regulator,
+            "bases": {"state": ctrl.state_base.tolist(),
+                      "input": [parts.actuator.base_position_m] * 8,
+                      "output": ctrl.output_base.tolist(),
+                      "state_scale": ctrl.state_scale.tolist()},
+            "compensation": ctrl.compensation,
+            "program": {"instructions": program.instructions, "cycles": program.cycles,
+                        "lanes": program.lanes, "source": program.source,
+                        "program_depth": cc.program_depth},
+            "design": _design_json(ctrl, cfg.ts_s),
+            "analysis": analysis,
+            "design_time_s": time.perf_counter() - t0,
+        })
+        doc[name] = entry
+    return doc
+
+
+def _design_json(ctrl, ts: float) -> dict:
+    from gen import control as ctl
+
+    lq, est, m, spec = ctrl.lq, ctrl.estimator, ctrl.model, ctrl.spec
+    lq_cl = lq.A_aug - lq.B_aug @ np.hstack([lq.K_I, lq.K_s])
+    L = np.vstack([est.L_c, est.L_cw])
+    obs = est.A_aug - est.A_aug @ L @ est.C_aug
+
+    def norm(x):
+        return {"shape": list(x.shape), "max_abs": float(np.max(np.abs(x))), "frobenius": float(np.linalg.norm(x))}
+
+    return {
+        "flexible_modes_per_plane": spec.flexible_modes_per_plane,
+        "states": m.system.states,
+        "K_s": lq.K_s.tolist(), "K_I": lq.K_I.tolist(),
+        "L_p": est.L_p.tolist(), "L_c": est.L_c.tolist(), "L_w": est.L_w.tolist(),
+        "summary": {"K_s": norm(lq.K_s), "K_I": norm(lq.K_I), "L_p": norm(est.L_p),
+                    "L_c": norm(est.L_c), "L_w": norm(est.L_w)},
+        "weights": {"max_displacement_pu": spec.max_displacement_pu, "max_control_pu": spec.max_control_pu,
+                    "integral_time_s": spec.integral_time_s,
+                    "max_rigid_velocity_pu": spec.max_rigid_velocity_pu,
+                    "max_flexible_mode_pu": spec.max_flexible_mode_pu},
+        "noise": {"measurement_rms_pu": spec.noise.measurement_rms_pu,
+                  "control_input_rms_pu": spec.noise.control_input_rms_pu,
+                  "disturbance_rms_pu": spec.noise.disturbance_rms_pu,
+                  "flexible_mode_rms_pu": spec.noise.flexible_mode_rms_pu},
+        "prefilter": {"kind": spec.prefilter, "order": spec.prefilter_order,
+                      "cutoff_hz": spec.prefilter_cutoff_hz, "notch_hz": list(spec.prefilter_notch_hz),
+                      "notch_damping": spec.prefilter_notch_damping,
+                      "notch_depth_damping": spec.prefilter_notch_depth_damping,
+                      "states": ctrl.prefilter_states},
+        # closed-loop poles of the LQ design (12) and of the estimator (A - L_p C)
+        "lq_poles_hz_damping": ctl.poles_hz_damping(lq_cl, ts),
+        "observer_poles_hz_damping": ctl.poles_hz_damping(obs, ts),
+    }
+
+
+def summary(doc: dict) -> dict:
+    out = {}
+    for name in doc["variants"]:
+        e = doc[name]
+        a = e["analysis"]
+        m = a["margins"]
+        out[name] = {
+            "states": len(e["states"]), "nonzero_coefficients": e["nonzero_coefficients"],
+            "program_instructions": e["program"]["instructions"],
+            "predicted_cycles": e["program"]["cycles"], "program_source": e["program"]["source"],
+            "closed_loop_stable": a["closed_loop_stable"], "spectral_radius": a["spectral_radius"],
+            "quantised_closed_loop_stable": a["quantised"]["closed_loop_stable"],
+            "min_flexible_mode_damping": a["min_flexible_mode_damping"],
+            "gain_margin_db": [m.get("gain_lower_db"), m.get("gain_upper_db")],
+            "disk_phase_margin_deg": m.get("disk_phase_margin_deg"),
+            "reference_step_peak_pu": a["scenarios"]["reference_step"]["peak_pu"],
+            "disturbance_step_pu": a["scenarios"]["disturbance_step"]["size_pu"],
+            "disturbance_peak_pu": a["scenarios"]["disturbance_step"]["peak_pu"],
+            "controller_state_peak_pu": a["scenarios"]["controller_state_peak_pu"],
+            "measurement_noise_gain": a.get("measurement_noise_gain"),
+        }
+        if "spillover" in a:
+            out[name]["spillover"] = a["spillover"]
+    return out
+
+
+def _fmt(x, spec=".3g"):
+    return "-" if x is None else format(x, spec)
+
+
+def print_summary(doc: dict) -> None:
+    print("LQ controllers (section V), closed loop with the 12-flexible-mode plant (linear, ZOH, pu)")
+    for name in doc["variants"]:
+        e = doc[name]
+        a = e["analysis"]
+        m = a["margins"]
+        sc = a["scenarios"]
+        print(f"  {name}  (regulator ({e['regulator']}), {e['design']['flexible_modes_per_plane']} flexible "
+              f"modes a plane in the observer, control input {e['control_input']})")
+        print(f"    states / non-zero coefficients     {len(e['states'])} / {e['nonzero_coefficients']}")
+        print(f"    program ({e['program']['source']})        {e['program']['instructions']} instructions, "
+              f"{e['program']['cycles']} clocks of {doc['clocks_per_sample']} ({e['program']['lanes']} lane(s))")
+        print(f"    closed-loop stable                 {a['closed_loop_stable']} (spectral radius "
+              f"{a['spectral_radius']:.6f}); quantised {a['quantised']['closed_loop_stable']}")
+        print(f"    min flexible-mode damping          {_fmt(a['min_flexible_mode_damping'], '.5f')}")
+        damp = ", ".join(f"{d['plane']}{d['mode']} {d['damping_ratio']:.4f}" for d in a["flexible_mode_damping"])
+        print(f"    flexible-mode damping              {damp}")
+        print(f"    gain margin (all inputs)           {_fmt(m.get('gain_lower_db'), '.2f')} / "
+              f"+{_fmt(m.get('gain_upper_db'), '.2f')} dB; disk margin {_fmt(m.get('disk_phase_margin_deg'), '.1f')} deg "
+              f"(min |I - KP| {_fmt(m.get('min_return_difference'), '.3f')} at {_fmt(m.get('at_hz'), '.0f')} Hz)")
+        rs, ds = sc["reference_step"], sc["disturbance_step"]
+        print(f"    step {rs['size_pu']} pu at {rs['at']}           peak {rs['peak_pu']:.3f} pu, steady-state error "
+              f"{_fmt(rs['steady_state_error_pu'], '.1e')} pu")
+        print(f"    step force {ds['size_pu']} pu at {ds['at']}   peak {ds['peak_pu']:.3f} pu "
+              f"({ds['peak_per_pu_force']:.3f} per pu force)")
+        print(f"    controller state peak              {sc['controller_state_peak_pu']:.3f} pu (limit 2); "
+              f"sensor-noise gain {_fmt(a.get('measurement_noise_gain'), '.1f')} pu rms current per pu rms")
+        if "spillover" in a:
+            for key in ("with_prefilter", "without_prefilter"):
+                s = a["spillover"][key]
+                w = s["least_damped_mode"]
+                print(f"    spillover {key:<18}   stable {s['closed_loop_stable']}, least damped "
+                      f"{w['plane']}{w['mode']} at {w['closed_loop_hz']:.1f} Hz: {w['damping_ratio']:.4f}")
+
+
+def print_report(config_dir: Path = CONFIG_DIR) -> None:
+    print_summary(build_controllers(config_dir))
+
+
+def add_arguments(p):
+    p.add_argument("--config-dir", type=Path, default=CONFIG_DIR, help="folder of the TOML configs")
+    p.add_argument("--variant", default=None, help="design only this variant")
+    p.add_argument("--json", action="store_true", help="print the summary as JSON")
+
+
+def run(args) -> int:
+    doc = build_controllers(args.config_dir, args.variant)   # ConfigError / BudgetError: one line, exit 2
+    if args.json:
+        print(json.dumps(summary(doc), indent=1))
+    else:
+        print_summary(doc)
+    return 0
+
+
+def write_artefacts(out_dir: Path, config_dir: Path) -> list[Path]:
+    import importlib.util
+    if importlib.util.find_spec("gen.rotor") is None or importlib.util.find_spec("gen.actuator") is None:
+        return []  # the rotor and actuator models are not in this tree yet
+    return [write_json(Path(out_dir) / "controller.json", build_controllers(config_dir))]
