@@ -174,17 +174,22 @@ module mac_lane #(
     end
   end
 
-  // Data path: no reset (qualified by the valid bits), so it stays lean in LUTs and in Verilator.
+  // Data path: no reset (qualified by the valid bits), and each stage loads only when it holds an
+  // instruction, so idle clocks cost neither toggles nor simulation time.
   always_ff @(posedge clk_i) begin
-    coef2_q    <= instr_coef;
-    dest2_q    <= instr_dest;
-    row_end2_q <= instr_row_end;
-    product_q  <= product_d;
-    dest3_q    <= dest2_q;
-    row_end3_q <= row_end2_q;
-    dest4_q    <= dest3_q;
+    if (valid1_q) begin
+      coef2_q    <= instr_coef;
+      dest2_q    <= instr_dest;
+      row_end2_q <= instr_row_end;
+    end
+    if (valid2_q) begin
+      product_q  <= product_d;
+      dest3_q    <= dest2_q;
+      row_end3_q <= row_end2_q;
+    end
     if (valid3_q) begin
-      acc_q <= acc_d;
+      acc_q      <= acc_d;
+      dest4_q    <= dest3_q;
     end
   end
 

@@ -23,6 +23,10 @@ struct PlantEmulatorModel::Core {
   virtual void write_variable(unsigned address, int64_t word) = 0;
   virtual int64_t read_variable(unsigned address) = 0;
   virtual PlantUpdate update(std::vector<int64_t>& outputs) = 0;
+  virtual void start_update() = 0;
+  virtual void tick(int clocks, std::vector<int64_t>& outputs) = 0;
+  virtual bool busy() const = 0;
+  virtual const PlantUpdate& last_update() const = 0;
   virtual void write_program(int lane, int address, uint64_t word) = 0;
   virtual uint64_t read_program(int lane, int address) = 0;
   virtual uint64_t clocks() const = 0;
@@ -62,6 +66,8 @@ class CoreImpl final : public PlantEmulatorModel::Core {
   }
 
   void reset() override {
+    in_update_ = false;
+    top_->update_i = 0;
     top_->rst_ni = 0;
     top_->eval();
     tick();
@@ -91,28 +97,48 @@ class CoreImpl final : public PlantEmulatorModel::Core {
   }
 
   PlantUpdate update(std::vector<int64_t>& outputs) override {
+    start_update();
+    tick(1, outputs);   // edge 0: the update is taken
+    for (int n = 0; n < kMaxUpdateClocks && in_update_; ++n) tick(1, outputs);
+    if (in_update_) throw std::runtime_error("plant_emulator: no done within 65536 clocks (corrupt program image?)");
+    return last_;
+  }
+
+  void start_update() override {
     require_idle();
-    PlantUpdate result;
-    const uint32_t saturations_before = top_->saturation_count_o;
+    if (top_->update_i) throw std::logic_error("plant_emulator: update already requested");
     top_->update_i = 1;
-    tick();  // edge 0: the update is taken
-    top_->update_i = 0;
-    for (int edge = 1; edge <= kMaxUpdateClocks; ++edge) {
+  }
+
+  void tick(int clocks, std::vector<int64_t>& outputs) override {
+    for (int n = 0; n < clocks; ++n) {
       tick();
+      if (top_->update_i) {   // this edge took the update (edge 0)
+        top_->update_i = 0;
+        in_update_ = true;
+        edge_ = 0;
+        saturations_at_start_ = top_->saturation_count_o;
+        last_ = PlantUpdate{};
+        continue;
+      }
+      if (!in_update_) continue;
+      ++edge_;
       if (top_->output_valid_o) {
         const unsigned index = top_->output_index_o;
         if (index < outputs.size()) outputs[index] = fx::sign_extend(top_->output_word_o, fx::kVariableBits);
-        result.outputs_ready_cycle = edge;
+        last_.outputs_ready_cycle = edge_;
       }
       if (top_->done_o) {
-        result.cycles = top_->update_cycles_o;
-        result.saturations = static_cast<int>(top_->saturation_count_o - saturations_before);
-        result.conflict = top_->conflict_o;
-        return result;
+        last_.cycles = top_->update_cycles_o;
+        last_.saturations = static_cast<int>(top_->saturation_count_o - saturations_at_start_);
+        last_.conflict = top_->conflict_o;
+        in_update_ = false;
       }
     }
-    throw std::runtime_error("plant_emulator: no done within 65536 clocks (corrupt program image?)");
   }
+
+  bool busy() const override { return in_update_ || top_->update_i; }
+  const PlantUpdate& last_update() const override { return last_; }
 
   void write_program(int lane, int address, uint64_t word) override {
     top_->prog_en_i = 1;
@@ -140,7 +166,8 @@ class CoreImpl final : public PlantEmulatorModel::Core {
 
  private:
   void require_idle() const {
-    if (!top_->var_ready_o) throw std::logic_error("plant_emulator: variable port used while busy");
+    if (!top_->var_ready_o || in_update_ || top_->update_i)
+      throw std::logic_error("plant_emulator: variable port used while an update is running");
   }
 
   // One 10 ns clock: rising edge, then falling edge (5 ns each, time in ps).
@@ -160,6 +187,10 @@ class CoreImpl final : public PlantEmulatorModel::Core {
   std::unique_ptr<V> top_;
   std::unique_ptr<VerilatedFstC> trace_;
   uint64_t clocks_ = 0;
+  bool in_update_ = false;          // between the edge that took the update and done_o
+  int edge_ = 0;                    // clock edges since that edge
+  uint32_t saturations_at_start_ = 0;
+  PlantUpdate last_;
 };
 
 std::vector<std::string> names(const nlohmann::json& j, const char* key, const std::string& path) {
@@ -273,16 +304,20 @@ int64_t PlantEmulatorModel::output_word_from_ram(int i) {
 }
 
 PlantUpdate PlantEmulatorModel::update() { return core_->update(outputs_); }
+void PlantEmulatorModel::start_update() { core_->start_update(); }
+void PlantEmulatorModel::tick(int clocks) { core_->tick(clocks, outputs_); }
+bool PlantEmulatorModel::busy() const { return core_->busy(); }
+const PlantUpdate& PlantEmulatorModel::last_update() const { return core_->last_update(); }
 
 void PlantEmulatorModel::write_program_word(int lane, int address, uint64_t word) {
   check_index(lane, static_cast<std::size_t>(lanes()), "lane");
-  check_index(address, 1024, "program address");
+  check_index(address, kProgramDepth, "program address");
   core_->write_program(lane, address, word);
 }
 
 uint64_t PlantEmulatorModel::read_program_word(int lane, int address) {
   check_index(lane, static_cast<std::size_t>(lanes()), "lane");
-  check_index(address, 1024, "program address");
+  check_index(address, kProgramDepth, "program address");
   return core_->read_program(lane, address);
 }
 

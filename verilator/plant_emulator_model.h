@@ -32,6 +32,7 @@ class PlantEmulatorModel {
  public:
   static constexpr double kLsb = 1.0 / (1 << 22);   // per-unit value of one variable LSB
   static constexpr int kVariableBits = 24;
+  static constexpr int kProgramDepth = 1024;        // PROG_DEPTH of the Verilated builds
 
   // lanes: 1, 2 or 4 (a Verilated build each). fst_path non-empty: trace every clock to it.
   explicit PlantEmulatorModel(int lanes = 1, const std::string& fst_path = "");
@@ -54,7 +55,8 @@ class PlantEmulatorModel {
   void reset();
 
   // u[k], x[k] (host variable port, between updates). Per-unit values are rounded to the nearest
-  // word; outside [-2, 2) they throw std::out_of_range (never silently clipped).
+  // word; outside [-2, 2) they throw std::out_of_range (never silently clipped). Words are taken
+  // modulo 2^24 like the 24-bit port.
   void set_input_word(int i, int64_t word);
   void set_input(int i, double pu);
   void set_state_word(int i, int64_t word);
@@ -67,8 +69,16 @@ class PlantEmulatorModel {
   // y[k] read back through the variable port (the same word; for checks).
   int64_t output_word_from_ram(int i);
 
-  // One ZOH update: y[k] = C x[k] + D u[k], x[k+1] = A x[k] + B u[k].
+  // One ZOH update: y[k] = C x[k] + D u[k], x[k+1] = A x[k] + B u[k] (start, clock until done).
   PlantUpdate update();
+
+  // Lock-step use (the caller owns the clock): start_update() asks for an update at the next clock
+  // edge; tick() advances clocks, taking the output strobes as they come (output() changes as
+  // y[k] is written); last_update() holds the figures once busy() has fallen again.
+  void start_update();                 // throws std::logic_error while busy
+  void tick(int clocks = 1);
+  bool busy() const;
+  const PlantUpdate& last_update() const;
 
   // Rewrite one instruction word of a lane (coefficient updates, e.g. over rotor speed).
   void write_program_word(int lane, int address, uint64_t word);

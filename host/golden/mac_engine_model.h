@@ -75,7 +75,8 @@ class MacEngineModel {
   void write_program_word(int lane, int address, uint64_t word);
   uint64_t program_word(int lane, int address) const;
 
-  // Host variable port (logical addresses; states are those of the bank holding x[k]).
+  // Host variable port (logical addresses; states are those of the bank holding x[k]). Like the
+  // 24-bit port of the HDL, a value is taken modulo 2^24 (two's complement).
   void write_variable(unsigned logical_address, int64_t value);
   int64_t read_variable(unsigned logical_address) const;
   void set_state(int i, int64_t v) { write_variable(layout_.state_address(i), v); }

@@ -39,7 +39,7 @@ add_executable(plant_emulator_tests test_plant_emulator.cpp)
 target_link_libraries(plant_emulator_tests PRIVATE amb_v_plant_emulator amb_mac_plant_reference GTest::gtest_main)
 target_compile_definitions(plant_emulator_tests PRIVATE AMB_PLANT_JSON="${AMB_MODEL_DIR}/plant.json")
 add_test(NAME hdl.mac.plant.unit COMMAND plant_emulator_tests
-         --gtest_filter=PlantEmulatorImages.*:PlantEmulatorBitExact.*)
+         --gtest_filter=PlantEmulatorImages.*:PlantEmulatorBitExact.*:PlantEmulatorTrace.*:PlantEmulatorLockStep.*)
 add_test(NAME hdl.mac.plant.latency COMMAND plant_emulator_tests --gtest_filter=PlantEmulatorLatency.*)
 add_test(NAME hdl.mac.plant.accuracy COMMAND plant_emulator_tests --gtest_filter=PlantEmulatorAccuracy.*)
 set_tests_properties(hdl.mac.plant.unit PROPERTIES LABELS unit)

@@ -124,6 +124,39 @@ TEST(PlantEmulatorBitExact, MatchesGoldenOnTheRealPlant) {
   }
 }
 
+TEST(PlantEmulatorLockStep, ClockByClockEqualsUpdate) {
+  // The bench owns the clock: one start per 5000-clock sample (Ts = 50 us at 100 MHz), then ticks.
+  constexpr int kClocksPerSample = 5000;
+  PlantEmulatorModel whole(1), stepped(1);
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> uni(-0.5, 0.5);
+  for (int i = 0; i < whole.n_states(); ++i) {
+    const double v = uni(rng);
+    whole.set_state(i, v);
+    stepped.set_state(i, v);
+  }
+  for (int k = 0; k < 5; ++k) {
+    for (int i = 0; i < whole.n_inputs(); ++i) {
+      const double v = uni(rng);
+      whole.set_input(i, v);
+      stepped.set_input(i, v);
+    }
+    const auto w = whole.update();
+    stepped.start_update();
+    EXPECT_THROW(stepped.set_input(0, 0.0), std::logic_error);   // the port belongs to the update
+    stepped.tick(1 + w.outputs_ready_cycle);                      // edge 0 + up to the last output
+    EXPECT_TRUE(stepped.busy());
+    for (int i = 0; i < whole.n_outputs(); ++i)
+      EXPECT_EQ(stepped.output_word(i), whole.output_word(i)) << "y[k] is ready before x[k+1]";
+    stepped.tick(kClocksPerSample - 1 - w.outputs_ready_cycle);
+    ASSERT_FALSE(stepped.busy());
+    EXPECT_EQ(stepped.last_update().cycles, w.cycles);
+    EXPECT_EQ(stepped.last_update().outputs_ready_cycle, w.outputs_ready_cycle);
+    EXPECT_EQ(stepped.last_update().saturations, w.saturations);
+    for (int i = 0; i < whole.n_states(); ++i) ASSERT_EQ(stepped.state_word(i), whole.state_word(i));
+  }
+}
+
 // ---- latency (Table IV) -------------------------------------------------------------------------
 
 TEST(PlantEmulatorLatency, OneZohUpdate) {
