@@ -686,33 +686,34 @@ def spectral_radius(A: np.ndarray) -> float:
 def flexible_mode_damping(cl: StateSpace, ep: EvaluationPlant) -> list[dict]:
     """Damping ratio of each plant flexible mode in the closed loop.
 
-    Each closed-loop eigenvalue (upper half plane) is given the share of its eigenvector in each
-    plant mode's [p, dp] (per-unit, so displacement and velocity weigh alike); plant flexible modes
-    and eigenvalues are paired one to one maximising the total share (linear_sum_assignment).
+    Each closed-loop eigenvalue (upper half plane) is given the share of its eigenvector's plant
+    part that lies in each plant mode's [p, dp] (per-unit, so displacement and velocity weigh
+    alike); plant flexible modes and eigenvalues are paired one to one maximising the total share
+    (linear_sum_assignment). ``participation`` reports the mode's share of the eigenvector's rotor
+    part (modal coordinates only): where the controller drives the currents hard (mode 5 here) the
+    rotor is a small part of the plant part, but still the mode's own.
     """
     ts = cl.ts
     w, v = np.linalg.eig(cl.A)
     upper = np.flatnonzero(w.imag > 1e-12)
     na, nm = ep.n_actuator, ep.n_modes
     flex = [j for j, k in enumerate(ep.mode_kind) if k == "flexible"]
-    share = np.zeros((len(flex), len(upper)))
-    for c, e in enumerate(upper):
-        vec = v[:, e]
-        tot = np.sum(np.abs(vec[:na + 2 * nm]) ** 2)   # plant part of the eigenvector
-        for r, j in enumerate(flex):
-            share[r, c] = (abs(vec[na + j]) ** 2 + abs(vec[na + nm + j]) ** 2) / max(tot, 1e-300)
+    energy = np.abs(v[:, upper]) ** 2
+    modal = energy[na:na + nm] + energy[na + nm:na + 2 * nm]           # (nm, n_upper)
+    plant_part = np.sum(energy[:len(ep.system.states)], axis=0)
+    rotor_part = np.sum(modal, axis=0)
+    share = modal[flex] / np.maximum(plant_part, 1e-300)
     rows, cols = scipy.optimize.linear_sum_assignment(-share)
     out = []
-    per_plane = {"x": 0, "y": 0}
     for r, c in zip(rows, cols):
         j = flex[r]
-        plane = ep.mode_plane[j]
         s = np.log(w[upper[c]]) / ts
-        out.append({"plane": plane, "mode": None, "open_loop_hz": float(ep.mode_frequency_hz[j]),
+        out.append({"plane": ep.mode_plane[j], "mode": None, "open_loop_hz": float(ep.mode_frequency_hz[j]),
                     "closed_loop_hz": float(abs(s) / (2 * math.pi)),
-                    "damping_ratio": float(-s.real / abs(s)), "participation": float(share[r, c]),
-                    "_j": j})
+                    "damping_ratio": float(-s.real / abs(s)),
+                    "participation": float(modal[j, c] / max(rotor_part[c], 1e-300)), "_j": j})
     out.sort(key=lambda d: d["_j"])
+    per_plane = {"x": 0, "y": 0}
     for d in out:
         per_plane[d["plane"]] += 1
         d["mode"] = per_plane[d["plane"]]
