@@ -19,6 +19,7 @@ WRITERS = [
     "gen.control_cli",
     "gen.interp_tables",
     "gen.emit",
+    "gen.controller_programs",
 ]
 
 
