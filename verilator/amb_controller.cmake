@@ -1,0 +1,39 @@
+# Verilated controller (issue 4): amb_controller with one MAC lane, a 4096-word program RAM and
+# either interpolator (classes Vamb_controller_sum_of_areas and Vamb_controller_quadratic), FST
+# tracing compiled in (off unless asked), and the thin wrapper
+# verilator/amb_controller_model.{h,cpp} (library amb_v_amb_controller).
+# The program RAM starts empty: the wrapper loads build/model/controller/<variant>/lanes1 at run
+# time through the second port, so swapping the variant needs no rebuild. The interpolator tables
+# are read at construction from build/model/interp (or a folder given at run time).
+set(AMB_CONTROLLER_HDL_SOURCES
+  "${AMB_HDL_DIR}/amb_controller.sv" "${AMB_HDL_DIR}/amb_sample_timer.sv"
+  "${AMB_HDL_DIR}/amb_compensation.sv"
+  "${AMB_HDL_DIR}/mac_engine.sv" "${AMB_HDL_DIR}/mac_lane.sv" "${AMB_HDL_DIR}/dp_bram.sv"
+  "${AMB_HDL_DIR}/interp_bilinear.sv" "${AMB_HDL_DIR}/interp_quadratic.sv"
+  "${AMB_HDL_DIR}/interp_axis_clamp.sv" "${AMB_HDL_DIR}/interp_limit.sv"
+  "${AMB_HDL_DIR}/interp_saturate.sv" "${AMB_HDL_DIR}/interp_batch_stats.sv")
+set(AMB_CONTROLLER_TABLES "${AMB_MODEL_DIR}/interp")
+
+add_library(amb_v_amb_controller STATIC "${CMAKE_CURRENT_LIST_DIR}/amb_controller_model.cpp")
+foreach(method sum_of_areas quadratic)
+  if(method STREQUAL "quadratic")
+    set(quadratic 1)
+  else()
+    set(quadratic 0)
+  endif()
+  verilate(amb_v_amb_controller
+    SOURCES ${AMB_CONTROLLER_HDL_SOURCES}
+    TOP_MODULE amb_controller
+    PREFIX Vamb_controller_${method}
+    TRACE_FST
+    VERILATOR_ARGS -Wall -GLANES=1 -GPROG_DEPTH=4096 -GINTERP_QUADRATIC=${quadratic}
+                   "-GBILINEAR_TABLE_DIR=\"${AMB_CONTROLLER_TABLES}/bilinear\""
+                   "-GQUADRATIC_TABLE_DIR=\"${AMB_CONTROLLER_TABLES}/quadratic\"")
+endforeach()
+target_include_directories(amb_v_amb_controller PUBLIC "${CMAKE_CURRENT_LIST_DIR}")
+target_compile_definitions(amb_v_amb_controller PRIVATE AMB_MODEL_DIR="${AMB_MODEL_DIR}")
+target_link_libraries(amb_v_amb_controller PUBLIC amb_golden PRIVATE nlohmann_json::nlohmann_json)
+set_target_properties(amb_v_amb_controller PROPERTIES POSITION_INDEPENDENT_CODE ON)
+# The tables are read when a model is constructed and the programs when one is loaded; both come
+# from `gen build` (target model), so the library waits for it.
+add_dependencies(amb_v_amb_controller model)

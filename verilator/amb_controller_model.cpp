@@ -1,0 +1,430 @@
+#include "amb_controller_model.h"
+
+#include <cmath>
+#include <fstream>
+#include <sstream>
+#include <stdexcept>
+
+#include <nlohmann/json.hpp>
+
+#include "Vamb_controller_quadratic.h"
+#include "Vamb_controller_sum_of_areas.h"
+#include "golden/fixed_point.h"
+#include "golden/mac_engine_model.h"
+#include "verilated.h"
+#include "verilated_fst_c.h"
+
+namespace amb::verilated {
+
+namespace {
+constexpr int kVarBits = fx::kVariableBits;
+constexpr int kInstructionBits = 46;        // 28 + 2 * 8 + 2 (INDEX_BITS = 7)
+constexpr uint64_t kHalfPeriod = 5;         // ns: 100 MHz
+
+// A 24-bit field of a packed [3:0][23:0] port (Verilator: 32-bit words, lsb first).
+void put_field(uint32_t* words, int index, int64_t value) {
+  const uint64_t w = fx::to_word(value, kVarBits);
+  for (int b = 0; b < kVarBits; ++b) {
+    const int bit = index * kVarBits + b;
+    const uint32_t mask = uint32_t{1} << (bit % 32);
+    if ((w >> b) & 1u) words[bit / 32] |= mask;
+    else words[bit / 32] &= ~mask;
+  }
+}
+
+int64_t get_field(const uint32_t* words, int index) {
+  uint64_t w = 0;
+  for (int b = 0; b < kVarBits; ++b) {
+    const int bit = index * kVarBits + b;
+    w |= static_cast<uint64_t>((words[bit / 32] >> (bit % 32)) & 1u) << b;
+  }
+  return fx::sign_extend(w, kVarBits);
+}
+}  // namespace
+
+// The part that knows the Verilated class. The clock loops live here: no virtual call per clock.
+struct AmbControllerModel::Core {
+  virtual ~Core() = default;
+  virtual void reset() = 0;
+  virtual void advance(uint64_t clocks, bool fast) = 0;
+  virtual bool idle() const = 0;   // quiescent and no host access pending
+  virtual void write_variable(unsigned address, int64_t word) = 0;
+  virtual int64_t read_variable(unsigned address) = 0;
+  virtual void write_program(int lane, int address, uint64_t word) = 0;
+  virtual uint64_t read_program(int lane, int address) = 0;
+  virtual void set_enable(bool on) = 0;
+  virtual void set_compensation(bool on) = 0;
+  virtual void set_adc(int channel, int64_t word) = 0;
+  virtual void set_reference(int channel, int64_t word) = 0;
+  virtual int64_t dac(int channel) const = 0;
+  virtual ControllerCounters counters() const = 0;
+  virtual int sample_timer() const = 0;
+  virtual uint64_t clocks() const = 0;
+  virtual uint64_t evaluations() const = 0;
+
+  std::function<void(const ControllerDacWrite&)> dac_listener;
+  std::function<void(const ControllerSampleReport&)> sample_listener;
+};
+
+namespace {
+
+template <class V>
+class CoreImpl final : public AmbControllerModel::Core {
+ public:
+  CoreImpl(const std::string& fst_path, const std::vector<std::string>& args)
+      : context_(std::make_unique<VerilatedContext>()) {
+    // The interpolators read their table folder from a plusarg if there is one ($value$plusargs
+    // needs the arguments set, even when there are none).
+    std::vector<const char*> argv{"amb_controller"};
+    for (const auto& a : args) argv.push_back(a.c_str());
+    context_->commandArgs(static_cast<int>(argv.size()), argv.data());
+    context_->traceEverOn(!fst_path.empty());
+    top_ = std::make_unique<V>(context_.get(), "amb_controller");
+    if (!fst_path.empty()) {
+      trace_ = std::make_unique<VerilatedFstC>();
+      top_->trace(trace_.get(), 99);
+      trace_->open(fst_path.c_str());
+    }
+    top_->clk_i = 0;
+    top_->enable_i = 0;
+    top_->compensation_i = 0;
+    top_->skip_i = 0;
+    top_->skip_clocks_i = 0;
+    top_->var_en_i = 0;
+    top_->var_we_i = 0;
+    top_->prog_en_i = 0;
+    top_->prog_we_i = 0;
+    for (int j = 0; j < AmbControllerModel::kAxes; ++j) {
+      put_field(top_->adc_i.data(), j, 0);
+      put_field(top_->x_ref_i.data(), j, 0);
+    }
+    reset();
+  }
+
+  ~CoreImpl() override {
+    top_->final();
+    if (trace_) trace_->close();
+  }
+
+  void reset() override {
+    top_->rst_ni = 0;
+    top_->eval();
+    clock(0);
+    top_->rst_ni = 1;
+    clock(0);
+    samples_seen_ = top_->sample_count_o;
+  }
+
+  void advance(uint64_t clocks, bool fast) override {
+    top_->eval();  // inputs the caller set since the last edge reach the combinational outputs
+    while (clocks > 0) {
+      uint64_t jump = 0;
+      if (fast && clocks > 1 && top_->quiescent_o && top_->skippable_o > 0) {
+        jump = std::min<uint64_t>(top_->skippable_o, clocks - 1);
+        top_->skip_i = 1;
+        top_->skip_clocks_i = static_cast<uint32_t>(jump);
+      }
+      clock(jump);
+      if (jump) {
+        top_->skip_i = 0;
+        top_->skip_clocks_i = 0;
+      }
+      clocks -= 1 + jump;
+    }
+  }
+
+  bool idle() const override { return top_->quiescent_o && top_->var_ready_o; }
+
+  void write_variable(unsigned address, int64_t word) override {
+    top_->var_en_i = 1;
+    top_->var_we_i = 1;
+    top_->var_addr_i = address;
+    top_->var_wdata_i = static_cast<uint32_t>(fx::to_word(word, kVarBits));
+    clock(0);
+    top_->var_en_i = 0;
+    top_->var_we_i = 0;
+  }
+
+  int64_t read_variable(unsigned address) override {
+    top_->var_en_i = 1;
+    top_->var_we_i = 0;
+    top_->var_addr_i = address;
+    clock(0);
+    top_->var_en_i = 0;
+    return fx::sign_extend(top_->var_rdata_o, kVarBits);
+  }
+
+  void write_program(int lane, int address, uint64_t word) override {
+    top_->prog_en_i = 1;
+    top_->prog_we_i = 1;
+    top_->prog_lane_i = static_cast<uint8_t>(lane);
+    top_->prog_addr_i = static_cast<uint16_t>(address);
+    top_->prog_wdata_i = word;
+    clock(0);
+    top_->prog_en_i = 0;
+    top_->prog_we_i = 0;
+  }
+
+  uint64_t read_program(int lane, int address) override {
+    top_->prog_en_i = 1;
+    top_->prog_we_i = 0;
+    top_->prog_lane_i = static_cast<uint8_t>(lane);
+    top_->prog_addr_i = static_cast<uint16_t>(address);
+    clock(0);
+    top_->prog_en_i = 0;
+    return top_->prog_rdata_o;
+  }
+
+  void set_enable(bool on) override { top_->enable_i = on; }
+  void set_compensation(bool on) override { top_->compensation_i = on; }
+  void set_adc(int channel, int64_t word) override { put_field(top_->adc_i.data(), channel, word); }
+  void set_reference(int channel, int64_t word) override {
+    put_field(top_->x_ref_i.data(), channel, word);
+  }
+  int64_t dac(int channel) const override { return get_field(top_->dac_o.data(), channel); }
+
+  ControllerCounters counters() const override {
+    ControllerCounters c;
+    c.samples = top_->sample_count_o;
+    c.overruns = top_->overrun_count_o;
+    c.mac_saturations = top_->mac_saturation_count_o;
+    c.interp_saturations = top_->interp_saturation_count_o;
+    c.interp_clamps = top_->interp_clamp_count_o;
+    c.dac_missing = top_->dac_missing_count_o;
+    c.conflict = top_->conflict_o;
+    c.compute_cycles = top_->compute_cycles_o;
+    c.adc_to_dac_cycles = top_->adc_to_dac_cycles_o;
+    c.mac_cycles = top_->mac_cycles_o;
+    return c;
+  }
+
+  int sample_timer() const override { return static_cast<int>(top_->sample_timer_o); }
+  uint64_t clocks() const override { return clocks_; }
+  uint64_t evaluations() const override { return evaluations_; }
+
+ private:
+  // One rising edge (counting as 1 + jump clocks) and the falling edge after it.
+  void clock(uint64_t jump) {
+    top_->clk_i = 1;
+    top_->eval();
+    clocks_ += 1 + jump;
+    ++evaluations_;
+    time_ += 2 * kHalfPeriod * jump + kHalfPeriod;
+    context_->time(time_);
+    if (trace_) trace_->dump(time_);
+    observe();
+    top_->clk_i = 0;
+    top_->eval();
+    time_ += kHalfPeriod;
+    context_->time(time_);
+    if (trace_) trace_->dump(time_);
+  }
+
+  // What the edge just did: a tick, DAC writes, the end of a sample. A tick at an edge starts a
+  // new sample, while the DAC writes registered at that edge (and a sample_done_o seen at it or
+  // at the next edge) belong to the sample before it.
+  void observe() {
+    if (top_->sample_count_o != samples_seen_) {
+      samples_seen_ = top_->sample_count_o;
+      prior_tick_ = last_tick_;
+      last_tick_ = clocks_;
+    }
+    if (top_->dac_strobe_o && dac_listener) {
+      const uint64_t tick = (last_tick_ == clocks_) ? prior_tick_ : last_tick_;
+      for (int j = 0; j < AmbControllerModel::kAxes; ++j) {
+        if ((top_->dac_strobe_o >> j) & 1u) {
+          ControllerDacWrite w;
+          w.clock = clocks_;   // dac_strobe_o is registered at the writing edge
+          w.tick_clock = tick;
+          w.channel = j;
+          w.word = get_field(top_->dac_o.data(), j);
+          dac_listener(w);
+        }
+      }
+    }
+    if (top_->sample_done_o && sample_listener) {
+      // sample_done_o is high in the clock after the end edge
+      const bool restarted = last_tick_ + 1 >= clocks_;
+      ControllerSampleReport r;
+      r.tick_clock = restarted ? prior_tick_ : last_tick_;
+      r.end_clock = clocks_ - 1;
+      r.sample = restarted ? samples_seen_ - 1 : samples_seen_;
+      r.compute_cycles = top_->compute_cycles_o;
+      r.adc_to_dac_cycles = top_->adc_to_dac_cycles_o;
+      r.mac_cycles = top_->mac_cycles_o;
+      sample_listener(r);
+    }
+  }
+
+  std::unique_ptr<VerilatedContext> context_;
+  std::unique_ptr<V> top_;
+  std::unique_ptr<VerilatedFstC> trace_;
+  uint64_t clocks_ = 0;
+  uint64_t evaluations_ = 0;
+  uint64_t time_ = 0;
+  uint32_t samples_seen_ = 0;
+  uint64_t last_tick_ = 0;    // edge of the latest tick
+  uint64_t prior_tick_ = 0;   // edge of the tick before it
+};
+
+}  // namespace
+
+AmbControllerModel::AmbControllerModel() : AmbControllerModel(Options{}) {}
+
+AmbControllerModel::AmbControllerModel(const Options& options) : options_(options) {
+  std::vector<std::string> args;
+  if (!options_.table_dir.empty()) {
+    args.push_back("+interp_bilinear_dir=" + options_.table_dir + "/bilinear");
+    args.push_back("+interp_quadratic_dir=" + options_.table_dir + "/quadratic");
+  }
+  if (options_.interpolator == Interpolator::kQuadratic)
+    core_ = std::make_unique<CoreImpl<Vamb_controller_quadratic>>(options_.fst_path, args);
+  else
+    core_ = std::make_unique<CoreImpl<Vamb_controller_sum_of_areas>>(options_.fst_path, args);
+}
+
+AmbControllerModel::~AmbControllerModel() = default;
+
+std::string AmbControllerModel::image_dir(const std::string& variant) {
+  return std::string(AMB_MODEL_DIR) + "/controller/" + variant + "/lanes" + std::to_string(kLanes);
+}
+
+std::string AmbControllerModel::default_table_dir() { return std::string(AMB_MODEL_DIR) + "/interp"; }
+
+void AmbControllerModel::reset() { core_->reset(); }
+
+void AmbControllerModel::require_idle(const char* what) const {
+  if (!core_->idle())
+    throw std::logic_error(std::string("amb_controller: ") + what +
+                           " needs the controller idle (no sample in progress); call finish_sample() first");
+}
+
+void AmbControllerModel::load_program(const std::string& dir, bool clear) {
+  const std::string json_path = dir + "/program.json";
+  std::ifstream in(json_path);
+  if (!in) throw std::runtime_error(json_path + ": cannot open (run python -m gen build)");
+  nlohmann::json j;
+  try {
+    in >> j;
+  } catch (const std::exception& e) {
+    throw std::runtime_error(json_path + ": not valid JSON (" + e.what() + ")");
+  }
+  ControllerProgramInfo info;
+  try {
+    info.variant = j.value("variant", j.at("name").get<std::string>());
+    info.states = j.at("states").get<std::vector<std::string>>();
+    info.inputs = j.at("inputs").get<std::vector<std::string>>();
+    info.outputs = j.at("outputs").get<std::vector<std::string>>();
+    info.lanes = j.at("lanes").get<int>();
+    info.prog_depth = j.at("prog_depth").get<int>();
+    info.compensated = j.value("compensated", false);
+  } catch (const nlohmann::json::exception& e) {
+    throw std::runtime_error(json_path + ": " + e.what());
+  }
+  if (info.lanes != kLanes)
+    throw std::runtime_error(json_path + ": a program for " + std::to_string(info.lanes) +
+                             " lanes, the model has " + std::to_string(kLanes));
+  if (info.prog_depth != kProgDepth)
+    throw std::runtime_error(json_path + ": program depth " + std::to_string(info.prog_depth) +
+                             ", the model's PROG_DEPTH is " + std::to_string(kProgDepth) +
+                             " (budget.program_depth in config/controller.toml)");
+  std::vector<std::vector<uint64_t>> lanes;
+  for (int lane = 0; lane < info.lanes; ++lane)
+    lanes.push_back(golden::read_memh(dir + "/prog_lane" + std::to_string(lane) + ".memh",
+                                      kInstructionBits, kProgDepth));
+  for (int lane = 0; lane < info.lanes; ++lane)
+    for (int a = 0; a < kProgDepth; ++a) core_->write_program(lane, a, lanes[lane][a]);
+  info_ = info;
+  if (clear) clear_states();
+}
+
+void AmbControllerModel::write_program_word(int lane, int address, uint64_t word) {
+  if (lane < 0 || lane >= kLanes || address < 0 || address >= kProgDepth)
+    throw std::out_of_range("write_program_word: lane/address outside the program RAM");
+  core_->write_program(lane, address, word);
+}
+
+uint64_t AmbControllerModel::read_program_word(int lane, int address) {
+  if (lane < 0 || lane >= kLanes || address < 0 || address >= kProgDepth)
+    throw std::out_of_range("read_program_word: lane/address outside the program RAM");
+  return core_->read_program(lane, address);
+}
+
+void AmbControllerModel::clear_states() {
+  require_idle("clear_states");
+  for (int i = 0; i < golden::MacLayout{}.max_states(); ++i) core_->write_variable(static_cast<unsigned>(i), 0);
+}
+
+int64_t AmbControllerModel::state_word(int i) {
+  require_idle("state_word");
+  if (i < 0 || i >= golden::MacLayout{}.max_states()) throw std::out_of_range("state_word: no such state");
+  return core_->read_variable(static_cast<unsigned>(i));
+}
+
+void AmbControllerModel::set_state_word(int i, int64_t word) {
+  require_idle("set_state_word");
+  if (i < 0 || i >= golden::MacLayout{}.max_states()) throw std::out_of_range("set_state_word: no such state");
+  core_->write_variable(static_cast<unsigned>(i), word);
+}
+
+int64_t AmbControllerModel::output_word(int i) {
+  require_idle("output_word");
+  const golden::MacLayout layout;
+  if (i < 0 || i >= layout.max_io()) throw std::out_of_range("output_word: no such output");
+  return core_->read_variable(layout.output_address(i));
+}
+
+void AmbControllerModel::set_enable(bool on) { core_->set_enable(on); }
+void AmbControllerModel::set_compensation(bool on) { core_->set_compensation(on); }
+
+void AmbControllerModel::set_adc_word(int channel, int64_t word) {
+  if (channel < 0 || channel >= kAxes) throw std::out_of_range("set_adc_word: channel 0..3");
+  core_->set_adc(channel, word);
+}
+
+void AmbControllerModel::set_reference_word(int channel, int64_t word) {
+  if (channel < 0 || channel >= kAxes) throw std::out_of_range("set_reference_word: channel 0..3");
+  core_->set_reference(channel, word);
+}
+
+int64_t AmbControllerModel::dac_word(int channel) const {
+  if (channel < 0 || channel >= kAxes) throw std::out_of_range("dac_word: channel 0..3");
+  return core_->dac(channel);
+}
+
+ControllerCounters AmbControllerModel::counters() const { return core_->counters(); }
+bool AmbControllerModel::quiescent() const { return core_->idle(); }
+int AmbControllerModel::sample_timer() const { return core_->sample_timer(); }
+void AmbControllerModel::advance(uint64_t clocks) { core_->advance(clocks, false); }
+void AmbControllerModel::advance_fast(uint64_t clocks) { core_->advance(clocks, true); }
+uint64_t AmbControllerModel::clocks() const { return core_->clocks(); }
+uint64_t AmbControllerModel::evaluations() const { return core_->evaluations(); }
+
+uint64_t AmbControllerModel::finish_sample(uint64_t max_clocks) {
+  uint64_t n = 0;
+  while (!core_->idle()) {
+    if (n >= max_clocks)
+      throw std::runtime_error("amb_controller: the sample did not end within " + std::to_string(max_clocks) +
+                               " clocks");
+    core_->advance(1, false);
+    ++n;
+  }
+  return n;
+}
+
+void AmbControllerModel::on_dac_write(std::function<void(const ControllerDacWrite&)> listener) {
+  core_->dac_listener = std::move(listener);
+}
+
+void AmbControllerModel::on_sample_done(std::function<void(const ControllerSampleReport&)> listener) {
+  core_->sample_listener = std::move(listener);
+}
+
+int64_t AmbControllerModel::to_word(double pu) {
+  const double scaled = std::round(pu / kLsb);
+  if (!(scaled >= static_cast<double>(fx::min_of(kVarBits)) && scaled <= static_cast<double>(fx::max_of(kVarBits))))
+    throw std::out_of_range("amb_controller: " + std::to_string(pu) + " pu is outside the 24-bit Q1.22 range [-2, 2)");
+  return static_cast<int64_t>(scaled);
+}
+
+}  // namespace amb::verilated

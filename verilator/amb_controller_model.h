@@ -1,0 +1,159 @@
+// Thin C++ wrapper of the Verilated amb_controller (hdl/amb_controller.sv): ADC words and
+// references in, DAC words out, counters, program swaps through the engine's second BRAM port,
+// optional FST trace. It owns the clock (one clock = rising then falling edge, 10 ns of
+// simulated time), the VerilatedContext (unique_ptr; final() is always called) and hides eval().
+//
+// Clocking: step() advances ONE clock, so a bench can run the controller in lock-step with a
+// plant; advance(n) runs n clocks cycle by cycle; advance_fast(n) runs n clocks too, but jumps
+// over the controller's idle clocks (quiescent_o, the HDL's skip input): bit for bit the same
+// DAC words at the same clocks, far fewer evaluations. Inputs set between calls are seen from
+// the next rising edge on.
+//
+// Events: every DAC register write and every finished sample can be reported to a callback,
+// with the clock of the edge (clocks since construction) and of the sample's tick edge.
+//
+// Per-unit values are 24-bit Q1.22 words (kLsb = 2^-22 pu); setters that take doubles round to
+// the nearest word and throw std::out_of_range outside [-2, 2) (never silently clipped).
+#pragma once
+#include <array>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace amb::verilated {
+
+enum class Interpolator { kSumOfAreas, kQuadratic };
+
+// A DAC register write: channel j (bearing axis j) got `word` at rising edge `clock`, in the
+// sample that started at edge `tick_clock` (offset = clock - tick_clock).
+struct ControllerDacWrite {
+  uint64_t clock = 0;
+  uint64_t tick_clock = 0;
+  int channel = 0;
+  int64_t word = 0;
+  int offset() const { return static_cast<int>(clock - tick_clock); }
+};
+
+// The counters the HDL latched at the end edge of a sample (see hdl/amb_controller.sv).
+struct ControllerSampleReport {
+  uint64_t tick_clock = 0;   // rising edge of the sample's tick
+  uint64_t end_clock = 0;    // rising edge at which its work ended
+  uint32_t sample = 0;       // samples started up to and including this one
+  int compute_cycles = 0;    // end - tick: input load + MAC program + interpolation
+  int adc_to_dac_cycles = 0; // last DAC write - tick
+  int mac_cycles = 0;        // the engine's run
+};
+
+// Counters since reset, as the host reads them.
+struct ControllerCounters {
+  uint32_t samples = 0;
+  uint32_t overruns = 0;
+  uint32_t mac_saturations = 0;
+  uint32_t interp_saturations = 0;
+  uint32_t interp_clamps = 0;
+  uint32_t dac_missing = 0;
+  bool conflict = false;
+  int compute_cycles = 0;    // of the last finished sample
+  int adc_to_dac_cycles = 0;
+  int mac_cycles = 0;
+};
+
+// What gen/controller_programs.py wrote into <image dir>/program.json (the keys the wrapper uses).
+struct ControllerProgramInfo {
+  std::string variant;
+  std::vector<std::string> states, inputs, outputs;
+  int lanes = 0;
+  int prog_depth = 0;
+  bool compensated = false;  // outputs are F_r (4) + x_b (4)
+};
+
+class AmbControllerModel {
+ public:
+  static constexpr double kLsb = 1.0 / (1 << 22);
+  static constexpr int kAxes = 4;
+  static constexpr int kLanes = 1;           // LANES of the Verilated builds
+  static constexpr int kProgDepth = 4096;    // PROG_DEPTH of the Verilated builds
+  static constexpr int kSampleClocks = 5000; // SAMPLE_CLOCKS
+
+  struct Options {
+    Interpolator interpolator = Interpolator::kSumOfAreas;
+    std::string fst_path;   // non-empty: trace every clock to this FST file
+    std::string table_dir;  // non-empty: read the interpolator tables from <table_dir>/{bilinear,quadratic}
+  };
+
+  AmbControllerModel();
+  explicit AmbControllerModel(const Options& options);
+  ~AmbControllerModel();
+  AmbControllerModel(const AmbControllerModel&) = delete;
+  AmbControllerModel& operator=(const AmbControllerModel&) = delete;
+
+  // build/model/controller/<variant>/lanes<kLanes> (what python -m gen build writes).
+  static std::string image_dir(const std::string& variant);
+  // build/model/interp (the tables built into the model by default).
+  static std::string default_table_dir();
+  Interpolator interpolator() const { return options_.interpolator; }
+
+  // Reset pulse: FSMs, counters, DAC registers to their power-up values; the program and the
+  // variable RAMs are kept (clear_states() zeroes the states).
+  void reset();
+
+  // ---- program (run time, through the second BRAM port) ------------------------------------
+  // Reads <dir>/program.json and prog_lane<n>.memh and writes every word of every lane's program
+  // RAM (kProgDepth clocks a lane). Throws std::runtime_error naming the file and the problem
+  // (wrong depth or lane count, missing file). Loading while enabled swaps coefficients under a
+  // running controller (gain scheduling); disable first for a clean variant swap.
+  void load_program(const std::string& image_dir, bool clear_states = true);
+  const ControllerProgramInfo& program() const { return info_; }
+  void write_program_word(int lane, int address, uint64_t word);
+  uint64_t read_program_word(int lane, int address);
+
+  // ---- states (variable port; only while no sample is in progress) ------------------------
+  void clear_states();                   // x[k] = 0 for every state address
+  int64_t state_word(int i);             // x[k] of the last finished sample
+  void set_state_word(int i, int64_t word);
+  // y[k] of the last finished sample as the engine wrote it (output i: i_c, or F_r then x_b).
+  int64_t output_word(int i);
+
+  // ---- inputs (latched by the HDL at the next tick) --------------------------------------
+  void set_enable(bool on);              // sample timer runs; the first tick is the next edge
+  void set_compensation(bool on);        // inverse nonlinearity (outputs F_r, x_b -> current)
+  void set_adc_word(int channel, int64_t word);
+  void set_adc(int channel, double pu) { set_adc_word(channel, to_word(pu)); }
+  void set_reference_word(int channel, int64_t word);
+  void set_reference(int channel, double pu) { set_reference_word(channel, to_word(pu)); }
+
+  // ---- outputs ------------------------------------------------------------------------------
+  int64_t dac_word(int channel) const;
+  double dac(int channel) const { return static_cast<double>(dac_word(channel)) * kLsb; }
+  ControllerCounters counters() const;
+  bool quiescent() const;
+  int sample_timer() const;
+
+  // ---- clocking -----------------------------------------------------------------------------
+  void step() { advance(1); }
+  void advance(uint64_t clocks);
+  void advance_fast(uint64_t clocks);
+  // Clock until the sample in progress has ended (quiescent), at most max_clocks; returns the
+  // clocks run. Throws std::runtime_error if it does not end in time.
+  uint64_t finish_sample(uint64_t max_clocks = 1 << 16);
+  uint64_t clocks() const;               // rising edges since construction
+  uint64_t evaluations() const;          // rising edges actually evaluated (advance_fast skips)
+
+  void on_dac_write(std::function<void(const ControllerDacWrite&)> listener);
+  void on_sample_done(std::function<void(const ControllerSampleReport&)> listener);
+
+  static int64_t to_word(double pu);     // nearest word; std::out_of_range outside [-2, 2)
+
+  struct Core;  // the Verilated model behind (one per interpolator build)
+
+ private:
+  void require_idle(const char* what) const;
+
+  Options options_;
+  std::unique_ptr<Core> core_;
+  ControllerProgramInfo info_;
+};
+
+}  // namespace amb::verilated
