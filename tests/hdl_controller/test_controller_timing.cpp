@@ -5,6 +5,8 @@
 #include <gtest/gtest.h>
 
 #include <cstdio>
+#include <filesystem>
+#include <unistd.h>
 #include <stdexcept>
 
 #include "controller_bench.h"
@@ -263,6 +265,28 @@ TEST(ControllerHost, ClearErrors) {
   hdl.finish_sample();
   EXPECT_TRUE(hdl.quiescent());
   EXPECT_NO_THROW(hdl.state_word(0));
+}
+
+// Tracing on request: an FST file of the clocks run, closed by the destructor (final() called).
+TEST(ControllerHost, FstTraceOnRequest) {
+  ASSERT_FALSE(t::variants().empty()) << t::variants_problem();
+  const std::filesystem::path path = std::filesystem::temp_directory_path() / ("amb_controller_trace_" + std::to_string(::getpid()) + ".fst");
+  std::filesystem::remove(path);
+  {
+    AmbControllerModel::Options o;
+    o.fst_path = path.string();
+    AmbControllerModel hdl(o);
+    hdl.load_program(t::image_dir(t::variants().front()));
+    hdl.set_enable(true);
+    hdl.advance(2 * t::kSampleClocks);
+    EXPECT_EQ(hdl.counters().samples, 2u);
+  }
+  ASSERT_TRUE(std::filesystem::exists(path)) << path;
+  const auto bytes = std::filesystem::file_size(path);
+  std::printf("trace: %s, %llu bytes for %d clocks\n", path.string().c_str(), static_cast<unsigned long long>(bytes),
+              2 * t::kSampleClocks + AmbControllerModel::kProgDepth);
+  EXPECT_GT(bytes, 1000u);
+  std::filesystem::remove(path);
 }
 
 }  // namespace
