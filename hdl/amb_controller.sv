@@ -124,6 +124,12 @@ module amb_controller #(
   );
 
   // ---- sequencing ----------------------------------------------------------------------------
+  logic [Axes*VarBits-1:0] dac_q;
+  logic [Axes-1:0]      dac_strobe_q;
+  logic                 sample_done_q;
+  logic [CycleBits-1:0] compute_cycles_q, adc_to_dac_cycles_q;
+  logic [31:0]          sample_count_q, overrun_count_q, interp_saturation_count_q;
+  logic [31:0]          interp_clamp_count_q, dac_missing_count_q;
   state_e               state_q, state_d;
   logic [2:0]           load_q;
   logic                 compensation_q;
@@ -184,23 +190,23 @@ module amb_controller #(
       dac_written_q             <= '0;
       elapsed_q                 <= '0;
       last_dac_q                <= '0;
-      dac_strobe_o              <= '0;
-      sample_done_o             <= 1'b0;
-      compute_cycles_o          <= '0;
-      adc_to_dac_cycles_o       <= '0;
-      sample_count_o            <= '0;
-      overrun_count_o           <= '0;
-      interp_saturation_count_o <= '0;
-      interp_clamp_count_o      <= '0;
-      dac_missing_count_o       <= '0;
-      dac_o                     <= '0;
+      dac_strobe_q              <= '0;
+      sample_done_q             <= 1'b0;
+      compute_cycles_q          <= '0;
+      adc_to_dac_cycles_q       <= '0;
+      sample_count_q            <= '0;
+      overrun_count_q           <= '0;
+      interp_saturation_count_q <= '0;
+      interp_clamp_count_q      <= '0;
+      dac_missing_count_q       <= '0;
+      dac_q                     <= '0;
     end else begin
       state_q       <= state_d;
-      dac_strobe_o  <= dac_write;
-      sample_done_o <= sample_end;
+      dac_strobe_q  <= dac_write;
+      sample_done_q <= sample_end;
       for (int j = 0; j < Axes; j++) begin
         if (dac_write[j]) begin
-          dac_o[j*VarBits +: VarBits] <= dac_word;
+          dac_q[j*VarBits +: VarBits] <= dac_word;
         end
       end
       if (state_q == StLoad) begin
@@ -217,22 +223,22 @@ module amb_controller #(
         last_dac_q <= elapsed_now;
       end
       if (comp_res_valid && compensation_q) begin
-        interp_saturation_count_o <= interp_saturation_count_o + 32'(comp_res_saturated);
-        interp_clamp_count_o      <= interp_clamp_count_o + 32'(comp_res_clamped);
+        interp_saturation_count_q <= interp_saturation_count_q + 32'(comp_res_saturated);
+        interp_clamp_count_q      <= interp_clamp_count_q + 32'(comp_res_clamped);
       end
       if (sample_end) begin
-        compute_cycles_o    <= elapsed_now;
-        adc_to_dac_cycles_o <= (|dac_write) ? elapsed_now : last_dac_q;
+        compute_cycles_q    <= elapsed_now;
+        adc_to_dac_cycles_q <= (|dac_write) ? elapsed_now : last_dac_q;
         if (dac_written_now != '1) begin
-          dac_missing_count_o <= dac_missing_count_o + 1'b1;
+          dac_missing_count_q <= dac_missing_count_q + 1'b1;
         end
       end
       if (overrun) begin
-        overrun_count_o <= overrun_count_o + 1'b1;
+        overrun_count_q <= overrun_count_q + 1'b1;
       end
       // a new sample (after the end of the last one, which the lines above have recorded)
       if (start_sample) begin
-        sample_count_o <= sample_count_o + 1'b1;
+        sample_count_q <= sample_count_q + 1'b1;
         compensation_q <= compensation_i;
         load_q         <= '0;
         engine_done_q  <= 1'b0;
@@ -330,6 +336,17 @@ module amb_controller #(
     .settled_o       (comp_settled),
     .busy_o          (comp_busy)
   );
+
+  assign dac_o                     = dac_q;
+  assign dac_strobe_o              = dac_strobe_q;
+  assign sample_done_o             = sample_done_q;
+  assign compute_cycles_o          = compute_cycles_q;
+  assign adc_to_dac_cycles_o       = adc_to_dac_cycles_q;
+  assign sample_count_o            = sample_count_q;
+  assign overrun_count_o           = overrun_count_q;
+  assign interp_saturation_count_o = interp_saturation_count_q;
+  assign interp_clamp_count_o      = interp_clamp_count_q;
+  assign dac_missing_count_o       = dac_missing_count_q;
 
   assign quiescent = (state_q == StIdle) && !engine_busy && !comp_busy;
   assign quiescent_o = quiescent;
