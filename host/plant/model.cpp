@@ -36,6 +36,10 @@ std::string quote_non_finite(const std::string& text) {
       continue;
     }
     bool replaced = false;
+    if (c != 'N' && c != 'I' && c != '-') {
+      out += c;
+      continue;
+    }
     for (const char* token : {"NaN", "-Infinity", "Infinity"}) {
       const size_t len = std::char_traits<char>::length(token);
       if (text.compare(n, len, token) == 0) {

@@ -75,6 +75,7 @@ Plant::Plant(const PlantModel& m, const PlantOptions& o)
   if (o.unbalance.size() > 4) bad_option("unbalance", "at most 4 entries, got " + std::to_string(o.unbalance.size()));
 
   step_s_ = o.step_clocks / clock_hz_;
+  clearance_squared_ = o.touchdown_clearance_m * o.touchdown_clearance_m;
   nl_ = static_cast<int>(m.loop_a.rows());
   nm_ = m.n_modes;
   nf_ = m.filter_order;
@@ -96,11 +97,12 @@ Plant::Plant(const PlantModel& m, const PlantOptions& o)
 
   // ---- rotor (8): M p'' + (C + Omega G) p' + K p = Phi^T F
   const Eigen::LDLT<Eigen::MatrixXd> mass(m.mass);
-  minv_k_ = mass.solve(m.stiffness);
+  minv_kc_ = Eigen::MatrixXd::Zero(nm_, 2 * nm_);
+  minv_kc_.leftCols(nm_) = mass.solve(m.stiffness);
   minv_c_ = mass.solve(m.damping);
   minv_g_ = mass.solve(m.gyroscopic);
-  minv_cg_ = minv_c_;
   bearing_shapes_ = m.bearing_shapes;
+  bearing_shapes_t_ = m.bearing_shapes.transpose();
   sensor_shapes_ = m.sensor_shapes;
   minv_bearing_ = mass.solve(Eigen::MatrixXd(m.bearing_shapes.transpose()));
   minv_unbalance_ = Eigen::MatrixXd::Zero(nm_, 2 * static_cast<Eigen::Index>(o.unbalance.size()));
@@ -112,7 +114,8 @@ Plant::Plant(const PlantModel& m, const PlantOptions& o)
       bad_option("unbalance[" + std::to_string(e) + "]", "mass_eccentricity_kg_m must be finite and >= 0, phase finite");
     minv_unbalance_.middleCols(2 * static_cast<Eigen::Index>(e), 2) = mass.solve(Eigen::MatrixXd(it->second.transpose()));
     unbalance_u_.push_back(u.mass_eccentricity_kg_m);
-    unbalance_phase_.push_back(u.phase_rad);
+    unbalance_cos_.push_back(std::cos(u.phase_rad));
+    unbalance_sin_.push_back(std::sin(u.phase_rad));
   }
   unbalance_force_ = Eigen::VectorXd::Zero(minv_unbalance_.cols());
 
@@ -246,8 +249,9 @@ void Plant::set_speed_rpm(double speed_rpm) {
   if (!std::isfinite(speed_rpm)) throw std::invalid_argument("Plant::set_speed_rpm: the speed must be finite");
   speed_rpm_ = speed_rpm;
   omega_ = kTwoPi * speed_rpm / 60.0;
-  minv_cg_ = minv_c_;
-  minv_cg_ += omega_ * minv_g_;
+  auto damping = minv_kc_.rightCols(nm_);
+  damping = minv_c_;
+  damping += omega_ * minv_g_;
 }
 
 void Plant::place_rotor_m(const Axes& bearing_displacement_m) {
@@ -262,7 +266,7 @@ void Plant::place_rotor_m(const Axes& bearing_displacement_m) {
   update_outputs();
 }
 
-void Plant::bearing_forces(const Eigen::VectorXd& x, Outputs& out, Eigen::Matrix<double, kAxes, 1>& total) {
+void Plant::bearing_forces(const Eigen::VectorXd& x, Outputs& out, Eigen::Matrix<double, kAxes, 1>& total) const {
   // Closed current loops (3): coil current i_m = C x_a + D i_ref (delayed reference).
   for (int a = 0; a < kAxes; ++a) {
     const int o = a * nl_;
@@ -270,27 +274,39 @@ void Plant::bearing_forces(const Eigen::VectorXd& x, Outputs& out, Eigen::Matrix
     out.coil_current_a[static_cast<size_t>(a)] =
         (nl_ == 1 ? loop_c_(0) * x(o) : loop_c_.dot(x.segment(o, nl_))) + loop_d_ * ref;
   }
-  Eigen::Matrix<double, kAxes, 1> xb, vb;
-  xb.noalias() = bearing_shapes_ * x.segment(off_p_, nm_);
-  vb.noalias() = bearing_shapes_ * x.segment(off_dp_, nm_);
+  // Bearing displacements and velocities: Phi_b p and Phi_b dp in one pass over the modes (a
+  // hand loop over the transposed shapes: Eigen's products are slow at this size).
+  double xb[kAxes] = {0.0, 0.0, 0.0, 0.0}, vb[kAxes] = {0.0, 0.0, 0.0, 0.0};
+  {
+    const double* p = x.data() + off_p_;
+    const double* v = p + nm_;
+    const double* phi = bearing_shapes_t_.data();
+    for (int k = 0; k < nm_; ++k, phi += kAxes) {
+      for (int a = 0; a < kAxes; ++a) {
+        xb[a] += phi[a] * p[k];
+        vb[a] += phi[a] * v[k];
+      }
+    }
+  }
 
   // Magnets (force field or eq. (2)), process noise, touchdown contact, disturbance at bearing A.
   for (int a = 0; a < kAxes; ++a) {
     const double i = out.coil_current_a[static_cast<size_t>(a)];
-    const double magnet = options_.linear_forces ? current_stiffness_ * i + position_stiffness_ * xb(a)
-                                                 : field_.force(i, xb(a), &field_clamped_);
+    const double magnet = options_.linear_forces ? current_stiffness_ * i + position_stiffness_ * xb[a]
+                                                 : field_.force(i, xb[a], &field_clamped_);
     out.magnetic_force_n[static_cast<size_t>(a)] = magnet;
     out.contact_force_n[static_cast<size_t>(a)] = 0.0;
     total(a) = magnet + process_force_n_[static_cast<size_t>(a)];
   }
   if (options_.touchdown) {
     for (int b = 0; b < 2; ++b) {
-      const double bx = xb(2 * b), by = xb(2 * b + 1);
-      const double r = std::hypot(bx, by);
-      const double penetration = r - options_.touchdown_clearance_m;
-      if (penetration > 0.0) {
+      const double bx = xb[2 * b], by = xb[2 * b + 1];
+      const double r2 = bx * bx + by * by;
+      if (r2 > clearance_squared_) {
+        const double r = std::sqrt(r2);
+        const double penetration = r - options_.touchdown_clearance_m;
         const double nx = bx / r, ny = by / r;
-        const double rate = nx * vb(2 * b) + ny * vb(2 * b + 1);
+        const double rate = nx * vb[2 * b] + ny * vb[2 * b + 1];
         // spring-damper along the normal, pushing only (no adhesion); no friction (see plant.h)
         const double normal = std::max(0.0, options_.touchdown_stiffness_n_per_m * penetration +
                                                 options_.touchdown_damping_n_s_per_m * rate);
@@ -305,7 +321,7 @@ void Plant::bearing_forces(const Eigen::VectorXd& x, Outputs& out, Eigen::Matrix
   total(1) += disturbance_y_n_;
 }
 
-void Plant::derivative(const Eigen::VectorXd& x, double tau, Eigen::VectorXd& dx) {
+void Plant::derivative(const Eigen::VectorXd& x, int stage, Eigen::VectorXd& dx) {
   // Closed current loops (3), driven by the delayed reference.
   for (int a = 0; a < kAxes; ++a) {
     const int o = a * nl_;
@@ -327,14 +343,16 @@ void Plant::derivative(const Eigen::VectorXd& x, double tau, Eigen::VectorXd& dx
   dx.segment(off_p_, nm_) = v;
   auto acc = dx.segment(off_dp_, nm_);
   acc.noalias() = minv_bearing_ * fb;
-  acc.noalias() -= minv_k_ * p;
-  acc.noalias() -= minv_cg_ * v;
+  acc.noalias() -= minv_kc_ * x.segment(off_p_, 2 * nm_);  // M^-1 (K p + (C + Omega G) dp)
   if (!unbalance_u_.empty() && omega_ != 0.0) {
-    const double angle = angle_ + omega_ * tau;
+    // U Omega^2 along the unbalance's direction: rotor angle at this stage plus its phase.
+    const double c = stage_cos_[static_cast<size_t>(stage)], s = stage_sin_[static_cast<size_t>(stage)];
+    const double w2 = omega_ * omega_;
     for (size_t e = 0; e < unbalance_u_.size(); ++e) {
-      const double f = unbalance_u_[e] * omega_ * omega_;  // U Omega^2
-      unbalance_force_(2 * static_cast<Eigen::Index>(e)) = f * std::cos(angle + unbalance_phase_[e]);
-      unbalance_force_(2 * static_cast<Eigen::Index>(e) + 1) = f * std::sin(angle + unbalance_phase_[e]);
+      const double f = unbalance_u_[e] * w2;
+      const double cp = unbalance_cos_[e], sp = unbalance_sin_[e];
+      unbalance_force_(2 * static_cast<Eigen::Index>(e)) = f * (c * cp - s * sp);      // cos(angle + phase)
+      unbalance_force_(2 * static_cast<Eigen::Index>(e) + 1) = f * (s * cp + c * sp);  // sin(angle + phase)
     }
     acc.noalias() += minv_unbalance_ * unbalance_force_;
   }
@@ -342,7 +360,7 @@ void Plant::derivative(const Eigen::VectorXd& x, double tau, Eigen::VectorXd& dx
 
   // Sensor filters, driven by the rotor displacement at the sensors.
   Eigen::Matrix<double, kAxes, 1> ys;
-  ys.noalias() = sensor_shapes_ * p;
+  ys = sensor_shapes_.lazyProduct(p);
   for (int s = 0; s < kAxes; ++s) {
     const int o = off_f_ + s * nf_;
     if (nf_ == 1) {
@@ -364,16 +382,24 @@ void Plant::step() {
   }
 
   const double h = step_s_;
-  derivative(x_, 0.0, k1_);
+  if (!unbalance_u_.empty() && omega_ != 0.0) {
+    // rotor angle at the start, middle and end of the step
+    for (int n = 0; n < 3; ++n) {
+      const double angle = angle_ + omega_ * (0.5 * h * n);
+      stage_cos_[static_cast<size_t>(n)] = std::cos(angle);
+      stage_sin_[static_cast<size_t>(n)] = std::sin(angle);
+    }
+  }
+  derivative(x_, 0, k1_);
   stage_ = x_;
   stage_ += (0.5 * h) * k1_;
-  derivative(stage_, 0.5 * h, k2_);
+  derivative(stage_, 1, k2_);
   stage_ = x_;
   stage_ += (0.5 * h) * k2_;
-  derivative(stage_, 0.5 * h, k3_);
+  derivative(stage_, 1, k3_);
   stage_ = x_;
   stage_ += h * k3_;
-  derivative(stage_, h, k4_);
+  derivative(stage_, 2, k4_);
   x_ += (h / 6.0) * k1_;
   x_ += (h / 3.0) * k2_;
   x_ += (h / 3.0) * k3_;
@@ -385,12 +411,7 @@ void Plant::step() {
 }
 
 void Plant::update_outputs() {
-  Outputs out;
-  Eigen::Matrix<double, kAxes, 1> total;
-  bearing_forces(x_, out, total);
-  coil_current_a_ = out.coil_current_a;
-  magnetic_force_n_ = out.magnetic_force_n;
-  contact_force_n_ = out.contact_force_n;
+  readouts_valid_ = false;  // coil currents and forces: computed when asked (ensure_readouts)
   Eigen::Matrix<double, kAxes, 1> xb, xs;
   xb.noalias() = bearing_shapes_ * x_.segment(off_p_, nm_);
   xs.noalias() = sensor_shapes_ * x_.segment(off_p_, nm_);
@@ -400,7 +421,7 @@ void Plant::update_outputs() {
     sensor_m_[static_cast<size_t>(a)] = filt_c_.dot(x_.segment(off_f_ + a * nf_, nf_));
   }
   for (int b = 0; b < 2; ++b) {
-    const double r = std::hypot(xb(2 * b), xb(2 * b + 1));
+    const double r = std::sqrt(xb(2 * b) * xb(2 * b) + xb(2 * b + 1) * xb(2 * b + 1));
     touchdown_.max_radial_displacement_m[static_cast<size_t>(b)] =
         std::max(touchdown_.max_radial_displacement_m[static_cast<size_t>(b)], r);
     const double penetration = options_.touchdown ? r - options_.touchdown_clearance_m : 0.0;
@@ -415,6 +436,17 @@ void Plant::update_outputs() {
     }
   }
   sample_adc();
+}
+
+void Plant::ensure_readouts() const {
+  if (readouts_valid_) return;
+  Outputs out;
+  Eigen::Matrix<double, kAxes, 1> total;
+  bearing_forces(x_, out, total);
+  coil_current_a_ = out.coil_current_a;
+  magnetic_force_n_ = out.magnetic_force_n;
+  contact_force_n_ = out.contact_force_n;
+  readouts_valid_ = true;
 }
 
 void Plant::sample_adc() {

@@ -113,9 +113,10 @@ class Plant {
   const Axes& bearing_displacement_m() const { return bearing_m_; }
   Axes bearing_displacement_pu() const { return scaled(bearing_m_, 1.0 / position_base_m_); }
   const Axes& current_reference_a() const { return reference_a_; }     // after the DAC, before the delay
-  const Axes& coil_current_a() const { return coil_current_a_; }       // control current i_m (bias excluded)
-  const Axes& bearing_force_n() const { return magnetic_force_n_; }    // magnetic force of each axis
-  const Axes& contact_force_n() const { return contact_force_n_; }     // touchdown bearing force
+  // control current i_m (bias excluded), magnetic force and touchdown force of each bearing axis
+  const Axes& coil_current_a() const { ensure_readouts(); return coil_current_a_; }
+  const Axes& bearing_force_n() const { ensure_readouts(); return magnetic_force_n_; }
+  const Axes& contact_force_n() const { ensure_readouts(); return contact_force_n_; }
   const TouchdownState& touchdown() const { return touchdown_; }
   // True once any force-field lookup fell outside the table's grid (and was clamped onto it).
   bool force_field_clamped() const { return field_clamped_; }
@@ -141,9 +142,12 @@ class Plant {
   };
 
   // Coil currents and bearing forces at state x; `total` = all forces on each bearing axis.
-  void bearing_forces(const Eigen::VectorXd& x, Outputs& out, Eigen::Matrix<double, kAxes, 1>& total);
-  // dx/dt at state x, `tau` seconds into the current step.
-  void derivative(const Eigen::VectorXd& x, double tau, Eigen::VectorXd& dx);
+  void bearing_forces(const Eigen::VectorXd& x, Outputs& out, Eigen::Matrix<double, kAxes, 1>& total) const;
+  // The force read-outs are computed on the first request after a step (saves a fifth force
+  // evaluation per step when nobody reads them).
+  void ensure_readouts() const;
+  // dx/dt at state x at RK4 stage time 0 (start), 1 (middle) or 2 (end) of the current step.
+  void derivative(const Eigen::VectorXd& x, int stage, Eigen::VectorXd& dx);
   void update_outputs();
   void sample_adc();
   static Axes scaled(const Axes& a, double k) { return {a[0] * k, a[1] * k, a[2] * k, a[3] * k}; }
@@ -157,13 +161,17 @@ class Plant {
   Eigen::VectorXd loop_b_, filt_b_, filt_steady_;
   Eigen::RowVectorXd loop_c_, filt_c_;
   double loop_d_;
-  Eigen::MatrixXd minv_k_, minv_c_, minv_g_, minv_cg_;       // M^-1 K, M^-1 C, M^-1 G, M^-1 (C + Omega G)
+  Eigen::MatrixXd minv_kc_;                                  // [M^-1 K, M^-1 (C + Omega G)] on [p; dp]
+  Eigen::MatrixXd minv_c_, minv_g_;                          // M^-1 C, M^-1 G
   Eigen::Matrix<double, Eigen::Dynamic, kAxes> minv_bearing_;  // M^-1 Phi_b^T
   Eigen::MatrixXd minv_unbalance_;                           // M^-1 Phi_u^T, two columns per entry
   Eigen::Matrix<double, kAxes, Eigen::Dynamic> bearing_shapes_, sensor_shapes_;
+  Eigen::Matrix<double, Eigen::Dynamic, kAxes, Eigen::RowMajor> bearing_shapes_t_;  // Phi_b^T, row per mode
   Eigen::MatrixXd rigid_placement_;                          // bearing displacement -> rigid modal coordinates
   Eigen::VectorXd gravity_accel_;                            // modal acceleration of gravity
-  std::vector<double> unbalance_u_, unbalance_phase_;        // kg m, rad per entry
+  std::vector<double> unbalance_u_, unbalance_cos_, unbalance_sin_;  // kg m, cos/sin of the phase per entry
+  std::array<double, 3> stage_cos_{}, stage_sin_{};          // rotor angle at the step's start, middle, end
+  double clearance_squared_ = 0.0;
   ForceField field_;
   double current_stiffness_, position_stiffness_;
   double adc_lsb_pu_, dac_lsb_pu_;
@@ -184,10 +192,11 @@ class Plant {
 
   // outputs
   Words adc_words_{};
-  Axes sensor_m_{}, measured_m_{}, sensor_station_m_{}, bearing_m_{}, coil_current_a_{}, magnetic_force_n_{},
-      contact_force_n_{};
+  Axes sensor_m_{}, measured_m_{}, sensor_station_m_{}, bearing_m_{};
+  mutable Axes coil_current_a_{}, magnetic_force_n_{}, contact_force_n_{};
+  mutable bool readouts_valid_ = false;
   TouchdownState touchdown_;
-  bool field_clamped_ = false;
+  mutable bool field_clamped_ = false;
 };
 
 }  // namespace amb::plant

@@ -1,7 +1,7 @@
 // The plant's behaviour: converters, delay, determinism, touchdown, unbalance, gravity, cost.
 #include <gtest/gtest.h>
 
-#include <chrono>
+#include <ctime>
 #include <cmath>
 #include <complex>
 #include <vector>
@@ -143,14 +143,20 @@ TEST(Cost, StepAllocatesNothingAndIsCheap) {
   const long allocations = amb_test::stop_counting_allocations();
   EXPECT_EQ(allocations, 0) << "Plant::step() must not allocate";
 
+  // CPU time of this thread, not wall time: the machine is shared, other jobs must not count.
+  auto cpu_us = [] {
+    timespec t{};
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+    return t.tv_sec * 1e6 + t.tv_nsec * 1e-3;
+  };
   const int steps = 100000;
-  const auto t0 = std::chrono::steady_clock::now();
+  const double t0 = cpu_us();
   for (int k = 0; k < steps; ++k) plant.step();
-  const double us = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count() / steps;
+  const double us = (cpu_us() - t0) / steps;
   const double sample_us = us * amb_test::model().ts_s / plant.step_s();
   std::cout << "    one plant step (" << plant.step_s() * 1e6 << " us simulated): " << us << " us of CPU; per Ts: "
             << sample_us << " us (a Verilated controller takes ~256 us per Ts at 19.5 M clocks/s)\n";
-  // Generous: 10x the ~1 us measured on an idle machine, so a busy shared core does not fail it.
+  // Generous: ~10x the ~1 us measured (cache and frequency effects of a busy machine remain).
   EXPECT_LT(us, 10.0);
 }
 
