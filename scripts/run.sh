@@ -6,5 +6,5 @@ cd "$root"
 scripts/setup.sh
 scripts/configure.sh
 cmake --build build
-# Until the bench exists (issue 5) the main job is the model report.
-exec .venv/bin/python -m gen report --model build/model "$@"
+# The main job: the disturbance scenario on the built-in default model (README.md, hil_bench).
+exec build/hil_bench --scenario disturbance --report build/reports/disturbance.json "$@"

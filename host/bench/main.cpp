@@ -59,6 +59,16 @@ bool write_report(const std::string& path, const ojson& report, std::string* pro
   return true;
 }
 
+// The value of --report FILE / --report=FILE in argv ("" if none), for a command line CLI11 refused.
+std::string report_argument(int argc, char** argv) {
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "--report" && i + 1 < argc) return argv[i + 1];
+    if (a.rfind("--report=", 0) == 0) return a.substr(9);
+  }
+  return "";
+}
+
 void list_scenarios() {
   for (const amb::bench::Scenario& s : amb::bench::scenarios()) {
     std::printf("%-13s %s\n", s.name.c_str(), s.summary.c_str());
@@ -139,7 +149,7 @@ int main(int argc, char** argv) {
                  "controller variant of controller.json, or float / float:VARIANT (the C++ float reference in the loop)");
   app.add_option("--compensation", rq.compensation, "inverse nonlinearity compensation on|off")
       ->check(CLI::IsMember({"on", "off"}));
-  auto* duration_opt = app.add_option("--duration", duration, "simulated time, s")->check(CLI::PositiveNumber);
+  auto* duration_opt = app.add_option("--duration", duration, "simulated time, s (0, 60]");
   auto* speed_opt = app.add_option("--speed", speed, "rotor speed, rpm");
   double force = 0, reference = 0;
   auto* force_opt = app.add_option("--force", force, "step force through bearing A, x, pu (overrides the scenario's)");
@@ -168,7 +178,17 @@ int main(int argc, char** argv) {
     std::cout << app.help();
     return 0;
   } catch (const CLI::ParseError& e) {
-    std::fprintf(stderr, "hil_bench: error: %s (see hil_bench --help)\n", e.what());
+    std::string message = std::string(e.what()) + " (see hil_bench --help)";
+    for (char& c : message)
+      if (c == '\n') c = ' ';
+    std::fprintf(stderr, "hil_bench: error: %s\n", message.c_str());
+    // A --report on the command line is still completed, saying why nothing ran.
+    const std::string path = report_argument(argc, argv);
+    if (!path.empty()) {
+      std::string problem;
+      if (!write_report(path, ojson{{"status", "error"}, {"error", message}}, &problem))
+        std::fprintf(stderr, "hil_bench: error: %s\n", problem.c_str());
+    }
     return 2;
   }
   if (list) {

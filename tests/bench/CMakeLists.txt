@@ -1,0 +1,32 @@
+# tests/bench: the lock-step scheduler and hil_bench (host/bench).
+#   bench.scheduler   GoogleTest (label unit): sample instants, DAC timing, per-clock extensions,
+#                     HDL ticks and latency, skip_idle bits, float-loop offsets, seeds
+#   bench.cli         pytest -m unit: bad input (one line, exit code, report completed), LCM log
+#                     against the CSV, determinism, --list-scenarios, scripts/plot_run.py
+#   bench.scenarios   pytest -m scenario: the paper's tests as gates (paper / ours / margin)
+if(NOT AMB_BENCH_AVAILABLE)
+  message(STATUS "tests/bench: skipped (host/bench is not built)")
+  return()
+endif()
+
+add_executable(bench_tests test_scheduler.cpp)
+target_link_libraries(bench_tests PRIVATE amb_bench GTest::gtest GTest::gtest_main)
+target_compile_options(bench_tests PRIVATE -Wall -Wextra)
+target_compile_definitions(bench_tests PRIVATE AMB_MODEL_DIR="${AMB_MODEL_DIR}")
+add_dependencies(bench_tests model)
+add_test(NAME bench.scheduler COMMAND bench_tests)
+set_tests_properties(bench.scheduler PROPERTIES LABELS unit TIMEOUT 120
+  ENVIRONMENT "AMB_MODEL_DIR=${AMB_MODEL_DIR}")
+
+foreach(kind unit scenario)
+  if(kind STREQUAL "unit")
+    set(name bench.cli)
+  else()
+    set(name bench.scenarios)
+  endif()
+  amb_add_pytest(NAME ${name} FILE tests/bench/test_hil_bench.py MARK ${kind} LABELS ${kind})
+  set_property(TEST ${name} APPEND PROPERTY ENVIRONMENT
+    "AMB_HIL_BENCH=$<TARGET_FILE:hil_bench>"
+    "AMB_LCM_PYTHON_DIR=${CMAKE_BINARY_DIR}/lcm/python")
+  set_tests_properties(${name} PROPERTIES TIMEOUT 300)
+endforeach()

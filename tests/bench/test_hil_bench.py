@@ -1,0 +1,317 @@
+"""hil_bench end to end: the paper's tests as gates (marker ``scenario``) and the command line's
+contracts (marker ``unit``): bad input, the LCM log against the CSV, determinism, the plot script.
+
+Every gate prints one line ``GATE <name>: paper <figure or bound> | ours <figure> | margin <m>``.
+The scenario gates run the HDL controller with ``--skip-idle`` (bench.scheduler proves it gives the
+same bits as evaluating every clock) so that the set stays well under a minute; their reports and
+CSVs stay in build/reports/bench/ for scripts/plot_run.py.
+"""
+from __future__ import annotations
+
+import csv
+import json
+import math
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(ROOT / "tests" / "host_lcm"))
+import lcm_log_check  # noqa: E402
+
+WALL_CLOCK_KEYS = {"wall_s", "real_time_factor", "clocks_per_s"}
+
+
+def bench_path() -> Path:
+    path = Path(os.environ.get("AMB_HIL_BENCH", ROOT / "build" / "hil_bench"))
+    if not path.is_file():
+        pytest.fail(f"no hil_bench at {path}: cmake --build build --target hil_bench")
+    return path
+
+
+def report_dir() -> Path:
+    d = Path(os.environ.get("AMB_REPORT_DIR", ROOT / "build" / "reports")) / "bench"
+    d.mkdir(parents=True, exist_ok=True)
+    return d
+
+
+def run(*args: str, timeout: float = 240) -> subprocess.CompletedProcess:
+    return subprocess.run([str(bench_path()), *args], capture_output=True, text=True, timeout=timeout)
+
+
+def run_ok(name: str, *args: str, csv_out: bool = True) -> dict:
+    """Run hil_bench with a report (and CSV) named `name` in build/reports/bench; return the report."""
+    report = report_dir() / f"{name}.json"
+    extra = ["--report", str(report)]
+    if csv_out:
+        extra += ["--csv", str(report_dir() / f"{name}.csv")]
+    result = run(*args, *extra)
+    sys.stdout.write(result.stdout)
+    if result.returncode != 0:
+        pytest.fail(f"hil_bench {' '.join(args)} failed ({result.returncode}): {result.stderr.strip()}")
+    data = json.loads(report.read_text())
+    assert data["status"] == "ok" and data["error"] is None
+    return data
+
+
+def gate(name: str, paper: str, ours: str, margin: str) -> None:
+    print(f"GATE {name}: paper {paper} | ours {ours} | margin {margin}")
+
+
+def fmt(v) -> str:
+    return "null" if v is None else f"{v:.4g}"
+
+
+# ---- the paper's tests --------------------------------------------------------------------------
+_cache: dict[str, dict] = {}
+
+
+def scenario_report(name: str, *args: str) -> dict:
+    key = " ".join((name,) + args)
+    if key not in _cache:
+        _cache[key] = run_ok(name if not args else name + "_" + "_".join(a.strip("-") for a in args),
+                             "--scenario", name, "--skip-idle", *args)
+    return _cache[key]
+
+
+@pytest.mark.scenario
+def test_disturbance_flexible_holds_the_step_force():
+    r = scenario_report("disturbance", "--duration", "0.1")
+    band = r["settling_band_pu"]
+    final_error = r["final_window_max_error_pu"]
+    gate("disturbance 0.6 pu, flexible: peak displacement at sensor one", "Fig. 6 (no figure given)",
+         f"{fmt(r['sensor1_peak_um'])} um ({fmt(r['sensor1_peak_pu'])} pu) at {fmt(r['sensor1_peak_time_s'])} s",
+         f"{fmt(0.5 - r['sensor1_peak_pu'])} pu to the retainer clearance (0.5 pu)")
+    gate("disturbance 0.6 pu, flexible: settling into +-1 % (of 1 pu) of the reference", "held, back to the reference",
+         f"{fmt(r['settling_time_s'])} s; final-window error {fmt(final_error)} pu", f"band {band} pu")
+    gate("disturbance 0.6 pu, flexible: overruns / touchdown", "0 / none",
+         f"{r['overruns']} / {'yes' if r['touchdown'] else 'none'}", "exact")
+    assert r["overruns"] == 0
+    assert not r["touchdown"], f"the rotor touched the retainer bearings at {r['touchdown_time_s']} s"
+    assert r["stable"], f"unstable: final-window error {final_error} pu > {r['stable_band_pu']} pu"
+    assert r["settling_time_s"] is not None, "sensor one is not back within 1 % of its reference at the end"
+
+
+@pytest.mark.scenario
+def test_rigid_at_40_percent_and_the_flexible_controller_peaks_lower_per_pu():
+    rigid = scenario_report("rigid", "--duration", "0.1")
+    flexible = scenario_report("disturbance", "--duration", "0.1")
+    gate("rigid controller, 0.24 pu step force: stable", "stable (Fig. 5)",
+         f"stable={rigid['stable']}, touchdown={rigid['touchdown']}, peak {fmt(rigid['sensor1_peak_um'])} um",
+         f"final-window error {fmt(rigid['final_window_max_error_pu'])} pu of {rigid['stable_band_pu']} pu")
+    f_per = flexible["sensor1_peak_per_pu_force"]
+    r_per = rigid["sensor1_peak_per_pu_force"]
+    gate("peak displacement per pu of force, flexible (0.6 pu) < rigid (0.24 pu)",
+         "flexible tolerates bigger forces (section VIII)", f"flexible {fmt(f_per)} pu/pu, rigid {fmt(r_per)} pu/pu",
+         f"ratio {fmt(f_per / r_per)} (< 1 passes)")
+    assert rigid["stable"] and not rigid["touchdown"] and rigid["overruns"] == 0
+    assert f_per < r_per
+
+
+@pytest.mark.scenario
+def test_compensation_reduces_the_peak_error():
+    r = scenario_report("compensation", "--duration", "0.1")
+    comp = r["runs"]["compensated"]
+    plain = r["runs"]["uncompensated"]
+    gate("0.66 pu step force: peak error at sensor one, compensated < uncompensated", "smaller (Fig. 7)",
+         f"compensated {fmt(comp['sensor1_peak_error_um'])} um (touchdown {comp['touchdown']}), "
+         f"uncompensated {fmt(plain['sensor1_peak_error_um'])} um (touchdown {plain['touchdown']})",
+         f"ratio {fmt(r['compensation_peak_ratio'])} (< 1 without touchdown passes)")
+    assert r["sensor1_peak_error_pu"] == comp["sensor1_peak_error_pu"], "top-level keys are the compensated run's"
+    assert comp["compensation"] and not plain["compensation"]
+    # A peak at the retainer bearings is their clearance, not the loop's response: the comparison
+    # means something only while the compensated rotor stays off them.
+    assert not comp["touchdown"], f"the compensated rotor touched the retainers at {comp['touchdown_time_s']} s"
+    assert comp["sensor1_peak_error_pu"] < plain["sensor1_peak_error_pu"]
+
+
+@pytest.mark.scenario
+def test_step_reference_integral_action_removes_the_error():
+    r = scenario_report("step")
+    lsb = r["adc_lsb_pu"]
+    gate("0.6 pu reference step at sensor one: overshoot", "Figs. 5-6 (no figure given)",
+         f"{fmt(r['overshoot_pu'])} pu ({fmt(r['overshoot_percent'])} %)", "reported only")
+    gate("0.6 pu reference step at sensor one: settling into +-0.01 pu", "Figs. 5-6 (no figure given)",
+         f"{fmt(r['settling_time_s'])} s", "reported only")
+    gate("0.6 pu reference step: steady-state error (mean of the final window)", f"< 1 ADC LSB = {lsb:.3g} pu",
+         f"{fmt(r['steady_state_error_pu'])} pu ({fmt(r['steady_state_error_lsb'])} LSB)",
+         f"{fmt(lsb - abs(r['steady_state_error_pu']))} pu")
+    assert r["overruns"] == 0
+    assert abs(r["steady_state_error_pu"]) < lsb
+
+
+@pytest.mark.scenario
+def test_hdl_and_float_in_the_loop_agree():
+    r = scenario_report("disturbance", "--duration", "0.05", "--compare-float")
+    rms, peak = r["hdl_vs_float_rms_pu"], r["sensor1_peak_pu"]
+    gate("HDL vs float controller in the loop: rms difference at sensor one", "very good agreement (ModelSim vs Matlab)",
+         f"{rms:.3g} pu = {100 * rms / peak:.3g} % of the {peak:.3g} pu peak (max {r['hdl_vs_float_max_pu']:.3g} pu)",
+         f"bound 1 % of the peak: {fmt(0.01 * peak - rms)} pu")
+    assert r["float"]["implementation"] == "float"
+    assert r["float"]["adc_to_dac_cycles"] == r["adc_to_dac_cycles"], "the float loop uses the HDL's latency"
+    assert r["hdl_vs_float_samples"] == r["samples"]
+    assert rms <= 0.01 * peak
+
+
+# ---- the command line -----------------------------------------------------------------------------
+def csv_rows(path: Path) -> tuple[list[str], list[list[str]]]:
+    with open(path, newline="") as f:
+        rows = list(csv.reader(f))
+    return rows[0], rows[1:]
+
+
+@pytest.mark.unit
+def test_lcm_log_matches_the_csv(tmp_path):
+    log, table = tmp_path / "run.lcm", tmp_path / "run.csv"
+    # Every sample published: the log and the CSV hold the same rows.
+    result = run("--scenario", "disturbance", "--duration", "0.01", "--csv", str(table), "--lcm-log", str(log),
+                 "--lcm-rate", "20000")
+    assert result.returncode == 0, result.stderr
+    decoded, problems = lcm_log_check.check(log, table, None)
+    header, rows = csv_rows(table)
+    messages = decoded[lcm_log_check.SIGNALS_CHANNEL]
+    gate("LCM log vs CSV, every sample", "bit for bit", f"{len(messages)} messages, {len(rows)} rows, "
+         f"{len(problems)} differences", "exact")
+    assert not problems, problems
+    assert len(messages) == len(rows) == 201
+    assert decoded[lcm_log_check.COUNTERS_CHANNEL], "the counters channel was published too"
+    assert messages[-1].cycle == 1_000_000 and any(m.disturbance_force_n[0] > 0 for m in messages)
+
+    # At the default 1 kHz: one message every 20 samples, each equal to its CSV row.
+    log2, table2 = tmp_path / "run2.lcm", tmp_path / "run2.csv"
+    result = run("--scenario", "disturbance", "--duration", "0.01", "--csv", str(table2), "--lcm-log", str(log2))
+    assert result.returncode == 0, result.stderr
+    amb = lcm_log_check.import_types()
+    decoded = lcm_log_check.read_log(log2, {lcm_log_check.SIGNALS_CHANNEL: amb.signals_t,
+                                            lcm_log_check.COUNTERS_CHANNEL: amb.counters_t})
+    header, rows = csv_rows(table2)
+    by_cycle = {int(row[header.index("cycle")]): row for row in rows}
+    kinds = lcm_log_check.typenames(amb.signals_t)
+    messages = decoded[lcm_log_check.SIGNALS_CHANNEL]
+    assert [m.cycle for m in messages] == list(range(0, 1_000_001, 100_000))
+    for m in messages:
+        row = by_cycle[m.cycle]
+        got = lcm_log_check.flatten(m)
+        for column, cell in zip(header, row):
+            assert lcm_log_check.same_value(lcm_log_check.parse_cell(cell, kinds[column]), got[column]), column
+    gate("LCM log vs CSV at 1 kHz", "one message per ms, equal to its row", f"{len(messages)} messages", "exact")
+
+
+def strip_wall_clock(value):
+    if isinstance(value, dict):
+        return {k: strip_wall_clock(v) for k, v in value.items() if k not in WALL_CLOCK_KEYS}
+    if isinstance(value, list):
+        return [strip_wall_clock(v) for v in value]
+    return value
+
+
+@pytest.mark.unit
+def test_same_seed_same_report_and_csv(tmp_path):
+    report, table = tmp_path / "r.json", tmp_path / "r.csv"
+    outputs = []
+    for seed in ("5", "5", "6"):
+        result = run("--scenario", "disturbance", "--duration", "0.01", "--seed", seed, "--report", str(report),
+                     "--csv", str(table))
+        assert result.returncode == 0, result.stderr
+        outputs.append((strip_wall_clock(json.loads(report.read_text())), table.read_bytes()))
+    same = outputs[0] == outputs[1]
+    gate("determinism: same seed, same report (wall-clock keys aside) and CSV", "identical",
+         "identical" if same else "different", "exact")
+    assert outputs[0][0] == outputs[1][0]
+    assert outputs[0][1] == outputs[1][1]
+    assert outputs[0][1] != outputs[2][1], "another seed gives other noise (else the test could not fail)"
+    assert outputs[2][0]["seed"] == 6
+
+
+def copy_model(tmp_path: Path) -> Path:
+    src = Path(os.environ.get("AMB_MODEL_DIR", ROOT / "build" / "model"))
+    dst = tmp_path / "model"
+    shutil.copytree(src, dst)
+    return dst
+
+
+BAD_INPUTS = {
+    "unknown scenario": (["--scenario", "levitate"], "levitate"),
+    "bad duration": (["--duration", "-1"], "--duration"),
+    "bad compensation": (["--compensation", "maybe"], "--compensation"),
+    "bad controller": (["--controller", "pid"], "pid"),
+    "bad speed": (["--speed", "1e9"], "--speed"),
+    "duration before the step": (["--duration", "0.001"], "--duration"),
+    "compensation off on a force controller": (["--controller", "flexible_compensated", "--compensation", "off"],
+                                               "flexible_compensated"),
+    "missing model folder": (["--model", "/nonexistent/model"], "/nonexistent/model"),
+    "LCM URL with an unknown provider": (["--lcm", "bogus://nowhere"], "bogus://nowhere"),
+    "LCM log in a missing folder": (["--lcm-log", "/nonexistent/dir/run.lcm"], "/nonexistent/dir/run.lcm"),
+}
+
+
+@pytest.mark.unit
+@pytest.mark.parametrize("case", sorted(BAD_INPUTS))
+def test_bad_input_is_one_line_and_a_completed_report(case, tmp_path):
+    args, expected = BAD_INPUTS[case]
+    report, table = tmp_path / "bad.json", tmp_path / "bad.csv"
+    result = run(*args, "--duration" if "--duration" not in args else "--seed",
+                 "0.01" if "--duration" not in args else "1", "--report", str(report), "--csv", str(table))
+    lines = [line for line in result.stderr.splitlines() if line.strip()]
+    print(f"{case}: exit {result.returncode}: {lines}")
+    assert result.returncode != 0
+    assert len(lines) == 1 and lines[0].startswith("hil_bench: error:"), result.stderr
+    assert expected in lines[0]
+    data = json.loads(report.read_text())
+    assert data["status"] == "error" and expected in data["error"]
+    assert not (tmp_path / "bad.json.tmp").exists()
+    if table.exists():  # opened before the failure: closed, with its header and no half row
+        lines = table.read_text().splitlines()
+        assert len(lines) == 1 and lines[0].startswith("utime,cycle,sample,time_s,")
+
+
+@pytest.mark.unit
+def test_unreadable_model_file(tmp_path):
+    model = copy_model(tmp_path)
+    (model / "plant.json").write_text('{"ts_s": 5e-05, "clock_hz": ')  # truncated
+    report = tmp_path / "r.json"
+    result = run("--model", str(model), "--duration", "0.01", "--report", str(report))
+    lines = [line for line in result.stderr.splitlines() if line.strip()]
+    print(f"truncated plant.json: exit {result.returncode}: {lines}")
+    assert result.returncode == 2
+    assert len(lines) == 1 and "plant.json" in lines[0]
+    assert json.loads(report.read_text())["status"] == "error"
+    (model / "plant.json").unlink()
+    (model / "controller.json").write_text("[]")
+    shutil.copy(Path(os.environ.get("AMB_MODEL_DIR", ROOT / "build" / "model")) / "plant.json", model / "plant.json")
+    result = run("--model", str(model), "--duration", "0.01")
+    lines = [line for line in result.stderr.splitlines() if line.strip()]
+    print(f"controller.json not an object: exit {result.returncode}: {lines}")
+    assert result.returncode == 2 and len(lines) == 1 and "controller.json" in lines[0]
+
+
+@pytest.mark.unit
+def test_list_scenarios():
+    result = run("--list-scenarios")
+    assert result.returncode == 0
+    names = [line.split()[0] for line in result.stdout.splitlines() if line and not line.startswith(" ")]
+    assert names == ["step", "disturbance", "rigid", "compensation", "unbalance"]
+
+
+@pytest.mark.unit
+def test_plot_run(tmp_path):
+    table = tmp_path / "run.csv"
+    assert run("--scenario", "disturbance", "--duration", "0.01", "--csv", str(table)).returncode == 0
+    other = tmp_path / "other.csv"
+    assert run("--scenario", "disturbance", "--duration", "0.01", "--seed", "2", "--csv", str(other)).returncode == 0
+    out = tmp_path / "plots"
+    result = subprocess.run([sys.executable, str(ROOT / "scripts" / "plot_run.py"), str(table), str(other),
+                             "--out", str(out)], capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0, result.stderr
+    for name in ("response.png", "sensor1.png", "modal_weighting.png"):
+        assert (out / name).stat().st_size > 10_000
+    bad = tmp_path / "bad.csv"
+    bad.write_text("a,b\n1,2\n")
+    result = subprocess.run([sys.executable, str(ROOT / "scripts" / "plot_run.py"), str(bad), "--out", str(out)],
+                            capture_output=True, text=True, timeout=60)
+    assert result.returncode == 2 and len(result.stderr.strip().splitlines()) == 1
+    assert "missing columns" in result.stderr
