@@ -18,6 +18,7 @@ add_library(amb_bench STATIC
   signals.cpp
   metrics.cpp
   extensions.cpp
+  shadow.cpp
   scenario.cpp
   run.cpp)
 target_include_directories(amb_bench PUBLIC "${CMAKE_SOURCE_DIR}/host")

@@ -5,6 +5,7 @@
 #include <cstring>
 #include <thread>
 
+#include "bench/shadow.h"
 #include "lcm/sample_csv.h"
 
 namespace amb::bench {
@@ -35,7 +36,11 @@ void SignalSink::keep_trajectory(uint64_t expected_samples) {
 void SignalSink::on_start(const Scheduler&) { start_ = std::chrono::steady_clock::now(); }
 
 void SignalSink::on_sample(const Scheduler& s, const SampleEvent&) {
-  const lcm::SignalSample sample = signal_sample(s);
+  lcm::SignalSample sample = signal_sample(s);
+  if (shadow_ && shadow_->active()) {
+    sample.has_float_controller = true;
+    sample.float_current_reference_a = shadow_->current_reference_a();
+  }
   if (csv_) {
     const std::string row = lcm::signals_csv_row(sample);
     std::fputs(row.c_str(), csv_);

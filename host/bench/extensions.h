@@ -14,6 +14,10 @@
 #include "lcm/publisher.h"
 
 namespace amb::bench {
+class FloatShadow;
+}
+
+namespace amb::bench {
 
 // Thrown by the bench for a file it cannot write (one line: the path, the problem, the fix).
 class OutputError : public std::runtime_error {
@@ -39,6 +43,8 @@ class SignalSink final : public Extension {
   // Publish on `url` at `rate_hz` of simulated time. Throws lcm::LcmError.
   void add_publisher(const std::string& url, double rate_hz);
   void keep_trajectory(uint64_t expected_samples);
+  // Fill the float-controller fields of every sample from this shadow (added before the sink).
+  void use_shadow(const FloatShadow* shadow) { shadow_ = shadow; }
   unsigned events() const override { return kSample; }
   void on_start(const Scheduler& s) override;
   void on_sample(const Scheduler& s, const SampleEvent& e) override;
@@ -53,6 +59,7 @@ class SignalSink final : public Extension {
   std::vector<char> csv_buffer_;
   std::vector<std::unique_ptr<lcm::Publisher>> publishers_;
   bool keep_ = false;
+  const FloatShadow* shadow_ = nullptr;
   Trajectory trajectory_;
   uint64_t rows_ = 0;
   std::chrono::steady_clock::time_point start_;

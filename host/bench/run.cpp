@@ -8,6 +8,7 @@
 
 #include "bench/float_loop.h"
 #include "bench/hdl_loop.h"
+#include "bench/shadow.h"
 #include "controller/float_controller.h"
 #include "plant/plant.h"
 
@@ -123,7 +124,15 @@ RunResult run_once(const plant::PlantModel& model, const std::string& model_dir,
   MetricsExtension metrics(mo);
   scheduler.add(metrics);
 
+  std::unique_ptr<FloatShadow> shadow;
+  if (spec.shadow_float) {
+    controller::FloatController fc = controller::FloatController::load(model_dir, spec.variant, inverse_of(interp));
+    fc.set_compensation(spec.compensation);
+    shadow = std::make_unique<FloatShadow>(std::move(fc));
+    scheduler.add(*shadow);
+  }
   SignalSink sink;
+  if (shadow) sink.use_shadow(shadow.get());
   if (!spec.csv.empty()) sink.open_csv(spec.csv);
   for (const std::string& url : spec.lcm_urls) sink.add_publisher(url, request.lcm_rate_hz);
   if (spec.keep_trajectory) sink.keep_trajectory(cycles / kSampleClocks + 2);
@@ -148,6 +157,12 @@ RunResult run_once(const plant::PlantModel& model, const std::string& model_dir,
   result.stop_reason = scheduler.stop_reason();
   result.trajectory = sink.trajectory();
   result.csv_rows = sink.rows();
+  if (shadow) {
+    result.shadow = true;
+    result.shadow_rms_pu = shadow->rms_difference_pu();
+    result.shadow_max_pu = shadow->max_difference_pu();
+    result.shadow_samples = shadow->compared();
+  }
   return result;
 }
 
@@ -226,6 +241,11 @@ ojson run_json(const plant::PlantModel& model, const Scenario& scenario, const R
   } else {
     j["latency_source"] = "HDL probe of the same variant: DAC channel j written dac_offsets_cycles[j] clocks after the tick";
     j["dac_offsets_cycles"] = r.dac_offsets;
+  }
+  if (r.shadow) {
+    j["hdl_vs_float_current_rms_pu"] = r.shadow_rms_pu;
+    j["hdl_vs_float_current_max_pu"] = r.shadow_max_pu;
+    j["hdl_vs_float_current_samples"] = r.shadow_samples;
   }
   j["outputs"] = {{"csv", r.spec.csv.empty() ? ojson(nullptr) : ojson(r.spec.csv)},
                   {"csv_rows", r.csv_rows},
@@ -324,6 +344,7 @@ int run_bench(const BenchRequest& rq, ojson& report) {
     r.trace = with_suffix(rq.trace, label == "uncompensated" ? label : "");
     r.lcm_urls = rq.lcm_urls;
     r.keep_trajectory = rq.compare_float;
+    r.shadow_float = rq.compare_float && implementation == "hdl";
     r.progress = rq.progress;
     runs.push_back(r);
   };
@@ -381,6 +402,7 @@ int run_bench(const BenchRequest& rq, ojson& report) {
       fs.trace.clear();
       fs.lcm_urls.clear();
       fs.label = spec.label.empty() ? "float" : spec.label + ", float";
+      fs.shadow_float = false;
       RunResult f = run_once(model, md, *sc, rq, fs);
       const HdlFloatDifference d = compare_trajectories(r.trajectory, f.trajectory);
       j["hdl_vs_float_rms_pu"] = d.rms_pu;

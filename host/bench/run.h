@@ -56,6 +56,7 @@ struct RunSpec {
   std::string csv, trace;
   std::vector<std::string> lcm_urls;
   bool keep_trajectory = false;
+  bool shadow_float = false;       // the float controller as an open-loop shadow (bench/shadow.h)
   bool progress = false;
 };
 
@@ -69,6 +70,9 @@ struct RunResult {
   Trajectory trajectory;
   std::string stop_reason;
   uint64_t csv_rows = 0;
+  bool shadow = false;             // shadow_float: HDL DAC words vs the float outputs, same inputs
+  double shadow_rms_pu = 0.0, shadow_max_pu = 0.0;
+  uint64_t shadow_samples = 0;
 };
 
 struct HdlFloatDifference {

@@ -151,6 +151,9 @@ def test_hdl_and_float_in_the_loop_agree():
     gate("HDL vs float controller in the loop: rms difference at sensor one", "very good agreement (ModelSim vs Matlab)",
          f"{rms:.3g} pu = {100 * rms / peak:.3g} % of the {peak:.3g} pu peak (max {r['hdl_vs_float_max_pu']:.3g} pu)",
          f"bound 1 % of the peak: {fmt(0.01 * peak - rms)} pu")
+    gate("HDL vs float controller on the same inputs (open-loop shadow): DAC outputs", "very good agreement",
+         f"rms {r['hdl_vs_float_current_rms_pu']:.3g} pu, max {r['hdl_vs_float_current_max_pu']:.3g} pu "
+         f"over {r['hdl_vs_float_current_samples']} samples ({r['saturations']} HDL saturations)", "reported only")
     assert r["float"]["implementation"] == "float"
     assert r["float"]["adc_to_dac_cycles"] == r["adc_to_dac_cycles"], "the float loop uses the HDL's latency"
     assert r["hdl_vs_float_samples"] == r["samples"]
@@ -168,8 +171,9 @@ def csv_rows(path: Path) -> tuple[list[str], list[list[str]]]:
 def test_lcm_log_matches_the_csv(tmp_path):
     log, table = tmp_path / "run.lcm", tmp_path / "run.csv"
     # Every sample published: the log and the CSV hold the same rows.
+    # --compare-float: the HDL run's samples carry the float shadow's currents too.
     result = run("--scenario", "disturbance", "--duration", "0.01", "--csv", str(table), "--lcm-log", str(log),
-                 "--lcm-rate", "20000")
+                 "--lcm-rate", "20000", "--compare-float")
     assert result.returncode == 0, result.stderr
     decoded, problems = lcm_log_check.check(log, table, None)
     header, rows = csv_rows(table)
@@ -180,6 +184,10 @@ def test_lcm_log_matches_the_csv(tmp_path):
     assert len(messages) == len(rows) == 201
     assert decoded[lcm_log_check.COUNTERS_CHANNEL], "the counters channel was published too"
     assert messages[-1].cycle == 1_000_000 and any(m.disturbance_force_n[0] > 0 for m in messages)
+    assert all(m.has_float_controller for m in messages[1:])
+    assert all(math.isfinite(v) for m in messages for v in m.coil_current_a)
+    assert (tmp_path / "run.float.csv").is_file(), "the float run's CSV"
+    assert not lcm_log_check.check(log, table, None)[1]
 
     # At the default 1 kHz: one message every 20 samples, each equal to its CSV row.
     log2, table2 = tmp_path / "run2.lcm", tmp_path / "run2.csv"
@@ -315,3 +323,70 @@ def test_plot_run(tmp_path):
                             capture_output=True, text=True, timeout=60)
     assert result.returncode == 2 and len(result.stderr.strip().splitlines()) == 1
     assert "missing columns" in result.stderr
+
+
+@pytest.mark.unit
+def test_default_lcm_url_comes_from_the_environment(tmp_path):
+    # --lcm without a URL: $LCM_DEFAULT_URL (a file:// log here; never udpm on this machine).
+    log = tmp_path / "default.lcm"
+    env = dict(os.environ, LCM_DEFAULT_URL=f"file://{log}?mode=w")
+    result = subprocess.run([str(bench_path()), "--duration", "0.01", "--lcm"], capture_output=True, text=True,
+                            timeout=60, env=env)
+    assert result.returncode == 0, result.stderr
+    amb = lcm_log_check.import_types()
+    decoded = lcm_log_check.read_log(log, {lcm_log_check.SIGNALS_CHANNEL: amb.signals_t,
+                                           lcm_log_check.COUNTERS_CHANNEL: amb.counters_t})
+    assert len(decoded[lcm_log_check.SIGNALS_CHANNEL]) == 11  # 10 ms at 1 kHz, both ends
+
+
+@pytest.mark.unit
+def test_trace_realtime_and_progress(tmp_path):
+    trace, report = tmp_path / "run.fst", tmp_path / "r.json"
+    result = run("--scenario", "disturbance", "--duration", "0.02", "--trace", str(trace), "--realtime",
+                 "--report", str(report))
+    assert result.returncode == 0, result.stderr
+    r = json.loads(report.read_text())
+    assert trace.stat().st_size > 10_000 and r["outputs"]["trace"] == str(trace)
+    gate("--realtime: wall time >= simulated time", f">= {r['simulated_s']} s", f"{r['wall_s']:.4f} s",
+         f"{r['wall_s'] - r['simulated_s']:.4f} s")
+    assert r["wall_s"] >= r["simulated_s"] * 0.99
+    assert result.stderr == "", "no progress bar when stderr is not a terminal"
+    # On a terminal: a progress bar on stderr.
+    import pty
+    master, slave = pty.openpty()
+    proc = subprocess.Popen([str(bench_path()), "--duration", "0.01"], stdout=subprocess.DEVNULL, stderr=slave)
+    os.close(slave)
+    chunks = []
+    while True:
+        try:
+            data = os.read(master, 4096)
+        except OSError:
+            break
+        if not data:
+            break
+        chunks.append(data)
+    proc.wait(timeout=60)
+    os.close(master)
+    text = b"".join(chunks).decode(errors="replace")
+    assert proc.returncode == 0
+    assert "\r" in text and "100%" in text and "simulated" in text
+
+
+@pytest.mark.unit
+def test_sigint_completes_the_report(tmp_path):
+    import signal
+    import time
+    report, table = tmp_path / "r.json", tmp_path / "r.csv"
+    proc = subprocess.Popen([str(bench_path()), "--duration", "30", "--realtime", "--report", str(report),
+                             "--csv", str(table)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(1.0)
+    assert json.loads(report.read_text())["status"] == "running"
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=30)
+    r = json.loads(report.read_text())
+    print(f"SIGINT: exit {proc.returncode}, {err.strip()}, stopped at {r.get('simulated_s')} s")
+    assert proc.returncode == 130
+    assert r["status"] == "error" and "interrupted" in r["error"] and r["stopped"]
+    assert 0 < r["simulated_s"] < 30
+    rows = table.read_text().splitlines()
+    assert len(rows) == r["outputs"]["csv_rows"] + 1, "the CSV is complete up to the stop"

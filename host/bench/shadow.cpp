@@ -1,0 +1,38 @@
+#include "bench/shadow.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "amb_controller_model.h"
+
+namespace amb::bench {
+
+void FloatShadow::on_sample(const Scheduler& s, const SampleEvent&) {
+  constexpr double kLsb = verilated::AmbControllerModel::kLsb;
+  if (samples_ > 0) {  // the HDL's words of the previous sample against the shadow's
+    for (size_t j = 0; j < kAxes; ++j) {
+      const double d = s.dac_pu()[j] - previous_pu_[j];
+      sum_sq_ += d * d;
+      max_pu_ = std::max(max_pu_, std::fabs(d));
+    }
+    ++compared_;
+  }
+  // The inputs the HDL latches at this tick: the plant's ADC words now, the references as words.
+  Eigen::Vector4d x_m, x_ref;
+  for (int j = 0; j < kAxes; ++j) {
+    x_m[j] = static_cast<double>(s.plant().adc_words()[static_cast<size_t>(j)]) * kLsb;
+    x_ref[j] = static_cast<double>(verilated::AmbControllerModel::to_word(s.reference_pu()[static_cast<size_t>(j)])) * kLsb;
+  }
+  const Eigen::Vector4d out = controller_.step(x_m, x_ref);
+  for (int j = 0; j < kAxes; ++j) {
+    previous_pu_[static_cast<size_t>(j)] = out[j];
+    current_a_[static_cast<size_t>(j)] = out[j] * s.model().current_base_a;
+  }
+  ++samples_;
+}
+
+double FloatShadow::rms_difference_pu() const {
+  return compared_ ? std::sqrt(sum_sq_ / static_cast<double>(compared_ * kAxes)) : 0.0;
+}
+
+}  // namespace amb::bench
