@@ -154,6 +154,9 @@ int main(int argc, char** argv) {
   double force = 0, reference = 0;
   auto* force_opt = app.add_option("--force", force, "step force through bearing A, x, pu (overrides the scenario's)");
   auto* reference_opt = app.add_option("--reference", reference, "reference step at sensor one, x, pu (overrides the scenario's)");
+  int plant_step = 0;
+  auto* plant_step_opt = app.add_option("--plant-step", plant_step,
+                                        "plant integration step in clocks (default: config/bench_plant.toml, 500)");
   auto* seed_opt = app.add_option("--seed", seed, "noise seed (default: config/bench_plant.toml)");
   app.add_option("--report", report_path, "write the report JSON here");
   app.add_option("--csv", rq.csv, "write one row per sample here");
@@ -199,6 +202,7 @@ int main(int argc, char** argv) {
   if (speed_opt->count()) rq.speed_rpm = speed;
   if (seed_opt->count()) rq.seed = seed;
   if (force_opt->count()) rq.force_pu = force;
+  if (plant_step_opt->count()) rq.plant_step_clocks = plant_step;
   if (reference_opt->count()) rq.reference_pu = reference;
   rq.progress = isatty(STDERR_FILENO) != 0;
 

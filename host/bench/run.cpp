@@ -83,7 +83,14 @@ RunResult run_once(const plant::PlantModel& model, const std::string& model_dir,
   if (request.seed) po.seed = *request.seed;
   po.speed_rpm = request.speed_rpm.value_or(scenario.speed_rpm);
   po.touchdown = on_off("--touchdown", request.touchdown, scenario.touchdown_bearings);
-  plant::Plant plant(model, po);
+  if (request.plant_step_clocks) po.step_clocks = *request.plant_step_clocks;
+  std::unique_ptr<plant::Plant> plant_ptr;
+  try {
+    plant_ptr = std::make_unique<plant::Plant>(model, po);
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(std::string(e.what()) + " (from --plant-step / --speed / --touchdown)");
+  }
+  plant::Plant& plant = *plant_ptr;
 
   const verilated::Interpolator interp = interpolator_of(request.interpolator);
   std::unique_ptr<LoopController> loop;
@@ -157,6 +164,8 @@ RunResult run_once(const plant::PlantModel& model, const std::string& model_dir,
   result.stop_reason = scheduler.stop_reason();
   result.trajectory = sink.trajectory();
   result.csv_rows = sink.rows();
+  result.plant_step_clocks = plant.step_clocks();
+  result.dac_hold_cycles_max = scheduler.dac_hold_cycles_max();
   if (shadow) {
     result.shadow = true;
     result.shadow_rms_pu = shadow->rms_difference_pu();
@@ -229,6 +238,8 @@ ojson run_json(const plant::PlantModel& model, const Scenario& scenario, const R
   j["adc_to_dac_cycles"] = c.adc_to_dac_cycles_max;
   j["adc_to_dac_cycles_min"] = c.adc_to_dac_cycles_min;
   j["compute_cycles"] = c.compute_cycles_max;
+  j["plant_step_clocks"] = r.plant_step_clocks;
+  j["dac_hold_cycles_max"] = r.dac_hold_cycles_max;
   j["overruns"] = c.overruns;
   j["saturations"] = c.mac_saturations + c.interp_saturations;
   j["saturation_detail"] = {{"mac", c.mac_saturations},
@@ -291,6 +302,9 @@ int run_bench(const BenchRequest& rq, ojson& report) {
   const double speed = rq.speed_rpm.value_or(sc->speed_rpm);
   if (!(std::fabs(speed) <= kMaxSpeedRpm))
     throw UsageError("--speed " + fmt(speed) + ": must be within +-" + fmt(kMaxSpeedRpm) + " rpm");
+  if (rq.plant_step_clocks && !(*rq.plant_step_clocks >= 1 && kSampleClocks % static_cast<uint64_t>(*rq.plant_step_clocks) == 0))
+    throw UsageError("--plant-step " + std::to_string(*rq.plant_step_clocks) +
+                     ": must divide the 5000-clock sample period (e.g. 100, 250, 500)");
   if (!(rq.lcm_rate_hz > 0.0 && rq.lcm_rate_hz <= 20000.0))
     throw UsageError("--lcm-rate " + fmt(rq.lcm_rate_hz) + ": must be in (0, 20000] Hz (at most one message a sample)");
 

@@ -36,6 +36,7 @@ struct BenchRequest {
   std::optional<double> duration_s, speed_rpm;
   std::optional<double> force_pu, reference_pu;  // override the scenario's step force / reference step
   std::optional<uint64_t> seed;
+  std::optional<int> plant_step_clocks;  // the plant's integration step (default: bench_plant.json)
   std::string touchdown;           // "" (scenario default), "on", "off"
   std::string interpolator = "sum_of_areas";
   bool compare_float = false;
@@ -70,6 +71,8 @@ struct RunResult {
   Trajectory trajectory;
   std::string stop_reason;
   uint64_t csv_rows = 0;
+  int plant_step_clocks = 0;
+  uint64_t dac_hold_cycles_max = 0;
   bool shadow = false;             // shadow_float: HDL DAC words vs the float outputs, same inputs
   double shadow_rms_pu = 0.0, shadow_max_pu = 0.0;
   uint64_t shadow_samples = 0;

@@ -98,6 +98,7 @@ void Scheduler::apply_dac_writes() {
     const auto j = static_cast<size_t>(w.channel);
     dac_pu_[j] = w.pu;
     dac_words_[j] = static_cast<int32_t>(w.word);
+    dac_hold_max_ = std::max(dac_hold_max_, plant_cycle_ - w.cycle);
     for (Extension* e : dac_ext_) e->on_dac_write(*this, w);
   }
   if (controller_.quantised_dac()) {

@@ -172,6 +172,8 @@ class Scheduler {
   // The DAC values the plant holds now (pu), as written by the controller.
   const std::array<double, kAxes>& dac_pu() const { return dac_pu_; }
   const LoopCounters& counters() const { return counters_; }  // refreshed at every sample instant
+  // Largest wait of a DAC write for the plant's step boundary (clocks; < the plant step).
+  uint64_t dac_hold_cycles_max() const { return dac_hold_max_; }
   bool stopped() const { return !stop_reason_.empty(); }
   const std::string& stop_reason() const { return stop_reason_; }
   uint64_t planned_cycles() const { return planned_cycles_; }
@@ -189,7 +191,7 @@ class Scheduler {
   std::vector<Action> actions_;
   size_t next_action_ = 0;
   std::vector<DacWrite> writes_;
-  uint64_t plant_cycle_ = 0, next_edge_ = 0, planned_cycles_ = 0;
+  uint64_t plant_cycle_ = 0, next_edge_ = 0, planned_cycles_ = 0, dac_hold_max_ = 0;
   std::array<double, kAxes> reference_pu_{};
   std::array<double, kAxes> dac_pu_{};
   plant::Words dac_words_{};

@@ -251,6 +251,7 @@ BAD_INPUTS = {
     "duration before the step": (["--duration", "0.001"], "--duration"),
     "compensation off on a force controller": (["--controller", "flexible_compensated", "--compensation", "off"],
                                                "flexible_compensated"),
+    "plant step that does not divide the sample": (["--plant-step", "300"], "--plant-step"),
     "missing model folder": (["--model", "/nonexistent/model"], "/nonexistent/model"),
     "LCM URL with an unknown provider": (["--lcm", "bogus://nowhere"], "bogus://nowhere"),
     "LCM log in a missing folder": (["--lcm-log", "/nonexistent/dir/run.lcm"], "/nonexistent/dir/run.lcm"),
