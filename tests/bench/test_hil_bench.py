@@ -391,3 +391,17 @@ def test_sigint_completes_the_report(tmp_path):
     assert 0 < r["simulated_s"] < 30
     rows = table.read_text().splitlines()
     assert len(rows) == r["outputs"]["csv_rows"] + 1, "the CSV is complete up to the stop"
+
+
+@pytest.mark.unit
+def test_unwritable_outputs(tmp_path):
+    report = tmp_path / "r.json"
+    result = run("--duration", "0.01", "--csv", "/nonexistent/dir/run.csv", "--report", str(report))
+    lines = [line for line in result.stderr.splitlines() if line.strip()]
+    print(f"CSV in a missing folder: exit {result.returncode}: {lines}")
+    assert result.returncode == 2 and len(lines) == 1 and "/nonexistent/dir/run.csv" in lines[0]
+    assert json.loads(report.read_text())["status"] == "error"
+    result = run("--duration", "0.01", "--report", "/nonexistent/dir/r.json")
+    lines = [line for line in result.stderr.splitlines() if line.strip()]
+    print(f"report in a missing folder: exit {result.returncode}: {lines}")
+    assert result.returncode == 2 and len(lines) == 1 and "/nonexistent/dir/r.json" in lines[0]
