@@ -1,0 +1,91 @@
+"""Command line: ``python -m campaign run|status|plot``.
+
+  python -m campaign run CAMPAIGN.toml --out DIR [--scheduler ADDRESS] [--workers N]
+                         [--hil-bench PATH] [--model DIR] [--config-dir DIR] [--retry-failed]
+                         [--progress-every N] [--no-plots]
+  python -m campaign status DIR [--json]     # counts; rebuilds table.csv and summary.*
+  python -m campaign plot DIR                # rebuilds table, summary and plots/*.png
+
+Exit codes: 0 done, 1 some points are still to run (stopped runs), 2 bad input (one line on
+stderr), 130 interrupted (run the same command again to continue).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from campaign.spec import CampaignError, load_campaign
+
+
+def _positive(text: str) -> int:
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a positive integer, got {text!r}") from None
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"must be a positive integer, got {n}")
+    return n
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="python -m campaign", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    r = sub.add_parser("run", help="run (or continue) a campaign", description="run (or continue) a campaign")
+    r.add_argument("campaign", type=Path, help="the campaign file (TOML; examples in campaigns/)")
+    r.add_argument("--out", type=Path, required=True, help="output folder (a stopped campaign continues there)")
+    r.add_argument("--scheduler", help="address of an existing Dask scheduler (default: a LocalCluster here)")
+    r.add_argument("--workers", type=_positive, help="LocalCluster workers (default: the number of cores)")
+    r.add_argument("--hil-bench", type=Path, help="hil_bench to run (default: the file's, or build/hil_bench)")
+    r.add_argument("--model", type=Path, help="model folder (default: the file's, or build/model)")
+    r.add_argument("--config-dir", type=Path, help="config folder model errors edit (default: the file's, or config/)")
+    r.add_argument("--retry-failed", action="store_true", help="run the failed points again")
+    r.add_argument("--progress-every", type=_positive, default=10,
+                   help="a progress line every N points when stderr is not a terminal (default 10)")
+    r.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    s = sub.add_parser("status", help="progress of a campaign folder; rebuilds its table and summary",
+                       description="progress of a campaign folder; rebuilds its table and summary")
+    s.add_argument("out", type=Path, help="the campaign's output folder")
+    s.add_argument("--json", action="store_true", help="print summary.json instead of the text")
+    p = sub.add_parser("plot", help="rebuild table, summary and plots of a campaign folder",
+                       description="rebuild table, summary and plots of a campaign folder")
+    p.add_argument("out", type=Path, help="the campaign's output folder")
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = _parser().parse_args(argv)
+    try:
+        if args.command == "run":
+            from campaign.runner import run_campaign
+            c = load_campaign(args.campaign, hil_bench=args.hil_bench, model=args.model, config_dir=args.config_dir)
+            return run_campaign(c, args.out, scheduler=args.scheduler, workers=args.workers,
+                                retry_failed=args.retry_failed, progress_every=args.progress_every,
+                                plots=not args.no_plots)
+        from campaign.runner import folder_busy, load_output_campaign
+        from campaign.table import rebuild, summary_text
+        c = load_output_campaign(args.out)
+        rows, summary = rebuild(c, args.out.resolve())
+        if args.command == "status":
+            if args.json:
+                print(json.dumps(summary, indent=1))
+            else:
+                state = "a runner is working on it" if folder_busy(args.out.resolve()) else "no runner active"
+                sys.stdout.write(summary_text(summary))
+                print(f"{args.out}: {state}")
+            return 0
+        from campaign.plots import make_plots
+        for path in make_plots(c, rows, args.out.resolve()):
+            print(path)
+        return 0
+    except CampaignError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())
