@@ -85,6 +85,9 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # e.g. `status DIR | head`
+        sys.stderr.close()
+        return 0
 
 
 if __name__ == "__main__":

@@ -1,7 +1,8 @@
 """PNG plots of a campaign (matplotlib, Agg): a figure against an axis, a pass/fail map over two axes.
 
-- ``figure_<y>_vs_<x>.png``: one line per combination of the other axes (sample, replicate
-  included); more than eight lines become the median with a min-max band over the others. Points
+- ``figure_<y>_vs_<x>[_by_<series>].png``: one line per combination of the other axes (sample,
+  replicate included); more than eight lines become the median with a min-max band over the
+  others; with ``series = "axis"``, one median line and band per value of that axis. Points
   that do not pass (criteria, or unstable) are marked with a red cross; failed runs are left out
   (their count is in the title).
 - ``map_<x>_<y>.png``: a cell per (x, y) value pair, coloured by the share of its points that
@@ -10,6 +11,7 @@
 from __future__ import annotations
 
 import math
+import textwrap
 from pathlib import Path
 from typing import Any
 
@@ -40,8 +42,11 @@ def _sortable(values: list[Any]) -> list[Any]:
 
 def figure_plot(c: Campaign, rows: list[dict], plot: Plot, path: Path) -> Path:
     others = [a.name for a in c.axes if a.name != plot.x]
-    # A random x axis is drawn once per sample: its lines run over the samples.
+    # A random x axis is drawn once per sample, with the other random axes: the points are a
+    # scatter, one colour per combination of the grid axes.
     x_random = c.axis(plot.x).random
+    if x_random:
+        others = [a.name for a in c.axes if not a.random]
     others += (["sample"] if c.samples and not x_random else []) + (["replicate"] if c.replicates > 1 else [])
     ok = [r for r in rows if r["status"] == "ok" and isinstance(r.get(plot.y), (int, float))
           and not isinstance(r.get(plot.y), bool) and math.isfinite(r[plot.y])]
@@ -50,7 +55,21 @@ def figure_plot(c: Campaign, rows: list[dict], plot: Plot, path: Path) -> Path:
     for r in ok:
         series.setdefault(tuple(r[o] for o in others), []).append(r)
     fig, ax = plt.subplots(figsize=(7.5, 4.5), dpi=110)
-    if len(series) <= MAX_LINES:
+    if plot.series:
+        for n, value in enumerate(_sortable(list(dict.fromkeys(r[plot.series] for r in ok)))):
+            group = [r for r in ok if r[plot.series] == value]
+            xs = _sortable(list({r[plot.x] for r in group}))
+            ys = [[r[plot.y] for r in group if r[plot.x] == x] for x in xs]
+            colour = f"C{n % 10}"
+            ax.plot(xs, [float(np.median(v)) for v in ys], marker="o", ms=4, color=colour,
+                    label=f"{plot.series}={_label(value)}" + (" (median)" if max(map(len, ys)) > 1 else ""))
+            if max(map(len, ys)) > 1:
+                ax.fill_between(xs, [min(v) for v in ys], [max(v) for v in ys], color=colour, alpha=0.12)
+    elif x_random:
+        for n, (key, group) in enumerate(series.items()):
+            label = ", ".join(f"{o}={_label(v)}" for o, v in zip(others, key)) or f"{len(group)} draws"
+            ax.scatter([r[plot.x] for r in group], [r[plot.y] for r in group], s=14, color=f"C{n % 10}", label=label)
+    elif len(series) <= MAX_LINES:
         for key, group in series.items():
             group.sort(key=lambda r: r[plot.x])
             label = ", ".join(f"{o}={_label(v)}" for o, v in zip(others, key)) or None
@@ -75,7 +94,9 @@ def figure_plot(c: Campaign, rows: list[dict], plot: Plot, path: Path) -> Path:
     title = f"{c.name}: {plot.y} against {plot.x} ({c.scenario})"
     if failed:
         title += f" — {failed} failed runs not shown"
-    ax.set_title(title, fontsize=10)
+    if plot.series:
+        title += f"; bands: min-max over the other axes"
+    ax.set_title("\n".join(textwrap.wrap(title, 80)), fontsize=9)
     ax.grid(True, alpha=0.3)
     if ax.get_legend_handles_labels()[0]:
         ax.legend(fontsize=7, loc="best")
@@ -116,7 +137,7 @@ def map_plot(c: Campaign, rows: list[dict], plot: Plot, path: Path) -> Path:
     ax.set_xlabel(plot.x)
     ax.set_ylabel(plot.y)
     what = f"pass ({c.criteria.source})" if c.criteria else ("are stable" if c.unstable else "ran ok")
-    ax.set_title(f"{c.name}: share of points that {what}", fontsize=9)
+    ax.set_title("\n".join(textwrap.wrap(f"{c.name}: share of points that {what}", 60)), fontsize=8)
     fig.colorbar(im, ax=ax, label="share passed")
     fig.tight_layout()
     fig.savefig(path)
@@ -130,7 +151,8 @@ def make_plots(c: Campaign, rows: list[dict], out: Path) -> list[Path]:
     written = []
     for p in c.plots:
         if p.kind == "figure":
-            written.append(figure_plot(c, rows, p, folder / f"figure_{p.y}_vs_{p.x}.png"))
+            name = f"figure_{p.y}_vs_{p.x}" + (f"_by_{p.series}" if p.series else "")
+            written.append(figure_plot(c, rows, p, folder / f"{name}.png"))
         else:
             written.append(map_plot(c, rows, p, folder / f"map_{p.x}_{p.y}.png"))
     return written

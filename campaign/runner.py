@@ -281,8 +281,14 @@ def _execute(c: Campaign, out: Path, pending: list[Point], *, scheduler: str | N
                 raise CampaignError(scheduler, "--scheduler", f"cannot connect to the Dask scheduler ({exc})") from None
         else:
             n = workers or os.cpu_count() or 1
-            cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
-                                   host="127.0.0.1", silence_logs=logging.ERROR)
+            # The worker processes start with SIGINT ignored (inherited): a Ctrl-C on the terminal
+            # stops this runner (and the running hil_bench, which handle it), not the workers mid-task.
+            old_int = signal.signal(signal.SIGINT, signal.SIG_IGN)
+            try:
+                cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
+                                       host="127.0.0.1", silence_logs=logging.ERROR)
+            finally:
+                signal.signal(signal.SIGINT, old_int)
             client = Client(cluster)
         client.wait_for_workers(1, timeout=120)
         resources = _resources(client, scheduler)
@@ -302,6 +308,7 @@ def _execute(c: Campaign, out: Path, pending: list[Point], *, scheduler: str | N
                               resources=resources, priority=-p.index)
             futures.append(f)
             point_of[f.key] = p
+        progress.t0 = progress.clock()  # the rate counts from here, not from the cluster's start-up
         for f in as_completed(futures):
             p = point_of[f.key]
             try:
@@ -362,5 +369,7 @@ def load_output_campaign(out: Path) -> Campaign:
     if not (out / "plan.json").is_file() or not (out / "campaign.toml").is_file():
         raise CampaignError(out, "<folder>", "not a campaign output folder (no plan.json; run python -m campaign run "
                                              "CAMPAIGN.toml --out DIR first)")
-    return load_campaign(out / "campaign.toml", hil_bench=out / "bin" / "hil_bench", model=out / "model",
-                         config_dir=out / "config")
+    c = load_campaign(out / "campaign.toml", hil_bench=out / "bin" / "hil_bench", model=out / "model",
+                      config_dir=out / "config")
+    c.name = json.loads((out / "plan.json").read_text()).get("campaign", c.name)  # not the copy's file name
+    return c

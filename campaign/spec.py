@@ -46,8 +46,9 @@ campaigns/):
 
     [[plots]]
     kind = "figure"                    # a figure against an axis
-    x = "speed"
+    x = "force"
     y = "sensor1_peak_pu"
+    series = "speed"                   # optional: a line per speed (median and min-max of the rest)
     [[plots]]
     kind = "map"                       # pass/fail over two axes
     x = "speed"
@@ -149,6 +150,7 @@ class Plot:
     kind: str   # "figure" | "map"
     x: str
     y: str
+    series: str | None = None   # figure: one line (median, min-max band) per value of this axis
 
 
 @dataclass
@@ -569,9 +571,13 @@ def load_campaign(path: Path | str, *, hil_bench: Path | None = None, model: Pat
             raise CampaignError(path, "plots", "must be an array of tables: [[plots]] kind = \"figure\", x = ..., y = ...")
         for n, p in enumerate(data["plots"]):
             pr = _Reader(path, p, f"plots[{n}]")
-            pr.only({"kind", "x", "y"})
+            pr.only({"kind", "x", "y", "series"})
             kind = pr.string("kind", choices=("figure", "map"))
             x, y = pr.string("x"), pr.string("y")
+            series = pr.string("series", None)
+            if series is not None and (kind != "figure" or series == x
+                                       or series not in [a.name for a in axes if not a.random]):
+                raise pr.error("series", f"a figure plot's series is a grid axis other than x; got {series!r}")
             if x not in axis_names:
                 raise pr.error("x", f"'{x}' is not an axis ({', '.join(axis_names)})")
             if kind == "figure":
@@ -587,7 +593,7 @@ def load_campaign(path: Path | str, *, hil_bench: Path | None = None, model: Pat
                                           f"({', '.join(grid_names) or 'none'})")
                 if y == x:
                     raise pr.error("y", "a map needs two different axes")
-            plots.append(Plot(kind=kind, x=x, y=y))
+            plots.append(Plot(kind=kind, x=x, y=y, series=series))
     else:
         numeric_axes = [a.name for a in axes if a.numeric]
         if numeric_axes and worst is not None:

@@ -251,19 +251,28 @@ def summary_text(s: dict) -> str:
                 line += f"; worst {s['worst_figure']} {_fmt(e['worst']['value'])} ({e['worst']['point']})"
             out.append(line)
     if s["boundary"]:
-        out.append(f"  stability boundary (unstable: {s['unstable']}):")
+        out.append(f"  stability boundary (unstable: {s['unstable']}; every line in summary.json):")
         for axis, lines in s["boundary"].items():
+            # The same outcome along the axis for several combinations of the others: one line.
+            outcomes: dict[tuple, list[dict]] = {}
             for b in lines:
+                if b["first_unstable"] is None:
+                    key = (1, b["stable_up_to"] is None, b["stable_up_to"] or 0, None)
+                else:
+                    key = (0, b["first_unstable"], b["last_stable_below"] is None, b["last_stable_below"] or 0)
+                outcomes.setdefault(key, []).append(b)
+            for key in sorted(outcomes, key=lambda k: tuple(str(x) if x is None else x for x in k)):
+                group = outcomes[key]
+                b = group[0]
                 if b["first_unstable"] is None:
                     what = (f"stable up to {_fmt(b['stable_up_to'])}" if b["stable_up_to"] is not None
                             else "no finished point")
                 else:
-                    what = f"first unstable at {_fmt(b['first_unstable'])} ({b['point']})"
-                    if b["last_stable_below"] is not None:
-                        what += f", last stable {_fmt(b['last_stable_below'])}"
-                    else:
-                        what += ", none stable below"
-                out.append(f"    {axis}: {what}  [{_where(b['others'])}]")
+                    what = f"first unstable at {_fmt(b['first_unstable'])}"
+                    what += (f", last stable {_fmt(b['last_stable_below'])}" if b["last_stable_below"] is not None
+                             else ", none stable below")
+                where = "; ".join(_where(g["others"]) for g in group[:3]) + ("; ..." if len(group) > 3 else "")
+                out.append(f"    {axis}: {what} — {len(group)} of {len(lines)} lines [{where}]")
     if s["failures"]:
         out.append(f"  failed points ({len(s['failures'])}):")
         for f in s["failures"][:50]:
