@@ -182,6 +182,8 @@ def _remove_leftovers(out: Path) -> None:
         if folder.is_dir():
             for tmp in folder.glob(".*.tmp"):
                 shutil.rmtree(tmp, ignore_errors=True) if tmp.is_dir() else tmp.unlink(missing_ok=True)
+    for tmp in (out / "reports").glob("*.json.tmp"):  # hil_bench's own temporary report
+        tmp.unlink(missing_ok=True)
 
 
 def _model_dir(out: Path, key: str) -> Path:
@@ -290,7 +292,11 @@ def _execute(c: Campaign, out: Path, pending: list[Point], *, scheduler: str | N
             finally:
                 signal.signal(signal.SIGINT, old_int)
             client = Client(cluster)
-        client.wait_for_workers(1, timeout=120)
+        try:
+            client.wait_for_workers(1, timeout=120)
+        except TimeoutError:
+            raise CampaignError(scheduler or "LocalCluster", "workers", "no Dask worker joined within 120 s "
+                                                                       "(start workers: dask worker ADDRESS --nthreads 1)") from None
         resources = _resources(client, scheduler)
         _check_paths(client, [str(out / "bin" / "hil_bench"), str(out / "model"), str(out / "points"), sys.executable])
 

@@ -1,10 +1,13 @@
 # tests/campaign: campaigns over many hil_bench runs on Dask (campaign/, campaigns/).
 #   campaign.spec   pytest -m unit: malformed campaign files (one line), points, seeds, draws, model
 #                   variants, key-path edits, expressions, table/summary/boundary, progress, doctests
+#   campaign.worker pytest -m unit: a point's outcome by fault injection (bad exit, no/invalid report,
+#                   missing key, timeout, crash, stopped by a signal, model failed or cached)
 #   campaign.run    pytest -m scenario: campaigns/small.toml on a LocalCluster (--scheduler) equals
 #                   hil_bench by hand; SIGKILL mid-campaign and resume; failed model points
 amb_add_pytest(NAME campaign.spec FILE tests/campaign/test_campaign_spec.py MARK unit LABELS unit)
-set_tests_properties(campaign.spec PROPERTIES TIMEOUT 120)
+amb_add_pytest(NAME campaign.worker FILE tests/campaign/test_campaign_worker.py MARK unit LABELS unit)
+set_tests_properties(campaign.spec campaign.worker PROPERTIES TIMEOUT 120)
 
 if(NOT AMB_BENCH_AVAILABLE)
   message(STATUS "tests/campaign: campaign.run skipped (host/bench is not built)")
