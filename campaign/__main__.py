@@ -29,9 +29,17 @@ def _positive(text: str) -> int:
     return n
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse, with a usage error on one line."""
+
+    def error(self, message: str):
+        self.exit(2, f"error: {self.prog}: {message} (see {self.prog} --help)\n")
+
+
 def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="python -m campaign", description=__doc__.splitlines()[0])
-    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    parser = _Parser(prog="python -m campaign",
+                     description="Campaigns of hil_bench runs on Dask: run, status, plot (README.md, \"Campaigns\").")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND", parser_class=_Parser)
     r = sub.add_parser("run", help="run (or continue) a campaign", description="run (or continue) a campaign")
     r.add_argument("campaign", type=Path, help="the campaign file (TOML; examples in campaigns/)")
     r.add_argument("--out", type=Path, required=True, help="output folder (a stopped campaign continues there)")
@@ -58,6 +66,9 @@ def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     try:
         if args.command == "run":
+            if args.scheduler and args.workers:
+                raise CampaignError("command line", "--workers",
+                                    "sizes the LocalCluster; with --scheduler the cluster brings its own workers (drop one)")
             from campaign.runner import run_campaign
             c = load_campaign(args.campaign, hil_bench=args.hil_bench, model=args.model, config_dir=args.config_dir)
             return run_campaign(c, args.out, scheduler=args.scheduler, workers=args.workers,

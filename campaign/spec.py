@@ -61,7 +61,7 @@ from __future__ import annotations
 import math
 import re
 import tomllib
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -180,7 +180,6 @@ class Campaign:
     config_dir: Path
     model_part: str
     refit: bool
-    extra: dict = field(default_factory=dict)
 
     def axis(self, name: str) -> Axis:
         return next(a for a in self.axes if a.name == name)
@@ -188,10 +187,6 @@ class Campaign:
     @property
     def config_axes(self) -> tuple[Axis, ...]:
         return tuple(a for a in self.axes if a.kind == "config")
-
-    @property
-    def column_names(self) -> list[str]:
-        return [a.name for a in self.axes]
 
 
 class _Reader:
