@@ -157,6 +157,25 @@ def scenarios(hil_bench: Path) -> list[str]:
     return [ln.split()[0] for ln in proc.stdout.splitlines() if ln.strip() and not ln[0].isspace()]
 
 
+def _check_controllers(c: Campaign, model: Path) -> None:
+    """Controller values against the model's variants (controller.json), before anything runs."""
+    try:
+        variants = json.loads((model / "controller.json").read_text())["variants"]
+        if not isinstance(variants, list):
+            return
+    except (OSError, ValueError, KeyError, TypeError):
+        return  # the points will say what is wrong with the model
+    choices = [*variants, "float", *[f"float:{v}" for v in variants]]
+    values = [("options.controller", c.options["controller"])] if "controller" in c.options else []
+    for a in c.axes:
+        if a.name == "controller":
+            values += [(f"axes.controller.values[{n}]", v) for n, v in enumerate(a.values)]
+    for where, v in values:
+        if v not in choices:
+            raise CampaignError(c.path, where, f"no controller {v!r} in the model {model} (it has {', '.join(variants)}; "
+                                               "or float, float:VARIANT)")
+
+
 def write_plan(c: Campaign, out: Path, points: list[Point]) -> None:
     """Writes plan.json, or checks that the folder's plan is this campaign's."""
     path = out / "plan.json"
@@ -222,6 +241,7 @@ def run_campaign(c: Campaign, out: Path, *, scheduler: str | None = None, worker
         if c.scenario not in known:
             raise CampaignError(c.path, "campaign.scenario",
                                 f"hil_bench has no scenario {c.scenario!r} (it has: {', '.join(known)})")
+        _check_controllers(c, out / "model")
         points = make_points(c, out / "config", out / "model")
         write_plan(c, out, points)
         (out / "points").mkdir(exist_ok=True)

@@ -8,7 +8,8 @@
   point and report files keep their inode and mtime);
 - model errors: a point on an edited config that builds, one whose edit the generator refuses, and
   one whose cached model has a truncated plant.json: the two are failed with their messages, the
-  rest finish.
+  rest finish;
+- an unknown scenario or controller is refused with one line before anything runs.
 
 hil_bench: $AMB_HIL_BENCH (CMake passes the built target), model: $AMB_MODEL_DIR.
 """
@@ -249,3 +250,18 @@ def test_model_errors_and_corrupt_models_fail_alone(tmp_path, dask_scheduler):
     assert not (built / "bench_plant.json").is_symlink()
     summary = json.loads((out / "summary.json").read_text())
     assert summary["points"]["ok"] == 4 and summary["points"]["failed"] == 4
+
+
+def test_unknown_scenario_and_controller_are_refused_before_running(tmp_path):
+    for name, text, fragment in [
+        ("scenario", "[campaign]\nscenario = \"spin\"\n[axes.speed]\nvalues = [0]\n", "campaign.scenario: hil_bench has no scenario 'spin'"),
+        ("controller", "[campaign]\nscenario = \"disturbance\"\n[axes.controller]\nvalues = [\"rigid\", \"lqg\"]\n",
+         "axes.controller.values[1]: no controller 'lqg' in the model"),
+    ]:
+        campaign = tmp_path / f"{name}.toml"
+        campaign.write_text(text)
+        out = tmp_path / name
+        r = run_campaign(campaign, out, "--workers", "1", timeout=120)
+        lines = r.stderr.strip().splitlines()
+        assert r.returncode == 2 and len(lines) == 1 and lines[0].startswith("error: ") and fragment in lines[0], r.stderr
+        assert not (out / "points").exists() or not any((out / "points").iterdir())
