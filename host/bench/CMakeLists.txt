@@ -19,6 +19,7 @@ add_library(amb_bench STATIC
   metrics.cpp
   extensions.cpp
   shadow.cpp
+  faults.cpp
   scenario.cpp
   run.cpp)
 target_include_directories(amb_bench PUBLIC "${CMAKE_SOURCE_DIR}/host")

@@ -175,6 +175,18 @@ int main(int argc, char** argv) {
   app.add_flag("--compare-float", rq.compare_float, "also run the float reference in the loop and report the difference");
   app.add_flag("--skip-idle", rq.skip_idle, "skip evaluating the controller's idle clocks (same bits, faster)");
 
+  // Faults and overruns (bench/faults.h; README "What the bench guarantees").
+  app.add_option("--fault", rq.fault, "inject a fault: sensor-stuck|sensor-noise|current-limit|amplifier-saturation|blade-loss")
+      ->check(CLI::IsMember(amb::bench::fault_names()));
+  double fault_time = 0, fault_value = 0;
+  int fault_axis = 0;
+  auto* fault_time_opt = app.add_option("--fault-time", fault_time, "fault onset, s of simulated time (default: the scenario's event, or 0.005)");
+  auto* fault_axis_opt = app.add_option("--fault-axis", fault_axis, "sensor axis of a sensor fault, 0..3 (A x, A y, B x, B y)");
+  auto* fault_value_opt = app.add_option("--fault-value", fault_value, "size of the fault, pu (bench/faults.h; defaults per kind)");
+  app.add_option("--on-overrun", rq.on_overrun, "on a controller overrun: continue (count it) or stop the run")
+      ->check(CLI::IsMember({"continue", "stop"}))
+      ->capture_default_str();
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp&) {
@@ -204,6 +216,9 @@ int main(int argc, char** argv) {
   if (force_opt->count()) rq.force_pu = force;
   if (plant_step_opt->count()) rq.plant_step_clocks = plant_step;
   if (reference_opt->count()) rq.reference_pu = reference;
+  if (fault_time_opt->count()) rq.fault_time_s = fault_time;
+  if (fault_axis_opt->count()) rq.fault_axis = fault_axis;
+  if (fault_value_opt->count()) rq.fault_value = fault_value;
   rq.progress = isatty(STDERR_FILENO) != 0;
 
   ojson report;
@@ -251,6 +266,9 @@ int main(int argc, char** argv) {
 
   report["status"] = error.empty() ? "ok" : "error";
   report["error"] = error.empty() ? ojson(nullptr) : ojson(error);
+  // A partial report of an interrupted run says so in its own key (status stays "error", as
+  // readers of the report expect; "interrupted" tells it apart from a failure).
+  report["interrupted"] = code == 130;
   if (!error.empty()) std::fprintf(stderr, "hil_bench: error: %s\n", error.c_str());
   if (error.empty() || report.contains("stable")) print_summary(report);
   if (!report_path.empty()) {

@@ -54,6 +54,22 @@ controller::InverseMethod inverse_of(verilated::Interpolator i) {
                                                    : controller::InverseMethod::kSumOfAreas;
 }
 
+// The fault of the command line (kind kNone without --fault), defaults filled in.
+FaultSpec request_fault(const BenchRequest& rq, const Scenario& scenario) {
+  FaultSpec f;
+  if (rq.fault.empty()) return f;
+  try {
+    f.kind = fault_kind_of(rq.fault);
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(e.what());
+  }
+  // Default onset: the scenario's event, or 5 ms (100 samples of steady levitation first).
+  f.time_s = rq.fault_time_s.value_or(scenario.event_time_s > 0.0 ? scenario.event_time_s : 0.005);
+  f.axis = rq.fault_axis.value_or(0);
+  f.value = rq.fault_value.value_or(default_fault_value(f.kind));
+  return f;
+}
+
 bool on_off(const std::string& option, const std::string& value, bool fallback) {
   if (value.empty()) return fallback;
   if (value == "on") return true;
@@ -64,7 +80,8 @@ bool on_off(const std::string& option, const std::string& value, bool fallback) 
 }  // namespace
 
 const std::vector<std::string>& wall_clock_keys() {
-  static const std::vector<std::string> keys = {"wall_s", "real_time_factor", "clocks_per_s"};
+  static const std::vector<std::string> keys = {"wall_s", "real_time_factor", "clocks_per_s", "peak_rss_kb_start",
+                                                 "peak_rss_kb_end"};
   return keys;
 }
 
@@ -110,7 +127,17 @@ RunResult run_once(const plant::PlantModel& model, const std::string& model_dir,
     loop = std::make_unique<FloatLoop>(std::move(fc), spec.variant, result.dac_offsets);
   }
 
-  Scheduler scheduler(model, plant, *loop);
+  // Faults (bench/faults.h): the controller seen through a faulty sensor or amplifier.
+  std::unique_ptr<FaultyController> faulty;
+  LoopController* in_loop = loop.get();
+  const FaultSpec& fault = request_fault(request, scenario);
+  result.fault = fault;
+  if (fault.kind != FaultKind::kNone && fault.kind != FaultKind::kBladeLoss) {
+    faulty = std::make_unique<FaultyController>(*loop, fault, po.seed);
+    in_loop = faulty.get();
+  }
+
+  Scheduler scheduler(model, plant, *in_loop);
   const double duration = request.duration_s.value_or(scenario.duration_s);
   const uint64_t cycles = sample_cycle_at_or_after(duration);
   const bool has_event = scenario.reference_step_pu != 0.0 || scenario.disturbance_pu != 0.0;
@@ -130,6 +157,17 @@ RunResult run_once(const plant::PlantModel& model, const std::string& model_dir,
       std::min(sample_cycle_at_or_after(kFinalWindowS), (cycles - std::min(cycles, event_cycle)) / 2 / kSampleClocks * kSampleClocks);
   MetricsExtension metrics(mo);
   scheduler.add(metrics);
+  std::unique_ptr<BladeLoss> blade_loss;
+  if (fault.kind == FaultKind::kBladeLoss) {
+    blade_loss = std::make_unique<BladeLoss>(plant, fault, model.force_base_n);
+    scheduler.add(*blade_loss);
+  }
+  // The outcome after the fault, or after the scenario's event (the start without one).
+  FaultMonitor fault_monitor(fault.kind != FaultKind::kNone ? fault.time_s : seconds_of_cycle(event_cycle),
+                             kStableBandPu);
+  scheduler.add(fault_monitor);
+  OverrunWatch overrun_watch(request.on_overrun == "stop");
+  scheduler.add(overrun_watch);
 
   std::unique_ptr<FloatShadow> shadow;
   if (spec.shadow_float) {
@@ -152,12 +190,21 @@ RunResult run_once(const plant::PlantModel& model, const std::string& model_dir,
                        spec.implementation);
   if (spec.progress) scheduler.add(progress);
 
+  result.peak_rss_kb_start = peak_rss_kb();
   const auto t0 = std::chrono::steady_clock::now();
   scheduler.run(cycles);
   result.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   sink.close();
 
+  result.peak_rss_kb_end = peak_rss_kb();
   result.metrics = metrics.metrics();
+  result.fault_outcome = fault_monitor.outcome();
+  if (faulty) {
+    result.fault_altered_samples = faulty->altered_samples();
+    result.fault_altered_dac_writes = faulty->altered_dac_writes();
+  }
+  result.overrun_seen = overrun_watch.seen();
+  result.overrun_first_s = overrun_watch.first_s();
   result.counters = scheduler.counters();
   result.cycles = scheduler.cycle();
   result.simulated_s = scheduler.time_s();
@@ -258,6 +305,23 @@ ojson run_json(const plant::PlantModel& model, const Scenario& scenario, const R
     j["hdl_vs_float_current_max_pu"] = r.shadow_max_pu;
     j["hdl_vs_float_current_samples"] = r.shadow_samples;
   }
+  j["overrun_first_s"] = r.overrun_seen ? ojson(r.overrun_first_s) : ojson(nullptr);
+  {
+    const FaultOutcome& o = r.fault_outcome;
+    ojson f;
+    f["kind"] = fault_name(r.fault.kind);
+    f["onset_s"] = o.onset_s;
+    if (r.fault.kind == FaultKind::kSensorStuck || r.fault.kind == FaultKind::kSensorNoise) f["axis"] = r.fault.axis;
+    f["value"] = r.fault.kind == FaultKind::kNone ? ojson(nullptr) : ojson(r.fault.value);
+    f["outcome"] = o.outcome;
+    f["outcome_time_s"] = finite_or_null(o.outcome_time_s);
+    f["max_deviation_pu"] = finite_or_null(o.max_deviation_pu);
+    f["altered_samples"] = r.fault_altered_samples;
+    f["altered_dac_writes"] = r.fault_altered_dac_writes;
+    j["fault"] = f;
+  }
+  j["peak_rss_kb_start"] = r.peak_rss_kb_start;
+  j["peak_rss_kb_end"] = r.peak_rss_kb_end;
   j["outputs"] = {{"csv", r.spec.csv.empty() ? ojson(nullptr) : ojson(r.spec.csv)},
                   {"csv_rows", r.csv_rows},
                   {"trace", r.spec.trace.empty() ? ojson(nullptr) : ojson(r.spec.trace)},
@@ -307,6 +371,33 @@ int run_bench(const BenchRequest& rq, ojson& report) {
                      ": must divide the 5000-clock sample period (e.g. 100, 250, 500)");
   if (!(rq.lcm_rate_hz > 0.0 && rq.lcm_rate_hz <= 20000.0))
     throw UsageError("--lcm-rate " + fmt(rq.lcm_rate_hz) + ": must be in (0, 20000] Hz (at most one message a sample)");
+  if (rq.on_overrun != "continue" && rq.on_overrun != "stop")
+    throw UsageError("--on-overrun " + rq.on_overrun + ": must be continue or stop");
+  if (rq.fault.empty() && (rq.fault_time_s || rq.fault_axis || rq.fault_value))
+    throw UsageError("--fault-time/--fault-axis/--fault-value need --fault KIND (one of sensor-stuck, sensor-noise, "
+                     "current-limit, amplifier-saturation, blade-loss)");
+  const FaultSpec fault = request_fault(rq, *sc);
+  if (fault.kind != FaultKind::kNone) {
+    if (!(fault.time_s >= 0.0 && fault.time_s < duration))
+      throw UsageError("--fault-time " + fmt(fault.time_s) + ": must be in [0, " + fmt(duration) + ") s (within the run)");
+    if (rq.fault_axis && fault.kind != FaultKind::kSensorStuck && fault.kind != FaultKind::kSensorNoise)
+      throw UsageError("--fault-axis: only for sensor-stuck and sensor-noise (the fault " + rq.fault + " has no axis)");
+    if (fault.axis < 0 || fault.axis >= kAxes)
+      throw UsageError("--fault-axis " + std::to_string(fault.axis) + ": must be a sensor axis 0..3 (A x, A y, B x, B y)");
+    if (rq.fault_value && fault.kind == FaultKind::kSensorStuck)
+      throw UsageError("--fault-value: sensor-stuck takes none (the sensor keeps the word it had at --fault-time)");
+    const double v = fault.value;
+    if (fault.kind == FaultKind::kSensorNoise && !(v > 0.0 && v <= 1.0))
+      throw UsageError("--fault-value " + fmt(v) + ": sensor-noise rms must be in (0, 1] pu");
+    if (fault.kind == FaultKind::kCurrentLimit && !(v > 0.0 && v <= 1.0))
+      throw UsageError("--fault-value " + fmt(v) + ": current-limit must be in (0, 1] pu of the maximum current");
+    if (fault.kind == FaultKind::kAmplifierSaturation && !(v > 0.0 && v <= 1.0))
+      throw UsageError("--fault-value " + fmt(v) + ": amplifier-saturation slew must be in (0, 1] pu per sample");
+    if (fault.kind == FaultKind::kBladeLoss && !(v > 0.0 && v <= 2.0))
+      throw UsageError("--fault-value " + fmt(v) + ": blade-loss force must be in (0, 2] pu");
+    if (fault.kind == FaultKind::kBladeLoss && speed == 0.0)
+      throw UsageError("--fault blade-loss needs a turning rotor: give --speed RPM (or --scenario unbalance)");
+  }
 
   // ---- the model
   const std::string& md = rq.model_dir;

@@ -15,6 +15,7 @@
 
 #include "amb_controller_model.h"
 #include "bench/extensions.h"
+#include "bench/faults.h"
 #include "bench/metrics.h"
 #include "bench/scenario.h"
 #include "plant/model.h"
@@ -46,6 +47,11 @@ struct BenchRequest {
   std::string csv, trace;
   std::vector<std::string> lcm_urls;  // --lcm URL and --lcm-log FILE (as file:// URLs)
   double lcm_rate_hz = 1000.0;
+  // Faults (bench/faults.h): --fault KIND [--fault-time S] [--fault-axis N] [--fault-value V].
+  std::string fault;                  // "" none, else a fault_names() entry
+  std::optional<double> fault_time_s, fault_value;
+  std::optional<int> fault_axis;
+  std::string on_overrun = "continue";  // --on-overrun continue|stop
 };
 
 // One closed-loop run, resolved.
@@ -76,6 +82,12 @@ struct RunResult {
   bool shadow = false;             // shadow_float: HDL DAC words vs the float outputs, same inputs
   double shadow_rms_pu = 0.0, shadow_max_pu = 0.0;
   uint64_t shadow_samples = 0;
+  FaultSpec fault;                 // kind kNone: no fault injected
+  FaultOutcome fault_outcome;      // after the fault's onset (or the start without one)
+  uint64_t fault_altered_samples = 0, fault_altered_dac_writes = 0;
+  bool overrun_seen = false;
+  double overrun_first_s = 0.0;
+  long peak_rss_kb_start = 0, peak_rss_kb_end = 0;
 };
 
 struct HdlFloatDifference {

@@ -23,7 +23,7 @@ ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT / "tests" / "host_lcm"))
 import lcm_log_check  # noqa: E402
 
-WALL_CLOCK_KEYS = {"wall_s", "real_time_factor", "clocks_per_s"}
+WALL_CLOCK_KEYS = {"wall_s", "real_time_factor", "clocks_per_s", "peak_rss_kb_start", "peak_rss_kb_end"}
 
 
 def bench_path() -> Path:
