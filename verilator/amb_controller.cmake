@@ -30,6 +30,16 @@ foreach(method sum_of_areas quadratic)
                    "-GBILINEAR_TABLE_DIR=\"${AMB_CONTROLLER_TABLES}/bilinear\""
                    "-GQUADRATIC_TABLE_DIR=\"${AMB_CONTROLLER_TABLES}/quadratic\"")
 endforeach()
+# The speed build (issue 6): four MAC lanes, sum of areas (AmbControllerModel::Options::lanes = 4,
+# hil_bench --lanes 4). Same HDL, same ports; the programs come from .../lanes4.
+verilate(amb_v_amb_controller
+  SOURCES ${AMB_CONTROLLER_HDL_SOURCES}
+  TOP_MODULE amb_controller
+  PREFIX Vamb_controller_sum_of_areas_lanes4
+  TRACE_FST
+  VERILATOR_ARGS -Wall -GLANES=4 -GPROG_DEPTH=4096 -GINTERP_QUADRATIC=0
+                 "-GBILINEAR_TABLE_DIR=\"${AMB_CONTROLLER_TABLES}/bilinear\""
+                 "-GQUADRATIC_TABLE_DIR=\"${AMB_CONTROLLER_TABLES}/quadratic\"")
 target_include_directories(amb_v_amb_controller PUBLIC "${CMAKE_CURRENT_LIST_DIR}")
 target_compile_definitions(amb_v_amb_controller PRIVATE AMB_MODEL_DIR="${AMB_MODEL_DIR}")
 target_link_libraries(amb_v_amb_controller PUBLIC amb_golden PRIVATE nlohmann_json::nlohmann_json)

@@ -9,6 +9,7 @@
 
 #include "Vamb_controller_quadratic.h"
 #include "Vamb_controller_sum_of_areas.h"
+#include "Vamb_controller_sum_of_areas_lanes4.h"
 #include "golden/fixed_point.h"
 #include "golden/mac_engine_model.h"
 #include "verilated.h"
@@ -277,10 +278,19 @@ AmbControllerModel::AmbControllerModel(const Options& options) : options_(option
     args.push_back("+interp_bilinear_dir=" + options_.table_dir + "/bilinear");
     args.push_back("+interp_quadratic_dir=" + options_.table_dir + "/quadratic");
   }
+  if (!has_build(options_.interpolator, options_.lanes))
+    throw std::invalid_argument("amb_controller: no Verilated build with " + std::to_string(options_.lanes) +
+                                " MAC lanes for this interpolator (lanes 1, or 4 with the sum of areas)");
   if (options_.interpolator == Interpolator::kQuadratic)
     core_ = std::make_unique<CoreImpl<Vamb_controller_quadratic>>(options_.fst_path, args);
+  else if (options_.lanes == 4)
+    core_ = std::make_unique<CoreImpl<Vamb_controller_sum_of_areas_lanes4>>(options_.fst_path, args);
   else
     core_ = std::make_unique<CoreImpl<Vamb_controller_sum_of_areas>>(options_.fst_path, args);
+}
+
+bool AmbControllerModel::has_build(Interpolator interpolator, int lanes) {
+  return lanes == 1 || (lanes == 4 && interpolator == Interpolator::kSumOfAreas);
 }
 
 AmbControllerModel::~AmbControllerModel() = default;
@@ -321,9 +331,9 @@ void AmbControllerModel::load_program(const std::string& dir, bool clear) {
   } catch (const nlohmann::json::exception& e) {
     throw std::runtime_error(json_path + ": " + e.what());
   }
-  if (info.lanes != kLanes)
+  if (info.lanes != options_.lanes)
     throw std::runtime_error(json_path + ": a program for " + std::to_string(info.lanes) +
-                             " lanes, the model has " + std::to_string(kLanes));
+                             " lanes, the model has " + std::to_string(options_.lanes));
   if (info.prog_depth != kProgDepth)
     throw std::runtime_error(json_path + ": program depth " + std::to_string(info.prog_depth) +
                              ", the model's PROG_DEPTH is " + std::to_string(kProgDepth) +
@@ -339,13 +349,13 @@ void AmbControllerModel::load_program(const std::string& dir, bool clear) {
 }
 
 void AmbControllerModel::write_program_word(int lane, int address, uint64_t word) {
-  if (lane < 0 || lane >= kLanes || address < 0 || address >= kProgDepth)
+  if (lane < 0 || lane >= options_.lanes || address < 0 || address >= kProgDepth)
     throw std::out_of_range("write_program_word: lane/address outside the program RAM");
   core_->write_program(lane, address, word);
 }
 
 uint64_t AmbControllerModel::read_program_word(int lane, int address) {
-  if (lane < 0 || lane >= kLanes || address < 0 || address >= kProgDepth)
+  if (lane < 0 || lane >= options_.lanes || address < 0 || address >= kProgDepth)
     throw std::out_of_range("read_program_word: lane/address outside the program RAM");
   return core_->read_program(lane, address);
 }

@@ -73,7 +73,11 @@ class AmbControllerModel {
  public:
   static constexpr double kLsb = 1.0 / (1 << 22);
   static constexpr int kAxes = 4;
-  static constexpr int kLanes = 1;           // LANES of the Verilated builds
+  static constexpr int kLanes = 1;           // LANES of the default Verilated builds
+  // Lane counts with a Verilated build (Options::lanes): 1 for both interpolators; 4 for the sum of
+  // areas only (the speed build, issue 6: the busy part of a sample is ~4x shorter; a quadratic
+  // 4-lane build would add another model compile for every build of the tree).
+  static bool has_build(Interpolator interpolator, int lanes);
   static constexpr int kProgDepth = 4096;    // PROG_DEPTH of the Verilated builds
   static constexpr int kSampleClocks = 5000; // SAMPLE_CLOCKS
 
@@ -81,6 +85,7 @@ class AmbControllerModel {
     Interpolator interpolator = Interpolator::kSumOfAreas;
     std::string fst_path;   // non-empty: trace every clock to this FST file
     std::string table_dir;  // non-empty: read the interpolator tables from <table_dir>/{bilinear,quadratic}
+    int lanes = kLanes;     // MAC lanes of the Verilated build (has_build); programs from .../lanes<N>
   };
 
   AmbControllerModel();
@@ -94,6 +99,7 @@ class AmbControllerModel {
   // build/model/interp (the tables built into the model by default).
   static std::string default_table_dir();
   Interpolator interpolator() const { return options_.interpolator; }
+  int lanes() const { return options_.lanes; }
 
   // Reset pulse: FSMs, counters, DAC registers to their power-up values; the program and the
   // variable RAMs are kept (clear_states() zeroes the states).

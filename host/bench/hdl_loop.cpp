@@ -6,8 +6,8 @@
 
 namespace amb::bench {
 
-std::string HdlLoop::image_dir(const std::string& model_dir, const std::string& variant) {
-  return model_dir + "/controller/" + variant + "/lanes" + std::to_string(verilated::AmbControllerModel::kLanes);
+std::string HdlLoop::image_dir(const std::string& model_dir, const std::string& variant, int lanes) {
+  return model_dir + "/controller/" + variant + "/lanes" + std::to_string(lanes);
 }
 
 HdlLoop::HdlLoop(const HdlLoopOptions& options) : options_(options) {
@@ -18,8 +18,9 @@ HdlLoop::HdlLoop(const HdlLoopOptions& options) : options_(options) {
   o.interpolator = options_.interpolator;
   o.fst_path = options_.fst_path;
   o.table_dir = tables;
+  o.lanes = options_.lanes;
   model_ = std::make_unique<verilated::AmbControllerModel>(o);
-  model_->load_program(image_dir(options_.model_dir, options_.variant), true);
+  model_->load_program(image_dir(options_.model_dir, options_.variant, options_.lanes), true);
   if (options_.compensation && !model_->program().compensated)
     throw std::runtime_error("controller " + options_.variant +
                              " outputs currents, not force references: the compensation needs a compensated variant");

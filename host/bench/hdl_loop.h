@@ -21,6 +21,7 @@ struct HdlLoopOptions {
   verilated::Interpolator interpolator = verilated::Interpolator::kSumOfAreas;
   std::string fst_path;            // non-empty: FST trace of every clock
   bool skip_idle = false;          // advance_fast: skip the evaluation of idle clocks (same bits)
+  int lanes = verilated::AmbControllerModel::kLanes;  // MAC lanes (1, or 4 with the sum of areas)
 };
 
 class HdlLoop final : public LoopController {
@@ -39,7 +40,8 @@ class HdlLoop final : public LoopController {
   void run(uint64_t clocks, std::vector<DacWrite>& writes) override;
   LoopCounters counters() const override;
 
-  static std::string image_dir(const std::string& model_dir, const std::string& variant);
+  static std::string image_dir(const std::string& model_dir, const std::string& variant,
+                               int lanes = verilated::AmbControllerModel::kLanes);
   verilated::AmbControllerModel& model() { return *model_; }
 
  private:

@@ -174,6 +174,9 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_flag("--compare-float", rq.compare_float, "also run the float reference in the loop and report the difference");
   app.add_flag("--skip-idle", rq.skip_idle, "skip evaluating the controller's idle clocks (same bits, faster)");
+  app.add_option("--lanes", rq.lanes, "MAC lanes of the HDL controller: 1, or 4 (sum of areas; shorter busy part, faster)")
+      ->check(CLI::IsMember({1, 4}))
+      ->capture_default_str();
 
   // Faults and overruns (bench/faults.h; README "What the bench guarantees").
   app.add_option("--fault", rq.fault, "inject a fault: sensor-stuck|sensor-noise|current-limit|amplifier-saturation|blade-loss")

@@ -119,6 +119,7 @@ RunResult run_once(const plant::PlantModel& model, const std::string& model_dir,
     o.interpolator = interp;
     o.fst_path = spec.trace;
     o.skip_idle = request.skip_idle;
+    o.lanes = request.lanes;
     loop = std::make_unique<HdlLoop>(o);
   } else {
     result.dac_offsets = measure_hdl_dac_offsets(model_dir, spec.variant, spec.compensation, interp);
@@ -354,6 +355,9 @@ int run_bench(const BenchRequest& rq, ojson& report) {
 
   // ---- options that need no model
   interpolator_of(rq.interpolator);
+  if (!verilated::AmbControllerModel::has_build(interpolator_of(rq.interpolator), rq.lanes))
+    throw UsageError("--lanes " + std::to_string(rq.lanes) + " with --interpolator " + rq.interpolator +
+                     ": no such Verilated build (use --lanes 1, or --lanes 4 with sum_of_areas)");
   on_off("--touchdown", rq.touchdown, true);
   on_off("--compensation", rq.compensation, true);
   const double duration = rq.duration_s.value_or(sc->duration_s);
@@ -491,6 +495,7 @@ int run_bench(const BenchRequest& rq, ojson& report) {
   report["disturbance_n"] = sc->disturbance_pu * model.force_base_n;
   report["touchdown_bearings"] = on_off("--touchdown", rq.touchdown, sc->touchdown_bearings);
   report["interpolator"] = rq.interpolator;
+  report["lanes"] = rq.lanes;
   report["model"] = std::filesystem::absolute(md).lexically_normal().string();
   report["position_base_um"] = model.position_base_m * 1e6;
   report["force_base_n"] = model.force_base_n;

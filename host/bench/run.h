@@ -42,6 +42,7 @@ struct BenchRequest {
   std::string interpolator = "sum_of_areas";
   bool compare_float = false;
   bool skip_idle = false;
+  int lanes = 1;                   // MAC lanes of the HDL controller (AmbControllerModel::has_build)
   bool realtime = false;
   bool progress = false;
   std::string csv, trace;

@@ -1,6 +1,7 @@
 #include "bench/scheduler.h"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <stdexcept>
 
@@ -79,14 +80,33 @@ void Scheduler::sample_instant(uint64_t cycle) {
   controller_.set_adc_words(plant_.adc_words());
 }
 
+namespace {
+using TimingClock = std::chrono::steady_clock;
+double seconds_since(TimingClock::time_point t0) {
+  return std::chrono::duration<double>(TimingClock::now() - t0).count();
+}
+}  // namespace
+
 void Scheduler::run_edges(uint64_t clocks) {
   if (clock_ext_.empty()) {
-    controller_.run(clocks, writes_);
+    if (timing_on_) {
+      const auto t0 = TimingClock::now();
+      controller_.run(clocks, writes_);
+      timing_.controller_s += seconds_since(t0);
+    } else {
+      controller_.run(clocks, writes_);
+    }
     next_edge_ += clocks;
     return;
   }
   for (uint64_t i = 0; i < clocks; ++i) {
-    controller_.run(1, writes_);
+    if (timing_on_) {
+      const auto t0 = TimingClock::now();
+      controller_.run(1, writes_);
+      timing_.controller_s += seconds_since(t0);
+    } else {
+      controller_.run(1, writes_);
+    }
     for (Extension* e : clock_ext_) e->on_clock(*this, next_edge_);
     ++next_edge_;
   }
@@ -117,6 +137,7 @@ void Scheduler::run(uint64_t cycles) {
                    [](const Action& a, const Action& b) { return a.cycle < b.cycle; });
   const auto step = static_cast<uint64_t>(plant_.step_clocks());
   planned_cycles_ = (cycles + step - 1) / step * step;
+  const auto run_t0 = TimingClock::now();
 
   for (Extension* e : all_ext_) e->on_start(*this);
   // Cycle 0: the first tick, with the plant at t = 0.
@@ -126,7 +147,14 @@ void Scheduler::run(uint64_t cycles) {
   apply_dac_writes();
 
   while (plant_cycle_ < planned_cycles_ && !stopped()) {
-    plant_.step();
+    if (timing_on_) {
+      const auto t0 = TimingClock::now();
+      plant_.step();
+      timing_.plant_s += seconds_since(t0);
+      ++timing_.plant_steps;
+    } else {
+      plant_.step();
+    }
     plant_cycle_ += step;
     for (Extension* e : step_ext_) e->on_plant_step(*this);
     if (plant_cycle_ % kSampleClocks == 0) sample_instant(plant_cycle_);
@@ -135,6 +163,7 @@ void Scheduler::run(uint64_t cycles) {
   }
   counters_ = controller_.counters();
   for (Extension* e : all_ext_) e->on_finish(*this);
+  timing_.total_s = seconds_since(run_t0);
 }
 
 }  // namespace amb::bench

@@ -102,6 +102,15 @@ class LoopController {
 
 class Scheduler;
 
+// Where the wall time of Scheduler::run went (enable_timing; for the speed benchmark, issue 6).
+// Two steady_clock reads per plant step and per controller call, nothing when off.
+struct SchedulerTiming {
+  double total_s = 0.0;        // the whole of run()
+  double plant_s = 0.0;        // inside plant.step()
+  double controller_s = 0.0;   // inside LoopController::run (the Verilated model, HDL)
+  uint64_t plant_steps = 0;
+};
+
 // What an extension sees at a sample instant.
 struct SampleEvent {
   uint64_t cycle = 0;     // the tick edge (a multiple of 5000)
@@ -177,6 +186,9 @@ class Scheduler {
   bool stopped() const { return !stop_reason_.empty(); }
   const std::string& stop_reason() const { return stop_reason_; }
   uint64_t planned_cycles() const { return planned_cycles_; }
+  // Measure where run()'s wall time goes (call before run()).
+  void enable_timing(bool on) { timing_on_ = on; }
+  const SchedulerTiming& timing() const { return timing_; }
 
  private:
   void apply_actions(uint64_t cycle);
@@ -199,6 +211,8 @@ class Scheduler {
   LoopCounters counters_;
   mutable std::string stop_reason_;
   bool ran_ = false;
+  bool timing_on_ = false;
+  SchedulerTiming timing_;
 };
 
 }  // namespace amb::bench

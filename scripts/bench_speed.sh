@@ -1,0 +1,117 @@
+#!/usr/bin/env bash
+# The benchmark of the bench (issue 6; README "Speed"). Not a test: it times things.
+#   scripts/bench_speed.sh [--duration S] [--runs N] [--samples K] [--callgrind] [--build DIR]
+# 1. build/hil_bench_speed: the disturbance scenario, HDL in the loop, S simulated seconds, N runs
+#    of each configuration (cycle by cycle, idle skipped, idle skipped + 4 MAC lanes), medians of
+#    clocks/s, real-time factor, plant cost per step and the wall-time shares.
+# 2. The Icarus peer: the ADC words of the first K samples of a bench run (cycle by cycle) are
+#    replayed into the same controller HDL under iverilog -g2012 / vvp; the DAC writes of both
+#    simulators must be the same (same clocks, same words); the Icarus rate is timed (the run
+#    of K samples minus a run of 1 sample: start-up and table loading left out) and divided
+#    into the Verilator cycle-by-cycle rate measured in step 1.
+# 3. --callgrind: instructions per simulated clock (valgrind --tool=callgrind; the difference of
+#    a 10 ms and a 5 ms run, so start-up cancels), per configuration. Does not drift with load.
+# Output: the tables on stdout and DIR/reports/bench_speed.json.
+set -euo pipefail
+root=$(cd "$(dirname "$0")/.." && pwd)
+build="$root/build"
+duration=0.1
+runs=5
+samples=20
+callgrind=0
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --duration) duration="$2"; shift 2 ;;
+    --runs) runs="$2"; shift 2 ;;
+    --samples) samples="$2"; shift 2 ;;
+    --callgrind) callgrind=1; shift ;;
+    --build) build=$(cd "$2" && pwd); shift 2 ;;
+    -h|--help) sed -n 2,15p "$0"; exit 0 ;;
+    *) echo "bench_speed.sh: unknown option $1 (see --help)" >&2; exit 2 ;;
+  esac
+done
+speed="$build/hil_bench_speed"
+if [ ! -x "$speed" ]; then
+  echo "bench_speed.sh: $speed is missing (cmake --build $build --target hil_bench_speed)" >&2
+  exit 2
+fi
+command -v iverilog >/dev/null || { echo "bench_speed.sh: iverilog is missing (apt-get install iverilog)" >&2; exit 2; }
+model="$build/model"
+reports="$build/reports"
+work="$reports/bench_speed.d"
+mkdir -p "$work"
+hdl="$root/hdl"
+
+echo "load before: $(uptime | sed 's/.*load average: //') (2 cores; benchmark when it is low)"
+"$speed" --model "$model" --duration "$duration" --runs "$runs" --json "$work/verilator.json"
+
+# ---- Icarus peer
+"$speed" --model "$model" --record "$work" --samples "$samples"
+variant=flexible_balanced
+iverilog -g2012 -o "$work/replay.vvp" -s amb_controller_replay_tb \
+  -Pamb_controller_replay_tb.PROG_PREFIX="\"$model/controller/$variant/lanes1/prog_lane\"" \
+  "$root/tests/bench_speed/amb_controller_replay_tb.sv" \
+  "$hdl/amb_controller.sv" "$hdl/amb_sample_timer.sv" "$hdl/amb_compensation.sv" "$hdl/mac_engine.sv" \
+  "$hdl/mac_lane.sv" "$hdl/dp_bram.sv" "$hdl/interp_bilinear.sv" "$hdl/interp_quadratic.sv" \
+  "$hdl/interp_axis_clamp.sv" "$hdl/interp_limit.sv" "$hdl/interp_saturate.sv" "$hdl/interp_batch_stats.sv"
+replay() {  # $1 samples, $2 output -> wall seconds on stdout
+  local t0 t1
+  t0=$(date +%s.%N)
+  vvp -n "$work/replay.vvp" +adc="$work/adc.memh" +dac="$2" +samples="$1" \
+      +interp_bilinear_dir="$model/interp/bilinear" +interp_quadratic_dir="$model/interp/quadratic" >/dev/null
+  t1=$(date +%s.%N)
+  echo "$t1 - $t0" | bc -l
+}
+t_one=$(replay 1 "$work/dac_icarus_1.txt")
+t_all=$(replay "$samples" "$work/dac_icarus.txt")
+if cmp -s "$work/dac_icarus.txt" "$work/dac_verilator.txt"; then
+  same=true
+else
+  same=false
+fi
+writes=$(wc -l < "$work/dac_verilator.txt")
+
+cg_json="null"
+if [ "$callgrind" = 1 ]; then
+  command -v valgrind >/dev/null || { echo "bench_speed.sh: valgrind is missing" >&2; exit 2; }
+  cg_json="{"
+  sep=""
+  for cfg in cycle skip skip_lanes4; do
+    ir=()
+    for d in 0.005 0.01; do
+      out="$work/callgrind.$cfg.$d.out"
+      valgrind --tool=callgrind --callgrind-out-file="$out" "$speed" --model "$model" --configs "$cfg" \
+        --runs 1 --duration "$d" >/dev/null 2>"$work/callgrind.$cfg.$d.log"
+      ir+=("$(grep -E '^summary:' "$out" | awk '{print $2}')")
+    done
+    per_clock=$(echo "(${ir[1]} - ${ir[0]}) / 500000" | bc -l)
+    printf "callgrind %-12s %.1f instructions per simulated clock\n" "$cfg" "$per_clock"
+    cg_json="$cg_json$sep\"$cfg\": $per_clock"
+    sep=", "
+  done
+  cg_json="$cg_json}"
+fi
+
+"$root/.venv/bin/python" - "$work/verilator.json" "$t_one" "$t_all" "$samples" "$same" "$writes" "$cg_json" \
+    "$reports/bench_speed.json" "$(uptime | sed 's/.*load average: //')" <<'PY'
+import json, sys
+ver = json.load(open(sys.argv[1]))
+t_one, t_all, samples = float(sys.argv[2]), float(sys.argv[3]), int(sys.argv[4])
+same, writes = sys.argv[5] == "true", int(sys.argv[6])
+clocks = (samples - 1) * 5000
+icarus = clocks / max(t_all - t_one, 1e-9)
+cycle = ver["configs"]["cycle"]["clocks_per_s"]
+print(f"Icarus (vvp): {icarus:.4g} clocks/s over {samples} recorded samples; "
+      f"DAC writes {'identical' if same else 'DIFFERENT'} ({writes} writes)")
+print(f"Verilator cycle by cycle / Icarus: {cycle / icarus:.0f}x")
+for name, c in ver["configs"].items():
+    print(f"  {name:12s} / Icarus: {c['clocks_per_s'] / icarus:.0f}x")
+out = dict(ver)
+out["icarus"] = {"clocks_per_s": icarus, "samples": samples, "dac_writes": writes, "dac_identical": same,
+                 "verilator_cycle_over_icarus": cycle / icarus}
+out["callgrind_instructions_per_clock"] = json.loads(sys.argv[7])
+out["load_after"] = sys.argv[9]
+json.dump(out, open(sys.argv[8], "w"), indent=2)
+print(f"load after: {sys.argv[9]}; written {sys.argv[8]}")
+sys.exit(0 if same else 1)
+PY

@@ -1,0 +1,175 @@
+// hil_bench_speed: the benchmark of the bench (issue 6). Runs the `disturbance` scenario with the
+// HDL in the loop for a fixed simulated time, in several configurations side by side, each
+// --runs times (round robin, so machine load hits every configuration alike), and prints the
+// medians: clocks/s, real-time factor, plant cost per step, and (of the median run) the share of the wall time in the
+// Verilated model, the plant and the rest (scheduler, extensions). Ratios are of the same run.
+//
+//   hil_bench_speed [--duration 0.1] [--runs 5] [--configs cycle,skip,skip_lanes4] [--json FILE]
+//   hil_bench_speed --record DIR --samples 20   ADC words and DAC writes for the Icarus peer
+//
+// Configurations: cycle = every clock evaluated (advance), skip = idle clocks skipped
+// (advance_fast, same bits), skip_lanes4 = skipped and the 4-lane MAC build (other bits: the DAC
+// words come earlier in the sample; see README "Speed").
+#include <algorithm>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
+#include "plant/model.h"
+#include "speed_common.h"
+
+using namespace amb::bench;
+using namespace amb::bench::speed;
+
+namespace {
+
+double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  const size_t n = v.size();
+  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+struct Config {
+  std::string name;
+  bool skip = false;
+  int lanes = 1;
+};
+
+Config parse_config(const std::string& name) {
+  if (name == "cycle") return {name, false, 1};
+  if (name == "skip") return {name, true, 1};
+  if (name == "skip_lanes4") return {name, true, 4};
+  if (name == "cycle_lanes4") return {name, false, 4};
+  throw std::invalid_argument("--configs " + name + ": not a configuration (choose cycle, skip, skip_lanes4, cycle_lanes4)");
+}
+
+// DIR/adc.memh: one line a sample, {ch3, ch2, ch1, ch0} as 24 hex digits (the testbench's
+// $readmemh); DIR/dac_verilator.txt: "cycle channel word" for every DAC write before the end.
+int record(const amb::plant::PlantModel& model, const std::string& model_dir, const std::string& dir, int samples) {
+  SpeedOptions o;
+  o.model_dir = model_dir;
+  o.duration_s = samples * 5e-5;
+  o.skip_idle = false;
+  o.record = true;
+  const SpeedRun r = run_scenario(model, o);
+  std::filesystem::create_directories(dir);
+  std::ofstream adc(dir + "/adc.memh"), dac(dir + "/dac_verilator.txt");
+  if (!adc || !dac) throw std::runtime_error(dir + ": cannot write the recording (check the folder)");
+  const size_t n = std::min<size_t>(r.adc_words.size(), static_cast<size_t>(samples));
+  for (size_t k = 0; k < n; ++k) {
+    char line[32];
+    const auto& w = r.adc_words[k];
+    std::snprintf(line, sizeof line, "%06x%06x%06x%06x", w[3] & 0xffffff, w[2] & 0xffffff, w[1] & 0xffffff,
+                  w[0] & 0xffffff);
+    adc << line << "\n";
+  }
+  const uint64_t end = static_cast<uint64_t>(n) * kSampleClocks;
+  size_t writes = 0;
+  for (const DacWrite& w : r.dac_writes) {
+    if (w.cycle >= end) continue;
+    dac << w.cycle << " " << w.channel << " " << w.word << "\n";
+    ++writes;
+  }
+  std::cout << "recorded " << n << " samples (" << end << " clocks), " << writes << " DAC writes, variant "
+            << r.variant << " in " << dir << "\n";
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"hil_bench_speed: clocks/s and real-time factor of the HDL-in-the-loop disturbance run"};
+  std::string model_dir = AMB_DEFAULT_MODEL_DIR, configs = "cycle,skip,skip_lanes4", json_path, record_dir;
+  double duration = 0.1;
+  int runs = 5, samples = 20;
+  app.add_option("--model", model_dir, "model folder")->capture_default_str();
+  app.add_option("--duration", duration, "simulated seconds a run")->check(CLI::Range(0.001, 10.0))->capture_default_str();
+  app.add_option("--runs", runs, "runs a configuration (the median is printed)")->check(CLI::Range(1, 99))->capture_default_str();
+  app.add_option("--configs", configs, "comma-separated: cycle, skip, skip_lanes4, cycle_lanes4")->capture_default_str();
+  app.add_option("--json", json_path, "also write the medians to this JSON file");
+  app.add_option("--record", record_dir, "record ADC words and DAC writes (cycle by cycle) into this folder and exit");
+  app.add_option("--samples", samples, "samples to record")->check(CLI::Range(1, 100000))->capture_default_str();
+  CLI11_PARSE(app, argc, argv);
+
+  try {
+    const amb::plant::PlantModel model = amb::plant::load_plant_model(model_dir);
+    if (!record_dir.empty()) return record(model, model_dir, record_dir, samples);
+
+    std::vector<Config> list;
+    std::stringstream ss(configs);
+    for (std::string c; std::getline(ss, c, ',');) list.push_back(parse_config(c));
+    if (list.empty()) throw std::invalid_argument("--configs: give at least one configuration");
+
+    struct Samples { std::vector<double> cps, rtf, plant_us, share_model, share_plant, share_rest; uint64_t evaluations = 0, cycles = 0; };
+    std::vector<Samples> got(list.size());
+    for (int i = 0; i < runs; ++i) {
+      for (size_t c = 0; c < list.size(); ++c) {
+        SpeedOptions o;
+        o.model_dir = model_dir;
+        o.duration_s = duration;
+        o.skip_idle = list[c].skip;
+        o.lanes = list[c].lanes;
+        const SpeedRun r = run_scenario(model, o);
+        const SchedulerTiming& t = r.timing;
+        Samples& s = got[c];
+        s.cps.push_back(static_cast<double>(r.cycles) / t.total_s);
+        s.rtf.push_back(static_cast<double>(r.cycles) / kClockHz / t.total_s);
+        s.plant_us.push_back(1e6 * t.plant_s / static_cast<double>(std::max<uint64_t>(1, t.plant_steps)));
+        s.share_model.push_back(t.controller_s / t.total_s);
+        s.share_plant.push_back(t.plant_s / t.total_s);
+        s.share_rest.push_back((t.total_s - t.controller_s - t.plant_s) / t.total_s);
+        s.evaluations = r.counters.evaluations;
+        s.cycles = r.cycles;
+      }
+    }
+    nlohmann::ordered_json out;
+    out["scenario"] = "disturbance";
+    out["duration_s"] = duration;
+    out["runs"] = runs;
+    std::printf("disturbance, HDL in the loop, %.3f s simulated, median of %d runs\n", duration, runs);
+    std::printf("%-13s %12s %8s %10s %9s %7s %7s %7s\n", "config", "clocks/s", "RTF", "evals/clk", "plant us",
+                "model", "plant", "rest");
+    for (size_t c = 0; c < list.size(); ++c) {
+      const Samples& s = got[c];
+      // Shares of the median run (by clocks/s), so that they add up to 100 %.
+      std::vector<size_t> order(s.cps.size());
+      for (size_t i = 0; i < order.size(); ++i) order[i] = i;
+      std::sort(order.begin(), order.end(), [&](size_t a, size_t b) { return s.cps[a] < s.cps[b]; });
+      const size_t mid = order[order.size() / 2];
+      const double eval_share = static_cast<double>(s.evaluations) / static_cast<double>(s.cycles);
+      std::printf("%-13s %12.4g %8.3f %10.4f %9.3f %6.1f%% %6.1f%% %6.1f%%\n", list[c].name.c_str(), median(s.cps),
+                  median(s.rtf), eval_share, median(s.plant_us), 100 * s.share_model[mid],
+                  100 * s.share_plant[mid], 100 * s.share_rest[mid]);
+      out["configs"][list[c].name] = {{"clocks_per_s", median(s.cps)},
+                                      {"real_time_factor", median(s.rtf)},
+                                      {"evaluations_per_clock", eval_share},
+                                      {"plant_us_per_step", median(s.plant_us)},
+                                      {"share_model", s.share_model[mid]},
+                                      {"share_plant", s.share_plant[mid]},
+                                      {"share_rest", s.share_rest[mid]},
+                                      {"skip_idle", list[c].skip},
+                                      {"lanes", list[c].lanes}};
+    }
+    if (list.size() > 1) {
+      const double base = median(got[0].cps);
+      for (size_t c = 1; c < list.size(); ++c)
+        std::printf("%s / %s: %.2fx\n", list[c].name.c_str(), list[0].name.c_str(), median(got[c].cps) / base);
+    }
+    if (!json_path.empty()) {
+      std::ofstream f(json_path);
+      if (!f) throw std::runtime_error(json_path + ": cannot write (check the folder)");
+      f << out.dump(2) << "\n";
+    }
+  } catch (const std::exception& e) {
+    std::cerr << "hil_bench_speed: " << e.what() << "\n";
+    return 2;
+  }
+  return 0;
+}

@@ -1,0 +1,97 @@
+#include "speed_common.h"
+
+#include <algorithm>
+#include <chrono>
+#include <stdexcept>
+
+#include "bench/extensions.h"
+#include "bench/hdl_loop.h"
+#include "bench/metrics.h"
+#include "bench/scenario.h"
+#include "plant/plant.h"
+
+namespace amb::bench::speed {
+
+namespace {
+
+// Keeps every DAC write and the ADC words the controller latches at each sample instant (the
+// scheduler presents plant.adc_words() right after the on_sample extensions, with the plant
+// unchanged in between, so these are the words the tick latches).
+class Recorder final : public Extension {
+ public:
+  explicit Recorder(SpeedRun& run) : run_(run) {}
+  unsigned events() const override { return kSample | kDacWrite; }
+  void on_sample(const Scheduler& s, const SampleEvent&) override {
+    const plant::Words& w = s.plant().adc_words();
+    run_.adc_words.push_back({w[0], w[1], w[2], w[3]});
+  }
+  void on_dac_write(const Scheduler&, const DacWrite& w) override { run_.dac_writes.push_back(w); }
+
+ private:
+  SpeedRun& run_;
+};
+
+}  // namespace
+
+SpeedRun run_scenario(const plant::PlantModel& model, const SpeedOptions& opt) {
+  const Scenario* sc = find_scenario(opt.scenario);
+  if (!sc) throw std::invalid_argument("no scenario " + opt.scenario + " (choose one of " + scenario_names() + ")");
+  SpeedRun run;
+  // As run_bench: a paired scenario's halves are (variant, on) and (uncompensated_variant, off).
+  const bool paired = !sc->uncompensated_variant.empty();
+  run.variant = (paired && !opt.compensation_run) ? sc->uncompensated_variant : sc->variant;
+  run.compensation = paired ? opt.compensation_run : sc->compensation;
+
+  plant::PlantOptions po = model.defaults;
+  po.speed_rpm = sc->speed_rpm;
+  po.touchdown = sc->touchdown_bearings;
+  plant::Plant plant(model, po);
+
+  HdlLoopOptions o;
+  o.model_dir = opt.model_dir;
+  o.variant = run.variant;
+  o.compensation = run.compensation;
+  o.skip_idle = opt.skip_idle;
+  o.lanes = opt.lanes;
+  HdlLoop loop(o);
+
+  Scheduler scheduler(model, plant, loop);
+  scheduler.enable_timing(opt.timing);
+  const uint64_t cycles = sample_cycle_at_or_after(opt.duration_s);
+  const bool has_event = sc->reference_step_pu != 0.0 || sc->disturbance_pu != 0.0;
+  const uint64_t event_cycle = has_event ? sample_cycle_at_or_after(sc->event_time_s) : 0;
+  if (sc->reference_step_pu != 0.0)
+    scheduler.schedule_reference(sc->event_time_s, sc->reference_axis, sc->reference_step_pu);
+  if (sc->disturbance_pu != 0.0)
+    scheduler.schedule_disturbance(sc->event_time_s, sc->disturbance_pu * model.force_base_n, 0.0);
+
+  MetricsOptions mo;
+  mo.event_cycle = event_cycle;
+  mo.reference_step_pu = sc->reference_step_pu;
+  mo.run_cycles = cycles;
+  mo.final_window_cycles = (cycles - std::min(cycles, event_cycle)) / 2 / kSampleClocks * kSampleClocks;
+  MetricsExtension metrics(mo);
+  scheduler.add(metrics);
+  SignalSink sink;  // no outputs: the per-sample signal work hil_bench does anyway
+  scheduler.add(sink);
+  Recorder recorder(run);
+  if (opt.record) {
+    run.dac_writes.reserve(cycles / kSampleClocks * kAxes + 16);
+    run.adc_words.reserve(cycles / kSampleClocks + 2);
+    scheduler.add(recorder);
+  }
+
+  const auto t0 = std::chrono::steady_clock::now();
+  scheduler.run(cycles);
+  run.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  run.cycles = scheduler.cycle();
+  run.timing = scheduler.timing();
+  run.counters = scheduler.counters();
+  const Metrics& m = metrics.metrics();
+  run.peak_error_pu = m.sensor1_peak_error_pu;
+  run.stable = m.stable;
+  run.touchdown = m.touchdown;
+  return run;
+}
+
+}  // namespace amb::bench::speed

@@ -1,0 +1,43 @@
+// The HDL-in-the-loop run of one scenario as hil_bench runs it (run_once: the plant's options, the
+// scenario's step, the metrics and signal extensions), with a recorder of every DAC write and of
+// the ADC words each sample latched, and the scheduler's timing. Shared by the speed benchmark
+// (hil_bench_speed) and the equivalence tests (bench_speed_tests).
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "bench/scheduler.h"
+#include "plant/model.h"
+
+namespace amb::bench::speed {
+
+struct SpeedOptions {
+  std::string model_dir;
+  std::string scenario = "disturbance";
+  double duration_s = 0.1;
+  bool skip_idle = true;
+  int lanes = 1;
+  bool compensation_run = true;     // paired scenario: the compensated half (false: the uncompensated)
+  bool record = false;              // keep the DAC writes and ADC words (equivalence, Icarus peer)
+  bool timing = true;               // Scheduler::enable_timing
+};
+
+struct SpeedRun {
+  uint64_t cycles = 0;
+  double wall_s = 0.0;              // Scheduler::run
+  SchedulerTiming timing;
+  LoopCounters counters;
+  std::vector<DacWrite> dac_writes;                 // record: every DAC register write
+  std::vector<std::array<int32_t, kAxes>> adc_words;  // record: the ADC words of sample k
+  std::string variant;
+  bool compensation = false;
+  double peak_error_pu = 0.0;       // metrics: sensor one
+  bool stable = false, touchdown = false;
+};
+
+SpeedRun run_scenario(const plant::PlantModel& model, const SpeedOptions& options);
+
+}  // namespace amb::bench::speed

@@ -1,0 +1,185 @@
+// Idle skipping gives the same bits (issue 6): for EVERY scenario (both halves of a paired one),
+// the HDL-in-the-loop run with skip_idle and without gives the same DAC words at the same clocks,
+// the same ADC words at every sample, the same HDL counters, and the same hil_bench report (all
+// keys but the wall-clock ones and hdl_evaluations). Short runs: 12 ms, the step at 5 ms.
+// Also: the 4-lane build writes the same DAC words, earlier in each sample, and with the plant's
+// 500-clock step the plant sees them at the same step boundary: the same report except the
+// latency figures (which the test prints).
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <cstdlib>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "bench/run.h"
+#include "bench/scenario.h"
+#include "plant/model.h"
+#include "speed_common.h"
+
+using namespace amb::bench;
+using namespace amb::bench::speed;
+
+namespace {
+
+constexpr double kDurationS = 0.012;
+
+std::string model_dir() {
+  const char* env = std::getenv("AMB_MODEL_DIR");
+  return env ? env : AMB_MODEL_DIR;
+}
+
+const amb::plant::PlantModel& plant_model() {
+  static const amb::plant::PlantModel m = amb::plant::load_plant_model(model_dir());
+  return m;
+}
+
+SpeedRun run(const std::string& scenario, bool compensation_run, bool skip, int lanes = 1) {
+  SpeedOptions o;
+  o.model_dir = model_dir();
+  o.scenario = scenario;
+  o.duration_s = kDurationS;
+  o.skip_idle = skip;
+  o.lanes = lanes;
+  o.compensation_run = compensation_run;
+  o.record = true;
+  o.timing = false;
+  return run_scenario(plant_model(), o);
+}
+
+void expect_same_counters(const LoopCounters& a, const LoopCounters& b) {
+  EXPECT_EQ(a.samples, b.samples);
+  EXPECT_EQ(a.overruns, b.overruns);
+  EXPECT_EQ(a.mac_saturations, b.mac_saturations);
+  EXPECT_EQ(a.interp_saturations, b.interp_saturations);
+  EXPECT_EQ(a.interp_clamps, b.interp_clamps);
+  EXPECT_EQ(a.dac_missing, b.dac_missing);
+  EXPECT_EQ(a.compute_cycles_max, b.compute_cycles_max);
+  EXPECT_EQ(a.adc_to_dac_cycles_max, b.adc_to_dac_cycles_max);
+  EXPECT_EQ(a.adc_to_dac_cycles_min, b.adc_to_dac_cycles_min);
+}
+
+nlohmann::ordered_json report(const std::string& scenario, bool skip, int lanes = 1) {
+  BenchRequest rq;
+  rq.model_dir = model_dir();
+  rq.scenario = scenario;
+  rq.duration_s = kDurationS;
+  rq.skip_idle = skip;
+  rq.lanes = lanes;
+  nlohmann::ordered_json j;
+  EXPECT_EQ(run_bench(rq, j), 0);
+  return j;
+}
+
+// Removes the keys that may differ between two equivalent runs, everywhere in the report.
+void strip(nlohmann::ordered_json& j, const std::vector<std::string>& keys) {
+  if (!j.is_object()) return;
+  for (const std::string& k : keys) j.erase(k);
+  for (auto& [k, v] : j.items()) strip(v, keys);
+}
+
+std::vector<std::string> wall_and_evaluations() {
+  std::vector<std::string> keys = wall_clock_keys();
+  keys.push_back("hdl_evaluations");
+  // The process's peak resident memory (hardening's report keys): grows with whatever ran before
+  // in this process, not a result of the run.
+  keys.push_back("peak_rss_kb_start");
+  keys.push_back("peak_rss_kb_end");
+  return keys;
+}
+
+class EveryScenario : public ::testing::TestWithParam<std::string> {};
+
+TEST_P(EveryScenario, SkipIdleGivesTheSameDacWordsAtTheSameClocks) {
+  const Scenario* sc = find_scenario(GetParam());
+  ASSERT_NE(sc, nullptr);
+  const bool paired = !sc->uncompensated_variant.empty();
+  for (bool half : paired ? std::vector<bool>{true, false} : std::vector<bool>{true}) {
+    const SpeedRun slow = run(GetParam(), half, false);
+    const SpeedRun fast = run(GetParam(), half, true);
+    SCOPED_TRACE(GetParam() + " " + slow.variant);
+    ASSERT_GT(slow.dac_writes.size(), 4 * 200u);  // 240 samples, 4 channels each
+    ASSERT_EQ(slow.dac_writes.size(), fast.dac_writes.size());
+    size_t differing = 0;
+    for (size_t i = 0; i < slow.dac_writes.size(); ++i) {
+      const DacWrite& a = slow.dac_writes[i];
+      const DacWrite& b = fast.dac_writes[i];
+      if (a.cycle != b.cycle || a.tick_cycle != b.tick_cycle || a.channel != b.channel || a.word != b.word) ++differing;
+    }
+    EXPECT_EQ(differing, 0u);
+    EXPECT_EQ(slow.adc_words, fast.adc_words);
+    expect_same_counters(slow.counters, fast.counters);
+    EXPECT_EQ(slow.peak_error_pu, fast.peak_error_pu);  // bit for bit, not approximately
+    EXPECT_LT(fast.counters.evaluations, slow.counters.evaluations / 2);
+    std::printf("%-12s %-22s %zu DAC writes identical; evaluated %llu of %llu clock edges (%.1f %%)\n",
+                GetParam().c_str(), slow.variant.c_str(), slow.dac_writes.size(),
+                static_cast<unsigned long long>(fast.counters.evaluations),
+                static_cast<unsigned long long>(slow.counters.evaluations),
+                100.0 * static_cast<double>(fast.counters.evaluations) / static_cast<double>(slow.counters.evaluations));
+  }
+}
+
+TEST_P(EveryScenario, SkipIdleGivesTheSameReport) {
+  nlohmann::ordered_json slow = report(GetParam(), false), fast = report(GetParam(), true);
+  ASSERT_GT(slow.at("hdl_evaluations").get<uint64_t>(), fast.at("hdl_evaluations").get<uint64_t>());
+  strip(slow, wall_and_evaluations());
+  strip(fast, wall_and_evaluations());
+  EXPECT_EQ(slow.dump(), fast.dump());
+}
+
+INSTANTIATE_TEST_SUITE_P(Scenarios, EveryScenario, ::testing::Values("step", "disturbance", "rigid", "compensation", "unbalance"));
+
+TEST(EveryScenarioListed, TheTestCoversEveryScenario) {
+  // A new scenario must be added to the list above.
+  std::vector<std::string> names;
+  for (const Scenario& s : scenarios()) names.push_back(s.name);
+  EXPECT_EQ(names, (std::vector<std::string>{"step", "disturbance", "rigid", "compensation", "unbalance"}));
+}
+
+// The 4-lane build: the same DAC words (the accumulators are exact, only write-back rounds), each
+// written no later (most earlier) in its sample; at the 500-clock plant step the plant takes both from the same
+// step boundary, so the whole closed loop is the same apart from the latency counters.
+TEST(Lanes, FourLanesWriteTheSameWordsEarlier) {
+  const SpeedRun one = run("disturbance", true, true, 1);
+  const SpeedRun four = run("disturbance", true, true, 4);
+  ASSERT_EQ(one.dac_writes.size(), four.dac_writes.size());
+  size_t words_differ = 0, later = 0, earlier = 0, other_step = 0;
+  for (size_t i = 0; i < one.dac_writes.size(); ++i) {
+    const DacWrite& a = one.dac_writes[i];
+    const DacWrite& b = four.dac_writes[i];
+    if (a.channel != b.channel || a.word != b.word || a.tick_cycle != b.tick_cycle) ++words_differ;
+    if (b.cycle > a.cycle) ++later;
+    if (b.cycle < a.cycle) ++earlier;
+    if ((a.cycle + 499) / 500 != (b.cycle + 499) / 500) ++other_step;
+  }
+  EXPECT_EQ(words_differ, 0u);
+  EXPECT_EQ(later, 0u);
+  EXPECT_GT(earlier, one.dac_writes.size() / 2);
+  std::printf("lanes 1 vs 4: %zu of %zu DAC writes earlier, none later\n", earlier, one.dac_writes.size());
+  EXPECT_EQ(other_step, 0u);
+  EXPECT_EQ(one.adc_words, four.adc_words);
+  nlohmann::ordered_json r1 = report("disturbance", true, 1), r4 = report("disturbance", true, 4);
+  std::printf("lanes 1 vs 4: ADC-to-DAC %d vs %d clocks, compute %d vs %d clocks; same DAC words\n",
+              r1.at("adc_to_dac_cycles").get<int>(), r4.at("adc_to_dac_cycles").get<int>(),
+              r1.at("compute_cycles").get<int>(), r4.at("compute_cycles").get<int>());
+  EXPECT_LT(r4.at("adc_to_dac_cycles").get<int>(), r1.at("adc_to_dac_cycles").get<int>());
+  std::vector<std::string> keys = wall_and_evaluations();
+  for (const char* k : {"adc_to_dac_cycles", "adc_to_dac_cycles_min", "compute_cycles", "dac_hold_cycles_max", "lanes"})
+    keys.push_back(k);
+  strip(r1, keys);
+  strip(r4, keys);
+  EXPECT_EQ(r1.dump(), r4.dump());
+}
+
+TEST(Lanes, AQuadraticFourLaneRunIsAUsageError) {
+  BenchRequest rq;
+  rq.model_dir = model_dir();
+  rq.scenario = "disturbance";
+  rq.lanes = 4;
+  rq.interpolator = "quadratic";
+  nlohmann::ordered_json j;
+  EXPECT_THROW(run_bench(rq, j), UsageError);
+}
+
+}  // namespace
