@@ -88,11 +88,13 @@ int main(int argc, char** argv) {
   CLI::App app{"hil_bench_speed: clocks/s and real-time factor of the HDL-in-the-loop disturbance run"};
   std::string model_dir = AMB_DEFAULT_MODEL_DIR, configs = "cycle,skip,skip_lanes4", json_path, record_dir;
   double duration = 0.1;
-  int runs = 5, samples = 20;
+  int runs = 5, samples = 20, plant_step = 0;
   app.add_option("--model", model_dir, "model folder")->capture_default_str();
   app.add_option("--duration", duration, "simulated seconds a run")->check(CLI::Range(0.001, 10.0))->capture_default_str();
   app.add_option("--runs", runs, "runs a configuration (the median is printed)")->check(CLI::Range(1, 99))->capture_default_str();
   app.add_option("--configs", configs, "comma-separated: cycle, skip, skip_lanes4, cycle_lanes4")->capture_default_str();
+  app.add_option("--plant-step", plant_step, "plant integration step in clocks (0: the model's, 500); other results")
+      ->check(CLI::Range(0, 5000));
   app.add_option("--json", json_path, "also write the medians to this JSON file");
   app.add_option("--record", record_dir, "record ADC words and DAC writes (cycle by cycle) into this folder and exit");
   app.add_option("--samples", samples, "samples to record")->check(CLI::Range(1, 100000))->capture_default_str();
@@ -116,6 +118,7 @@ int main(int argc, char** argv) {
         o.duration_s = duration;
         o.skip_idle = list[c].skip;
         o.lanes = list[c].lanes;
+        o.plant_step_clocks = plant_step;
         const SpeedRun r = run_scenario(model, o);
         const SchedulerTiming& t = r.timing;
         Samples& s = got[c];
@@ -133,7 +136,9 @@ int main(int argc, char** argv) {
     out["scenario"] = "disturbance";
     out["duration_s"] = duration;
     out["runs"] = runs;
-    std::printf("disturbance, HDL in the loop, %.3f s simulated, median of %d runs\n", duration, runs);
+    out["plant_step_clocks"] = plant_step > 0 ? plant_step : model.defaults.step_clocks;
+    std::printf("disturbance, HDL in the loop, %.3f s simulated, plant step %d clocks, median of %d runs\n", duration,
+                plant_step > 0 ? plant_step : model.defaults.step_clocks, runs);
     std::printf("%-13s %12s %8s %10s %9s %7s %7s %7s\n", "config", "clocks/s", "RTF", "evals/clk", "plant us",
                 "model", "plant", "rest");
     for (size_t c = 0; c < list.size(); ++c) {

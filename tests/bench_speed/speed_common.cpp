@@ -45,6 +45,7 @@ SpeedRun run_scenario(const plant::PlantModel& model, const SpeedOptions& opt) {
   plant::PlantOptions po = model.defaults;
   po.speed_rpm = sc->speed_rpm;
   po.touchdown = sc->touchdown_bearings;
+  if (opt.plant_step_clocks > 0) po.step_clocks = opt.plant_step_clocks;
   plant::Plant plant(model, po);
 
   HdlLoopOptions o;

@@ -20,6 +20,7 @@ struct SpeedOptions {
   double duration_s = 0.1;
   bool skip_idle = true;
   int lanes = 1;
+  int plant_step_clocks = 0;        // 0: the model's default (bench_plant.json, 500)
   bool compensation_run = true;     // paired scenario: the compensated half (false: the uncompensated)
   bool record = false;              // keep the DAC writes and ADC words (equivalence, Icarus peer)
   bool timing = true;               // Scheduler::enable_timing
