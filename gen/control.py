@@ -9,7 +9,8 @@ of the plant (:func:`gen.statespace.overall_model` with fewer flexible modes). F
 2. Steady-state Kalman gains of the design model augmented with a disturbance model ``A_w``
    (constant force at the four bearing axes, a random walk): predictor estimator ``L_p``,
    disturbance estimator ``L_w``; current estimator ``L_c = A^-1 L_p`` (16), where ``A`` is the
-   augmented transition matrix, so that ``L_c`` is exactly the Kalman measurement-update gain.
+   augmented transition matrix, so that ``L_c`` is exactly the Kalman measurement-update gain (it
+   is computed as that gain, and ``L_p = A L_c``: ``A`` is singular when the model has an input delay).
 3. The observer (13)-(15) in discrete form::
 
        x_i[k+1] = x_i[k] + Ts K_I (x_ref[k] - x_m[k])                   integral states
@@ -110,6 +111,7 @@ class ControlConfig:
     lanes: int
     program_depth: int             # instructions one lane's program RAM holds
     path: str = ""
+    dac_to_plant_s: float = 0.0    # [input_delay]: the DAC word's wait for the plant (see input_delay_s)
 
 
 NOISE_KEYS = ("measurement_rms_pu", "control_input_rms_pu", "disturbance_rms_pu", "flexible_mode_rms_pu")
@@ -128,11 +130,11 @@ def _only_known(t: Table, known) -> None:
 def load_controller_config(path: Path | str) -> ControlConfig:
     """Read config/controller.toml; ConfigError (one line, naming the field) on bad input."""
     root = Table(load_toml(path), path)
-    known = set(VARIANTS) | {"noise", "budget"}
+    known = set(VARIANTS) | {"noise", "budget", "input_delay"}
     for key in root.data:
         if key not in known:
             raise ConfigError(path, key, f"unknown variant or table {key!r} "
-                              f"(known variants: {', '.join(VARIANTS)}; tables: noise, budget)")
+                              f"(known variants: {', '.join(VARIANTS)}; tables: noise, budget, input_delay)")
     noise = _noise(root.table("noise"))
     budget = root.table("budget")
     _only_known(budget, ("lanes", "program_depth"))
@@ -142,13 +144,18 @@ def load_controller_config(path: Path | str) -> ControlConfig:
     depth = budget.integer("program_depth", lo=16, hi=65536)
     if depth & (depth - 1):
         raise ConfigError(path, "budget.program_depth", f"must be a power of two (a block-RAM depth), got {depth}")
+    dac_to_plant = 0.0
+    if root.has("input_delay"):
+        delay = root.table("input_delay")
+        _only_known(delay, ("dac_to_plant_s",))
+        dac_to_plant = delay.number("dac_to_plant_s", nonnegative=True, hi=1e-3)
     variants = {}
     for name in VARIANTS:
         if root.has(name):
             variants[name] = _variant(name, root.table(name), noise)
     if not variants:
         raise ConfigError(path, "<root>", f"no controller variant (add a table: {', '.join(VARIANTS)})")
-    return ControlConfig(variants, lanes, depth, str(path))
+    return ControlConfig(variants, lanes, depth, str(path), dac_to_plant)
 
 
 def _noise(t: Table, base: NoiseSpec | None = None) -> NoiseSpec:
@@ -223,6 +230,9 @@ class DesignModel:
     mode_frequency_hz: np.ndarray
     state_base: np.ndarray        # SI value of 1 pu of each state
     input_base: np.ndarray
+    # How an error of the applied control input (constant over a sample) enters the states: B of
+    # the undelayed ZOH (with an input delay, B itself only fills the stored past inputs).
+    control_noise_input: np.ndarray | None = None
 
     @property
     def n(self) -> int:
@@ -334,8 +344,75 @@ def diagonal_balance(A, B, C, D) -> tuple[np.ndarray, ...]:
     return t[:, None] * A / t[None, :], t[:, None] * B, C / t[None, :], D
 
 
-def design_model(modal, actuator, stations: dict, cfg: PlantConfig, spec: VariantSpec) -> DesignModel:
+def zoh_input_delay(cont: StateSpace, ts: float, delay_s: float, n_delayed: int) -> StateSpace:
+    """ZOH equivalent of ``cont`` whose first ``n_delayed`` inputs reach it ``delay_s`` late.
+
+    With the delay ``tau = d Ts + f`` (0 <= f < Ts) the input over a sample is u[k-d-1] for its
+    first ``f`` and u[k-d] for the rest, so (the modified z-transform)
+    ``x[k+1] = Phi x[k] + Phi(Ts - f) Gamma(f) u[k-d-1] + Gamma(Ts - f) u[k-d]``, and the past
+    inputs become states ``u_prev.<input>.<j>`` = u[k-j] (j = 1 ... d or d + 1), appended after
+    the states of ``cont``. The other inputs are not delayed. No delay: the plain ZOH.
+
+    >>> integrator = StateSpace(np.zeros((1, 1)), np.ones((1, 1)), np.ones((1, 1)), np.zeros((1, 1)),
+    ...                         ["x"], ["u"], ["x"])
+    >>> d = zoh_input_delay(integrator, 1.0, 0.25, 1)   # a quarter of the sample late
+    >>> d.states, d.A.tolist(), d.B.ravel().tolist()
+    (['x', 'u_prev.u.1'], [[1.0, 0.25], [0.0, 0.0]], [0.75, 1.0])
+    """
+    if delay_s <= 0.0:
+        return cont.zoh(ts)
+    n, m = cont.B.shape
+    whole = int(math.floor(delay_s / ts + 1e-9))
+    frac = delay_s - whole * ts
+    if frac < 1e-9 * ts:
+        frac = 0.0
+
+    def phi_gamma(t: float) -> tuple[np.ndarray, np.ndarray]:
+        block = np.zeros((n + m, n + m))
+        block[:n, :n] = cont.A
+        block[:n, n:] = cont.B
+        e = scipy.linalg.expm(block * t)
+        return e[:n, :n], e[:n, n:]
+
+    phi, gamma_ts = phi_gamma(ts)
+    late_phi, late_gamma = phi_gamma(ts - frac)        # the last Ts - f of the sample: u[k-d]
+    _, early_gamma = phi_gamma(frac)                   # the first f: u[k-d-1]
+    nd = n_delayed
+    blocks = whole + (1 if frac > 0 else 0)           # stored past inputs u[k-1] ... u[k-blocks]
+    N = n + nd * blocks
+    A = np.zeros((N, N))
+    B = np.zeros((N, m))
+    A[:n, :n] = phi
+    B[:n, nd:] = gamma_ts[:, nd:]                      # undelayed inputs: the plain ZOH
+
+    def past(j: int) -> slice:                         # the states holding u[k-j], j >= 1
+        return slice(n + nd * (j - 1), n + nd * j)
+
+    if frac > 0:
+        terms = ((whole + 1, late_phi @ early_gamma[:, :nd]), (whole, late_gamma[:, :nd]))
+    else:
+        terms = ((whole, gamma_ts[:, :nd]),)
+    for j, gain in terms:
+        if j == 0:
+            B[:n, :nd] += gain
+        else:
+            A[:n, past(j)] += gain
+    if blocks:
+        B[past(1), :nd] = np.eye(nd)
+        for j in range(2, blocks + 1):
+            A[past(j), past(j - 1)] = np.eye(nd)
+    C = np.hstack([cont.C, np.zeros((cont.C.shape[0], N - n))])
+    states = list(cont.states) + [f"u_prev.{u}.{j}" for j in range(1, blocks + 1) for u in cont.inputs[:nd]]
+    return StateSpace(A, B, C, cont.D.copy(), states, list(cont.inputs), list(cont.outputs), ts)
+
+
+def design_model(modal, actuator, stations: dict, cfg: PlantConfig, spec: VariantSpec,
+                 input_delay_s: float = 0.0) -> DesignModel:
     """The reduced, discrete, per-unit model a variant is designed on.
+
+    ``input_delay_s``: the control input reaches the current loops this late (the modulation delay
+    and the DAC's wait for the plant, :func:`zoh_input_delay`); the past inputs it needs are extra
+    states ``u_prev.*`` (index ``input_delay``), known to the observer because it computed them.
 
     ``control_input = "force"`` (inverse nonlinearity compensation, section V-B): the linearised
     inverse i_c = (F_r - k_x x_b) / k_i cancels k_i and k_x, so the rotor sees the force reference
@@ -356,9 +433,13 @@ def design_model(modal, actuator, stations: dict, cfg: PlantConfig, spec: Varian
     b_w = disturbance_columns(modal, actuator, stations, state_base, na, n)
     both = StateSpace(cont.A, np.hstack([cont.B, b_w]), cont.C, np.zeros((4, 8)), cont.states,
                       cont.inputs + [f"w.{a}" for a in BEARING_AXES], cont.outputs)
-    d = both.zoh(cfg.ts_s)
+    d = zoh_input_delay(both, cfg.ts_s, input_delay_s, 4)
     A, B, Bw, C = d.A, d.B[:, :4], d.B[:, 4:], d.C
     states = list(d.states)
+    n_plant, n = n, len(states)
+    noise_input = np.zeros((n, 4))
+    noise_input[:n_plant] = both.zoh(cfg.ts_s).B[:, :4]
+    state_base = np.concatenate([state_base, np.full(n - n_plant, input_base[0])])
 
     phi_s = np.array([modal.shape_at(stations[a.split(".")[0]], a.split(".")[1]) for a in SENSOR_AXES])
     phi_b = np.array([modal.shape_at(stations[a.split(".")[0]], a.split(".")[1]) for a in BEARING_AXES])
@@ -371,7 +452,7 @@ def design_model(modal, actuator, stations: dict, cfg: PlantConfig, spec: Varian
     flex = np.flatnonzero(kinds == "flexible")
     index = {"actuator": np.arange(na), "rigid_position": na + rigid, "rigid_velocity": na + nm + rigid,
              "flexible_position": na + flex, "flexible_velocity": na + nm + flex,
-             "filter": np.arange(na + 2 * nm, n)}
+             "filter": np.arange(na + 2 * nm, n_plant), "input_delay": np.arange(n_plant, n)}
 
     if spec.prefilter != "none":
         # The digital prefilter runs on x_m in the controller; the observer sees its output, so
@@ -391,15 +472,16 @@ def design_model(modal, actuator, stations: dict, cfg: PlantConfig, spec: Varian
         states += [f"x_pf.{s}.{j}" for s in SENSOR_AXES for j in range(k)]
         sensor_pos = np.hstack([sensor_pos, np.zeros((4, npf))])
         bearing_pos = np.hstack([bearing_pos, np.zeros((4, npf))])
-        index["filter"] = np.arange(na + 2 * nm, n + npf)
+        index["filter"] = np.concatenate([np.arange(na + 2 * nm, n_plant), np.arange(n, n + npf)])
         state_base = np.concatenate([state_base, np.full(npf, actuator.base_position_m)])
+        noise_input = np.vstack([noise_input, np.zeros((npf, 4))])
         n += npf
 
     inputs = ([f"F_r.{a}" for a in BEARING_AXES] if force_input else [f"i_c.{a}" for a in BEARING_AXES])
     outputs = [f"x_m.{s}" for s in SENSOR_AXES]
     sys_d = StateSpace(A, B, C, np.zeros((4, 4)), states, inputs, outputs, cfg.ts_s)
     return DesignModel(sys_d, Bw, sensor_pos, bearing_pos, index, list(modal.plane), list(modal.kind),
-                       np.asarray(modal.frequency_hz, dtype=float), state_base, input_base)
+                       np.asarray(modal.frequency_hz, dtype=float), state_base, input_base, noise_input)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -464,7 +546,7 @@ class Estimator:
 def kalman_design(model: DesignModel, noise: NoiseSpec) -> Estimator:
     """Steady-state Kalman predictor of [x; w] with w[k+1] = w[k] (A_w = I: constant bearing forces).
 
-    Process noise: the control inputs' rms inaccuracy through B, a random walk of the bearing
+    Process noise: the control inputs' rms inaccuracy (through the undelayed B), a random walk of the bearing
     forces and (optionally) the per-sample uncertainty of the flexible modal velocities (the modal
     model is not exact: Table II); measurement noise: the rms accuracy of the position measurements.
     """
@@ -472,15 +554,17 @@ def kalman_design(model: DesignModel, noise: NoiseSpec) -> Estimator:
     n = model.n
     A = np.block([[s.A, model.disturbance_input], [np.zeros((4, n)), np.eye(4)]])
     C = np.hstack([s.C, np.zeros((4, 4))])
-    Gu = np.vstack([s.B, np.zeros((4, 4))])
+    Gu = np.vstack([s.B if model.control_noise_input is None else model.control_noise_input, np.zeros((4, 4))])
     Gw = np.vstack([np.zeros((n, 4)), np.eye(4)])
     Q = noise.control_input_rms_pu ** 2 * Gu @ Gu.T + noise.disturbance_rms_pu ** 2 * Gw @ Gw.T
     flex_v = model.index["flexible_velocity"]
     Q[flex_v, flex_v] += noise.flexible_mode_rms_pu ** 2
     R = noise.measurement_rms_pu ** 2 * np.eye(4)
     P = scipy.linalg.solve_discrete_are(A.T, C.T, Q, R)
-    L = A @ P @ C.T @ np.linalg.inv(C @ P @ C.T + R)        # predictor gain [L_p; L_w]
-    Lc = np.linalg.solve(A, L)                               # (16): L_c = A^-1 L_p
+    Lc = P @ C.T @ np.linalg.inv(C @ P @ C.T + R)           # measurement-update gain [L_c; L_cw]
+    L = A @ Lc                                               # predictor gain [L_p; L_w]
+    # (16) L_c = A^-1 L_p, written the other way round: with an input delay A is singular (its
+    # stored past inputs are a shift register), yet the measurement-update gain is well defined.
     return Estimator(L[:n], L[n:], Lc[:n], Lc[n:], P, A, C, Q, R)
 
 
@@ -642,9 +726,11 @@ class EvaluationPlant:
     n_modes: int
 
 
-def evaluation_plant(modal, actuator, stations, cfg: PlantConfig) -> EvaluationPlant:
+def evaluation_plant(modal, actuator, stations, cfg: PlantConfig, input_delay_s: float = 0.0) -> EvaluationPlant:
+    """The overall model (ZOH, per-unit) with its control currents ``input_delay_s`` late."""
     om = overall_model(modal, actuator, stations, cfg)
-    return EvaluationPlant(om.discrete_per_unit(cfg.ts_s), list(modal.plane), list(modal.kind),
+    system = zoh_input_delay(om.per_unit(), cfg.ts_s, input_delay_s, 4)
+    return EvaluationPlant(system, list(modal.plane), list(modal.kind),
                            np.asarray(modal.frequency_hz, dtype=float), om.n_actuator_states, om.n_modes)
 
 
@@ -989,6 +1075,7 @@ class Parts:
     actuator: object
     plant: EvaluationPlant
     _modal: dict = field(default_factory=dict)
+    input_delay_s: float = 0.0     # control input delay of the plant and the design models
 
     def modal(self, n_flexible_per_plane: int):
         if n_flexible_per_plane not in self._modal:
@@ -1003,15 +1090,24 @@ def load_parts(config_dir: Path) -> Parts:
     cfg = load_plant_config(Path(config_dir) / "plant.toml")
     rotor = load_rotor(Path(config_dir) / "rotor.toml")
     act = load_actuator(Path(config_dir) / "actuator.toml")
-    parts = Parts(cfg, rotor, act, None)  # type: ignore[arg-type]
-    parts.plant = evaluation_plant(parts.modal(cfg.flexible_modes_per_plane), act, rotor.stations, cfg)
+    cc = load_controller_config(Path(config_dir) / "controller.toml")
+    parts = Parts(cfg, rotor, act, None, input_delay_s=input_delay_s(act, cc))  # type: ignore[arg-type]
+    parts.plant = evaluation_plant(parts.modal(cfg.flexible_modes_per_plane), act, rotor.stations, cfg,
+                                   parts.input_delay_s)
     return parts
+
+
+def input_delay_s(actuator, cc: ControlConfig) -> float:
+    """From the ADC sample to the current loops' input: the DAC word's wait for the plant
+    (controller.toml ``input_delay.dac_to_plant_s``) and the PWM modulation delay, a pure delay
+    ahead of the loop (3) (actuator.toml ``current_loop.modulation_delay_s``)."""
+    return cc.dac_to_plant_s + actuator.params.modulation_delay_s
 
 
 def design_controller(name: str, spec: VariantSpec, parts: Parts, scale: bool = True) -> Controller:
     """Design model, LQ + integral action, Kalman gains, observer + regulator, state scaling."""
     modal = parts.modal(spec.flexible_modes_per_plane)
-    model = design_model(modal, parts.actuator, parts.rotor.stations, parts.cfg, spec)
+    model = design_model(modal, parts.actuator, parts.rotor.stations, parts.cfg, spec, parts.input_delay_s)
     lq = lq_design(model, spec, parts.cfg.ts_s)
     est = kalman_design(model, spec.noise)
     ctrl = assemble_controller(name, spec, model, lq, est, parts.cfg.ts_s, parts.actuator)
@@ -1023,7 +1119,7 @@ def poles_hz_damping(A: np.ndarray, ts: float) -> list[list[float]]:
     (upper half plane and real axis), sorted by frequency."""
     out = []
     for z in np.linalg.eigvals(A):
-        if z.imag < -1e-12:
+        if z.imag < -1e-12 or abs(z) < 1e-12:   # lower half plane; z = 0: a pure delay (stored input)
             continue
         s = np.log(complex(z)) / ts
         mag = abs(s)

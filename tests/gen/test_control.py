@@ -128,7 +128,7 @@ def test_separation_principle_with_regulator_18(parts, config):
     spec = replace(config.variants["flexible_balanced"], regulator="18")
     c = ctl.design_controller("sep", spec, parts, scale=False)
     nominal = ctl.evaluation_plant(parts.modal(spec.flexible_modes_per_plane), parts.actuator,
-                                   parts.rotor.stations, parts.cfg)
+                                   parts.rotor.stations, parts.cfg, parts.input_delay_s)
     cl = ctl.closed_loop(nominal.system, c.system, ctl.input_map(c))
     lq, est = c.lq, c.estimator
     expected = np.concatenate([
@@ -236,9 +236,9 @@ def test_determinism(parts, config):
 # ----------------------------------------------------------------------------------------------
 @pytest.mark.unit
 @pytest.mark.parametrize("old,new,field", [
-    ("max_displacement_pu = 0.333", "max_displacement_pu = 0.0", "flexible_balanced.max_displacement_pu"),
-    ("max_displacement_pu = 0.333", "max_displacement_pu = nan", "flexible_balanced.max_displacement_pu"),
-    ("max_displacement_pu = 0.333", "max_displacement_pu = -0.1", "flexible_balanced.max_displacement_pu"),
+    ("max_displacement_pu = 0.143", "max_displacement_pu = 0.0", "flexible_balanced.max_displacement_pu"),
+    ("max_displacement_pu = 0.143", "max_displacement_pu = nan", "flexible_balanced.max_displacement_pu"),
+    ("max_displacement_pu = 0.143", "max_displacement_pu = -0.1", "flexible_balanced.max_displacement_pu"),
     ("measurement_rms_pu = ", "measurement_rms_pu = -1 #", "noise.measurement_rms_pu"),
     ("control_input_rms_pu = ", "control_input_rms_pu = 0.0 #", "noise.control_input_rms_pu"),
     ("disturbance_rms_pu = ", "disturbance_rms_pu = inf #", "noise.disturbance_rms_pu"),
