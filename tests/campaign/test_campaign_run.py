@@ -35,7 +35,8 @@ from campaign.plan import make_points  # noqa: E402
 from campaign.spec import load_campaign  # noqa: E402
 
 pytestmark = pytest.mark.scenario
-WALL_CLOCK_KEYS = {"wall_s", "real_time_factor", "clocks_per_s"}
+WALL_CLOCK_KEYS = {"wall_s", "real_time_factor", "clocks_per_s",
+                   "peak_rss_kb_start", "peak_rss_kb_end"}  # machine-dependent: wall clock, memory
 
 
 def hil_bench() -> Path:

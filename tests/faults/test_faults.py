@@ -52,11 +52,17 @@ FAULTS = {
     "noisy sensor B y, 0.05 pu": (U + ["--fault", "sensor-noise", "--fault-axis", "3"], "recovered", "altered_samples"),
     "noisy sensor B y, 0.2 pu": (U + ["--fault", "sensor-noise", "--fault-axis", "3", "--fault-value", "0.2"],
                                  "touchdown", "altered_samples"),
-    "coil current limit 0.3 pu": (U + ["--fault", "current-limit"], "recovered", "altered_dac_writes"),
+    # severities chosen for the retuned controllers (b2184bb): they keep unbalance currents below
+    # 0.3 pu, so the limit must bite (0.12 pu) to test a recovery, and a slew limit of 0.01 pu per
+    # sample no longer loses the rotor, 0.002 does
+    "coil current limit 0.12 pu": (U + ["--fault", "current-limit", "--fault-value", "0.12"], "recovered",
+                                   "altered_dac_writes"),
     "coil current limit 0.05 pu": (U + ["--fault", "current-limit", "--fault-value", "0.05"], "touchdown",
                                    "altered_dac_writes"),
-    "amplifier saturation 0.01 pu/sample": (U + ["--fault", "amplifier-saturation"], "touchdown",
+    "amplifier saturation 0.01 pu/sample": (U + ["--fault", "amplifier-saturation"], "recovered",
                                             "altered_dac_writes"),
+    "amplifier saturation 0.002 pu/sample": (U + ["--fault", "amplifier-saturation", "--fault-value", "0.002"],
+                                             "touchdown", "altered_dac_writes"),
     "blade loss 1 pu": (U + ["--fault", "blade-loss", "--fault-value", "1.0"], "touchdown", None),
     "blade loss 0.1 pu": (U + ["--fault", "blade-loss", "--fault-value", "0.1"], "recovered", None),
 }
