@@ -91,15 +91,20 @@ def _range_pu(t: Table, key: str, limit: float, why: str) -> tuple[float, float]
     return lo, hi
 
 
-def _pair_of_integers(t: Table, key: str, lo: int) -> tuple[int, int]:
+# Largest table axis: the tables are computed point by point (a Newton solve each), so a typo like
+# 30000000 would run for hours; the HDL tables are 30 x 50 and 30 x 30 (Table III).
+MAX_TABLE_AXIS = 256
+
+
+def _pair_of_integers(t: Table, key: str, lo: int, hi: int = MAX_TABLE_AXIS) -> tuple[int, int]:
     if not t.has(key):
         raise ConfigError(t.path, t.field(key), "missing pair of integers (add it)")
     v = t.data[key]
     if (not isinstance(v, list) or len(v) != 2
             or any(isinstance(n, bool) or not isinstance(n, int) for n in v)):
         raise ConfigError(t.path, t.field(key), f"must be a pair of integers [position, force], got {v!r}")
-    if min(v) < lo:
-        raise ConfigError(t.path, t.field(key), f"entries must be >= {lo}, got {v}")
+    if min(v) < lo or max(v) > hi:
+        raise ConfigError(t.path, t.field(key), f"entries must be in [{lo}, {hi}], got {v}")
     return int(v[0]), int(v[1])
 
 
@@ -159,6 +164,22 @@ def load_actuator(path: Path | str = DEFAULT_CONFIG) -> "Actuator":
     """Read and validate an actuator config; ConfigError (one line, names the field) if it is bad."""
     path = Path(path)
     act = Actuator(_parse(path))
+    # Each value is in range, yet extreme ones together can overflow the force law (a NaN would
+    # also slip through the lift check below, NaN <= x being false).
+    for what, value in (("1 pu force (N)", act.force_1pu_n), ("current stiffness k_i (N/A)", act.current_stiffness),
+                        ("position stiffness k_x (N/m)", act.position_stiffness)):
+        if not (math.isfinite(value) and value > 0):
+            raise ConfigError(path, "geometry, magnetic, currents",
+                              f"the {what} of these values is {value:g}, not a finite positive number: "
+                              "one of them is far outside an AMB's range")
+    if not all(np.all(np.isfinite(m)) for m in act.current_loop(True)):
+        raise ConfigError(path, "current_loop", "the current loop (3) is not finite: inductance, gains or "
+                          "modulation delay are far outside a current amplifier's range")
+    px, pf = act.params.quadratic_pieces
+    samples = px * pf * act.params.fit_samples_per_piece ** 2
+    if samples > 1_000_000:
+        raise ConfigError(path, "tables.quadratic_pieces", f"{px} x {pf} pieces x {act.params.fit_samples_per_piece}^2 "
+                          f"samples = {samples} inverse-law solves (at most 1e6, ~15 s); use fewer pieces or samples")
     if act.force_1pu_n <= act.weight_per_bearing_n:
         raise ConfigError(path, "currents.max_control_current_a",
                           f"1 pu force {act.force_1pu_n:.1f} N cannot lift the rotor's share "

@@ -8,6 +8,18 @@ from typing import Any
 
 CONFIG_DIR = Path(__file__).resolve().parent.parent / "config"
 
+# Every number of the configs is a physical quantity in the units its key names (SI, mm, GPa, pu):
+# all of them lie within 1e-9..1e10. A non-zero magnitude outside 1e-30..1e30 is a typo in the
+# exponent, and 1e300 or 5e-324 make the models overflow into inf/NaN (tests/fuzz found it).
+MIN_MAGNITUDE = 1e-30
+MAX_MAGNITUDE = 1e30
+
+
+def _check_magnitude(path: Path | str, field: str, value: float, what: str = "") -> None:
+    if value != 0 and not MIN_MAGNITUDE <= abs(value) <= MAX_MAGNITUDE:
+        raise ConfigError(path, field, f"{what}{value:g} is outside any physical magnitude (0 or "
+                          f"{MIN_MAGNITUDE:g} <= |value| <= {MAX_MAGNITUDE:g}): fix the exponent")
+
 
 class ConfigError(Exception):
     """A configuration that is malformed or physically impossible.
@@ -29,6 +41,10 @@ def load_toml(path: Path | str) -> dict:
             return tomllib.load(fh)
     except FileNotFoundError:
         raise ConfigError(path, "<file>", "file not found (give an existing config file)") from None
+    except OSError as exc:   # a folder, no permission, ...
+        raise ConfigError(path, "<file>", f"cannot be read: {exc.strerror or exc} (give a readable config file)") from None
+    except UnicodeDecodeError as exc:
+        raise ConfigError(path, "<syntax>", f"not UTF-8 text (byte {exc.start}): TOML files are UTF-8") from None
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(path, "<syntax>", f"not valid TOML: {exc}") from None
 
@@ -74,6 +90,7 @@ class Table:
         value = float(value)
         if not math.isfinite(value):
             raise ConfigError(self.path, self.field(key), f"must be finite, got {value}")
+        _check_magnitude(self.path, self.field(key), value)
         if positive and value <= 0:
             raise ConfigError(self.path, self.field(key), f"must be positive, got {value:g}")
         if nonnegative and value < 0:
@@ -125,6 +142,7 @@ class Table:
         for v in out:
             if not math.isfinite(v):
                 raise ConfigError(self.path, self.field(key), f"entries must be finite, got {v}")
+            _check_magnitude(self.path, self.field(key), v, "entry ")
             if positive and v <= 0:
                 raise ConfigError(self.path, self.field(key), f"entries must be positive, got {v:g}")
         return out

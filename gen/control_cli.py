@@ -65,7 +65,13 @@ def build_controllers(config_dir: Path = CONFIG_DIR, only: str | None = None) ->
            "variants": list(variants)}
     for name, spec in variants.items():
         t0 = time.perf_counter()
-        ctrl = ctl.design_controller(name, spec, parts)
+        try:
+            ctrl = ctl.design_controller(name, spec, parts)
+        except (ValueError, ArithmeticError) as exc:   # LinAlgError is a ValueError
+            # weights or noise values in range but far apart: the Riccati solvers fail
+            problem = " ".join(str(exc).split())
+            raise ConfigError(cc.path, name, f"the LQ/Kalman design fails numerically ({problem}); bring the "
+                              "variant's weights and noise values within a few decades of the defaults") from None
         q = ctl.quantised_system(ctrl.system, name, cc.path)   # BudgetError if a coefficient does not fit
         program = ctl.compile_program(ctrl, q, cc.lanes, cc.program_depth, cc.path)
         ctl.check_budget(ctrl, program, cc.program_depth, cfg.clocks_per_sample, cc.path)

@@ -12,6 +12,7 @@ is round-half-up: (acc + 2**(s-1)) >> s.
 """
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -102,19 +103,29 @@ def write_memh(path: Path | str, words, bits: int, depth: int, what: str) -> Pat
     return path
 
 
+_HEX_WORD = re.compile(r"[0-9a-fA-F]+")
+
+
 def read_memh(path: Path | str, bits: int, depth: int | None = None, what: str | None = None) -> list[int]:
     """Read a .memh image back as signed integers; FormatError on a malformed or wrong-size file."""
     path = Path(path)
     what = what or str(path)
+    try:
+        lines = path.read_bytes().decode("ascii").split("\n")   # lines as $readmemh and getline see them
+    except OSError as exc:
+        raise FormatError(f"{what}: cannot be read ({exc.strerror or exc}); regenerate it (python -m gen build)") from None
+    except UnicodeDecodeError as exc:
+        raise FormatError(f"{what}: byte {exc.start} is not ASCII: not a .memh image") from None
     words = []
-    for lineno, line in enumerate(path.read_text().splitlines(), 1):
-        text = line.split("//")[0].strip()
+    for lineno, line in enumerate(lines, 1):
+        text = line.split("//")[0].strip(" \t\r\v\f")   # C's isspace, not Python's wider one
         if not text:
             continue
-        try:
-            w = int(text, 16)
-        except ValueError:
-            raise FormatError(f"{what}: line {lineno}: {text!r} is not a hex word") from None
+        # hex digits only, as write_memh writes them: int() would also take "0x1f", "+1f", "1_f"
+        # and non-ASCII digits, which $readmemh and the C++ readers do not read the same way
+        if not _HEX_WORD.fullmatch(text):
+            raise FormatError(f"{what}: line {lineno}: {text!r} is not a hex word")
+        w = int(text, 16)
         if w >> bits:
             raise FormatError(f"{what}: line {lineno}: {text} does not fit {bits} bits")
         words.append(from_word(w, bits))

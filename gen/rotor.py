@@ -809,8 +809,19 @@ def load_rotor(path: Path | str) -> RotorModel:
     data = load_toml(path)
     key = hashlib.sha256(path.read_bytes()).hexdigest() + str(path.resolve())
     spec0 = parse_rotor_config(data, path)
-    if key not in _FIT_CACHE:
-        _FIT_CACHE[key] = calibrate(spec0, data)
-    fitted, result = _FIT_CACHE[key]
-    spec = parse_rotor_config(data, path, fitted)
-    return RotorModel(spec, calibration=result)
+    # Every value may be in range and the FE model still degenerate (e.g. E = 1e-29 GPa leaves no
+    # bending stiffness, a disc of 1e-29 kg no mass to speak of): one line, not a LinAlgError.
+    try:
+        if key not in _FIT_CACHE:
+            _FIT_CACHE[key] = calibrate(spec0, data)
+        fitted, result = _FIT_CACHE[key]
+        spec = parse_rotor_config(data, path, fitted)
+        model = RotorModel(spec, calibration=result)
+        first = float(model.free_free_hz(1)[0])
+    except np.linalg.LinAlgError as exc:
+        raise ConfigError(path, "sections", f"the FE model is degenerate ({exc}); a diameter, material "
+                          "or disc value is far outside a rotor's range") from None
+    if not (math.isfinite(first) and first > 0):
+        raise ConfigError(path, "sections", f"the first free-free bending frequency is {first:g} Hz: the "
+                          "shaft has no bending stiffness to speak of (check E, G and the diameters)")
+    return model

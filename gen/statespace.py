@@ -139,6 +139,8 @@ def load_plant_config(path: Path | str) -> PlantConfig:
         rigid_velocity_reference_hz=pu.number("rigid_velocity_reference_hz", positive=True),
         path=str(path))
     ratio = cfg.ts_s * cfg.clock_hz
+    if ratio < 1.0:   # would pass the whole-number check below as 0 clocks per sample
+        raise ConfigError(path, "sampling.ts_s", f"Ts x clock = {ratio:g}: a sample must last at least one clock")
     if abs(ratio - round(ratio)) > 1e-6:
         raise ConfigError(path, "sampling.ts_s", f"Ts x clock = {ratio:g} is not a whole number of clocks")
     if cfg.filter_cutoff_hz >= 0.5 / cfg.ts_s:
