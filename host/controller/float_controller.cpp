@@ -17,8 +17,11 @@ json read_json(const std::string& path) {
   if (!in) throw ConfigError(path, "<file>", "cannot open (run python -m gen build, or cmake --build build --target model)");
   try {
     return json::parse(in);
-  } catch (const json::parse_error& e) {
-    throw ConfigError(path, "<syntax>", std::string("not valid JSON: ") + e.what());
+  } catch (const json::exception& e) {  // parse_error, and out_of_range for a number like 1e999
+    std::string what = e.what();
+    for (char& ch : what)
+      if (ch == '\n' || ch == '\r') ch = ' ';
+    throw ConfigError(path, "<syntax>", "not valid JSON: " + what);
   }
 }
 
@@ -64,11 +67,13 @@ Eigen::MatrixXd matrix(const json& j, const std::string& key, Eigen::Index rows,
   const std::string field = dotted(where, key);
   if (!v.is_array() || static_cast<Eigen::Index>(v.size()) != rows)
     throw ConfigError(path, field, "must be a list of " + std::to_string(rows) + " rows");
+  // every row's length before the allocation: sizes from a damaged file could ask for 80 GB
+  for (Eigen::Index r = 0; r < rows; ++r)
+    if (!v[r].is_array() || static_cast<Eigen::Index>(v[r].size()) != cols)
+      throw ConfigError(path, field, "row " + std::to_string(r) + " must have " + std::to_string(cols) + " numbers");
   Eigen::MatrixXd m(rows, cols);
   for (Eigen::Index r = 0; r < rows; ++r) {
     const json& row = v[r];
-    if (!row.is_array() || static_cast<Eigen::Index>(row.size()) != cols)
-      throw ConfigError(path, field, "row " + std::to_string(r) + " must have " + std::to_string(cols) + " numbers");
     for (Eigen::Index c = 0; c < cols; ++c) {
       if (!row[c].is_number()) throw ConfigError(path, field, "entries must be numbers");
       m(r, c) = row[c].get<double>();
@@ -101,10 +106,14 @@ std::vector<std::string> variant_names(const std::string& path) {
   const json j = read_json(path);
   if (!j.is_object()) throw ConfigError(path, "<root>", "must be an object of controller variants");
   std::vector<std::string> out;
-  if (j.contains("variants") && j.at("variants").is_array()) {   // gen control's list, in order
+  if (j.contains("variants") && !j.at("variants").is_array())
+    throw ConfigError(path, "variants", "must be a list of variant names (run python -m gen build)");
+  if (j.contains("variants")) {   // gen control's list, in order
     for (const json& v : j.at("variants")) {
       if (!v.is_string() || !j.contains(v.get<std::string>()))
         throw ConfigError(path, "variants", "names a variant that is missing (run python -m gen build)");
+      if (std::find(out.begin(), out.end(), v.get<std::string>()) != out.end())
+        throw ConfigError(path, "variants", "names " + v.get<std::string>() + " twice (run python -m gen build)");
       out.push_back(v.get<std::string>());
     }
     return out;

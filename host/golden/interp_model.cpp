@@ -81,17 +81,20 @@ std::vector<int64_t> read_memh(const std::string& path, int bits, size_t depth) 
     const auto comment = line.find("//");
     if (comment != std::string::npos) line.resize(comment);
     std::istringstream text(line);
-    std::string token;
+    std::string token, extra;
     if (!(text >> token)) continue;
     size_t used = 0;
     uint64_t word = 0;
-    try {
-      word = std::stoull(token, &used, 16);
-    } catch (const std::exception&) {
-      used = 0;
+    // hex digits only, one word a line (stoull alone would take "0x1f", "+1f" and ignore a 2nd word)
+    if (token.find_first_not_of("0123456789abcdefABCDEF") == std::string::npos && !(text >> extra)) {
+      try {
+        word = std::stoull(token, &used, 16);
+      } catch (const std::exception&) {
+        used = 0;
+      }
     }
     if (used != token.size() || (bits < 64 && (word >> bits) != 0)) {
-      throw std::runtime_error(path + ":" + std::to_string(lineno) + ": '" + token +
+      throw std::runtime_error(path + ":" + std::to_string(lineno) + ": '" + line +
                                "' is not a " + std::to_string(bits) + "-bit hex word");
     }
     words.push_back(fx::sign_extend(word, bits));

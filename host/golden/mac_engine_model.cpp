@@ -154,17 +154,20 @@ std::vector<uint64_t> read_memh(const std::string& path, int bits, int depth) {
     const auto comment = line.find("//");
     if (comment != std::string::npos) line.erase(comment);
     std::istringstream ss(line);
-    std::string token;
+    std::string token, extra;
     if (!(ss >> token)) continue;
     uint64_t w = 0;
     std::size_t used = 0;
-    try {
-      w = std::stoull(token, &used, 16);
-    } catch (const std::exception&) {
-      used = 0;
+    // hex digits only, one word a line (stoull alone would take "0x1f", "+1f" and ignore a 2nd word)
+    if (token.find_first_not_of("0123456789abcdefABCDEF") == std::string::npos && !(ss >> extra)) {
+      try {
+        w = std::stoull(token, &used, 16);
+      } catch (const std::exception&) {
+        used = 0;
+      }
     }
     if (used != token.size())
-      throw std::runtime_error(path + ":" + std::to_string(lineno) + ": '" + token + "' is not a hex word");
+      throw std::runtime_error(path + ":" + std::to_string(lineno) + ": '" + line + "' is not a hex word");
     if (w & ~mask(bits))
       throw std::runtime_error(path + ":" + std::to_string(lineno) + ": " + token + " does not fit " +
                                std::to_string(bits) + " bits");

@@ -66,7 +66,7 @@ class Reader {
     buffer << in.rdbuf();
     try {
       root_ = json::parse(quote_non_finite(buffer.str()));
-    } catch (const json::parse_error& err) {
+    } catch (const json::exception& err) {  // parse_error, and out_of_range for a number like 1e999
       std::string what = err.what();
       for (char& ch : what) {
         if (ch == '\n' || ch == '\r') ch = ' ';
@@ -164,10 +164,11 @@ class Reader {
     const json& first = v[0];
     if (!first.is_array()) fail(where + "[0]", std::string("must be a row (array), got ") + first.type_name());
     const long width = cols >= 0 ? cols : static_cast<long>(first.size());
+    // every row's length before the allocation: sizes from a damaged file could ask for 80 GB
+    for (size_t r = 0; r < v.size(); ++r) array(v[r], where + "[" + std::to_string(r) + "]", width);
     Eigen::MatrixXd out(static_cast<Eigen::Index>(v.size()), width);
     for (size_t r = 0; r < v.size(); ++r) {
       const std::string row_at = where + "[" + std::to_string(r) + "]";
-      array(v[r], row_at, width);
       for (long c = 0; c < width; ++c)
         out(static_cast<Eigen::Index>(r), c) = number(v[r][static_cast<size_t>(c)], row_at + "[" + std::to_string(c) + "]");
     }
