@@ -1,0 +1,15 @@
+# Bad input tried systematically (issue 7, part 1): property-based tests of the generator's TOML
+# and .memh loaders (hypothesis), and a randomized GoogleTest (fixed seed) of the C++ JSON and
+# .memh loaders. All ctest label `unit`; TIMEOUTs turn a hang into a failure.
+add_executable(fuzz_loader_tests test_json_fuzz.cpp)
+target_link_libraries(fuzz_loader_tests PRIVATE amb_plant amb_controller_ref amb_golden GTest::gtest GTest::gtest_main
+                      nlohmann_json::nlohmann_json)
+target_compile_options(fuzz_loader_tests PRIVATE -Wall -Wextra)
+target_compile_definitions(fuzz_loader_tests PRIVATE AMB_MODEL_DIR="${AMB_MODEL_DIR}")
+add_dependencies(fuzz_loader_tests model)
+add_test(NAME fuzz.cpp_loaders COMMAND fuzz_loader_tests)
+set_tests_properties(fuzz.cpp_loaders PROPERTIES LABELS unit TIMEOUT 120 ENVIRONMENT "AMB_MODEL_DIR=${AMB_MODEL_DIR}")
+
+amb_add_pytest(NAME fuzz.config FILE tests/fuzz/test_config_fuzz.py MARK unit LABELS unit)
+amb_add_pytest(NAME fuzz.memh FILE tests/fuzz/test_memh_fuzz.py MARK unit LABELS unit)
+set_tests_properties(fuzz.config fuzz.memh PROPERTIES TIMEOUT 240)
