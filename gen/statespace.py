@@ -116,6 +116,7 @@ class PlantConfig:
     filter_order: int
     filter_cutoff_hz: float
     rigid_velocity_reference_hz: float
+    full_model_max_hz: float = 10000.0
     path: str = ""
 
     @property
@@ -137,6 +138,7 @@ def load_plant_config(path: Path | str) -> PlantConfig:
         filter_order=f.integer("order", lo=1, hi=8),
         filter_cutoff_hz=f.number("cutoff_hz", positive=True),
         rigid_velocity_reference_hz=pu.number("rigid_velocity_reference_hz", positive=True),
+        full_model_max_hz=r.number("full_model_max_hz", 10000.0, positive=True, hi=1e5),
         path=str(path))
     ratio = cfg.ts_s * cfg.clock_hz
     if ratio < 1.0:   # would pass the whole-number check below as 0 clocks per sample

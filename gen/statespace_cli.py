@@ -11,6 +11,8 @@ plant.json (read by the C++ plant and the HDL plant emulator; keys documented in
 * ``actuator``: ``current_stiffness``, ``position_stiffness``, ``bias_current_a``,
   ``current_loop`` {A, B, C, D} (one axis, SI)
 * ``sensor_filter``: ``order``, ``cutoff_hz``
+* ``plant_full.json`` has the same keys with every bending mode below ``full_model_max_hz``
+  (``hil_bench --plant full``: spillover of the modes no controller models)
 * ``continuous``: the model (9)-(11) in SI; ``emulator``: its ZOH equivalent at Ts in per-unit (20)
   (what the HDL plant emulator runs), each {states, inputs, outputs, A, B, C, D, ts_s,
   nonzero_coefficients}
@@ -38,8 +40,17 @@ def _load(config_dir: Path):
     return cfg, rotor, act, modal
 
 
-def build_plant(config_dir: Path) -> dict:
+def full_flexible_modes(rotor, cfg) -> int:
+    """Bending modes per plane below ``full_model_max_hz`` (plant_full.json, the spillover plant)."""
+    freqs = rotor.free_free_hz(2 * rotor.n_nodes - 2)   # all bending modes of one plane
+    return int(sum(f < cfg.full_model_max_hz for f in freqs))
+
+
+def build_plant(config_dir: Path, full: bool = False) -> dict:
+    """plant.json; with ``full`` every bending mode below full_model_max_hz (plant_full.json)."""
     cfg, rotor, act, modal = _load(config_dir)
+    if full:
+        modal = rotor.modal_reduction(n_flexible_per_plane=full_flexible_modes(rotor, cfg))
     model = overall_model(modal, act, rotor.stations, cfg)
     emu = model.discrete_per_unit(cfg.ts_s)
     shapes = {name: {axis: np.asarray(modal.shape_at(node, axis), dtype=float).tolist() for axis in ("x", "y")}
@@ -120,4 +131,5 @@ def run(args) -> int:
 
 
 def write_artefacts(out_dir: Path, config_dir: Path) -> list[Path]:
-    return [write_json(out_dir / "plant.json", build_plant(config_dir))]
+    return [write_json(out_dir / "plant.json", build_plant(config_dir)),
+            write_json(out_dir / "plant_full.json", build_plant(config_dir, full=True))]

@@ -172,6 +172,11 @@ int main(int argc, char** argv) {
   app.add_option("--interpolator", rq.interpolator, "inverse-nonlinearity interpolator: sum_of_areas|quadratic")
       ->check(CLI::IsMember({"sum_of_areas", "quadratic"}))
       ->capture_default_str();
+  app.add_option("--plant", rq.plant_model,
+                 "plant model: reduced (plant.json, 4 rigid + 12 flexible modes, the paper's test plant) "
+                 "or full (plant_full.json, every bending mode below 10 kHz: spillover)")
+      ->check(CLI::IsMember({"reduced", "full"}))
+      ->capture_default_str();
   app.add_flag("--compare-float", rq.compare_float, "also run the float reference in the loop and report the difference");
   app.add_flag("--skip-idle", rq.skip_idle, "skip evaluating the controller's idle clocks (same bits, faster)");
   app.add_option("--lanes", rq.lanes, "MAC lanes of the HDL controller: 1, or 4 (sum of areas; shorter busy part, faster)")

@@ -407,7 +407,11 @@ int run_bench(const BenchRequest& rq, ojson& report) {
   const std::string& md = rq.model_dir;
   if (!std::filesystem::is_directory(md))
     throw plant::ModelError(md + ": no such model folder (build it: cmake --build build --target model, or give --model DIR)");
-  const plant::PlantModel model = plant::load_plant_model(md);
+  const std::filesystem::path mdp(md);
+  const plant::PlantModel model =
+      rq.plant_model == "full"
+          ? plant::load_plant_model(mdp / "plant_full.json", mdp / "force_field.json", mdp / "bench_plant.json")
+          : plant::load_plant_model(md);
   const std::string controller_json = md + "/controller.json";
   const std::vector<std::string> variants = controller::variant_names(controller_json);
   auto known = [&](const std::string& v) { return std::find(variants.begin(), variants.end(), v) != variants.end(); };
@@ -495,6 +499,8 @@ int run_bench(const BenchRequest& rq, ojson& report) {
   report["disturbance_n"] = sc->disturbance_pu * model.force_base_n;
   report["touchdown_bearings"] = on_off("--touchdown", rq.touchdown, sc->touchdown_bearings);
   report["interpolator"] = rq.interpolator;
+  report["plant_model"] = rq.plant_model;
+  report["plant_modes"] = model.n_modes;
   report["lanes"] = rq.lanes;
   report["model"] = std::filesystem::absolute(md).lexically_normal().string();
   report["position_base_um"] = model.position_base_m * 1e6;

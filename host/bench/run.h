@@ -40,6 +40,7 @@ struct BenchRequest {
   std::optional<int> plant_step_clocks;  // the plant's integration step (default: bench_plant.json)
   std::string touchdown;           // "" (scenario default), "on", "off"
   std::string interpolator = "sum_of_areas";
+  std::string plant_model = "reduced";  // --plant reduced|full (plant.json | plant_full.json)
   bool compare_float = false;
   bool skip_idle = false;
   int lanes = 1;                   // MAC lanes of the HDL controller (AmbControllerModel::has_build)

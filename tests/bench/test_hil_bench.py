@@ -97,6 +97,22 @@ def test_disturbance_flexible_holds_the_step_force():
 
 
 @pytest.mark.scenario
+def test_full_plant_shows_the_spillover_honestly():
+    """The same disturbance test against plant_full.json: every bending mode below 10 kHz (14 per
+    plane, the modes no controller models included) instead of the paper's 12-flexible-mode plant."""
+    reduced = scenario_report("disturbance", "--duration", "0.1")
+    full = scenario_report("disturbance", "--duration", "0.1", "--plant", "full")
+    gate("disturbance 0.6 pu, flexible, full plant: modes in the plant", "12 flexible + 4 rigid (the paper's test plant)",
+         f"{full['plant_modes']} (reduced: {reduced['plant_modes']})", "-")
+    gate("disturbance 0.6 pu, flexible, full plant: peak at sensor one", f"reduced plant {fmt(reduced['sensor1_peak_pu'])} pu",
+         f"{fmt(full['sensor1_peak_pu'])} pu, touchdown {'yes' if full['touchdown'] else 'none'}",
+         f"{fmt(0.5 - full['sensor1_peak_pu'])} pu to the retainer clearance")
+    assert full["plant_model"] == "full" and reduced["plant_model"] == "reduced"
+    assert full["plant_modes"] > reduced["plant_modes"] == 16
+    assert full["stable"] and not full["touchdown"] and full["overruns"] == 0
+
+
+@pytest.mark.scenario
 def test_rigid_at_40_percent_and_the_flexible_controller_peaks_lower_per_pu():
     rigid = scenario_report("rigid", "--duration", "0.1")
     flexible = scenario_report("disturbance", "--duration", "0.1")
