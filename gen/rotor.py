@@ -311,6 +311,14 @@ class _Resolver:
         return t.number(key, default, **checks)
 
 
+def _only_known(t: Table, known: tuple[str, ...]) -> None:
+    """A key nothing reads is a typo: a misspelt optional key (``fit``, ``id_mm``, ``z_mm``, ...)
+    would otherwise silently take its default (tests/fuzz renames every key to find such)."""
+    for key in t.data:
+        if key not in known:
+            raise ConfigError(t.path, t.field(key), f"unknown key (known here: {', '.join(known)})")
+
+
 def _read_parameters(root: Table, path: str, overrides: dict[str, float] | None):
     params: dict[str, float] = {}
     unknowns: list[Unknown] = []
@@ -320,6 +328,7 @@ def _read_parameters(root: Table, path: str, overrides: dict[str, float] | None)
     for name, raw in p.data.items():
         if isinstance(raw, dict):
             t = p.table(name)
+            _only_known(t, ("value", "fit", "lo", "hi"))
             value = t.number("value")
             fit = t.data.get("fit", False)
             if not isinstance(fit, bool):
@@ -349,6 +358,7 @@ def _read_materials(root: Table, res: _Resolver) -> dict[str, Material]:
     out = {}
     for name in mats.data:
         t = mats.table(name)
+        _only_known(t, ("youngs_modulus_gpa", "shear_modulus_gpa", "poisson_ratio", "density_kgm3"))
         out[name] = Material(
             name=name,
             youngs_modulus_pa=res.number(t, "youngs_modulus_gpa", nonnegative=True, hi=1e4) * GPA,
@@ -361,6 +371,7 @@ def _read_materials(root: Table, res: _Resolver) -> dict[str, Material]:
 
 
 def _read_layer(t: Table, res: _Resolver, materials: dict[str, Material]) -> Layer:
+    _only_known(t, ("od_mm", "id_mm", "material"))
     od = res.number(t, "od_mm", positive=True, hi=1e4) * MM
     idm = res.number(t, "id_mm", 0.0, nonnegative=True, hi=1e4) * MM
     if idm >= od:
@@ -380,6 +391,7 @@ def _read_layer(t: Table, res: _Resolver, materials: dict[str, Material]) -> Lay
 def _read_sections(root: Table, res: _Resolver, materials: dict[str, Material]) -> list[Section]:
     out = []
     for t in root.tables("sections"):
+        _only_known(t, ("name", "z_from_mm", "z_to_mm", "elements", "layers"))
         name = t.string("name", t.prefix)
         z0 = res.number(t, "z_from_mm", nonnegative=True) * MM
         z1 = res.number(t, "z_to_mm", nonnegative=True) * MM
@@ -432,9 +444,11 @@ def parse_rotor_config(data: dict, path: Path | str, overrides: dict[str, float]
     """
     path = str(path)
     root = Table(data, path)
+    _only_known(root, ("geometry", "fit", "parameters", "materials", "sections", "discs", "stations", "damping"))
     params, unknowns = _read_parameters(root, path, overrides)
     res = _Resolver(params, path)
     geo = root.table("geometry")
+    _only_known(geo, ("length_mm", "mirror"))
     length = res.number(geo, "length_mm", positive=True, hi=1e5) * MM
     mirror = geo.data.get("mirror", False)
     if not isinstance(mirror, bool):
@@ -457,6 +471,7 @@ def parse_rotor_config(data: dict, path: Path | str, overrides: dict[str, float]
     discs = []
     if root.has("discs"):
         for t in root.tables("discs"):
+            _only_known(t, ("name", "z_mm", "mass_kg", "ip_kgm2", "id_kgm2"))
             name = t.string("name", t.prefix)
             zd = res.number(t, "z_mm", nonnegative=True) * MM
             if zd > end + Z_TOL_M:
@@ -472,6 +487,7 @@ def parse_rotor_config(data: dict, path: Path | str, overrides: dict[str, float]
 
     stations = []
     for t in root.tables("stations"):
+        _only_known(t, ("name", "node", "z_mm"))
         name = t.string("name")
         node = t.integer("node")
         zs = res.number(t, "z_mm", None, nonnegative=True)
@@ -485,6 +501,7 @@ def parse_rotor_config(data: dict, path: Path | str, overrides: dict[str, float]
         raise ConfigError(path, "stations", f"station {sorted(dup)[0]!r} is given twice")
 
     damp = root.table("damping")
+    _only_known(damp, ("measured_bending_ratio_percent", "higher_modes_ratio_percent"))
     measured = damp.numbers("measured_bending_ratio_percent", positive=True)
     if not measured:
         raise ConfigError(path, damp.field("measured_bending_ratio_percent"), "must list at least one ratio")
@@ -494,6 +511,7 @@ def parse_rotor_config(data: dict, path: Path | str, overrides: dict[str, float]
 
     target = "calculated"
     if root.has("fit"):
+        _only_known(root.table("fit"), ("frequency_target",))
         target = root.table("fit").string("frequency_target", "calculated", choices=("calculated", "measured"))
     unused = [u.name for u in unknowns if u.name not in res.used]
     if unused:
