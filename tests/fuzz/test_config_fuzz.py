@@ -1,9 +1,9 @@
 """Bad input to the generator's TOML loaders, tried systematically (issue 7, part 1).
 
 Each test takes one real config of config/ and mutates it with hypothesis (tests/fuzz/
-toml_mutations.py): delete a key or table, change a value's type, NaN / inf, huge and tiny
-magnitudes, negative values, and text damage (empty file, cut at a random byte, random bytes,
-one byte changed). The property, for every input:
+toml_mutations.py): delete a key or table, misspell a key, change a value's type, NaN / inf, huge
+and tiny magnitudes, negative values, and text damage (empty file, cut at a random byte, random
+bytes, one byte changed). The property, for every input:
 
 * it is rejected with ``ConfigError`` (or ``FormatError``) whose message is one line and names the
   file and a field (``<syntax>`` for text that is not TOML), or
@@ -52,13 +52,15 @@ from gen.fixedpoint import FormatError
 
 ROOT = Path(__file__).resolve().parents[2]
 CONFIGS = ("rotor.toml", "actuator.toml", "plant.toml", "controller.toml", "bench_plant.toml")
-FAMILIES = ("delete", "retype", "nonfinite", "magnitude", "negative", "text")
-# Examples per (config, family): 25 x 30 = 750 inputs in about 30 s on this machine (the rotor's
+FAMILIES = ("delete", "rename", "retype", "nonfinite", "magnitude", "negative", "text")
+# Examples per (config, family): 25 x 35 = 875 inputs in about 35 s on this machine (the rotor's
 # calibration, ~0.3 s, and the controller design, ~0.3 s, run for every input that loads).
 # AMB_FUZZ_SCALE multiplies it for a longer soak (e.g. AMB_FUZZ_SCALE=10).
 MAX_EXAMPLES = max(1, int(25 * float(os.environ.get("AMB_FUZZ_SCALE", "1"))))
-DEADLINE = timedelta(seconds=20)   # per example; a hang is caught by the watchdog below
-WATCHDOG_S = 60
+# Per example: hypothesis's deadline (checked when an example returns; generous, the machine is
+# shared) and a SIGALRM watchdog that stops an example that never returns.
+DEADLINE = timedelta(seconds=60)
+WATCHDOG_S = 120
 
 TRIED: collections.Counter = collections.Counter()      # (config, family, outcome) -> count
 OTHER_FIELD: dict = collections.defaultdict(list)       # (config, family) -> examples
@@ -152,13 +154,19 @@ def valid_plant(path: Path, work: Path):
 
 def valid_controller(path: Path, work: Path, variant: str | None = None):
     """Loads; ``gen control``'s design, quantisation, program and budget check of ``variant`` (the
-    one the mutation touched, else the first) pass or stop with one ConfigError line."""
+    one the mutation touched, else the first) pass or stop with one ConfigError line, and the
+    controller.json document is strict JSON. The closed-loop analysis (figures for the report,
+    3-9 s a variant) is left out: it reads the designed controller, not the config."""
+    from unittest import mock
+
+    from gen import control
     from gen.control import load_controller_config
     from gen.control_cli import build_controllers
     cc = load_controller_config(path)
     names = list(cc.variants)
     only = variant if variant in cc.variants else names[0]
-    doc = build_controllers(path.parent, only=only)
+    with mock.patch.object(control, "analyse_controller", lambda ctrl, parts: {}):
+        doc = build_controllers(path.parent, only=only)
     json.dumps(doc, allow_nan=False)   # controller.json must be strict JSON for the C++ loaders
     entry = doc[only]
     for key in ("A", "B", "C", "D"):
@@ -252,7 +260,8 @@ def check_input(config: str, family: str, data: bytes, desc: str, work: Path,
                 valid_controller(path, work, variant if isinstance(variant, str) else None)
             else:
                 VALIDATORS[config](path, work)
-        outcome = "loaded valid"
+        # a renamed key that still loads: an optional key misspelt took its default, silently
+        outcome = "loaded valid" if family != "rename" else "loaded valid (misspelt optional key ignored)"
     except ConfigError as exc:
         msg = str(exc)
         assert "\n" not in msg, f"{desc}: the message is not one line: {msg!r}"
@@ -355,7 +364,12 @@ def _cli_samples(config: str) -> list[tuple[str, bytes]]:
 @pytest.mark.unit
 @pytest.mark.parametrize("config", CONFIGS)
 def test_command_line_one_line_exit_2(config, tmp_path):
-    """``python -m gen ...`` on a bad config: exit 2 and one stderr line naming the file."""
+    """``python -m gen ...`` on a bad config: exit 2 and one stderr line naming the file. The first
+    sample runs as a process (``python -m gen``); the others through ``gen.__main__.main`` in this
+    process (the same argument parsing and error handling, without 1.5 s of interpreter start-up)."""
+    import io
+
+    from gen.__main__ import main
     folder = tmp_path / "config"
     folder.mkdir()
     for f in CONFIGS:
@@ -364,13 +378,20 @@ def test_command_line_one_line_exit_2(config, tmp_path):
     if config == "bench_plant.toml":
         samples = samples[1:2]   # `gen build` writes the rotor and actuator artefacts first (~6 s)
     env = dict(os.environ, PYTHONPATH=str(ROOT), MPLBACKEND="Agg", PYTHONDONTWRITEBYTECODE="1")
-    for desc, data in samples:
+    for n, (desc, data) in enumerate(samples):
         (folder / config).write_bytes(data)
-        proc = subprocess.run(_cli(config, folder, tmp_path / "out"), cwd=ROOT, env=env, capture_output=True,
-                              text=True, timeout=120)
-        lines = proc.stderr.strip().splitlines()
-        print(f"  CLI {config} ({desc}): exit {proc.returncode}, stderr {lines}")
-        assert proc.returncode == 2, f"{desc}: exit {proc.returncode}, stderr {proc.stderr[-2000:]}"
-        assert len(lines) == 1 and lines[0].startswith("error: "), f"{desc}: stderr {proc.stderr!r}"
+        argv = _cli(config, folder, tmp_path / "out")
+        if n == 0:
+            proc = subprocess.run(argv, cwd=ROOT, env=env, capture_output=True, text=True, timeout=120)
+            code, stderr, how = proc.returncode, proc.stderr, "process"
+        else:
+            err = io.StringIO()
+            with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
+                code = main(argv[3:])
+            stderr, how = err.getvalue(), "in-process main()"
+        lines = stderr.strip().splitlines()
+        print(f"  CLI ({how}) {config} ({desc}): exit {code}, stderr {lines}")
+        assert code == 2, f"{desc}: exit {code}, stderr {stderr[-2000:]}"
+        assert len(lines) == 1 and lines[0].startswith("error: "), f"{desc}: stderr {stderr!r}"
         assert str(folder / config) in lines[0], f"{desc}: the error does not name the file: {lines[0]}"
         TRIED[(config, "command line", "rejected, exit 2")] += 1

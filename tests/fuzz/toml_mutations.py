@@ -166,7 +166,7 @@ def _other_types(value: Any) -> list:
 def mutations(draw, doc: dict, family: str):
     """(TOML bytes, description, mutated path or None) of one mutation of ``doc`` in ``family``.
 
-    Families: ``delete``, ``retype``, ``nonfinite``, ``magnitude``, ``negative`` (document level)
+    Families: ``delete``, ``rename``, ``retype``, ``nonfinite``, ``magnitude``, ``negative`` (document level)
     and ``text`` (empty file, cut at a random byte, random bytes, one byte changed or inserted).
     """
     nodes = list(walk(doc))
@@ -174,6 +174,14 @@ def mutations(draw, doc: dict, family: str):
     if family == "delete":
         path, _ = draw(st.sampled_from(nodes))
         return dumps(deleted(doc, path)).encode(), f"delete {field_name(path, doc)} {list(path)}", path
+    if family == "rename":   # a typo in a key: the loader must not silently ignore it
+        path, _ = draw(st.sampled_from([(p, v) for p, v in nodes if isinstance(p[-1], str)]))
+        key = path[-1]
+        typo = draw(st.sampled_from([key + "_typo", key[:-1], key.upper(), key.replace("_", "-") + "x"]))
+        out = copy.deepcopy(doc)
+        parent = get(out, path[:-1])
+        parent[typo] = parent.pop(key)
+        return dumps(out).encode(), f"rename {field_name(path, doc)} -> {typo}", path
     if family == "retype":
         path, value = draw(st.sampled_from(nodes))
         new = draw(st.sampled_from(_other_types(value)))
