@@ -22,6 +22,7 @@ file(MAKE_DIRECTORY "${AMB_MODEL_DIR}" "${AMB_REPORT_DIR}")
 
 include(cmake/Dependencies.cmake)
 include(cmake/AmbTesting.cmake)
+include(cmake/Sanitizers.cmake)
 
 enable_testing()
 add_subdirectory(gen)

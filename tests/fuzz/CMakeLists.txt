@@ -8,7 +8,8 @@ target_compile_options(fuzz_loader_tests PRIVATE -Wall -Wextra)
 target_compile_definitions(fuzz_loader_tests PRIVATE AMB_MODEL_DIR="${AMB_MODEL_DIR}")
 add_dependencies(fuzz_loader_tests model)
 add_test(NAME fuzz.cpp_loaders COMMAND fuzz_loader_tests)
-set_tests_properties(fuzz.cpp_loaders PROPERTIES LABELS unit TIMEOUT 120 ENVIRONMENT "AMB_MODEL_DIR=${AMB_MODEL_DIR}")
+# ~12 s here, ~60 s in the AddressSanitizer build (scripts/sanitize.sh); the TIMEOUT catches a hang.
+set_tests_properties(fuzz.cpp_loaders PROPERTIES LABELS unit TIMEOUT 300 ENVIRONMENT "AMB_MODEL_DIR=${AMB_MODEL_DIR}")
 
 amb_add_pytest(NAME fuzz.config FILE tests/fuzz/test_config_fuzz.py MARK unit LABELS unit)
 amb_add_pytest(NAME fuzz.memh FILE tests/fuzz/test_memh_fuzz.py MARK unit LABELS unit)

@@ -46,7 +46,7 @@ namespace fs = std::filesystem;
 using nlohmann::json;
 
 constexpr uint64_t kSeed = 20260707;   // fixed: the same cases every run
-constexpr int kCasesPerFamily = 20;    // per file and family
+constexpr int kCasesPerFamily = 15;    // per file and family (AddressSanitizer: ~5x slower)
 constexpr int kHugeArray = 200000;     // entries of a "huge" array (the real ones have at most 221)
 
 fs::path model_dir() {

@@ -1,0 +1,120 @@
+#!/usr/bin/env bash
+# The sanitizer build: configures a second build tree, build-asan/, with AddressSanitizer and
+# UndefinedBehaviorSanitizer on every C/C++ target (cmake/Sanitizers.cmake: -DAMB_SANITIZE=
+# address,undefined, RelWithDebInfo, -fno-omit-frame-pointer, -fno-sanitize-recover=undefined),
+# builds the executables of the C++ unit tests (the Verilated models included) and runs them with
+# ctest -L unit. Tests that run no C++ of ours are skipped there: the pytest files (the generator,
+# the hil_bench command line, campaigns), the Yosys gate builds, the lint and Icarus runs - their
+# commands are not executables of the build tree. Any sanitizer report fails the test that made it.
+#
+#   scripts/sanitize.sh [ctest options]     e.g. scripts/sanitize.sh -E hdl   (skip the HDL tests)
+#
+# Environment: BUILD_DIR (default build-asan), AMB_SANITIZE (default address,undefined),
+# JOBS (default 2: the machine's cores are shared). Prints the time each stage took.
+set -euo pipefail
+root=$(cd "$(dirname "$0")/.." && pwd)
+cd "$root"
+build=${BUILD_DIR:-build-asan}
+sanitize=${AMB_SANITIZE:-address,undefined}
+jobs=${JOBS:-2}
+py="$root/.venv/bin/python"
+if [ ! -x "$py" ]; then
+  echo "error: $py does not exist: run scripts/setup.sh first" >&2
+  exit 2
+fi
+
+t0=$(date +%s)
+stage() { echo "sanitize.sh: $1 ($(( $(date +%s) - t0 )) s so far)"; }
+
+lcm_prefix=$("$py" -c 'import lcm,os;print(os.path.dirname(os.path.dirname(lcm.__file__)))')
+cmake -S . -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DAMB_SANITIZE="$sanitize" \
+      -DCMAKE_PREFIX_PATH="$lcm_prefix" -DAMB_PYTHON="$py" >/dev/null
+stage "configured $build (AMB_SANITIZE=$sanitize, RelWithDebInfo)"
+
+# The unit tests whose command is an executable of this build tree, and their targets (an
+# executable is named after its target). ctest lists the unit tests; their commands come from the
+# CTestTestfile.cmake files (ctest resolves a command only once the executable exists).
+mapfile -t tests < <(ctest --test-dir "$build" -L unit --show-only=json-v1 | "$py" -c '
+import json, os, pathlib, re, sys
+build = os.path.realpath(sys.argv[1])
+unit = {t["name"] for t in json.load(sys.stdin)["tests"]}
+command = {}
+for f in pathlib.Path(build).rglob("CTestTestfile.cmake"):
+    for m in re.finditer(r"^add_test\(\[=\[(.+?)\]=\] \"([^\"]+)\"", f.read_text(), re.M):
+        command[m.group(1)] = m.group(2)
+for name in sorted(unit):
+    exe = command.get(name, "")
+    if os.path.realpath(exe).startswith(build + os.sep):
+        print(name, os.path.basename(exe))
+' "$build")
+if [ ${#tests[@]} -eq 0 ]; then
+  echo "error: no C++ unit test found in $build" >&2
+  exit 1
+fi
+names=() targets=()
+for line in "${tests[@]}"; do
+  names+=("${line%% *}")
+  targets+=("${line##* }")
+done
+mapfile -t targets < <(printf '%s\n' "${targets[@]}" | sort -u)
+echo "sanitize.sh: ${#names[@]} C++ unit tests (${targets[*]})"
+
+cmake --build "$build" -j "$jobs" --target "${targets[@]}"
+stage "built"
+
+# Stop at the first report, with a stack; leaks count (LeakSanitizer is part of ASan here).
+# One leak is not ours: LCM 1.5.3's C core leaks what lcm_tcpq_create allocated (some of it via
+# glib) when it cannot connect (tests/host_lcm tries tcpq://127.0.0.1:1 on purpose).
+supp="$(cd "$build" && pwd)/lsan.supp"
+cat > "$supp" <<'SUPP'
+leak:lcm_tcpq_create
+leak:libglib-2.0.so
+SUPP
+export ASAN_OPTIONS="${ASAN_OPTIONS:-detect_leaks=1:abort_on_error=0:halt_on_error=1:strict_string_checks=1:detect_stack_use_after_return=1}"
+export LSAN_OPTIONS="${LSAN_OPTIONS:-suppressions=$supp:print_suppressions=0}"
+export UBSAN_OPTIONS="${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}"
+
+# Timing gates measure the uninstrumented build (a sanitized one runs 2-5x slower): these
+# GoogleTest cases are left out here, the rest of their ctest entry runs (one line each:
+# "ctest name|gtest pattern").
+timing_gates=(
+  "host_plant.unit|Cost.*"          # tests/host_plant/test_plant.cpp: CPU time of one plant step
+)
+gated=()
+for g in "${timing_gates[@]}"; do gated+=("${g%%|*}"); done
+plain=()
+for n in "${names[@]}"; do
+  [[ " ${gated[*]} " == *" $n "* ]] || plain+=("$n")
+done
+regex="^($(IFS='|'; echo "${plain[*]}" | sed 's/\./\\./g'))\$"
+status=0
+ctest --test-dir "$build" -L unit -R "$regex" --output-on-failure "$@" || status=$?
+
+# The gated entries: the same command and environment as ctest's, the gate's cases filtered out.
+for g in "${timing_gates[@]}"; do
+  name=${g%%|*} pattern=${g##*|}
+  [[ " ${names[*]} " == *" $name "* ]] || continue
+  ctest --test-dir "$build" -R "^${name//./\\.}\$" --show-only=json-v1 | "$py" -c '
+import json, os, subprocess, sys
+pattern = sys.argv[1]
+t = json.load(sys.stdin)["tests"][0]
+cmd = list(t["command"])
+env = dict(os.environ)
+for p in t.get("properties", []):
+    if p["name"] == "ENVIRONMENT":
+        env.update(v.split("=", 1) for v in p["value"])
+    if p["name"] == "WORKING_DIRECTORY":
+        os.chdir(p["value"])
+old = [a for a in cmd if a.startswith("--gtest_filter=")]
+cmd = [a for a in cmd if not a.startswith("--gtest_filter=")]
+f = old[-1].split("=", 1)[1] if old else "*"
+f = f + (":" if "-" in f else "-") + pattern
+name = t["name"]
+print(f"sanitize.sh: {name} without its timing gate: --gtest_filter={f}", flush=True)
+r = subprocess.run(cmd + ["--gtest_filter=" + f], env=env, capture_output=True, text=True)
+print(r.stdout[-3000:] + r.stderr[-3000:] if r.returncode else r.stdout.strip().splitlines()[-1])
+sys.exit(r.returncode)
+' "$pattern" || status=1
+done
+stage "ran the tests (exit $status)"
+exit $status
