@@ -112,6 +112,15 @@ class ControlConfig:
     program_depth: int             # instructions one lane's program RAM holds
     path: str = ""
     dac_to_plant_s: float = 0.0    # [input_delay]: the DAC word's wait for the plant (see input_delay_s)
+    # [schedule]: the design speeds (rpm, rising, the first 0: the standstill design of every
+    # variant) and, per variant, the speeds it is left out at (its reason in controller.toml).
+    schedule_speeds_rpm: tuple[float, ...] = (0.0,)
+    schedule_leave_out: dict[str, tuple[float, ...]] = field(default_factory=dict)
+    schedule_notch_follows_whirl: tuple[str, ...] = ()   # [schedule] notch_follows_whirl (spec_at_speed)
+
+    def scheduled(self, variant: str, speed_rpm: float) -> bool:
+        """Is ``variant`` designed at ``speed_rpm`` (a schedule speed, not left out)?"""
+        return speed_rpm in self.schedule_speeds_rpm and speed_rpm not in self.schedule_leave_out.get(variant, ())
 
 
 NOISE_KEYS = ("measurement_rms_pu", "control_input_rms_pu", "disturbance_rms_pu", "flexible_mode_rms_pu")
@@ -130,11 +139,11 @@ def _only_known(t: Table, known) -> None:
 def load_controller_config(path: Path | str) -> ControlConfig:
     """Read config/controller.toml; ConfigError (one line, naming the field) on bad input."""
     root = Table(load_toml(path), path)
-    known = set(VARIANTS) | {"noise", "budget", "input_delay"}
+    known = set(VARIANTS) | {"noise", "budget", "input_delay", "schedule"}
     for key in root.data:
         if key not in known:
             raise ConfigError(path, key, f"unknown variant or table {key!r} "
-                              f"(known variants: {', '.join(VARIANTS)}; tables: noise, budget, input_delay)")
+                              f"(known variants: {', '.join(VARIANTS)}; tables: noise, budget, input_delay, schedule)")
     noise = _noise(root.table("noise"))
     budget = root.table("budget")
     _only_known(budget, ("lanes", "program_depth"))
@@ -155,7 +164,55 @@ def load_controller_config(path: Path | str) -> ControlConfig:
             variants[name] = _variant(name, root.table(name), noise)
     if not variants:
         raise ConfigError(path, "<root>", f"no controller variant (add a table: {', '.join(VARIANTS)})")
-    return ControlConfig(variants, lanes, depth, str(path), dac_to_plant)
+    speeds, leave_out, tracking = (0.0,), {}, ()
+    if root.has("schedule"):
+        speeds, leave_out, tracking = _schedule(root.table("schedule"), variants)
+    return ControlConfig(variants, lanes, depth, str(path), dac_to_plant, speeds, leave_out, tracking)
+
+
+MAX_DESIGN_SPEED_RPM = 30000.0    # hil_bench's --speed limit (host/bench/run.cpp kMaxSpeedRpm)
+
+
+def _strings(t: Table, key: str) -> list[str]:
+    value = t.data.get(key, [])
+    if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
+        raise ConfigError(t.path, t.field(key), f"must be a list of variant names, got {value!r}")
+    return list(value)
+
+
+def _schedule(t: Table, variants: dict) -> tuple[tuple[float, ...], dict[str, tuple[float, ...]], tuple[str, ...]]:
+    """[schedule]: ``speeds_rpm`` (whole rpm, rising, starting at 0), ``notch_follows_whirl``
+    (variants whose notches follow the forward whirl, :func:`spec_at_speed`; default none) and the
+    optional table ``leave_out`` (variant = [speeds it is not designed at])."""
+    _only_known(t, ("speeds_rpm", "notch_follows_whirl", "leave_out"))
+    tracking = _strings(t, "notch_follows_whirl")
+    for name in tracking:
+        if name not in variants:
+            raise ConfigError(t.path, t.field("notch_follows_whirl"),
+                              f"{name!r} is not a configured variant (known: {', '.join(variants)})")
+    tracking = tuple(tracking)
+    speeds = t.numbers("speeds_rpm")
+    field_ = t.field("speeds_rpm")
+    if not speeds or speeds[0] != 0.0:
+        raise ConfigError(t.path, field_, f"must start at 0 (the standstill design every gate uses), got {speeds}")
+    for v in speeds:
+        if not (0.0 <= v <= MAX_DESIGN_SPEED_RPM) or v != math.floor(v):
+            raise ConfigError(t.path, field_, f"speeds are whole rpm in [0, {MAX_DESIGN_SPEED_RPM:g}], got {v:g}")
+    if any(b <= a for a, b in zip(speeds, speeds[1:])):
+        raise ConfigError(t.path, field_, f"must rise strictly (each design speed once), got {speeds}")
+    leave_out: dict[str, tuple[float, ...]] = {}
+    if t.has("leave_out"):
+        lo = t.table("leave_out")
+        for name in lo.data:
+            if name not in variants:
+                raise ConfigError(t.path, lo.field(name), f"not a configured variant (known: {', '.join(variants)})")
+            out = lo.numbers(name)
+            for v in out:
+                if v == 0.0 or v not in speeds:
+                    raise ConfigError(t.path, lo.field(name), f"{v:g} rpm is not a non-zero speed of "
+                                      f"speeds_rpm {speeds} (the 0 rpm design cannot be left out)")
+            leave_out[name] = tuple(out)
+    return tuple(speeds), leave_out, tracking
 
 
 def _noise(t: Table, base: NoiseSpec | None = None) -> NoiseSpec:
@@ -1082,6 +1139,25 @@ class Parts:
             self._modal[n_flexible_per_plane] = self.rotor.modal_reduction(n_flexible_per_plane=n_flexible_per_plane)
         return self._modal[n_flexible_per_plane]
 
+    @property
+    def design_speed_rpm(self) -> float:
+        """The rotor speed the design models and the evaluation plant are built at (plant.toml's
+        ``rotor.speed_rpm``, 0 by default, or the schedule speed of :meth:`at_speed`)."""
+        return self.cfg.speed_rpm
+
+    def at_speed(self, speed_rpm: float) -> "Parts":
+        """The same parts at another rotor speed: the speed enters the design models and the
+        evaluation plant only through the gyroscopic term of (8) (gen.statespace.overall_model
+        reads ``cfg.speed_rpm``); the rotor, the actuator and the modal reductions (which do not
+        depend on the speed) are shared, not recomputed."""
+        if float(speed_rpm) == self.cfg.speed_rpm:
+            return self
+        cfg = replace(self.cfg, speed_rpm=float(speed_rpm))
+        parts = Parts(cfg, self.rotor, self.actuator, None, self._modal, self.input_delay_s)  # type: ignore[arg-type]
+        parts.plant = evaluation_plant(parts.modal(cfg.flexible_modes_per_plane), self.actuator,
+                                       self.rotor.stations, cfg, self.input_delay_s)
+        return parts
+
 
 def load_parts(config_dir: Path) -> Parts:
     from gen.actuator import load_actuator
@@ -1187,6 +1263,70 @@ def analyse_controller(ctrl: Controller, parts: Parts) -> dict:
         bare = design_controller(ctrl.name, replace(ctrl.spec, prefilter="none"), parts, scale=False)
         out["spillover"] = {"with_prefilter": _brief(out),
                             "without_prefilter": _brief(loop_summary(bare.system, input_map(bare), parts))}
+    return out
+
+
+NOTCH_WHIRL_BAND = 0.15   # a notch follows the whirl frequency within +-15 % of where it was placed
+
+
+def whirl_frequencies_hz(parts: Parts) -> np.ndarray:
+    """Natural frequencies (Hz, |s| / 2 pi, sorted) of the plant's rotor at ``parts``' speed, with
+    the bearings' position stiffness: each bending mode is a pair, split by the gyroscopic coupling
+    into a backward (lower) and a forward (higher) whirl as the rotor turns."""
+    modal = parts.modal(parts.cfg.flexible_modes_per_plane)
+    om = overall_model(modal, parts.actuator, parts.rotor.stations, parts.cfg)
+    na, nm = om.n_actuator_states, om.n_modes
+    w = np.linalg.eigvals(om.continuous.A[na:na + 2 * nm, na:na + 2 * nm])
+    return np.sort(np.abs(w[w.imag > 0]) / (2 * math.pi))
+
+
+def spec_at_speed(spec: VariantSpec, parts: Parts, follow_whirl: bool) -> VariantSpec:
+    """The variant as designed at ``parts``' speed: with ``follow_whirl`` each notch of its
+    prefilter moves to the forward whirl (the highest natural frequency within +-NOTCH_WHIRL_BAND)
+    of the bending mode it was placed on; otherwise, or without a notch, unchanged.
+
+    At 6000 rpm the 5th bending mode (1704 Hz at standstill, the flexible variants' notch) whirls
+    at 1681 / 1727 Hz; with the notch left at 1704 Hz flexible_balanced keeps only +0.35 dB of
+    upper gain margin and a damping of 2e-5 there, with it at 1727 Hz +6.5 dB and 6e-4."""
+    if not follow_whirl or spec.prefilter != "notch_lowpass" or parts.design_speed_rpm == 0.0:
+        return spec
+    freqs = whirl_frequencies_hz(parts)
+    moved = []
+    for f0 in spec.prefilter_notch_hz:
+        near = freqs[np.abs(freqs - f0) <= NOTCH_WHIRL_BAND * f0]
+        moved.append(float(np.max(near)) if near.size else f0)
+    return replace(spec, prefilter_notch_hz=tuple(moved))
+
+
+def analyse_at_speed(ctrl: Controller, parts: Parts) -> dict:
+    """The analysis of a scheduled design against the 12-flexible-mode plant at its own speed
+    (``parts.design_speed_rpm``): stability, the damping of every plant flexible mode, the
+    gain-scaling and disk margins at the plant input, the quantised loop's stability, and the
+    largest controller state in the paper's step tests (the states must stay within the +-2 pu of
+    Q1.22). The paper's step figures, the sensor-noise gain and the spillover study are the
+    standstill design's (:func:`analyse_controller`)."""
+    plant = parts.plant
+    G = input_map(ctrl)
+    out = loop_summary(ctrl.system, G, parts)
+    out["design_speed_rpm"] = parts.design_speed_rpm
+    margins = {}
+    if out["closed_loop_stable"]:
+        gm = gain_margins(plant.system, ctrl.system, G)
+        margins.update({"gain_lower": gm["lower"], "gain_upper": gm["upper"],
+                        "gain_lower_db": gm["lower_db"], "gain_upper_db": gm["upper_db"]})
+        margins.update(return_difference(plant.system, ctrl.system, G,
+                                         margin_frequencies(plant.system.ts, plant.mode_frequency_hz)))
+    out["margins"] = margins
+    q = quantised_system(ctrl.system, ctrl.name)
+    rho_q = spectral_radius(closed_loop(plant.system, q, G).A)
+    out["quantised"] = {"closed_loop_stable": bool(rho_q < 1.0), "spectral_radius": rho_q,
+                        "nonzero_coefficients": q.nonzero_coefficients(),
+                        "max_abs_coefficient": float(max(np.max(np.abs(m)) for m in (q.A, q.B, q.C, q.D)))}
+    if out["closed_loop_stable"]:
+        U, _ = scenario_inputs(ctrl.spec, plant.system.B.shape[1] - 4)
+        _, peak = simulate_steps(closed_loop(plant.system, ctrl.system, G), U, SCENARIO_STEPS)
+        out["scenarios"] = {"steps": SCENARIO_STEPS,
+                            "controller_state_peak_pu": float(np.max(peak[plant.system.A.shape[0]:]))}
     return out
 
 

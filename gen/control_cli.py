@@ -52,17 +52,33 @@ def _variants(config_dir: Path, only: str | None):
     return cc, cc.variants
 
 
-def build_controllers(config_dir: Path = CONFIG_DIR, only: str | None = None) -> dict:
-    """Design, check and analyse every configured variant; the controller.json document."""
+def build_controllers(config_dir: Path = CONFIG_DIR, only: str | None = None, speed_rpm: float | None = None,
+                      parts=None) -> dict:
+    """Design, check and analyse every configured variant; the controller.json document.
+
+    ``speed_rpm``: a design speed of config/controller.toml [schedule] other than 0; the design
+    models and the plant the loop is analysed against are at that speed, only the variants
+    scheduled there are designed, and they are analysed with :func:`gen.control.analyse_at_speed`.
+    None (the default): the design at plant.toml's ``rotor.speed_rpm`` (0), with the full analysis
+    (the paper's step tests, spillover): controller.json. ``parts``: the parts to reuse
+    (gen.control.load_parts), else loaded.
+    """
     from gen import control as ctl
 
     cc, variants = _variants(config_dir, only)
-    parts = ctl.load_parts(config_dir)
+    parts = parts if parts is not None else ctl.load_parts(config_dir)
+    scheduled = speed_rpm is not None
+    if scheduled:
+        parts = parts.at_speed(speed_rpm)
+        variants = {name: ctl.spec_at_speed(spec, parts, name in cc.schedule_notch_follows_whirl)
+                    for name, spec in variants.items() if cc.scheduled(name, float(speed_rpm))}
     cfg = parts.cfg
     doc = {"ts_s": cfg.ts_s, "clock_hz": cfg.clock_hz, "clocks_per_sample": cfg.clocks_per_sample,
            "format": {"variable_bits": Q_VARIABLE.bits, "coefficient_bits": Q_COEFFICIENT.bits,
                       "fraction_bits": Q_VARIABLE.frac},
            "variants": list(variants)}
+    if scheduled:
+        doc["design_speed_rpm"] = float(speed_rpm)
     for name, spec in variants.items():
         t0 = time.perf_counter()
         try:
@@ -75,7 +91,11 @@ def build_controllers(config_dir: Path = CONFIG_DIR, only: str | None = None) ->
         q = ctl.quantised_system(ctrl.system, name, cc.path)   # BudgetError if a coefficient does not fit
         program = ctl.compile_program(ctrl, q, cc.lanes, cc.program_depth, cc.path)
         ctl.check_budget(ctrl, program, cc.program_depth, cfg.clocks_per_sample, cc.path)
-        analysis = ctl.analyse_controller(ctrl, parts)
+        if not scheduled:
+            analysis = ctl.analyse_controller(ctrl, parts)
+        else:
+            analysis = ctl.analyse_at_speed(ctrl, parts)
+            _check_scheduled(cc, name, speed_rpm, analysis)
         entry = ctrl.system.to_json()
         entry["nonzero_coefficients"] = q.nonzero_coefficients()
         entry.update({
@@ -95,6 +115,90 @@ def build_controllers(config_dir: Path = CONFIG_DIR, only: str | None = None) ->
         })
         doc[name] = entry
     return doc
+
+
+def _check_scheduled(cc, name: str, speed_rpm: float, analysis: dict) -> None:
+    """A scheduled design must hold the plant at its own speed, in float and quantised, with its
+    states inside Q1.22: else one ConfigError line naming the variant, the speed and the fix."""
+    fix = (f"leave it out ([schedule.leave_out] {name} = [..., {speed_rpm:g}]) or change the "
+           f"variant's weights")
+    if not analysis["closed_loop_stable"]:
+        worst = min(analysis["flexible_mode_damping"], key=lambda d: d["damping_ratio"], default=None)
+        mode = "" if worst is None else (f"; least damped flexible mode {worst['plane']}{worst['mode']} at "
+                                         f"{worst['closed_loop_hz']:.1f} Hz, damping {worst['damping_ratio']:.5f}")
+        raise ConfigError(cc.path, "schedule.speeds_rpm", f"{name} designed at {speed_rpm:g} rpm: the closed loop "
+                          f"with the plant at that speed is unstable (spectral radius "
+                          f"{analysis['spectral_radius']:.6f}{mode}); {fix}")
+    if not analysis["quantised"]["closed_loop_stable"]:
+        raise ConfigError(cc.path, "schedule.speeds_rpm", f"{name} designed at {speed_rpm:g} rpm: unstable with "
+                          f"its coefficients rounded to Q5.22; {fix}")
+    peak = analysis["scenarios"]["controller_state_peak_pu"]
+    if peak >= 2.0:
+        raise ConfigError(cc.path, "schedule.speeds_rpm", f"{name} designed at {speed_rpm:g} rpm: a controller "
+                          f"state reaches {peak:.3g} pu in the step tests, beyond the +-2 pu of Q1.22; {fix}")
+
+
+def speed_folder(speed_rpm: float) -> str:
+    """The model folder of a design speed, relative to build/model: "." for 0 rpm (controller.json
+    and controller/ themselves), else ``controller_schedule/<rpm>``.
+
+    >>> speed_folder(0.0), speed_folder(6000.0)
+    ('.', 'controller_schedule/6000')
+    """
+    return "." if speed_rpm == 0.0 else f"{SCHEDULE_DIR}/{speed_rpm:.0f}"
+
+
+SCHEDULE_DIR = "controller_schedule"
+SELECTION_RULE = ("nearest design speed of the variant to the rotor speed, the lower one on a tie "
+                  "(hil_bench --design-speed auto)")
+
+
+def schedule_brief(entry: dict) -> dict:
+    """The per-speed figures of one variant's analysis (schedule.json, the report's table)."""
+    a = entry["analysis"]
+    m = a["margins"]
+    damp = a["flexible_mode_damping"]
+    worst = min(damp, key=lambda d: d["damping_ratio"]) if damp else None
+    return {"closed_loop_stable": a["closed_loop_stable"], "spectral_radius": a["spectral_radius"],
+            "quantised_closed_loop_stable": a["quantised"]["closed_loop_stable"],
+            "min_flexible_mode_damping": a["min_flexible_mode_damping"],
+            "least_damped_mode": None if worst is None else
+            {k: worst[k] for k in ("plane", "mode", "open_loop_hz", "closed_loop_hz", "damping_ratio")},
+            "gain_margin_db": [m.get("gain_lower_db"), m.get("gain_upper_db")],
+            "disk_phase_margin_deg": m.get("disk_phase_margin_deg"),
+            "min_return_difference": m.get("min_return_difference"),
+            "controller_state_peak_pu": a["scenarios"]["controller_state_peak_pu"],
+            "state_scale": entry["bases"]["state_scale"]}
+
+
+def build_schedule(config_dir: Path = CONFIG_DIR, standstill: dict | None = None, parts=None) -> tuple[dict, dict]:
+    """Every design speed of [schedule]: ({speed: controller.json document} of the non-zero speeds,
+    the schedule.json index). ``standstill``: the 0 rpm document (else designed here)."""
+    from gen import control as ctl
+
+    cc, _ = _variants(config_dir, None)
+    parts = parts if parts is not None else ctl.load_parts(config_dir)
+    if len(cc.schedule_speeds_rpm) > 1 and parts.cfg.speed_rpm != 0.0:
+        raise ConfigError(parts.cfg.path, "rotor.speed_rpm", f"{parts.cfg.speed_rpm:g} rpm: the controller "
+                          f"schedule's first design is the default one at 0 rpm (set 0, or leave out "
+                          f"[schedule] in {cc.path})")
+    if standstill is None:
+        standstill = build_controllers(config_dir, parts=parts)
+    docs = {}
+    for speed in cc.schedule_speeds_rpm[1:]:
+        docs[speed] = build_controllers(config_dir, speed_rpm=speed, parts=parts)
+    index = {"speeds_rpm": list(cc.schedule_speeds_rpm), "selection": SELECTION_RULE,
+             "designs": [], "left_out": [], "analysis": {}}
+    for speed in cc.schedule_speeds_rpm:
+        doc = standstill if speed == 0.0 else docs[speed]
+        index["designs"].append({"speed_rpm": speed, "dir": speed_folder(speed), "variants": doc["variants"]})
+        for name in doc["variants"]:
+            index["analysis"].setdefault(name, []).append({"speed_rpm": speed, **schedule_brief(doc[name])})
+    for name, speeds in cc.schedule_leave_out.items():
+        for speed in speeds:
+            index["left_out"].append({"variant": name, "speed_rpm": speed,
+                                      "reason": "left out in config/controller.toml [schedule.leave_out]"})
+    return docs, index
 
 
 def _design_json(ctrl, ts: float) -> dict:
@@ -199,6 +303,26 @@ def print_summary(doc: dict) -> None:
                       f"{w['plane']}{w['mode']} at {w['closed_loop_hz']:.1f} Hz: {w['damping_ratio']:.4f}")
 
 
+def print_schedule(index: dict) -> None:
+    """The per-speed analysis of the scheduled designs (schedule.json's ``analysis``)."""
+    print(f"Scheduled designs over the rotor speed (config/controller.toml [schedule]); each analysed against the "
+          f"12-flexible-mode plant at its own speed; selection: {index['selection']}")
+    print(f"  {'variant':<22} {'rpm':>5}  stable  quantised  spectral radius  min flex damping (mode)      "
+          f"gain margin dB    disk PM  state peak")
+    for name, rows in index["analysis"].items():
+        for r in rows:
+            w = r["least_damped_mode"]
+            mode = "-" if w is None else f"{w['plane']}{w['mode']} {w['closed_loop_hz']:.0f} Hz"
+            gm = r["gain_margin_db"]
+            print(f"  {name:<22} {r['speed_rpm']:>5.0f}  {str(r['closed_loop_stable']):<6}  "
+                  f"{str(r['quantised_closed_loop_stable']):<9}  {r['spectral_radius']:.6f}         "
+                  f"{_fmt(r['min_flexible_mode_damping'], '.6f'):>9} ({mode:<14})  "
+                  f"{_fmt(gm[0], '.2f'):>6} / +{_fmt(gm[1], '.2f'):<5}  {_fmt(r['disk_phase_margin_deg'], '.1f'):>5} deg"
+                  f"  {r['controller_state_peak_pu']:.3f} pu")
+    for lo in index["left_out"]:
+        print(f"  {lo['variant']:<22} {lo['speed_rpm']:>5.0f}  left out ({lo['reason']})")
+
+
 def print_report(config_dir: Path = CONFIG_DIR) -> None:
     print_summary(build_controllers(config_dir))
 
@@ -207,19 +331,47 @@ def add_arguments(p):
     p.add_argument("--config-dir", type=Path, default=CONFIG_DIR, help="folder of the TOML configs")
     p.add_argument("--variant", default=None, help="design only this variant")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
+    p.add_argument("--schedule", action="store_true",
+                   help="also design at every speed of [schedule] and print the analysis per speed")
 
 
 def run(args) -> int:
     doc = build_controllers(args.config_dir, args.variant)   # ConfigError / BudgetError: one line, exit 2
+    index = build_schedule(args.config_dir, standstill=doc)[1] if args.schedule and args.variant is None else None
+    if args.schedule and args.variant is not None:
+        raise ConfigError(Path(args.config_dir) / "controller.toml", "--schedule",
+                          "designs every variant at every speed: leave out --variant")
     if args.json:
-        print(json.dumps(summary(doc), indent=1))
+        out = summary(doc)
+        if index is not None:
+            out = {"standstill": out, "schedule": index}
+        print(json.dumps(out, indent=1))
     else:
         print_summary(doc)
+        if index is not None:
+            print()
+            print_schedule(index)
     return 0
 
 
 def write_artefacts(out_dir: Path, config_dir: Path) -> list[Path]:
+    """controller.json (the standstill design) and the scheduled designs:
+    controller_schedule/<rpm>/controller.json and controller_schedule/schedule.json."""
     import importlib.util
     if importlib.util.find_spec("gen.rotor") is None or importlib.util.find_spec("gen.actuator") is None:
         return []  # the rotor and actuator models are not in this tree yet
-    return [write_json(Path(out_dir) / "controller.json", build_controllers(config_dir))]
+    from gen import control as ctl
+
+    out_dir = Path(out_dir)
+    parts = ctl.load_parts(config_dir)
+    standstill = build_controllers(config_dir, parts=parts)
+    written = [write_json(out_dir / "controller.json", standstill)]
+    docs, index = build_schedule(config_dir, standstill=standstill, parts=parts)
+    for speed, doc in docs.items():
+        folder = out_dir / speed_folder(speed)
+        folder.mkdir(parents=True, exist_ok=True)
+        written.append(write_json(folder / "controller.json", doc))
+    sched = out_dir / SCHEDULE_DIR
+    sched.mkdir(parents=True, exist_ok=True)
+    written.append(write_json(sched / "schedule.json", index))
+    return written

@@ -194,12 +194,27 @@ def load_controllers(path: Path) -> dict:
 
 
 def write_artefacts(out_dir: Path, config_dir: Path) -> list[Path]:
-    """Program images of every variant of out_dir/controller.json ([] without it)."""
+    """Program images of every variant of out_dir/controller.json ([] without it), and of every
+    scheduled design, out_dir/controller_schedule/<rpm>/controller.json, into
+    controller_schedule/<rpm>/controller/<variant>/lanes<N>/ in the same format (the folders
+    gen.control_cli.write_artefacts wrote; their list is controller_schedule/schedule.json)."""
     out_dir = Path(out_dir)
-    source = out_dir / "controller.json"
-    if not source.is_file():
+    if not (out_dir / "controller.json").is_file():
         return []
     lanes, depth = load_budget(Path(config_dir))
+    written = _write_programs(out_dir, lanes, depth)
+    schedule = out_dir / "controller_schedule" / "schedule.json"
+    if schedule.is_file():
+        for design in json.loads(schedule.read_text())["designs"]:
+            if design["dir"] != ".":
+                written += _write_programs(out_dir / design["dir"], lanes, depth)
+    return written
+
+
+def _write_programs(model_dir: Path, lanes: int, depth: int) -> list[Path]:
+    """model_dir/controller.json -> model_dir/controller/<variant>/lanes<N>/ and programs.json."""
+    source = model_dir / "controller.json"
+    out_dir = model_dir
     written: list[Path] = []
     summary = {}
     for variant, system in load_controllers(source).items():

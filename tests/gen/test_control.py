@@ -306,8 +306,20 @@ def test_budget_refusals(designs):
 @pytest.mark.unit
 def test_write_artefacts_controller_json(tmp_path):
     paths = control_cli.write_artefacts(tmp_path, CONFIG_DIR)
-    assert paths == [tmp_path / "controller.json"]
+    speeds = ctl.load_controller_config(CONFIG_DIR / "controller.toml").schedule_speeds_rpm
+    assert paths == ([tmp_path / "controller.json"]
+                     + [tmp_path / "controller_schedule" / f"{v:.0f}" / "controller.json" for v in speeds[1:]]
+                     + [tmp_path / "controller_schedule" / "schedule.json"])
+    index = json.loads(paths[-1].read_text())
+    assert [d["speed_rpm"] for d in index["designs"]] == list(speeds)
+    assert index["designs"][0]["dir"] == "."
+    for d in index["designs"][1:]:
+        sdoc = json.loads((tmp_path / d["dir"] / "controller.json").read_text())
+        assert sdoc["design_speed_rpm"] == d["speed_rpm"] and sdoc["variants"] == d["variants"]
+        for name in d["variants"]:   # the same format as controller.json
+            assert set(sdoc[name]) == set(json.loads(paths[0].read_text())[name])
     doc = json.loads(paths[0].read_text())
+    assert "design_speed_rpm" not in doc   # the standstill document as it always was
     assert doc["variants"] == list(ctl.VARIANTS)
     assert doc["format"] == {"variable_bits": 24, "coefficient_bits": 28, "fraction_bits": 22}
     for name in ctl.VARIANTS:
@@ -451,3 +463,103 @@ def test_stability_margins(analyses):
               f"{m['at_hz']:.0f} Hz)")
         assert m["gain_lower"] < 1.0 < m["gain_upper"]
         assert m["min_return_difference"] > 0
+
+
+# ----------------------------------------------------------------------------------------------
+# Designs at the rotor speed ([schedule] of config/controller.toml)
+# ----------------------------------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def schedule(parts):
+    return control_cli.build_schedule(CONFIG_DIR, parts=parts)
+
+
+@pytest.mark.accuracy
+def test_scheduled_designs_stable_at_their_own_speed(schedule, parts, config):
+    """Each scheduled design against the 12-flexible-mode plant at its own speed: stable (float and
+    Q5.22), every plant flexible mode damped, margins on both sides of 1, states inside Q1.22."""
+    docs, index = schedule
+    assert list(index["speeds_rpm"]) == list(config.schedule_speeds_rpm) and len(docs) >= 1
+    for name, rows in index["analysis"].items():
+        for r in rows:
+            w = r["least_damped_mode"]
+            gm = r["gain_margin_db"]
+            print(f"{name} designed at {r['speed_rpm']:.0f} rpm, plant at {r['speed_rpm']:.0f} rpm: paper: not "
+                  f"given (its tests run at standstill); ours: stable {r['closed_loop_stable']} (spectral radius "
+                  f"{r['spectral_radius']:.6f}, margin {1 - r['spectral_radius']:.2e}), quantised "
+                  f"{r['quantised_closed_loop_stable']}, min flexible-mode damping {r['min_flexible_mode_damping']:.6f} "
+                  f"({w['plane']}{w['mode']} at {w['closed_loop_hz']:.1f} Hz), gain margin {gm[0]:.2f} / "
+                  f"+{gm[1]:.2f} dB, disk margin {r['disk_phase_margin_deg']:.1f} deg, state peak "
+                  f"{r['controller_state_peak_pu']:.3f} pu (limit 2)")
+            assert r["closed_loop_stable"] and r["spectral_radius"] < 1.0
+            assert r["quantised_closed_loop_stable"]
+            assert r["min_flexible_mode_damping"] > 0.0
+            assert gm[0] < 0.0 < gm[1]
+            assert r["controller_state_peak_pu"] < 2.0
+    for lo in index["left_out"]:
+        print(f"{lo['variant']} at {lo['speed_rpm']:.0f} rpm: left out ({lo['reason']})")
+        assert lo["speed_rpm"] not in [r["speed_rpm"] for r in index["analysis"][lo["variant"]]]
+    # The point of the schedule: at the top speed the standstill flexible_balanced loses the plant,
+    # the design at that speed holds it.
+    top = max(index["speeds_rpm"])
+    at_top = parts.at_speed(top)
+    std = ctl.design_controller("flexible_balanced", config.variants["flexible_balanced"], parts)
+    rho_std = ctl.loop_summary(std.system, ctl.input_map(std), at_top)["spectral_radius"]
+    rho_own = index["analysis"]["flexible_balanced"][-1]["spectral_radius"]
+    print(f"flexible_balanced at {top:.0f} rpm: designed at 0 rpm spectral radius {rho_std:.6f}, designed at "
+          f"{top:.0f} rpm {rho_own:.6f}")
+    assert rho_std > 1.0 > rho_own
+
+
+@pytest.mark.unit
+def test_standstill_design_unchanged_by_the_schedule(parts):
+    """The 0 rpm entry of the schedule is controller.json's design itself (parts.at_speed(0) is
+    the same parts; no speed key is added), and a design speed changes the design."""
+    assert parts.at_speed(0.0) is parts and parts.design_speed_rpm == 0.0
+    doc = control_cli.build_controllers(CONFIG_DIR, only="flexible_balanced", parts=parts)
+    assert "design_speed_rpm" not in doc
+    fast = control_cli.build_controllers(CONFIG_DIR, only="flexible_balanced", speed_rpm=6000.0, parts=parts)
+    assert fast["design_speed_rpm"] == 6000.0
+    a, b = np.array(doc["flexible_balanced"]["A"]), np.array(fast["flexible_balanced"]["A"])
+    print(f"flexible_balanced A at 0 / 6000 rpm: max |difference| {np.max(np.abs(a - b)):.3g}; notch "
+          f"{doc['flexible_balanced']['design']['prefilter']['notch_hz']} -> "
+          f"{fast['flexible_balanced']['design']['prefilter']['notch_hz']} Hz")
+    assert a.shape == b.shape and np.max(np.abs(a - b)) > 1e-6
+    assert fast["flexible_balanced"]["design"]["prefilter"]["notch_hz"][0] > 1704.0
+
+
+SCHEDULE_TOML = (CONFIG_DIR / "controller.toml").read_text()
+
+
+@pytest.mark.unit
+@pytest.mark.parametrize("old,new,field", [
+    ("speeds_rpm = [0, 1000", "speeds_rpm = [500, 1000", "schedule.speeds_rpm"),
+    ("speeds_rpm = [0, 1000, 2000", "speeds_rpm = [0, 2000, 1000", "schedule.speeds_rpm"),
+    ("speeds_rpm = [0, 1000", "speeds_rpm = [0, 1000.5", "schedule.speeds_rpm"),
+    ("speeds_rpm = [0, 1000", "speeds_rpm = [0, 40000", "schedule.speeds_rpm"),
+    ("rigid = [4000, 5000, 6000]", "rigid = [0, 4000]", "schedule.leave_out.rigid"),
+    ("rigid = [4000, 5000, 6000]", "rigid = [4500]", "schedule.leave_out.rigid"),
+    ("rigid = [4000, 5000, 6000]", "rigid_x = [4000]", "schedule.leave_out.rigid_x"),
+    ('notch_follows_whirl = ["flexible_balanced"', 'notch_follows_whirl = ["flexible_x"', "schedule.notch_follows_whirl"),
+    ("speeds_rpm = [0", "speed_rpm = [0", "schedule.speed_rpm"),
+])
+def test_bad_schedule_names_the_field(tmp_path, old, new, field):
+    assert old in SCHEDULE_TOML
+    folder = _write_config(tmp_path, SCHEDULE_TOML.replace(old, new, 1))
+    with pytest.raises(ConfigError) as err:
+        ctl.load_controller_config(folder / "controller.toml")
+    print(err.value)
+    assert field in str(err.value) and "\n" not in str(err.value)
+
+
+@pytest.mark.unit
+def test_unstable_scheduled_design_is_refused(tmp_path, parts):
+    """The rigid variant kept at 4000 rpm: its notch does not hold the whirling 1st bending mode;
+    the schedule refuses it with one line naming the variant, the speed and the fix."""
+    text = SCHEDULE_TOML.replace("rigid = [4000, 5000, 6000]", "rigid = [5000, 6000]", 1)
+    text = text.replace("speeds_rpm = [0, 1000, 2000, 3000, 4000", "speeds_rpm = [0, 4000", 1)
+    folder = _write_config(tmp_path, text)
+    with pytest.raises(ConfigError) as err:
+        control_cli.build_schedule(folder, standstill={"variants": []}, parts=parts)
+    print(err.value)
+    msg = str(err.value)
+    assert "rigid designed at 4000 rpm" in msg and "unstable" in msg and "leave_out" in msg and "\n" not in msg
