@@ -9,9 +9,11 @@
 namespace amb::bench {
 
 std::array<int, kAxes> measure_hdl_dac_offsets(const std::string& model_dir, const std::string& variant,
-                                               bool compensation, verilated::Interpolator interpolator) {
+                                               bool compensation, verilated::Interpolator interpolator,
+                                               const std::string& controller_dir) {
   HdlLoopOptions o;
   o.model_dir = model_dir;
+  o.controller_dir = controller_dir;
   o.variant = variant;
   o.compensation = compensation;
   o.interpolator = interpolator;

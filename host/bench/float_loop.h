@@ -24,8 +24,10 @@ namespace amb::bench {
 // Clocks from the tick to each DAC channel's write, as the Verilated controller does them
 // (a probe of two samples with zero inputs). Throws std::runtime_error when a channel is never
 // written.
+// `controller_dir`: the design's folder (its controller/<variant>/lanes1 image), "" = model_dir.
 std::array<int, kAxes> measure_hdl_dac_offsets(const std::string& model_dir, const std::string& variant,
-                                               bool compensation, verilated::Interpolator interpolator);
+                                               bool compensation, verilated::Interpolator interpolator,
+                                               const std::string& controller_dir = "");
 
 class FloatLoop final : public LoopController {
  public:

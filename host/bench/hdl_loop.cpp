@@ -20,7 +20,8 @@ HdlLoop::HdlLoop(const HdlLoopOptions& options) : options_(options) {
   o.table_dir = tables;
   o.lanes = options_.lanes;
   model_ = std::make_unique<verilated::AmbControllerModel>(o);
-  model_->load_program(image_dir(options_.model_dir, options_.variant, options_.lanes), true);
+  const std::string& designs = options_.controller_dir.empty() ? options_.model_dir : options_.controller_dir;
+  model_->load_program(image_dir(designs, options_.variant, options_.lanes), true);
   if (options_.compensation && !model_->program().compensated)
     throw std::runtime_error("controller " + options_.variant +
                              " outputs currents, not force references: the compensation needs a compensated variant");

@@ -16,6 +16,7 @@ namespace amb::bench {
 
 struct HdlLoopOptions {
   std::string model_dir;           // build/model: controller/<variant>/lanes1, interp/
+  std::string controller_dir;      // the design's folder (controller/<variant>/lanes<N>); "" = model_dir
   std::string variant;             // controller.json variant
   bool compensation = false;       // inverse nonlinearity (compensated variants only)
   verilated::Interpolator interpolator = verilated::Interpolator::kSumOfAreas;

@@ -147,6 +147,10 @@ int main(int argc, char** argv) {
   app.add_flag("--list-scenarios", list, "list the scenarios and exit");
   app.add_option("--controller", rq.controller,
                  "controller variant of controller.json, or float / float:VARIANT (the C++ float reference in the loop)");
+  app.add_option("--design-speed", rq.design_speed,
+                 "controller design of the speed schedule: auto (the design speed nearest the rotor speed, "
+                 "the lower on a tie) or RPM (a design speed of config/controller.toml [schedule])")
+      ->capture_default_str();
   app.add_option("--compensation", rq.compensation, "inverse nonlinearity compensation on|off")
       ->check(CLI::IsMember({"on", "off"}));
   auto* duration_opt = app.add_option("--duration", duration, "simulated time, s (0, 60]");

@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <filesystem>
+#include <fstream>
 #include <memory>
 
 #include "bench/float_loop.h"
@@ -70,6 +71,14 @@ FaultSpec request_fault(const BenchRequest& rq, const Scenario& scenario) {
   return f;
 }
 
+// The float controller of the run's design (its controller.json; the inverse tables of model_dir).
+controller::FloatController float_controller(const std::string& model_dir, const RunSpec& spec,
+                                             verilated::Interpolator interp) {
+  const std::string dir = spec.controller_dir.empty() ? model_dir : spec.controller_dir;
+  return controller::FloatController::load_files(dir + "/controller.json", model_dir + "/actuator.json", spec.variant,
+                                                 inverse_of(interp));
+}
+
 bool on_off(const std::string& option, const std::string& value, bool fallback) {
   if (value.empty()) return fallback;
   if (value == "on") return true;
@@ -78,6 +87,52 @@ bool on_off(const std::string& option, const std::string& value, bool fallback) 
 }
 
 }  // namespace
+
+DesignChoice choose_design(const std::string& model_dir, const std::string& variant, double speed_rpm,
+                           const std::string& design_speed) {
+  std::vector<DesignChoice> designs;
+  const std::string index = model_dir + "/controller_schedule/schedule.json";
+  if (std::filesystem::exists(index)) {
+    std::ifstream in(index);
+    nlohmann::json j;
+    try {
+      j = nlohmann::json::parse(in);
+      for (const auto& d : j.at("designs")) {
+        const auto& vs = d.at("variants");
+        if (std::find(vs.begin(), vs.end(), variant) == vs.end()) continue;
+        const std::string dir = d.at("dir").get<std::string>();
+        designs.push_back({d.at("speed_rpm").get<double>(), dir == "." ? model_dir : model_dir + "/" + dir});
+      }
+    } catch (const nlohmann::json::exception& e) {
+      std::string what = e.what();
+      std::replace(what.begin(), what.end(), '\n', ' ');
+      throw plant::ModelError(index + ": not a controller schedule (" + what + "; run python -m gen build)");
+    }
+  }
+  if (designs.empty()) designs.push_back({0.0, model_dir});  // no schedule: controller.json, designed at 0 rpm
+  std::string speeds;
+  for (const DesignChoice& d : designs) speeds += (speeds.empty() ? "" : ", ") + fmt(d.speed_rpm);
+  if (design_speed == "auto") {
+    const DesignChoice* best = &designs.front();
+    for (const DesignChoice& d : designs)  // strictly nearer only: a tie keeps the lower (listed first)
+      if (std::fabs(d.speed_rpm - speed_rpm) < std::fabs(best->speed_rpm - speed_rpm)) best = &d;
+    return *best;
+  }
+  size_t used = 0;
+  double want = 0.0;
+  try {
+    want = std::stod(design_speed, &used);
+  } catch (const std::exception&) {
+    used = 0;
+  }
+  if (used != design_speed.size() || design_speed.empty())
+    throw UsageError("--design-speed " + design_speed + ": must be auto or a design speed in rpm (for " + variant +
+                     ": " + speeds + ")");
+  for (const DesignChoice& d : designs)
+    if (d.speed_rpm == want) return d;
+  throw UsageError("--design-speed " + design_speed + ": " + variant + " has no design at " + fmt(want) +
+                   " rpm (it has " + speeds + "; config/controller.toml [schedule]), or use auto");
+}
 
 const std::vector<std::string>& wall_clock_keys() {
   static const std::vector<std::string> keys = {"wall_s", "real_time_factor", "clocks_per_s", "peak_rss_kb_start",
@@ -114,6 +169,7 @@ RunResult run_once(const plant::PlantModel& model, const std::string& model_dir,
   if (spec.implementation == "hdl") {
     HdlLoopOptions o;
     o.model_dir = model_dir;
+    o.controller_dir = spec.controller_dir;
     o.variant = spec.variant;
     o.compensation = spec.compensation;
     o.interpolator = interp;
@@ -122,8 +178,8 @@ RunResult run_once(const plant::PlantModel& model, const std::string& model_dir,
     o.lanes = request.lanes;
     loop = std::make_unique<HdlLoop>(o);
   } else {
-    result.dac_offsets = measure_hdl_dac_offsets(model_dir, spec.variant, spec.compensation, interp);
-    controller::FloatController fc = controller::FloatController::load(model_dir, spec.variant, inverse_of(interp));
+    result.dac_offsets = measure_hdl_dac_offsets(model_dir, spec.variant, spec.compensation, interp, spec.controller_dir);
+    controller::FloatController fc = float_controller(model_dir, spec, interp);
     fc.set_compensation(spec.compensation);
     loop = std::make_unique<FloatLoop>(std::move(fc), spec.variant, result.dac_offsets);
   }
@@ -172,7 +228,7 @@ RunResult run_once(const plant::PlantModel& model, const std::string& model_dir,
 
   std::unique_ptr<FloatShadow> shadow;
   if (spec.shadow_float) {
-    controller::FloatController fc = controller::FloatController::load(model_dir, spec.variant, inverse_of(interp));
+    controller::FloatController fc = float_controller(model_dir, spec, interp);
     fc.set_compensation(spec.compensation);
     shadow = std::make_unique<FloatShadow>(std::move(fc));
     scheduler.add(*shadow);
@@ -248,6 +304,7 @@ ojson run_json(const plant::PlantModel& model, const Scenario& scenario, const R
   j["implementation"] = r.spec.implementation;
   j["variant"] = r.spec.variant;
   j["compensation"] = r.spec.compensation;
+  j["controller_design_speed_rpm"] = r.spec.design_speed_rpm;
   j["cycles"] = r.cycles;
   j["samples"] = c.samples;
   j["simulated_s"] = r.simulated_s;
@@ -453,6 +510,9 @@ int run_bench(const BenchRequest& rq, ojson& report) {
     r.implementation = implementation;
     r.variant = variant;
     r.compensation = comp;
+    const DesignChoice design = choose_design(md, variant, speed, rq.design_speed);
+    r.controller_dir = design.dir;
+    r.design_speed_rpm = design.speed_rpm;
     r.csv = with_suffix(rq.csv, label == "uncompensated" ? label : "");
     r.trace = with_suffix(rq.trace, label == "uncompensated" ? label : "");
     r.lcm_urls = rq.lcm_urls;

@@ -33,6 +33,7 @@ struct BenchRequest {
   std::string model_dir;
   std::string scenario;
   std::string controller;          // "" (scenario default), a variant, "float" or "float:VARIANT"
+  std::string design_speed = "auto";  // --design-speed: "auto" (nearest design to the speed) or rpm
   std::string compensation;        // "" (scenario default), "on", "off"
   std::optional<double> duration_s, speed_rpm;
   std::optional<double> force_pu, reference_pu;  // override the scenario's step force / reference step
@@ -62,6 +63,8 @@ struct RunSpec {
   std::string implementation;      // "hdl" | "float"
   std::string variant;
   bool compensation = false;
+  std::string controller_dir;      // the design's folder: model_dir, or model_dir/controller_schedule/<rpm>
+  double design_speed_rpm = 0.0;   // the speed that design was made for
   std::string csv, trace;
   std::vector<std::string> lcm_urls;
   bool keep_trajectory = false;
@@ -108,6 +111,17 @@ RunResult run_once(const plant::PlantModel& model, const std::string& model_dir,
                    const BenchRequest& request, const RunSpec& spec);
 HdlFloatDifference compare_trajectories(const Trajectory& hdl, const Trajectory& flt);
 nlohmann::ordered_json run_json(const plant::PlantModel& model, const Scenario& scenario, const RunResult& run);
+// The controller designs of the speed schedule (model_dir/controller_schedule/schedule.json, written by
+// gen; without it the one design of model_dir/controller.json at 0 rpm).
+struct DesignChoice {
+  double speed_rpm = 0.0;
+  std::string dir;                 // model_dir, or model_dir/controller_schedule/<rpm>
+};
+// The design of `variant` for a rotor at `speed_rpm`: `design_speed` "auto" takes the variant's
+// design speed nearest to it (the lower one on a tie), a number the design at exactly that speed.
+// Throws UsageError (no such design speed for the variant) or plant::ModelError (bad schedule.json).
+DesignChoice choose_design(const std::string& model_dir, const std::string& variant, double speed_rpm,
+                           const std::string& design_speed);
 // Keys that depend on the wall clock (left out when comparing two reports for determinism).
 const std::vector<std::string>& wall_clock_keys();
 // "path/run.csv" -> "path/run.uncompensated.csv" (the second run's outputs).

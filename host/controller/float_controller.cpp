@@ -246,9 +246,14 @@ FloatController::FloatController(ControllerSystem system, std::optional<InverseT
 
 FloatController FloatController::load(const std::string& model_dir, const std::string& variant,
                                       InverseMethod method) {
-  ControllerSystem s = load_system(model_dir + "/controller.json", variant);
+  return load_files(model_dir + "/controller.json", model_dir + "/actuator.json", variant, method);
+}
+
+FloatController FloatController::load_files(const std::string& controller_json, const std::string& actuator_json,
+                                            const std::string& variant, InverseMethod method) {
+  ControllerSystem s = load_system(controller_json, variant);
   std::optional<InverseTable> inverse;
-  if (s.compensated()) inverse = InverseTable::load(model_dir + "/actuator.json", method);
+  if (s.compensated()) inverse = InverseTable::load(actuator_json, method);
   return FloatController(std::move(s), std::move(inverse));
 }
 

@@ -81,6 +81,10 @@ class FloatController {
   // <model_dir>/controller.json (variant) and, for a compensated variant, <model_dir>/actuator.json.
   static FloatController load(const std::string& model_dir, const std::string& variant,
                               InverseMethod method = InverseMethod::kSumOfAreas);
+  // The same from named files: a controller.json (e.g. a design of the speed schedule,
+  // build/model/controller_schedule/<rpm>/controller.json) and the actuator.json of its inverse.
+  static FloatController load_files(const std::string& controller_json, const std::string& actuator_json,
+                                    const std::string& variant, InverseMethod method = InverseMethod::kSumOfAreas);
 
   const ControllerSystem& system() const { return system_; }
   bool compensated() const { return system_.compensated(); }

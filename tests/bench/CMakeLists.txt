@@ -4,6 +4,7 @@
 #   bench.cli         pytest -m unit: bad input (one line, exit code, report completed), LCM log
 #                     against the CSV, determinism, --list-scenarios, scripts/plot_run.py
 #   bench.scenarios   pytest -m scenario: the paper's tests as gates (paper / ours / margin)
+#   bench.unbalance   pytest -m scenario: 6000 rpm with the speed-matched controller design, no touchdown
 if(NOT AMB_BENCH_AVAILABLE)
   message(STATUS "tests/bench: skipped (host/bench is not built)")
   return()
@@ -30,3 +31,7 @@ foreach(kind unit scenario)
     "AMB_LCM_PYTHON_DIR=${CMAKE_BINARY_DIR}/lcm/python")
   set_tests_properties(${name} PROPERTIES TIMEOUT 300)
 endforeach()
+
+amb_add_pytest(NAME bench.unbalance FILE tests/bench/test_unbalance.py MARK scenario LABELS scenario)
+set_property(TEST bench.unbalance APPEND PROPERTY ENVIRONMENT "AMB_HIL_BENCH=$<TARGET_FILE:hil_bench>")
+set_tests_properties(bench.unbalance PROPERTIES TIMEOUT 300)

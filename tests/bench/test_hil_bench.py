@@ -271,6 +271,8 @@ BAD_INPUTS = {
     "missing model folder": (["--model", "/nonexistent/model"], "/nonexistent/model"),
     "LCM URL with an unknown provider": (["--lcm", "bogus://nowhere"], "bogus://nowhere"),
     "LCM log in a missing folder": (["--lcm-log", "/nonexistent/dir/run.lcm"], "/nonexistent/dir/run.lcm"),
+    "design speed that is not a number": (["--design-speed", "fast"], "--design-speed fast"),
+    "design speed without a design": (["--design-speed", "4500"], "--design-speed 4500"),
 }
 
 
@@ -421,3 +423,47 @@ def test_unwritable_outputs(tmp_path):
     lines = [line for line in result.stderr.splitlines() if line.strip()]
     print(f"report in a missing folder: exit {result.returncode}: {lines}")
     assert result.returncode == 2 and len(lines) == 1 and "/nonexistent/dir/r.json" in lines[0]
+
+
+@pytest.mark.unit
+def test_design_speed_selection(tmp_path):
+    """--design-speed auto: the variant's design speed nearest the rotor speed (the lower on a tie;
+    config/controller.toml [schedule]); a number: that design; the report says which
+    (controller_design_speed_rpm), for the HDL and the float loop alike."""
+    schedule = json.loads((Path(os.environ.get("AMB_MODEL_DIR", ROOT / "build" / "model"))
+                           / "controller_schedule" / "schedule.json").read_text())
+    speeds = {v: [d["speed_rpm"] for d in schedule["designs"] if v in d["variants"]]
+              for v in ("flexible_balanced", "rigid")}
+
+    def expected(variant, rpm):
+        return min(speeds[variant], key=lambda s: (abs(s - rpm), s))
+
+    report = tmp_path / "r.json"
+    cases = [("flexible_balanced", "2400", "auto"), ("flexible_balanced", "2500", "auto"),
+             ("flexible_balanced", "2600", "auto"), ("flexible_balanced", "-800", "auto"),
+             ("rigid", "6000", "auto"), ("flexible_balanced", "6000", "1000"), ("float:flexible_balanced", "5600", "auto")]
+    for controller, rpm, choice in cases:
+        result = run("--scenario", "unbalance", "--controller", controller, f"--speed={rpm}", "--design-speed", choice,
+                     "--duration", "0.001", "--report", str(report))
+        assert result.returncode == 0, result.stderr
+        r = json.loads(report.read_text())
+        variant = controller.split(":")[-1]
+        want = expected(variant, float(rpm)) if choice == "auto" else float(choice)
+        gate(f"design speed for {controller} at {rpm} rpm ({choice})", f"{want:g} rpm",
+             f"{r['controller_design_speed_rpm']:g} rpm", "exact")
+        assert r["controller_design_speed_rpm"] == want and r["speed_rpm"] == float(rpm)
+    # a standstill scenario runs the design it always ran (the top-level controller.json): the
+    # same report whether auto or 0 is asked for, and against a model without the schedule
+    plain = copy_model(tmp_path)
+    shutil.rmtree(plain / "controller_schedule")
+    got = []
+    for extra in (["--design-speed", "auto"], ["--design-speed", "0"], ["--model", str(plain)]):
+        result = run("--scenario", "disturbance", "--skip-idle", "--duration", "0.02", *extra, "--report", str(report))
+        assert result.returncode == 0, result.stderr
+        r = strip_wall_clock(json.loads(report.read_text()))
+        r.pop("model")
+        got.append(r)
+    gate("standstill scenario: auto / 0 / no schedule", "identical reports",
+         "identical" if got[0] == got[1] == got[2] else "different", "exact")
+    assert got[0]["controller_design_speed_rpm"] == 0.0
+    assert got[0] == got[1] == got[2]
