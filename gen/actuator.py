@@ -108,10 +108,23 @@ def _pair_of_integers(t: Table, key: str, lo: int, hi: int = MAX_TABLE_AXIS) -> 
     return int(v[0]), int(v[1])
 
 
+# Every key of config/actuator.toml, by table: any other key is a typo (ConfigError, Table.only_known).
+ACTUATOR_KEYS = {
+    "rotor_load": ("rotor_mass_kg", "radial_bearings", "gravity_m_s2"),
+    "geometry": ("air_gap_m", "touchdown_clearance_m", "pole_area_m2", "pole_angle_deg", "turns"),
+    "magnetic": ("leakage_factor", "slot_leakage_ratio", "iron_model", "iron_path_length_m", "iron_area_m2",
+                 "saturation_polarisation_t", "initial_relative_permeability"),
+    "currents": ("bias_current_a", "max_control_current_a"),
+    "current_loop": ("inductance_h", "resistance_ohm", "proportional_gain_v_per_a", "modulation_delay_s"),
+    "tables": ("position_range_pu", "force_range_pu", "sum_of_areas_breakpoints", "quadratic_pieces",
+               "fit_samples_per_piece", "node_current_limit_pu"),
+}
+
+
 def _parse(path: Path) -> ActuatorParameters:
-    root = Table(load_toml(path), path)
-    load, geo, mag = root.table("rotor_load"), root.table("geometry"), root.table("magnetic")
-    cur, loop, tab = root.table("currents"), root.table("current_loop"), root.table("tables")
+    root = Table(load_toml(path), path).only_known(tuple(ACTUATOR_KEYS))
+    load, geo, mag = (root.table(k).only_known(ACTUATOR_KEYS[k]) for k in ("rotor_load", "geometry", "magnetic"))
+    cur, loop, tab = (root.table(k).only_known(ACTUATOR_KEYS[k]) for k in ("currents", "current_loop", "tables"))
 
     air_gap = geo.number("air_gap_m", positive=True, hi=0.01)
     clearance = geo.number("touchdown_clearance_m", positive=True)

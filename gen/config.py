@@ -65,6 +65,14 @@ class Table:
     def has(self, key: str) -> bool:
         return key in self.data
 
+    def only_known(self, known) -> "Table":
+        """A key nothing reads is a typo: a misspelt optional key would otherwise silently take its
+        default (tests/fuzz renames every key to find such). Returns the table, for chaining."""
+        for key in self.data:
+            if key not in known:
+                raise ConfigError(self.path, self.field(key), f"unknown key (known here: {', '.join(known)})")
+        return self
+
     def table(self, key: str) -> "Table":
         if key not in self.data:
             raise ConfigError(self.path, self.field(key), "missing table (add it)")

@@ -312,11 +312,8 @@ class _Resolver:
 
 
 def _only_known(t: Table, known: tuple[str, ...]) -> None:
-    """A key nothing reads is a typo: a misspelt optional key (``fit``, ``id_mm``, ``z_mm``, ...)
-    would otherwise silently take its default (tests/fuzz renames every key to find such)."""
-    for key in t.data:
-        if key not in known:
-            raise ConfigError(t.path, t.field(key), f"unknown key (known here: {', '.join(known)})")
+    """Misspelt optional keys of rotor.toml (``fit``, ``id_mm``, ``z_mm``, ...): Table.only_known."""
+    t.only_known(known)
 
 
 def _read_parameters(root: Table, path: str, overrides: dict[str, float] | None):

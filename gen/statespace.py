@@ -125,11 +125,11 @@ class PlantConfig:
 
 
 def load_plant_config(path: Path | str) -> PlantConfig:
-    root = Table(load_toml(path), path)
-    s = root.table("sampling")
-    r = root.table("rotor")
-    f = root.table("sensor_filter")
-    pu = root.table("per_unit")
+    root = Table(load_toml(path), path).only_known(("sampling", "rotor", "sensor_filter", "per_unit"))
+    s = root.table("sampling").only_known(("ts_s", "clock_hz"))
+    r = root.table("rotor").only_known(("flexible_modes_per_plane", "speed_rpm", "full_model_max_hz"))
+    f = root.table("sensor_filter").only_known(("order", "cutoff_hz"))
+    pu = root.table("per_unit").only_known(("rigid_velocity_reference_hz",))
     cfg = PlantConfig(
         ts_s=s.number("ts_s", positive=True, hi=1e-2),
         clock_hz=s.number("clock_hz", positive=True),
