@@ -3,7 +3,7 @@
 A model-error axis names a config file and a key path into it: ``materials.aluminium.youngs_modulus_gpa``,
 ``currents.bias_current_a``, ``unbalance[1].mass_eccentricity_kg_m`` (``[n]``: the n-th table of an
 array of tables, or the n-th entry of an array). The campaign edits a parsed copy and writes it back
-with :func:`dumps`; comments are not kept (the copy is generated, the original stays as it is).
+with :func:`dumps` (gen/toml_writer.py); comments are not kept (the copy is generated, the original stays as it is).
 
 >>> doc = {"materials": {"aluminium": {"youngs_modulus_gpa": 10.3}}, "unbalance": [{"m": 1.0}, {"m": 2.0}]}
 >>> get_path(doc, "unbalance[1].m")
@@ -21,14 +21,12 @@ m = 2.0
 """
 from __future__ import annotations
 
-import json
-import math
 import re
-import tomllib
 from typing import Any
 
+from gen import toml_writer
+
 _PART = re.compile(r"^([A-Za-z0-9_-]+)((?:\[\d+\])*)$")
-_BARE_KEY = re.compile(r"^[A-Za-z0-9_-]+$")
 
 
 class KeyPathError(KeyError):
@@ -98,65 +96,5 @@ def set_path(doc: dict, path: str, value: Any) -> None:
     node[last] = value
 
 
-# ---- writer ---------------------------------------------------------------------------------
-
-def _key(k: str) -> str:
-    return k if _BARE_KEY.match(k) else json.dumps(k)
-
-
-def _value(v: Any) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, int):
-        return str(v)
-    if isinstance(v, float):
-        if math.isnan(v):
-            return "nan"
-        if math.isinf(v):
-            return "inf" if v > 0 else "-inf"
-        return repr(v)  # shortest round trip: the same bits back
-    if isinstance(v, str):
-        return json.dumps(v, ensure_ascii=False)
-    if isinstance(v, list):
-        return "[" + ", ".join(_value(x) for x in v) + "]"
-    if isinstance(v, dict):
-        return "{ " + ", ".join(f"{_key(k)} = {_value(x)}" for k, x in v.items()) + " }"
-    raise TypeError(f"cannot write {type(v).__name__} to TOML")
-
-
-def _is_table_array(v: Any) -> bool:
-    return isinstance(v, list) and bool(v) and all(isinstance(x, dict) for x in v)
-
-
-def _emit(table: dict, prefix: str, lines: list[str]) -> None:
-    # Plain values first (they belong to this table's header), then sub-tables, then arrays of tables.
-    for k, v in table.items():
-        if not isinstance(v, dict) and not _is_table_array(v):
-            lines.append(f"{_key(k)} = {_value(v)}")
-    for k, v in table.items():
-        name = f"{prefix}.{_key(k)}" if prefix else _key(k)
-        if isinstance(v, dict):
-            plain = [x for x in v.values() if not isinstance(x, dict) and not _is_table_array(x)]
-            if plain or not v:
-                lines.append("")
-                lines.append(f"[{name}]")
-            _emit(v, name, lines)
-    for k, v in table.items():
-        name = f"{prefix}.{_key(k)}" if prefix else _key(k)
-        if _is_table_array(v):
-            for item in v:
-                lines.append("")
-                lines.append(f"[[{name}]]")
-                _emit(item, name, lines)
-
-
-def dumps(doc: dict) -> str:
-    """TOML text of ``doc``; ``tomllib.loads(dumps(doc)) == doc`` (checked)."""
-    lines: list[str] = []
-    _emit(doc, "", lines)
-    while lines and lines[0] == "":
-        lines.pop(0)
-    text = "\n".join(lines) + "\n"
-    if tomllib.loads(text) != doc:  # a guard: the generator must read exactly what we edited
-        raise ValueError("TOML writer: the written text does not read back as the same document")
-    return text
+# ---- writer: gen/toml_writer.py (shared with the property tests of tests/fuzz) ---------------
+dumps = toml_writer.dumps

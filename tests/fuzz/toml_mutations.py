@@ -13,7 +13,7 @@ numbers is named by the list).
 >>> [field_name(p, doc) for p, _ in walk(doc)]
 ['a', 'a.b', 'a.b', 'a.b', 't', 't[0]', 't[0].x']
 >>> dumps({"k": float("nan"), "s": "q\\"", "l": [1, {"z": True}]})
-'"k" = nan\\n"s" = "q\\\\""\\n"l" = [1, { "z" = true }]\\n'
+'k = nan\\ns = "q\\\\""\\nl = [1, { z = true }]\\n'
 >>> import tomllib; tomllib.loads(dumps(doc)) == doc
 True
 """
@@ -25,6 +25,8 @@ import math
 from typing import Any, Iterator
 
 from hypothesis import strategies as st
+
+from gen import toml_writer
 
 Path = tuple  # of str (table keys) and int (list indices)
 
@@ -89,50 +91,10 @@ def is_number(value: Any) -> bool:
 
 
 # ------------------------------------------------------------------------------------ TOML writer
-
-def _string(text: str) -> str:
-    out = ['"']
-    for ch in text:
-        code = ord(ch)
-        if ch == '"':
-            out.append('\\"')
-        elif ch == "\\":
-            out.append("\\\\")
-        elif code < 0x20 or code == 0x7F:
-            out.append(f"\\u{code:04X}")
-        else:
-            out.append(ch)
-    out.append('"')
-    return "".join(out)
-
-
-def _value(v: Any) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, int):
-        return str(v)
-    if isinstance(v, float):
-        if math.isnan(v):
-            return "nan"
-        if math.isinf(v):
-            return "inf" if v > 0 else "-inf"
-        return repr(v)
-    if isinstance(v, str):
-        return _string(v)
-    if isinstance(v, (dt.datetime, dt.date, dt.time)):
-        return v.isoformat()
-    if isinstance(v, list):
-        return "[" + ", ".join(_value(x) for x in v) + "]"
-    if isinstance(v, dict):
-        if not v:
-            return "{}"
-        return "{ " + ", ".join(f"{_string(str(k))} = {_value(x)}" for k, x in v.items()) + " }"
-    raise TypeError(f"no TOML form for {type(v).__name__}")
-
-
-def dumps(doc: dict) -> str:
-    """TOML text of a document: one ``key = value`` line per root key, tables inline."""
-    return "".join(f"{_string(str(k))} = {_value(v)}\n" for k, v in doc.items())
+# gen/toml_writer.py (shared with the campaigns): every table inline, so a mutated document need
+# not follow a header layout.
+dumps = toml_writer.dumps_inline
+_value = toml_writer.value
 
 
 # ------------------------------------------------------------------------------------ strategies
