@@ -28,18 +28,27 @@
 // (program and compensation switch do not match) is counted in dac_missing_count_o.
 //
 // ---- Host access ---------------------------------------------------------------------------------
-// Program port (prog_*): the engine's second BRAM port, at any time: the controller variant and
-// its coefficients are swapped without rebuilding (a change in the middle of a sample mixes old
-// and new coefficients within that one update, as gain scheduling does; disable first for a
-// clean swap). Variable port (var_*): served only while idle (var_ready_o), e.g. to clear the
+// Program port (prog_*): the engine's second BRAM port, at any time, into the SHADOW bank of the
+// double-buffered program RAM (mac_engine PROG_BANKS = 2: every lane holds an active and a shadow
+// bank of PROG_DEPTH words); the engine runs from the active bank only. The controller variant
+// and its coefficients are swapped without rebuilding, and without a glitch: write the new set
+// into the shadow (any time, also while samples run), then pulse prog_swap_i for one clock. The
+// request is held (prog_swap_pending_o) until a sample boundary, an edge with no sample in
+// progress or the end edge of one, and the banks exchange there: at the tick edge that starts a
+// sample, when idle (at once), or at the end edge of the running sample. Every sample therefore
+// runs entirely on one coefficient set: a request at or before the tick edge of sample k takes
+// effect from sample k on, one after that edge from sample k+1 on. prog_bank_o is the active
+// bank, prog_swap_count_o counts the swaps. A word written at the edge of the swap lands in the
+// set that becomes active; after a swap the shadow holds the set that was active before.
+// Variable port (var_*): served only while idle (var_ready_o), e.g. to clear the
 // states (logical address i = state i; hdl/mac_engine.sv).
 // quiescent_o: no sample in progress, engine and interpolator idle: idle clocks may be skipped
 // with skip_i (amb_sample_timer: an edge counts as 1 + min(skip_clocks_i, skippable_o) clocks).
 module amb_controller #(
   parameter int LANES = 1,
-  parameter int PROG_DEPTH = 4096,
+  parameter int PROG_DEPTH = 4096,       // words of one program bank (two banks a lane)
   parameter int INDEX_BITS = 7,
-  parameter PROG_INIT_PREFIX = "",       // "" = empty program RAMs (load through prog_*)
+  parameter PROG_INIT_PREFIX = "",       // "" = empty program RAMs (load through prog_*); else bank 0
   parameter int SAMPLE_CLOCKS = 5000,    // Ts = 50 us at 100 MHz
   parameter int INTERP_QUADRATIC = 0,    // 0: sum of areas (default), 1: 2nd-order surfaces
   parameter BILINEAR_TABLE_DIR = "interp/bilinear",
@@ -93,7 +102,12 @@ module amb_controller #(
   input  logic [LaneBits-1:0]         prog_lane_i,
   input  logic [PcBits-1:0]           prog_addr_i,
   input  logic [InstrBits-1:0]        prog_wdata_i,
-  output logic [InstrBits-1:0]        prog_rdata_o
+  output logic [InstrBits-1:0]        prog_rdata_o,
+  // program banks: the port above reaches the shadow bank
+  input  logic                        prog_swap_i,          // one clock: swap at the next boundary
+  output logic                        prog_bank_o,          // active bank
+  output logic                        prog_swap_pending_o,  // a swap request waits for a boundary
+  output logic [31:0]                 prog_swap_count_o     // swaps since reset
 );
 
   localparam int Inputs = 2 * Axes;     // x_m, x_ref
@@ -283,9 +297,14 @@ module amb_controller #(
   // ---- the MAC engine --------------------------------------------------------------------------
   logic engine_bank;
 
+  // a sample boundary: no sample in progress, or the end edge of one (a tick there starts the next)
+  logic swap_boundary;
+  assign swap_boundary = (state_q == StIdle) || sample_end;
+
   mac_engine #(
     .LANES              (LANES),
     .PROG_DEPTH         (PROG_DEPTH),
+    .PROG_BANKS         (2),
     .INDEX_BITS         (INDEX_BITS),
     .PROG_INIT_PREFIX   (PROG_INIT_PREFIX)
   ) u_engine (
@@ -312,7 +331,12 @@ module amb_controller #(
     .prog_lane_i        (prog_lane_i),
     .prog_addr_i        (prog_addr_i),
     .prog_wdata_i       (prog_wdata_i),
-    .prog_rdata_o       (prog_rdata_o)
+    .prog_rdata_o       (prog_rdata_o),
+    .prog_swap_i        (prog_swap_i),
+    .prog_swap_at_i     (swap_boundary),
+    .prog_bank_o        (prog_bank_o),
+    .prog_swap_pending_o(prog_swap_pending_o),
+    .prog_swap_count_o  (prog_swap_count_o)
   );
 
   // ---- the inverse nonlinearity compensation ---------------------------------------------------

@@ -10,11 +10,13 @@
 // very instruction is fetched gets the old or the new word, both well-formed).
 //
 // INIT_FILE: "" fills the RAM with zeros (so no simulator's idea of an initial value leaks in);
-// otherwise $readmemh(INIT_FILE), one word a line, DEPTH lines (gen/emit.py writes them so).
+// otherwise $readmemh(INIT_FILE) into words 0 .. INIT_WORDS-1, one word a line, INIT_WORDS lines
+// (gen/emit.py writes them so), and zeros above (a program RAM of two banks loads bank 0 only).
 module dp_bram #(
   parameter int WIDTH = 24,
   parameter int DEPTH = 512,
   parameter INIT_FILE = "",
+  parameter int INIT_WORDS = DEPTH,
   localparam int AddrBits = (DEPTH > 1) ? $clog2(DEPTH) : 1
 ) (
   input  logic                clk_i,
@@ -38,7 +40,10 @@ module dp_bram #(
         mem_q[i] = '0;
       end
     end else begin
-      $readmemh(INIT_FILE, mem_q);
+      for (int i = INIT_WORDS; i < DEPTH; i++) begin
+        mem_q[i] = '0;
+      end
+      $readmemh(INIT_FILE, mem_q, 0, INIT_WORDS - 1);
     end
   end
 

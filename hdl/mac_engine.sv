@@ -50,13 +50,31 @@
 // ---- Host ports ----
 // Variable port (var_*): one read/write port, registered read (1 clock), served only while idle
 // (var_ready_o); while busy it belongs to the write-back and host accesses are ignored.
-// Program port (prog_*): port B of the chosen lane's program RAM, served at any time, so the host
-// can rewrite coefficients while the engine runs (gain scheduling); prog_rdata_o is registered.
+// Program port (prog_*): port B of the chosen lane's program RAM, served at any time;
+// prog_rdata_o is registered. What it reaches depends on PROG_BANKS:
+//   PROG_BANKS = 1  the one bank the engine runs from: a rewrite while running is used by this run
+//                   if it lands before the fetch of that address (the plant emulator's model
+//                   updates; hdl/dp_bram.sv on the collision)
+//   PROG_BANKS = 2  double-buffered: every lane's program RAM holds an active bank, which the
+//                   engine runs from, and a shadow bank, which the program port reads and writes
+//                   (the same bank index in all lanes, prog_bank_o = the active one). A swap
+//                   request (prog_swap_i, one clock) sets prog_swap_pending_o; the banks exchange
+//                   at the first edge E where the request is pending (or arrives), the engine is
+//                   idle and prog_swap_at_i is high: prog_bank_o flips, the pending flag clears and
+//                   prog_swap_count_o counts it. Standalone, tie prog_swap_at_i = start_i: the swap
+//                   happens at the start of the next run, which runs entirely on the new program;
+//                   amb_controller drives its sample boundary. Requests while one is pending merge
+//                   into it. A program-port write at the edge of the swap still goes to the old
+//                   shadow, i.e. into the set that becomes active there; after the swap the shadow
+//                   is the set that was active before. A run never sees a bank change: the swap
+//                   needs the engine idle, and fetches read only the active bank.
 module mac_engine #(
   parameter int LANES = 1,
-  parameter int PROG_DEPTH = 1024,
+  parameter int PROG_DEPTH = 1024,      // words of one program bank
+  parameter int PROG_BANKS = 1,         // 1, or 2: active + shadow bank (see Host ports)
   parameter int INDEX_BITS = 7,
-  // Program images: "" = all zero; else lane n loads {PROG_INIT_PREFIX, "<n>.memh"}.
+  // Program images: "" = all zero; else lane n loads {PROG_INIT_PREFIX, "<n>.memh"} (into bank 0,
+  // the active bank after reset).
   parameter PROG_INIT_PREFIX = "",
   localparam int CoefBits = 28,
   localparam int VarBits = 24,
@@ -93,7 +111,13 @@ module mac_engine #(
   input  logic [LaneBits-1:0]   prog_lane_i,
   input  logic [PcBits-1:0]     prog_addr_i,
   input  logic [InstrBits-1:0]  prog_wdata_i,
-  output logic [InstrBits-1:0]  prog_rdata_o
+  output logic [InstrBits-1:0]  prog_rdata_o,
+  // program banks (PROG_BANKS = 2; with one bank: inputs unused, outputs 0)
+  input  logic                  prog_swap_i,         // request: exchange active and shadow bank
+  input  logic                  prog_swap_at_i,      // a pending swap may happen at this edge
+  output logic                  prog_bank_o,         // active bank (the engine runs from it)
+  output logic                  prog_swap_pending_o, // a request waits for its edge
+  output logic [31:0]           prog_swap_count_o    // swaps since reset (wraps)
 );
 
   localparam int VarAddrBits = INDEX_BITS + 2;
@@ -155,11 +179,42 @@ module mac_engine #(
   assign var_ready_o = ~busy;
   assign var_rdata_o = lane_var_rdata[0];
 
+  // ---- program banks -------------------------------------------------------------------------
+  logic        prog_bank_q;
+  logic        swap_pending_q;
+  logic [31:0] swap_count_q;
+
+  if (PROG_BANKS == 2) begin : g_banks
+    logic swap_pending_d, swap_now;
+    assign swap_pending_d = swap_pending_q | prog_swap_i;
+    assign swap_now       = swap_pending_d & ~busy & prog_swap_at_i;
+    always_ff @(posedge clk_i or negedge rst_ni) begin
+      if (!rst_ni) begin
+        prog_bank_q    <= 1'b0;
+        swap_pending_q <= 1'b0;
+        swap_count_q   <= '0;
+      end else begin
+        swap_pending_q <= swap_pending_d & ~swap_now;
+        if (swap_now) begin
+          prog_bank_q  <= ~prog_bank_q;
+          swap_count_q <= swap_count_q + 1'b1;
+        end
+      end
+    end
+  end else begin : g_one_bank
+    logic unused_swap;
+    assign unused_swap    = prog_swap_i ^ prog_swap_at_i;
+    assign prog_bank_q    = 1'b0;
+    assign swap_pending_q = 1'b0;
+    assign swap_count_q   = '0;
+  end
+
   // ---- lanes ---------------------------------------------------------------------------------
   for (genvar l = 0; l < LANES; l++) begin : g_lane
     localparam logic [7:0] Digit = 8'(48 + l);   // ASCII '0' + l
     mac_lane #(
       .PROG_DEPTH     (PROG_DEPTH),
+      .PROG_BANKS     (PROG_BANKS),
       .INDEX_BITS     (INDEX_BITS),
       .PROG_INIT_FILE ((PROG_INIT_PREFIX == "") ? "" : {PROG_INIT_PREFIX, Digit, ".memh"})
     ) u_lane (
@@ -167,6 +222,7 @@ module mac_engine #(
       .rst_ni         (rst_ni),
       .start_i        (start),
       .bank_i         (bank_q),
+      .prog_bank_i    (prog_bank_q),
       .active_o       (lane_active[l]),
       .active_next_o  (lane_active_next[l]),
       .wb_valid_o     (lane_wb_valid[l]),
@@ -252,5 +308,8 @@ module mac_engine #(
   assign out_valid_o        = out_valid_q;
   assign out_index_o        = out_index_q;
   assign out_word_o         = out_word_q;
+  assign prog_bank_o        = prog_bank_q;
+  assign prog_swap_pending_o = swap_pending_q;
+  assign prog_swap_count_o  = swap_count_q;
 
 endmodule

@@ -12,8 +12,14 @@
 // Starting the accumulator of each row at 2^21 instead of 0 makes the final arithmetic shift a
 // round-half-up of the exact sum, (sum + 2^21) >>> 22, exactly as amb::fx::round_shift, without
 // an extra adder at write-back.
+//
+// Program banks (PROG_BANKS = 2): the program RAM holds two banks of PROG_DEPTH words, physical
+// address {bank, pc}. Fetch reads the active bank prog_bank_i, the host port (port B) the other
+// one, the shadow bank; the engine exchanges them between runs. PROG_BANKS = 1: one bank, which
+// the fetch and the host port share (prog_bank_i unused). PROG_INIT_FILE loads bank 0.
 module mac_lane #(
   parameter int PROG_DEPTH = 1024,
+  parameter int PROG_BANKS = 1,
   parameter int INDEX_BITS = 7,
   parameter PROG_INIT_FILE = "",
   localparam int CoefBits = 28,          // model coefficients, Table IV
@@ -30,6 +36,7 @@ module mac_lane #(
   // control from the engine
   input  logic                   start_i,         // begin at pc 0 (the engine starts only when idle)
   input  logic                   bank_i,          // state bank holding x[k]
+  input  logic                   prog_bank_i,     // active program bank (PROG_BANKS = 2)
   output logic                   active_o,        // fetching, or an instruction in the pipeline
   output logic                   active_next_o,   // active_o after the coming clock edge
   // write-back request (stage 4); the engine writes it at the coming clock edge
@@ -63,21 +70,42 @@ module mac_lane #(
   logic [PcBits-1:0] pc_q, pc_d;
   logic [InstrBits-1:0] instr;
 
-  dp_bram #(
-    .WIDTH     (InstrBits),
-    .DEPTH     (PROG_DEPTH),
-    .INIT_FILE (PROG_INIT_FILE)
-  ) u_program (
-    .clk_i     (clk_i),
-    .a_en_i    (fetch_q),
-    .a_addr_i  (pc_q),
-    .a_rdata_o (instr),
-    .b_en_i    (prog_en_i),
-    .b_we_i    (prog_we_i),
-    .b_addr_i  (prog_addr_i),
-    .b_wdata_i (prog_wdata_i),
-    .b_rdata_o (prog_rdata_o)
-  );
+  if (PROG_BANKS == 2) begin : g_two_banks
+    dp_bram #(
+      .WIDTH      (InstrBits),
+      .DEPTH      (2 * PROG_DEPTH),
+      .INIT_FILE  (PROG_INIT_FILE),
+      .INIT_WORDS (PROG_DEPTH)
+    ) u_program (
+      .clk_i      (clk_i),
+      .a_en_i     (fetch_q),
+      .a_addr_i   ({prog_bank_i, pc_q}),
+      .a_rdata_o  (instr),
+      .b_en_i     (prog_en_i),
+      .b_we_i     (prog_we_i),
+      .b_addr_i   ({~prog_bank_i, prog_addr_i}),
+      .b_wdata_i  (prog_wdata_i),
+      .b_rdata_o  (prog_rdata_o)
+    );
+  end else begin : g_one_bank
+    logic unused_prog_bank;
+    assign unused_prog_bank = prog_bank_i;
+    dp_bram #(
+      .WIDTH      (InstrBits),
+      .DEPTH      (PROG_DEPTH),
+      .INIT_FILE  (PROG_INIT_FILE)
+    ) u_program (
+      .clk_i      (clk_i),
+      .a_en_i     (fetch_q),
+      .a_addr_i   (pc_q),
+      .a_rdata_o  (instr),
+      .b_en_i     (prog_en_i),
+      .b_we_i     (prog_we_i),
+      .b_addr_i   (prog_addr_i),
+      .b_wdata_i  (prog_wdata_i),
+      .b_rdata_o  (prog_rdata_o)
+    );
+  end
 
   // ---- stage 1: decode, operand read -----------------------------------------------------------
   logic                   valid1_q;

@@ -44,7 +44,8 @@ module plant_emulator #(
   output logic [InstrBits-1:0] prog_rdata_o
 );
 
-  logic unused_bank;
+  logic unused_bank, unused_prog_bank, unused_swap_pending;
+  logic [31:0] unused_swap_count;
 
   mac_engine #(
     .LANES              (LANES),
@@ -75,7 +76,13 @@ module plant_emulator #(
     .prog_lane_i        (prog_lane_i),
     .prog_addr_i        (prog_addr_i),
     .prog_wdata_i       (prog_wdata_i),
-    .prog_rdata_o       (prog_rdata_o)
+    .prog_rdata_o       (prog_rdata_o),
+    // one program bank (PROG_BANKS = 1): the rewrite reaches the running model
+    .prog_swap_i        (1'b0),
+    .prog_swap_at_i     (1'b0),
+    .prog_bank_o        (unused_prog_bank),
+    .prog_swap_pending_o(unused_swap_pending),
+    .prog_swap_count_o  (unused_swap_count)
   );
 
 endmodule

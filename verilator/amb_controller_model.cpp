@@ -53,6 +53,8 @@ struct AmbControllerModel::Core {
   virtual int64_t read_variable(unsigned address) = 0;
   virtual void write_program(int lane, int address, uint64_t word) = 0;
   virtual uint64_t read_program(int lane, int address) = 0;
+  virtual void request_swap() = 0;          // prog_swap_i on the next rising edge
+  virtual bool swap_requested() const = 0;  // not yet clocked
   virtual void set_enable(bool on) = 0;
   virtual void set_compensation(bool on) = 0;
   virtual void set_adc(int channel, int64_t word) = 0;
@@ -95,6 +97,7 @@ class CoreImpl final : public AmbControllerModel::Core {
     top_->var_we_i = 0;
     top_->prog_en_i = 0;
     top_->prog_we_i = 0;
+    top_->prog_swap_i = 0;
     for (int j = 0; j < AmbControllerModel::kAxes; ++j) {
       put_field(top_->adc_i.data(), j, 0);
       put_field(top_->x_ref_i.data(), j, 0);
@@ -108,10 +111,13 @@ class CoreImpl final : public AmbControllerModel::Core {
   }
 
   void reset() override {
+    const bool bank = top_->prog_bank_o;
+    swap_request_ = false;
     top_->rst_ni = 0;
     top_->eval();
     clock(0);
     top_->rst_ni = 1;
+    swap_request_ = bank;   // keep the active bank (the reset selected bank 0; idle: swaps at once)
     clock(0);
     samples_seen_ = top_->sample_count_o;
   }
@@ -176,6 +182,9 @@ class CoreImpl final : public AmbControllerModel::Core {
     return top_->prog_rdata_o;
   }
 
+  void request_swap() override { swap_request_ = true; }
+  bool swap_requested() const override { return swap_request_; }
+
   void set_enable(bool on) override { top_->enable_i = on; }
   void set_compensation(bool on) override { top_->compensation_i = on; }
   void set_adc(int channel, int64_t word) override { put_field(top_->adc_i.data(), channel, word); }
@@ -196,6 +205,9 @@ class CoreImpl final : public AmbControllerModel::Core {
     c.compute_cycles = top_->compute_cycles_o;
     c.adc_to_dac_cycles = top_->adc_to_dac_cycles_o;
     c.mac_cycles = top_->mac_cycles_o;
+    c.bank_swaps = top_->prog_swap_count_o;
+    c.active_bank = top_->prog_bank_o;
+    c.swap_pending = top_->prog_swap_pending_o || swap_request_;
     return c;
   }
 
@@ -206,8 +218,11 @@ class CoreImpl final : public AmbControllerModel::Core {
  private:
   // One rising edge (counting as 1 + jump clocks) and the falling edge after it.
   void clock(uint64_t jump) {
+    top_->prog_swap_i = swap_request_;   // a requested swap rides on this edge
+    swap_request_ = false;
     top_->clk_i = 1;
     top_->eval();
+    top_->prog_swap_i = 0;
     clocks_ += 1 + jump;
     ++evaluations_;
     time_ += 2 * kHalfPeriod * jump + kHalfPeriod;
@@ -229,6 +244,8 @@ class CoreImpl final : public AmbControllerModel::Core {
       samples_seen_ = top_->sample_count_o;
       prior_tick_ = last_tick_;
       last_tick_ = clocks_;
+      prior_tick_bank_ = last_tick_bank_;
+      last_tick_bank_ = top_->prog_bank_o;   // after the tick edge: the bank of this sample
     }
     if (top_->dac_strobe_o && dac_listener) {
       const uint64_t tick = (last_tick_ == clocks_) ? prior_tick_ : last_tick_;
@@ -253,6 +270,7 @@ class CoreImpl final : public AmbControllerModel::Core {
       r.compute_cycles = top_->compute_cycles_o;
       r.adc_to_dac_cycles = top_->adc_to_dac_cycles_o;
       r.mac_cycles = top_->mac_cycles_o;
+      r.program_bank = restarted ? prior_tick_bank_ : last_tick_bank_;
       sample_listener(r);
     }
   }
@@ -266,6 +284,9 @@ class CoreImpl final : public AmbControllerModel::Core {
   uint32_t samples_seen_ = 0;
   uint64_t last_tick_ = 0;    // edge of the latest tick
   uint64_t prior_tick_ = 0;   // edge of the tick before it
+  int last_tick_bank_ = 0;    // program bank active after those ticks
+  int prior_tick_bank_ = 0;
+  bool swap_request_ = false; // prog_swap_i for the next rising edge
 };
 
 }  // namespace
@@ -309,7 +330,7 @@ void AmbControllerModel::require_idle(const char* what) const {
                            " needs the controller idle (no sample in progress); call finish_sample() first");
 }
 
-void AmbControllerModel::load_program(const std::string& dir, bool clear) {
+ControllerProgramInfo AmbControllerModel::load_image(const std::string& dir, bool swap_with_last_word) {
   const std::string json_path = dir + "/program.json";
   std::ifstream in(json_path);
   if (!in) throw std::runtime_error(json_path + ": cannot open (run python -m gen build)");
@@ -342,23 +363,47 @@ void AmbControllerModel::load_program(const std::string& dir, bool clear) {
   for (int lane = 0; lane < info.lanes; ++lane)
     lanes.push_back(golden::read_memh(dir + "/prog_lane" + std::to_string(lane) + ".memh",
                                       kInstructionBits, kProgDepth));
-  for (int lane = 0; lane < info.lanes; ++lane)
-    for (int a = 0; a < kProgDepth; ++a) core_->write_program(lane, a, lanes[lane][a]);
-  info_ = info;
+  // everything is read and checked before the first word goes into the shadow
+  for (int lane = 0; lane < info.lanes; ++lane) {
+    for (int a = 0; a < kProgDepth; ++a) {
+      if (swap_with_last_word && lane == info.lanes - 1 && a == kProgDepth - 1) core_->request_swap();
+      core_->write_program(lane, a, lanes[lane][a]);
+    }
+  }
+  return info;
+}
+
+void AmbControllerModel::load_program(const std::string& dir, bool clear) {
+  info_ = load_image(dir, true);
   if (clear) clear_states();
 }
 
-void AmbControllerModel::write_program_word(int lane, int address, uint64_t word) {
+ControllerProgramInfo AmbControllerModel::load_program_shadow(const std::string& dir) {
+  return load_image(dir, false);
+}
+
+void AmbControllerModel::write_shadow_word(int lane, int address, uint64_t word) {
   if (lane < 0 || lane >= options_.lanes || address < 0 || address >= kProgDepth)
-    throw std::out_of_range("write_program_word: lane/address outside the program RAM");
+    throw std::out_of_range("write_shadow_word: lane " + std::to_string(lane) + " / address " +
+                            std::to_string(address) + " outside the program bank (lanes " +
+                            std::to_string(options_.lanes) + ", " + std::to_string(kProgDepth) + " words)");
+  if (word >> kInstructionBits)
+    throw std::out_of_range("write_shadow_word: the word is wider than the 46-bit instruction");
   core_->write_program(lane, address, word);
 }
 
-uint64_t AmbControllerModel::read_program_word(int lane, int address) {
+uint64_t AmbControllerModel::read_shadow_word(int lane, int address) {
   if (lane < 0 || lane >= options_.lanes || address < 0 || address >= kProgDepth)
-    throw std::out_of_range("read_program_word: lane/address outside the program RAM");
+    throw std::out_of_range("read_shadow_word: lane " + std::to_string(lane) + " / address " +
+                            std::to_string(address) + " outside the program bank (lanes " +
+                            std::to_string(options_.lanes) + ", " + std::to_string(kProgDepth) + " words)");
   return core_->read_program(lane, address);
 }
+
+void AmbControllerModel::request_swap() { core_->request_swap(); }
+int AmbControllerModel::active_bank() const { return core_->counters().active_bank; }
+bool AmbControllerModel::swap_pending() const { return core_->counters().swap_pending; }
+uint32_t AmbControllerModel::bank_swap_count() const { return core_->counters().bank_swaps; }
 
 void AmbControllerModel::clear_states() {
   require_idle("clear_states");

@@ -1,6 +1,6 @@
 // Thin C++ wrapper of the Verilated amb_controller (hdl/amb_controller.sv): ADC words and
-// references in, DAC words out, counters, program swaps through the engine's second BRAM port,
-// optional FST trace. It owns the clock (one clock = rising then falling edge, 10 ns of
+// references in, DAC words out, counters, glitch-free program swaps through the engine's second
+// BRAM port (double-buffered program banks), optional FST trace. It owns the clock (one clock = rising then falling edge, 10 ns of
 // simulated time), the VerilatedContext (unique_ptr; final() is always called) and hides eval().
 //
 // Clocking: step() advances ONE clock, so a bench can run the controller in lock-step with a
@@ -44,6 +44,7 @@ struct ControllerSampleReport {
   int compute_cycles = 0;    // end - tick: input load + MAC program + interpolation
   int adc_to_dac_cycles = 0; // last DAC write - tick
   int mac_cycles = 0;        // the engine's run
+  int program_bank = 0;      // the program bank the sample ran on (active at its tick edge)
 };
 
 // Counters since reset, as the host reads them.
@@ -58,6 +59,9 @@ struct ControllerCounters {
   int compute_cycles = 0;    // of the last finished sample
   int adc_to_dac_cycles = 0;
   int mac_cycles = 0;
+  uint32_t bank_swaps = 0;   // program bank swaps since reset
+  int active_bank = 0;       // the program bank the controller runs from
+  bool swap_pending = false; // a swap request waits for a sample boundary
 };
 
 // What gen/controller_programs.py wrote into <image dir>/program.json (the keys the wrapper uses).
@@ -101,19 +105,46 @@ class AmbControllerModel {
   Interpolator interpolator() const { return options_.interpolator; }
   int lanes() const { return options_.lanes; }
 
-  // Reset pulse: FSMs, counters, DAC registers to their power-up values; the program and the
-  // variable RAMs are kept (clear_states() zeroes the states).
+  // Reset pulse: FSMs, counters, DAC registers to their power-up values (a pending swap request
+  // is dropped); the program and the variable RAMs are kept (clear_states() zeroes the states),
+  // and so is the active program bank: the HDL's reset selects bank 0, so when bank 1 was active
+  // the wrapper requests a swap with the reset's last clock (bank_swap_count() is then 1).
   void reset();
 
-  // ---- program (run time, through the second BRAM port) ------------------------------------
-  // Reads <dir>/program.json and prog_lane<n>.memh and writes every word of every lane's program
-  // RAM (kProgDepth clocks a lane). Throws std::runtime_error naming the file and the problem
-  // (wrong depth or lane count, missing file). Loading while enabled swaps coefficients under a
-  // running controller (gain scheduling); disable first for a clean variant swap.
+  // ---- program: two banks a lane, swapped glitch-free (hdl/amb_controller.sv, Host access) ---
+  // Every lane's program RAM holds an ACTIVE bank, which the controller runs from, and a SHADOW
+  // bank, which the host port (the BRAM's second port) reads and writes; kProgDepth words each.
+  // To change the coefficient set at run time (variant swap, gain scheduling over speed):
+  //   1. write the new set into the shadow: load_program_shadow(dir) or write_shadow_word(...),
+  //      one word a clock, at any time, also while samples run (they keep using the active bank);
+  //   2. request_swap(): the banks exchange at the next sample boundary, i.e. at once when no
+  //      sample is in progress, else at the end edge of the running sample. A request that rides
+  //      on a tick edge (or comes before it) takes effect from that sample on; one during a
+  //      sample's work from the next sample on. No sample ever mixes two sets;
+  //   3. wait for !swap_pending() (e.g. clock on, or watch bank_swap_count()) before writing the
+  //      next set: after the swap the shadow holds the set that was active before (not a copy of
+  //      the new one), and writes made while the request is pending still go into the new set.
+  // active_bank() and the counters show the bank; on_sample_done reports the bank each sample ran
+  // on (ControllerSampleReport::program_bank).
+  //
+  // load_program(dir): the start-up load, callers unchanged: reads <dir>/program.json and
+  // prog_lane<n>.memh, writes every word into the shadow (kProgDepth clocks a lane) and requests
+  // the swap with the last word, so while disabled the image is active when it returns (no extra
+  // clock); while enabled it becomes active at the next sample boundary, as above. Then clears
+  // the states (clear_states = true; needs the controller idle). Both loaders throw
+  // std::runtime_error naming the file and the problem (wrong depth or lane count, missing file).
   void load_program(const std::string& image_dir, bool clear_states = true);
-  const ControllerProgramInfo& program() const { return info_; }
-  void write_program_word(int lane, int address, uint64_t word);
-  uint64_t read_program_word(int lane, int address);
+  const ControllerProgramInfo& program() const { return info_; }  // of the last load_program
+  // The shadow only (no swap); returns what <dir>/program.json says.
+  ControllerProgramInfo load_program_shadow(const std::string& image_dir);
+  void write_shadow_word(int lane, int address, uint64_t word);  // one clock
+  uint64_t read_shadow_word(int lane, int address);              // one clock (registered read)
+  // A one-clock prog_swap_i pulse on the next rising edge, whichever call clocks it (step,
+  // advance, a shadow write: a word written at that edge belongs to the new set). No clock here.
+  void request_swap();
+  int active_bank() const;               // 0 or 1 (0 after construction and reset)
+  bool swap_pending() const;             // requested and not yet done
+  uint32_t bank_swap_count() const;      // swaps since reset
 
   // ---- states (variable port; only while no sample is in progress) ------------------------
   void clear_states();                   // x[k] = 0 for every state address
@@ -156,6 +187,7 @@ class AmbControllerModel {
 
  private:
   void require_idle(const char* what) const;
+  ControllerProgramInfo load_image(const std::string& image_dir, bool swap_with_last_word);
 
   Options options_;
   std::unique_ptr<Core> core_;

@@ -1,6 +1,8 @@
 # Verilated MAC engine (section VI-B):
-#  - amb_v_mac_engine: mac_engine with 1, 2 and 4 lanes (classes Vmac_engine_l1/_l2/_l4), empty
-#    program RAMs; the tests load programs through the host port.
+#  - amb_v_mac_engine: mac_engine with 1, 2 and 4 lanes and two program banks (PROG_BANKS = 2, as
+#    amb_controller uses it; classes Vmac_engine_l1/_l2/_l4), and with 1 lane and one bank (the
+#    plant emulator's engine: Vmac_engine_l1_b1), empty program RAMs; the tests load programs
+#    through the host port.
 #  - amb_v_plant_emulator: plant_emulator with 1, 2 and 4 lanes (Vplant_emulator_l1/_l2/_l4), the
 #    program images of build/model/plant_emulator/lanes<N>/ read at construction ($readmemh), and
 #    the thin wrapper verilator/plant_emulator_model.{h,cpp} (FST tracing on request).
@@ -17,8 +19,13 @@ foreach(lanes 1 2 4)
     SOURCES ${AMB_MAC_HDL_SOURCES}
     TOP_MODULE mac_engine
     PREFIX Vmac_engine_l${lanes}
-    VERILATOR_ARGS ${AMB_MAC_VERILATOR_ARGS} -GLANES=${lanes})
+    VERILATOR_ARGS ${AMB_MAC_VERILATOR_ARGS} -GLANES=${lanes} -GPROG_BANKS=2)
 endforeach()
+verilate(amb_v_mac_engine
+  SOURCES ${AMB_MAC_HDL_SOURCES}
+  TOP_MODULE mac_engine
+  PREFIX Vmac_engine_l1_b1
+  VERILATOR_ARGS ${AMB_MAC_VERILATOR_ARGS} -GLANES=1 -GPROG_BANKS=1)
 set_target_properties(amb_v_mac_engine PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
 set(AMB_PLANT_EMULATOR_IMAGES "${AMB_MODEL_DIR}/plant_emulator")

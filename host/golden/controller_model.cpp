@@ -29,9 +29,19 @@ ControllerModel::ControllerModel(MacLayout layout, ControllerInterpolator method
                                  InterpolationFunction interpolation)
     : engine_(layout), method_(method), interpolation_(std::move(interpolation)) {}
 
-void ControllerModel::load_program_dir(const std::string& image_dir) {
+void ControllerModel::load_program_shadow_dir(const std::string& image_dir) {
   for (int lane = 0; lane < layout().lanes; ++lane)
     engine_.load_program_memh(lane, image_dir + "/prog_lane" + std::to_string(lane) + ".memh");
+}
+
+void ControllerModel::load_program_dir(const std::string& image_dir) {
+  load_program_shadow_dir(image_dir);
+  request_swap();
+}
+
+void ControllerModel::request_swap() {
+  engine_.request_swap();
+  engine_.swap_boundary();   // between samples: at once
 }
 
 void ControllerModel::clear_states() {

@@ -74,9 +74,24 @@ class ControllerModel {
   const MacLayout& layout() const { return engine_.layout(); }
   ControllerInterpolator method() const { return method_; }
 
+  // ---- program banks (the layout's prog_banks = 2, as hdl/amb_controller.sv) ------------------
+  // The model is sample-atomic: between two step() calls it is always at a sample boundary, so a
+  // swap request there is done at once. In HDL time: a request at or before the tick edge of
+  // sample k is in effect from sample k on; one during sample k's work (after its tick edge,
+  // before its end edge) waits for the end edge: call request_swap() after step() of sample k.
+  // Shadow writes may come at any time; a write at the edge of the swap belongs to the new set.
+  //
   // Program images as gen/controller_programs.py writes them (<dir>/prog_lane<n>.memh).
+  // load_program_dir: start-up load, the shadow then a swap (the image becomes active).
   void load_program_dir(const std::string& image_dir);
-  void load_program(int lane, const std::vector<uint64_t>& words) { engine_.load_program(lane, words); }
+  void load_program_shadow_dir(const std::string& image_dir);
+  void load_program_shadow(int lane, const std::vector<uint64_t>& words) { engine_.load_program(lane, words); }
+  void write_shadow_word(int lane, int address, uint64_t word) { engine_.write_program_word(lane, address, word); }
+  uint64_t shadow_word(int lane, int address) const { return engine_.program_word(lane, address); }
+  uint64_t active_word(int lane, int address) const { return engine_.active_program_word(lane, address); }
+  void request_swap();
+  int active_bank() const { return engine_.active_bank(); }
+  uint32_t bank_swap_count() const { return engine_.swap_count(); }
   void clear_states();
   int64_t state(int i) const { return engine_.state(i); }
   void set_state(int i, int64_t word) { engine_.set_state(i, word); }

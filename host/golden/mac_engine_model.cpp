@@ -35,9 +35,11 @@ uint64_t MacInstruction::encode(const MacLayout& layout) const {
 }
 
 MacEngineModel::MacEngineModel(MacLayout layout) : layout_(layout) {
-  if (layout_.lanes < 1 || layout_.prog_depth < 2 || layout_.index_bits < 2)
-    throw std::invalid_argument("MacEngineModel: lanes >= 1, prog_depth >= 2, index_bits >= 2");
-  programs_.assign(layout_.lanes, std::vector<uint64_t>(layout_.prog_depth, 0));
+  if (layout_.lanes < 1 || layout_.prog_depth < 2 || layout_.index_bits < 2 ||
+      (layout_.prog_banks != 1 && layout_.prog_banks != 2))
+    throw std::invalid_argument("MacEngineModel: lanes >= 1, prog_depth >= 2, prog_banks 1 or 2, index_bits >= 2");
+  programs_.assign(layout_.prog_banks,
+                   std::vector<std::vector<uint64_t>>(layout_.lanes, std::vector<uint64_t>(layout_.prog_depth, 0)));
   variables_.assign(std::size_t{4} << layout_.index_bits, 0);
 }
 
@@ -47,7 +49,7 @@ void MacEngineModel::load_program(int lane, const std::vector<uint64_t>& words) 
     throw std::invalid_argument("load_program: " + std::to_string(words.size()) +
                                 " words do not fit a program RAM of " +
                                 std::to_string(layout_.prog_depth));
-  auto& p = programs_[lane];
+  auto& p = host_bank(lane);
   std::fill(p.begin(), p.end(), 0);
   for (std::size_t n = 0; n < words.size(); ++n) {
     if (words[n] & ~mask(layout_.instruction_bits()))
@@ -61,12 +63,31 @@ void MacEngineModel::load_program_memh(int lane, const std::string& path) {
   load_program(lane, read_memh(path, layout_.instruction_bits(), layout_.prog_depth));
 }
 
+std::vector<uint64_t>& MacEngineModel::host_bank(int lane) {
+  return programs_[static_cast<std::size_t>(layout_.prog_banks == 2 ? 1 - active_bank_ : 0)].at(lane);
+}
+
 void MacEngineModel::write_program_word(int lane, int address, uint64_t word) {
-  programs_.at(lane).at(address) = word & mask(layout_.instruction_bits());
+  host_bank(lane).at(address) = word & mask(layout_.instruction_bits());
 }
 
 uint64_t MacEngineModel::program_word(int lane, int address) const {
-  return programs_.at(lane).at(address);
+  return programs_[static_cast<std::size_t>(layout_.prog_banks == 2 ? 1 - active_bank_ : 0)].at(lane).at(address);
+}
+
+uint64_t MacEngineModel::active_program_word(int lane, int address) const {
+  return programs_[static_cast<std::size_t>(active_bank_)].at(lane).at(address);
+}
+
+void MacEngineModel::request_swap() {
+  if (layout_.prog_banks == 2) swap_pending_ = true;
+}
+
+void MacEngineModel::swap_boundary() {
+  if (!swap_pending_) return;
+  swap_pending_ = false;
+  active_bank_ = 1 - active_bank_;
+  ++swap_count_;
 }
 
 unsigned MacEngineModel::physical(unsigned logical, bool write_back) const {
@@ -93,6 +114,8 @@ MacRunResult MacEngineModel::run() {
     int64_t word;
     bool saturated;
   };
+  swap_boundary();   // the start edge: a pending swap happens before the first fetch
+  const auto& programs = programs_[static_cast<std::size_t>(active_bank_)];
   MacRunResult result;
   // Pending writes by edge; reads of edge t happen before the writes of edge t.
   std::map<int, std::vector<Write>> writes;
@@ -100,7 +123,7 @@ MacRunResult MacEngineModel::run() {
   int run_end = 0;
   for (int lane = 0; lane < layout_.lanes; ++lane) {
     for (int pc = 0; pc < layout_.prog_depth; ++pc) {
-      code[lane].push_back(MacInstruction::decode(programs_[lane][pc], layout_));
+      code[lane].push_back(MacInstruction::decode(programs[lane][pc], layout_));
       if (code[lane].back().stop) break;
     }
     const int length = static_cast<int>(code[lane].size());

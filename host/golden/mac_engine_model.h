@@ -15,11 +15,14 @@
 
 namespace amb::golden {
 
-// Parameters of one mac_engine instance (its HDL parameters LANES, PROG_DEPTH, INDEX_BITS).
+// Parameters of one mac_engine instance (its HDL parameters LANES, PROG_DEPTH, PROG_BANKS,
+// INDEX_BITS).
 struct MacLayout {
   int lanes = 1;
-  int prog_depth = 1024;
+  int prog_depth = 1024;   // words of one program bank
   int index_bits = 7;
+  int prog_banks = 1;      // 1, or 2: active + shadow bank (amb_controller); last, so {lanes,
+                           // depth, index bits} initialisers keep their meaning
 
   int address_bits() const { return index_bits + 1; }
   int instruction_bits() const { return 28 + 2 * address_bits() + 2; }
@@ -67,13 +70,26 @@ class MacEngineModel {
 
   const MacLayout& layout() const { return layout_; }
 
-  // Program RAM of a lane (port B of the HDL). load_program zero-fills the rest of the RAM and
-  // throws std::invalid_argument when the words do not fit (count or width).
+  // Program RAM of a lane as the host port (port B of the HDL) reaches it: with one bank the bank
+  // the engine runs from, with two banks the shadow bank. load_program zero-fills the rest of the
+  // bank and throws std::invalid_argument when the words do not fit (count or width).
   void load_program(int lane, const std::vector<uint64_t>& words);
   // A .memh image as gen/emit.py writes it: exactly prog_depth words (throws otherwise).
   void load_program_memh(int lane, const std::string& path);
   void write_program_word(int lane, int address, uint64_t word);
   uint64_t program_word(int lane, int address) const;
+  // The bank the engine runs from (what a run executes), for either layout.
+  uint64_t active_program_word(int lane, int address) const;
+
+  // Program banks (prog_banks = 2; with one bank request_swap() does nothing, as prog_swap_i).
+  // request_swap() = a prog_swap_i pulse: pending until a boundary. swap_boundary() = an idle
+  // edge with prog_swap_at_i high: a pending swap is done. run() is a start, which standalone is
+  // the boundary (prog_swap_at_i = start_i): it does a pending swap first, then runs the new set.
+  void request_swap();
+  void swap_boundary();
+  int active_bank() const { return active_bank_; }
+  bool swap_pending() const { return swap_pending_; }
+  uint32_t swap_count() const { return swap_count_; }
 
   // Host variable port (logical addresses; states are those of the bank holding x[k]). Like the
   // 24-bit port of the HDL, a value is taken modulo 2^24 (two's complement).
@@ -95,8 +111,13 @@ class MacEngineModel {
  private:
   unsigned physical(unsigned logical, bool write_back) const;
 
+  std::vector<uint64_t>& host_bank(int lane);
+
   MacLayout layout_;
-  std::vector<std::vector<uint64_t>> programs_;
+  std::vector<std::vector<std::vector<uint64_t>>> programs_;   // [bank][lane][address]
+  int active_bank_ = 0;
+  bool swap_pending_ = false;
+  uint32_t swap_count_ = 0;
   std::vector<int64_t> variables_;  // physical: {region(2), index}
   bool bank_ = false;
   uint32_t saturation_count_ = 0;

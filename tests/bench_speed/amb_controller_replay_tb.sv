@@ -77,7 +77,11 @@ module amb_controller_replay_tb #(
     .prog_lane_i               (1'd0),
     .prog_addr_i               (12'd0),
     .prog_wdata_i              (46'd0),
-    .prog_rdata_o              (prog_rdata)
+    .prog_rdata_o              (prog_rdata),
+    .prog_swap_i               (1'b0),       // the image is bank 0, active after reset
+    .prog_bank_o               (),
+    .prog_swap_pending_o       (),
+    .prog_swap_count_o         ()
   );
 
   always #5 clk <= ~clk;

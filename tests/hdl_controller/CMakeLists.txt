@@ -13,6 +13,12 @@ target_link_libraries(hdl_controller_tests PRIVATE amb_controller_bench GTest::g
 add_test(NAME hdl.controller.bitexact COMMAND hdl_controller_tests --gtest_filter=*ControllerBitExact*)
 set_tests_properties(hdl.controller.bitexact PROPERTIES LABELS unit)
 
+# the double-buffered program banks (issue 7): bit-exact with shadow traffic, and the glitch test
+add_executable(hdl_controller_banks test_controller_banks.cpp)
+target_link_libraries(hdl_controller_banks PRIVATE amb_controller_bench GTest::gtest_main)
+add_test(NAME hdl.controller.banks COMMAND hdl_controller_banks)
+set_tests_properties(hdl.controller.banks PROPERTIES LABELS unit)
+
 add_executable(hdl_controller_accuracy test_controller_accuracy.cpp)
 target_link_libraries(hdl_controller_accuracy PRIVATE amb_controller_bench GTest::gtest_main)
 add_test(NAME hdl.controller.accuracy COMMAND hdl_controller_accuracy)

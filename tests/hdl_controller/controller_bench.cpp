@@ -228,6 +228,7 @@ golden::MacLayout controller_layout() {
   golden::MacLayout l;
   l.lanes = verilated::AmbControllerModel::kLanes;
   l.prog_depth = verilated::AmbControllerModel::kProgDepth;
+  l.prog_banks = 2;   // amb_controller: active + shadow bank
   l.index_bits = 7;
   return l;
 }

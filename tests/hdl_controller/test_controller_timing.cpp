@@ -1,7 +1,7 @@
 // Timing of the Verilated amb_controller: the sample budget (compute + interpolation within the
 // 5000 clocks of Ts), the ADC-to-DAC latency beside Ts, overruns (a late tick is counted and its
 // sample skipped, never mixed), one-clock stepping against the fast path, a program swap at run
-// time through the second port, and the host interface's errors.
+// time through the second port (shadow bank + swap), and the host interface's errors.
 #include <gtest/gtest.h>
 
 #include <cstdio>
@@ -234,16 +234,34 @@ TEST(ControllerProgramSwap, VariantSwapThroughSecondPort) {
               vs[1].c_str(), vs[0].c_str());
 }
 
-// The program port reads back what the image holds, word for word.
-TEST(ControllerProgramSwap, ProgramPortReadsBackTheImage) {
+// The program port reaches the shadow bank: it reads back what load_program_shadow wrote, word
+// for word; after the swap the shadow is the bank that was active before (here: still empty).
+TEST(ControllerProgramSwap, ProgramPortReadsBackTheShadow) {
   ASSERT_FALSE(t::variants().empty()) << t::variants_problem();
   const std::string variant = t::variants().front();
   AmbControllerModel hdl;
-  hdl.load_program(t::image_dir(variant));
+  EXPECT_EQ(hdl.active_bank(), 0);
+  hdl.load_program_shadow(t::image_dir(variant));
+  EXPECT_EQ(hdl.active_bank(), 0);
+  EXPECT_EQ(hdl.bank_swap_count(), 0u);
   const auto words = amb::golden::read_memh(t::image_dir(variant) + "/prog_lane0.memh", 46,
                                             AmbControllerModel::kProgDepth);
-  for (int a : {0, 1, 2, 17, 100, 1000, AmbControllerModel::kProgDepth - 1})
-    EXPECT_EQ(hdl.read_program_word(0, a), words[a]) << "address " << a;
+  const int addresses[] = {0, 1, 2, 17, 100, 1000, AmbControllerModel::kProgDepth - 1};
+  for (int a : addresses) EXPECT_EQ(hdl.read_shadow_word(0, a), words[a]) << "address " << a;
+  hdl.request_swap();
+  EXPECT_TRUE(hdl.swap_pending());
+  hdl.step();   // idle: the swap happens at this edge
+  EXPECT_FALSE(hdl.swap_pending());
+  EXPECT_EQ(hdl.active_bank(), 1);
+  EXPECT_EQ(hdl.bank_swap_count(), 1u);
+  for (int a : addresses) EXPECT_EQ(hdl.read_shadow_word(0, a), 0u) << "address " << a;
+  // reset keeps the active bank (the wrapper re-selects it), so the loaded program still runs
+  hdl.reset();
+  EXPECT_EQ(hdl.active_bank(), 1);
+  for (int a : addresses) EXPECT_EQ(hdl.read_shadow_word(0, a), 0u) << "address " << a;
+  EXPECT_THROW(hdl.write_shadow_word(0, AmbControllerModel::kProgDepth, 0), std::out_of_range);
+  EXPECT_THROW(hdl.write_shadow_word(1, 0, 0), std::out_of_range);
+  EXPECT_THROW(hdl.write_shadow_word(0, 0, uint64_t{1} << 46), std::out_of_range);
 }
 
 TEST(ControllerHost, ClearErrors) {

@@ -18,9 +18,13 @@ TOPS = [
     ("dp_bram", ["dp_bram.sv"], {}),
     ("dp_bram", ["dp_bram.sv"], {"WIDTH": "46", "DEPTH": "1024"}),
     ("mac_lane", ["mac_lane.sv", "dp_bram.sv"], {}),
+    ("mac_lane", ["mac_lane.sv", "dp_bram.sv"], {"PROG_BANKS": "2"}),
     ("mac_engine", ENGINE, {"LANES": "1"}),
     ("mac_engine", ENGINE, {"LANES": "2"}),
     ("mac_engine", ENGINE, {"LANES": "4"}),
+    ("mac_engine", ENGINE, {"LANES": "1", "PROG_BANKS": "2"}),   # amb_controller's engine
+    ("mac_engine", ENGINE, {"LANES": "2", "PROG_BANKS": "2"}),
+    ("mac_engine", ENGINE, {"LANES": "4", "PROG_BANKS": "2", "PROG_DEPTH": "4096"}),
     ("plant_emulator", ["plant_emulator.sv"] + ENGINE, {"LANES": "1", "IMAGE_DIR": '"images/lanes1"'}),
     ("plant_emulator", ["plant_emulator.sv"] + ENGINE, {"LANES": "2", "IMAGE_DIR": '"images/lanes2"'}),
     ("plant_emulator", ["plant_emulator.sv"] + ENGINE, {"LANES": "4", "IMAGE_DIR": '"images/lanes4"'}),

@@ -1,6 +1,8 @@
-// Test harness around a Verilated mac_engine (Vmac_engine_l1/_l2/_l4): host-port program and
-// variable access, one run per call with the output strobes and the cycle counter, in the
-// terms of the golden model (amb::golden::MacRunResult) so the two compare directly.
+// Test harness around a Verilated mac_engine (Vmac_engine_l1/_l2/_l4: two program banks;
+// Vmac_engine_l1_b1: one): host-port program and variable access, one run per call with the
+// output strobes and the cycle counter, in the terms of the golden model
+// (amb::golden::MacRunResult) so the two compare directly. The harness ties prog_swap_at_i to
+// start_i (the standalone engine's boundary): a swap request is done at the next run's start.
 #pragma once
 #include <cstdint>
 #include <memory>
@@ -22,13 +24,21 @@ class MacEngineDut {
   virtual uint64_t read_program(int lane, int address) = 0;
   virtual void write_variable(unsigned address, int64_t value) = 0;
   virtual int64_t read_variable(unsigned address) = 0;
-  // Things the host does during a run, at a given clock after the start edge.
+  // Things the host does during a run, at a given clock edge after the start edge.
+  struct ProgramWrite {
+    int edge = -1;
+    int lane = 0;
+    int address = 0;
+    uint64_t word = 0;
+  };
   struct RunEvents {
     int second_start_at = -1;    // a start pulse while busy (must be ignored)
     int program_write_at = -1;   // a program-port write while running
     int program_lane = 0;
     int program_address = 0;
     uint64_t program_word = 0;
+    std::vector<ProgramWrite> writes;   // more program-port writes (one an edge at most)
+    std::vector<int> swap_requests_at;  // prog_swap_i pulses while running
   };
   // One run (start, clock until done), with the output strobes and the cycle counter.
   virtual golden::MacRunResult run(const RunEvents& events) = 0;
@@ -37,6 +47,11 @@ class MacEngineDut {
   virtual bool conflict() const = 0;
   virtual bool bank() const = 0;
   virtual bool busy() const = 0;
+  // Program banks: a prog_swap_i pulse on the next edge (whatever clocks it), and the outputs.
+  virtual void request_swap() = 0;
+  virtual int active_bank() const = 0;
+  virtual bool swap_pending() const = 0;
+  virtual uint32_t swap_count() const = 0;
 
   void load_program(int lane, const std::vector<uint64_t>& words, int depth) {
     for (int a = 0; a < depth; ++a)
@@ -55,6 +70,8 @@ class MacEngineHarness final : public MacEngineDut {
     top_->var_we_i = 0;
     top_->prog_en_i = 0;
     top_->prog_we_i = 0;
+    top_->prog_swap_i = 0;
+    top_->prog_swap_at_i = 0;
     top_->rst_ni = 0;
     top_->eval();
     tick();
@@ -125,6 +142,16 @@ class MacEngineHarness final : public MacEngineDut {
         top_->prog_addr_i = static_cast<uint16_t>(ev.program_address);
         top_->prog_wdata_i = ev.program_word;
       }
+      for (const ProgramWrite& w : ev.writes) {
+        if (w.edge != edge) continue;
+        top_->prog_en_i = 1;
+        top_->prog_we_i = 1;
+        top_->prog_lane_i = static_cast<uint8_t>(w.lane);
+        top_->prog_addr_i = static_cast<uint16_t>(w.address);
+        top_->prog_wdata_i = w.word;
+      }
+      for (int at : ev.swap_requests_at)
+        if (at == edge) swap_request_ = true;
       tick();
       top_->start_i = 0;
       top_->prog_en_i = 0;
@@ -148,11 +175,19 @@ class MacEngineHarness final : public MacEngineDut {
   bool conflict() const override { return top_->conflict_o; }
   bool bank() const override { return top_->bank_o; }
   bool busy() const override { return top_->busy_o; }
+  void request_swap() override { swap_request_ = true; }
+  int active_bank() const override { return top_->prog_bank_o; }
+  bool swap_pending() const override { return top_->prog_swap_pending_o || swap_request_; }
+  uint32_t swap_count() const override { return top_->prog_swap_count_o; }
 
  private:
   void tick() {
+    top_->prog_swap_i = swap_request_;
+    top_->prog_swap_at_i = top_->start_i;   // the standalone boundary: a start
+    swap_request_ = false;
     top_->clk_i = 1;
     top_->eval();
+    top_->prog_swap_i = 0;
     context_->timeInc(5000);
     top_->clk_i = 0;
     top_->eval();
@@ -160,10 +195,12 @@ class MacEngineHarness final : public MacEngineDut {
   }
 
   int lanes_;
+  bool swap_request_ = false;
   std::unique_ptr<VerilatedContext> context_;
   std::unique_ptr<V> top_;
 };
 
-std::unique_ptr<MacEngineDut> make_mac_engine(int lanes);  // 1, 2 or 4
+std::unique_ptr<MacEngineDut> make_mac_engine(int lanes);  // 1, 2 or 4 lanes, two program banks
+std::unique_ptr<MacEngineDut> make_mac_engine_one_bank();  // 1 lane, one program bank
 
 }  // namespace amb::test

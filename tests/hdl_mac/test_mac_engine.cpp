@@ -1,6 +1,8 @@
 // Bit-exactness of the Verilated mac_engine against the C++ golden model and against the
 // compiler's own integer model (gen/emit.py, via the shared vector file), for 1, 2 and 4 lanes:
-// values, output strobes (clock and word), saturation counts, conflicts and cycle counts.
+// values, output strobes (clock and word), saturation counts, conflicts and cycle counts; the
+// double-buffered program banks (shadow writes and swap requests at random clocks, mid-run
+// included) and the one-bank engine of the plant emulator (rewrite while running).
 #include <gtest/gtest.h>
 
 #include <fstream>
@@ -26,10 +28,17 @@ namespace fx = amb::fx;
 
 constexpr int kDepth = 1024;
 
-MacLayout layout_for(int lanes) {
+MacLayout layout_for(int lanes) {   // Vmac_engine_l<lanes>: two program banks
   MacLayout l;
   l.lanes = lanes;
+  l.prog_banks = 2;
   return l;
+}
+
+// Programs are loaded into the shadow; the swap happens at the next start (golden: run()).
+void swap_in(MacEngineModel& golden, MacEngineDut& dut) {
+  golden.request_swap();
+  dut.request_swap();
 }
 
 void expect_same_run(const MacRunResult& golden, const MacRunResult& dut, const std::string& where) {
@@ -53,6 +62,9 @@ void expect_same_variables(MacEngineModel& golden, MacEngineDut& dut, const std:
   EXPECT_EQ(golden.bank(), dut.bank()) << where;
   EXPECT_EQ(golden.saturation_count(), dut.saturation_count()) << where;
   EXPECT_EQ(golden.conflict(), dut.conflict()) << where;
+  EXPECT_EQ(golden.active_bank(), dut.active_bank()) << where;
+  EXPECT_EQ(golden.swap_pending(), dut.swap_pending()) << where;
+  EXPECT_EQ(golden.swap_count(), dut.swap_count()) << where;
 }
 
 // ---- compiled programs: gen/emit.py == golden == Verilated -----------------------------------
@@ -83,6 +95,7 @@ TEST_P(CompiledVectors, EmitGoldenAndHdlAgree) {
       golden.load_program(lane, programs.at(lane));
       dut->load_program(lane, programs.at(lane), kDepth);
     }
+    swap_in(golden, *dut);
     const auto x0 = c.at("x0").get<std::vector<int64_t>>();
     const int n_outputs = c.at("n_outputs").get<int>();
     const MacLayout& lay = golden.layout();
@@ -177,6 +190,7 @@ TEST_P(RandomPrograms, GoldenAndHdlAgree) {
       golden.load_program(lane, words);
       dut->load_program(lane, words, kDepth);
     }
+    swap_in(golden, *dut);
     for (unsigned a = 0; a < 256; ++a) {
       const int64_t v = random_variable(rng);
       golden.write_variable(a, v);
@@ -259,6 +273,7 @@ TEST_P(HostPorts, StartWhileBusyIsIgnored) {
     golden.load_program(lane, small_program(lay, lane));
     dut->load_program(lane, small_program(lay, lane), kDepth);
   }
+  swap_in(golden, *dut);
   for (unsigned a : {lay.input_address(0), lay.state_address(0), lay.state_address(1)}) {
     golden.write_variable(a, 12345 * static_cast<int64_t>(a + 1));
     dut->write_variable(a, 12345 * static_cast<int64_t>(a + 1));
@@ -274,17 +289,17 @@ TEST_P(HostPorts, StartWhileBusyIsIgnored) {
   }
 }
 
-TEST_P(HostPorts, CoefficientRewriteWhileRunning) {
+TEST(OneBankEngine, CoefficientRewriteWhileRunning) {
+  // The plant emulator's engine (PROG_BANKS = 1): the program port reaches the running program.
   // Instruction n is fetched at clock edge n + 1: a rewrite of address a at an edge before a + 1
-  // is used by this run, one after it only by the next run.
-  const int lanes = GetParam();
-  const MacLayout lay = layout_for(lanes);
+  // is used by this run, one after it only by the next run. A swap request changes nothing.
+  MacLayout lay;
+  lay.prog_banks = 1;
   MacEngineModel golden(lay);
-  auto dut = amb::test::make_mac_engine(lanes);
-  for (int lane = 0; lane < lanes; ++lane) {
-    golden.load_program(lane, small_program(lay, lane));
-    dut->load_program(lane, small_program(lay, lane), kDepth);
-  }
+  auto dut = amb::test::make_mac_engine_one_bank();
+  golden.load_program(0, small_program(lay, 0));
+  dut->load_program(0, small_program(lay, 0), kDepth);
+  swap_in(golden, *dut);
   golden.write_variable(lay.input_address(0), 1 << 20);
   dut->write_variable(lay.input_address(0), 1 << 20);
   golden.write_variable(lay.state_address(0), 3 << 20);
@@ -305,6 +320,8 @@ TEST_P(HostPorts, CoefficientRewriteWhileRunning) {
     const MacRunResult d = dut->run(ev);
     expect_same_run(g, d, "rewrite at " + std::to_string(at));
     expect_same_variables(golden, *dut, "rewrite at " + std::to_string(at));
+    EXPECT_EQ(dut->active_bank(), 0);
+    EXPECT_EQ(dut->swap_count(), 0u);
     // and put the original back for the next round
     golden.write_program_word(0, address, small_program(lay, 0)[address]);
     dut->write_program(0, address, small_program(lay, 0)[address]);
@@ -334,6 +351,7 @@ TEST_P(HostPorts, BanksPingPongAndCyclesFollowThePipeline) {
       dut->load_program(lane, {nop.encode(lay)}, kDepth);
     }
   }
+  swap_in(golden, *dut);
   dut->write_variable(lay.state_address(0), 111);
   dut->write_variable(lay.state_address(1), -222);
   golden.set_state(0, 111);
@@ -354,6 +372,156 @@ TEST_P(HostPorts, BanksPingPongAndCyclesFollowThePipeline) {
 
 INSTANTIATE_TEST_SUITE_P(Lanes, HostPorts, ::testing::Values(1, 2, 4));
 
+// ---- program banks: shadow writes and swap requests at random clocks --------------------------
+
+class ProgramBanks : public ::testing::TestWithParam<int> {};
+
+// Two random programs A and B; the host keeps rewriting the shadow (chunks of the other program,
+// single random words) and requesting swaps, at random edges inside runs and between them. The
+// golden model applies shadow writes and requests in the same order; a run must equal, bit for
+// bit, the golden run of the active bank, and the bank, pending flag and swap count must agree
+// after every run.
+TEST_P(ProgramBanks, RandomShadowWritesAndSwapsBitExact) {
+  const int lanes = GetParam();
+  const MacLayout lay = layout_for(lanes);
+  std::mt19937_64 rng(0xba4c0000u + static_cast<unsigned>(lanes));   // same seed, same bits
+  MacEngineModel golden(lay);
+  auto dut = amb::test::make_mac_engine(lanes);
+  // two sets; short lanes (stop within ~60 words) so a run is short and many runs fit
+  std::vector<std::vector<std::vector<uint64_t>>> sets(2, std::vector<std::vector<uint64_t>>(lanes));
+  for (auto& set : sets)
+    for (auto& words : set)
+      for (int a = 0; a < kDepth; ++a) words.push_back(random_word(rng, lay, 0.3, a < 8 ? 0.0 : 0.02));
+  for (int lane = 0; lane < lanes; ++lane) {
+    golden.load_program(lane, sets[0][lane]);
+    dut->load_program(lane, sets[0][lane], kDepth);
+  }
+  swap_in(golden, *dut);
+  for (unsigned a = 0; a < 256; ++a) {
+    const int64_t v = random_variable(rng);
+    golden.write_variable(a, v);
+    dut->write_variable(a, v);
+  }
+  constexpr int kRuns = 1000;
+  int mid_run_writes = 0, idle_writes = 0, mid_run_requests = 0, idle_requests = 0;
+  std::vector<int> runs_on(2, 0);
+  for (int r = 0; r < kRuns; ++r) {
+    const std::string where = "lanes " + std::to_string(lanes) + " run " + std::to_string(r);
+    // between runs: a few shadow writes, sometimes a request (pending until the next start)
+    const int idle = static_cast<int>(rng() % 4);
+    for (int n = 0; n < idle; ++n) {
+      const int lane = static_cast<int>(rng() % lanes), address = static_cast<int>(rng() % 64);
+      const uint64_t w = sets[rng() & 1u][lane][address];
+      golden.write_program_word(lane, address, w);
+      dut->write_program(lane, address, w);
+      ++idle_writes;
+    }
+    if (rng() % 3 == 0) {
+      swap_in(golden, *dut);
+      ++idle_requests;
+    }
+    // during the run: writes at distinct edges (1..40), maybe a swap request
+    MacEngineDut::RunEvents ev;
+    std::vector<int> edges;
+    for (int e = 1; e <= 40; ++e)
+      if (rng() % 4 == 0) edges.push_back(e);
+    for (int e : edges) {
+      MacEngineDut::ProgramWrite w;
+      w.edge = e;
+      w.lane = static_cast<int>(rng() % lanes);
+      w.address = static_cast<int>(rng() % 64);
+      w.word = (rng() % 5 == 0) ? random_word(rng, lay, 0.3, 0.02) : sets[rng() & 1u][w.lane][w.address];
+      ev.writes.push_back(w);
+    }
+    const bool request = rng() % 3 == 0;
+    if (request) ev.swap_requests_at.push_back(1 + static_cast<int>(rng() % 30));
+    const int bank = golden.swap_pending() ? 1 - golden.active_bank() : golden.active_bank();
+    const MacRunResult g = golden.run();   // a pending swap happens at the start edge
+    ASSERT_EQ(golden.active_bank(), bank) << where;
+    ++runs_on[bank];
+    const MacRunResult d = dut->run(ev);
+    // what the host did during the run (up to its done edge, where the harness stops) reaches
+    // only the shadow and the pending flag
+    for (const auto& w : ev.writes) {
+      if (w.edge > d.cycles) continue;
+      golden.write_program_word(w.lane, w.address, w.word);
+      ++mid_run_writes;
+    }
+    if (request && ev.swap_requests_at.front() <= d.cycles) {
+      golden.request_swap();
+      ++mid_run_requests;
+    }
+    expect_same_run(g, d, where);
+    expect_same_variables(golden, *dut, where);
+    if (HasFailure()) return;
+  }
+  // the shadow reads back as the golden model's shadow
+  for (int lane = 0; lane < lanes; ++lane)
+    for (int a = 0; a < 64; ++a)
+      ASSERT_EQ(dut->read_program(lane, a), golden.program_word(lane, a)) << "lane " << lane << " address " << a;
+  EXPECT_GT(golden.swap_count(), 200u);
+  EXPECT_GT(runs_on[0], 200);
+  EXPECT_GT(runs_on[1], 200);
+  std::printf("[ info ] %d lanes: %d runs bit-exact (%d on bank 0, %d on bank 1), %u swaps; shadow writes "
+              "%d mid-run + %d idle, swap requests %d mid-run + %d idle\n",
+              lanes, kRuns, runs_on[0], runs_on[1], golden.swap_count(), mid_run_writes, idle_writes,
+              mid_run_requests, idle_requests);
+}
+
+// A run never sees the shadow: the shadow rewritten with a new program during a run (one word an
+// edge from edge 1 on, the words the run is about to fetch among them; the rest after the run)
+// leaves that run exactly the run of the active program; the next run, after the swap request,
+// is exactly the new program's.
+TEST_P(ProgramBanks, ShadowRewriteDuringRunIsInvisibleUntilTheSwap) {
+  const int lanes = GetParam();
+  const MacLayout lay = layout_for(lanes);
+  MacEngineModel old_set(lay), new_set(lay);
+  auto dut = amb::test::make_mac_engine(lanes);
+  std::mt19937_64 rng(0x51ad0000u + static_cast<unsigned>(lanes));
+  std::vector<std::vector<uint64_t>> a(lanes), b(lanes);
+  for (int lane = 0; lane < lanes; ++lane) {
+    // no stop in the first 40 words: the run is still fetching while the rewrite passes
+    for (int n = 0; n < 48; ++n) a[lane].push_back(random_word(rng, lay, 0.3, n < 40 ? 0.0 : 0.5));
+    for (int n = 0; n < 48; ++n) b[lane].push_back(random_word(rng, lay, 0.3, n < 40 ? 0.0 : 0.5));
+    a[lane].back() |= uint64_t{1} << 45;   // stop
+    b[lane].back() |= uint64_t{1} << 45;
+    old_set.load_program(lane, a[lane]);
+    new_set.load_program(lane, b[lane]);
+    dut->load_program(lane, a[lane], kDepth);
+  }
+  old_set.request_swap();
+  new_set.request_swap();
+  dut->request_swap();
+  for (unsigned v = 0; v < 256; ++v) {
+    const int64_t x = random_variable(rng);
+    old_set.write_variable(v, x);
+    new_set.write_variable(v, x);
+    dut->write_variable(v, x);
+  }
+  MacEngineDut::RunEvents ev;
+  constexpr int kDuringRun = 40;   // the run lasts >= 44 edges
+  for (int k = 0; k < kDuringRun; ++k) ev.writes.push_back({1 + k, k % lanes, k / lanes, b[k % lanes][k / lanes]});
+  ev.swap_requests_at.push_back(3);
+  const MacRunResult d1 = dut->run(ev);
+  const MacRunResult g1 = old_set.run();
+  expect_same_run(g1, d1, "run during the rewrite");
+  EXPECT_GE(d1.cycles, kDuringRun + 4);
+  EXPECT_TRUE(dut->swap_pending());
+  for (int k = kDuringRun; k < 48 * lanes; ++k) dut->write_program(k % lanes, k / lanes, b[k % lanes][k / lanes]);
+  // the new set's model continues from the same state: x[k+1] of the run on the old set
+  new_set.run();   // does its start-up swap; its results are replaced below
+  for (unsigned v = 0; v < 256; ++v) new_set.write_variable(v, old_set.read_variable(v));
+  ASSERT_EQ(new_set.bank(), old_set.bank());
+  const MacRunResult d2 = dut->run();
+  const MacRunResult g2 = new_set.run();
+  expect_same_run(g2, d2, "run after the swap");
+  EXPECT_FALSE(dut->swap_pending());
+  EXPECT_EQ(dut->swap_count(), 2u);
+  EXPECT_EQ(dut->active_bank(), 0);   // reset: 0, start-up swap: 1, this swap: 0
+}
+
+INSTANTIATE_TEST_SUITE_P(Lanes, ProgramBanks, ::testing::Values(1, 2, 4));
+
 class Collisions : public ::testing::TestWithParam<int> {};   // one lane cannot collide
 
 TEST_P(Collisions, CollidingWriteBacksAreFlagged) {
@@ -367,6 +535,7 @@ TEST_P(Collisions, CollidingWriteBacksAreFlagged) {
     golden.load_program(lane, {i.encode(lay)});
     dut->load_program(lane, {i.encode(lay)}, kDepth);
   }
+  swap_in(golden, *dut);
   golden.set_input(0, 1000);
   dut->write_variable(lay.input_address(0), 1000);
   const MacRunResult g = golden.run();
@@ -395,6 +564,41 @@ TEST(MacGolden, InstructionWordRoundTrips) {
   EXPECT_EQ(i.destination, 0xC3u);
   EXPECT_EQ(i.source, 0x85u);
   EXPECT_EQ(i.coefficient, fx::min_of(28));
+}
+
+TEST(MacGolden, ProgramBanksSwapAtTheStart) {
+  MacLayout lay;
+  lay.prog_banks = 2;
+  MacEngineModel m(lay);
+  const MacInstruction one{int64_t{1} << 22, lay.input_address(0), lay.output_address(0), true, true};
+  const MacInstruction two{int64_t{2} << 22, lay.input_address(0), lay.output_address(0), true, true};
+  m.load_program(0, {one.encode(lay)});          // into the shadow (bank 1)
+  EXPECT_EQ(m.active_program_word(0, 0), 0u);
+  EXPECT_EQ(m.program_word(0, 0), one.encode(lay));
+  m.set_input(0, 1000);
+  m.request_swap();
+  m.request_swap();                              // merges into the pending one
+  EXPECT_TRUE(m.swap_pending());
+  m.run();
+  EXPECT_EQ(m.output(0), 1000);
+  EXPECT_EQ(m.active_bank(), 1);
+  EXPECT_EQ(m.swap_count(), 1u);
+  EXPECT_FALSE(m.swap_pending());
+  m.load_program(0, {two.encode(lay)});          // shadow = bank 0 now
+  m.run();                                       // no request: still the first set
+  EXPECT_EQ(m.output(0), 1000);
+  m.request_swap();
+  m.swap_boundary();                             // an idle boundary edge
+  EXPECT_EQ(m.active_bank(), 0);
+  m.run();
+  EXPECT_EQ(m.output(0), 2000);
+  EXPECT_EQ(m.swap_count(), 2u);
+  MacEngineModel single{MacLayout{}};            // one bank: requests do nothing
+  single.request_swap();
+  EXPECT_FALSE(single.swap_pending());
+  single.load_program(0, {one.encode(lay)});
+  EXPECT_EQ(single.active_program_word(0, 0), one.encode(lay));
+  EXPECT_THROW(MacEngineModel(MacLayout{1, 1024, 7, 3}), std::invalid_argument);
 }
 
 TEST(MacGolden, RejectsImagesThatDoNotFit) {
