@@ -64,6 +64,7 @@ def load_bench_plant(path: Path | str, act, clock_hz: float) -> dict:
     touch, grav, field = root.table("touchdown"), root.table("gravity"), root.table("force_field")
 
     step_clocks = integ.integer("step_clocks", lo=1, hi=100000)
+    method = integ.string("method", choices=("rk4", "transition"))
 
     def converter(t: Table, what: str) -> dict:
         bits = t.integer("bits", lo=2, hi=24)
@@ -117,7 +118,7 @@ def load_bench_plant(path: Path | str, act, clock_hz: float) -> dict:
 
     return {
         "source": str(path),
-        "integration": {"step_clocks": step_clocks},
+        "integration": {"step_clocks": step_clocks, "method": method},
         "noise": {"seed": seed,
                   "process_force_std_pu": noise.number("process_force_std_pu", nonnegative=True, hi=1.0),
                   "measurement_std_m": noise.number("measurement_std_m", nonnegative=True,

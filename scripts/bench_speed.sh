@@ -2,8 +2,9 @@
 # The benchmark of the bench (issue 6; README "Speed"). Not a test: it times things.
 #   scripts/bench_speed.sh [--duration S] [--runs N] [--samples K] [--callgrind] [--build DIR]
 # 1. build/hil_bench_speed: the disturbance scenario, HDL in the loop, S simulated seconds, N runs
-#    of each configuration (cycle by cycle, idle skipped, idle skipped + 4 MAC lanes), medians of
-#    clocks/s, real-time factor, plant cost per step and the wall-time shares.
+#    of each configuration (cycle by cycle, idle skipped, idle skipped + 4 MAC lanes, and that with
+#    the plant's transition step instead of RK4), medians of clocks/s, real-time factor, plant cost
+#    per step and the wall-time shares; RK4 and transition side by side.
 # 2. The Icarus peer: the ADC words of the first K samples of a bench run (cycle by cycle) are
 #    replayed into the same controller HDL under iverilog -g2012 / vvp; the DAC writes of both
 #    simulators must be the same (same clocks, same words); the Icarus rate is timed (the run
@@ -76,7 +77,7 @@ if [ "$callgrind" = 1 ]; then
   command -v valgrind >/dev/null || { echo "bench_speed.sh: valgrind is missing" >&2; exit 2; }
   cg_json="{"
   sep=""
-  for cfg in cycle skip skip_lanes4; do
+  for cfg in cycle skip skip_lanes4 skip_lanes4_transition; do
     ir=()
     for d in 0.005 0.01; do
       out="$work/callgrind.$cfg.$d.out"
@@ -85,7 +86,7 @@ if [ "$callgrind" = 1 ]; then
       ir+=("$(grep -E '^summary:' "$out" | awk '{print $2}')")
     done
     per_clock=$(echo "(${ir[1]} - ${ir[0]}) / 500000" | bc -l)
-    printf "callgrind %-12s %.1f instructions per simulated clock\n" "$cfg" "$per_clock"
+    printf "callgrind %-22s %.1f instructions per simulated clock\n" "$cfg" "$per_clock"
     cg_json="$cg_json$sep\"$cfg\": $per_clock"
     sep=", "
   done

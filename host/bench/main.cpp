@@ -161,6 +161,9 @@ int main(int argc, char** argv) {
   int plant_step = 0;
   auto* plant_step_opt = app.add_option("--plant-step", plant_step,
                                         "plant integration step in clocks (default: config/bench_plant.toml, 500)");
+  app.add_option("--plant-method", rq.plant_method,
+                 "plant step: rk4 or transition (exact linear part, force-field residual held; default: config/bench_plant.toml)")
+      ->check(CLI::IsMember({"rk4", "transition"}));
   auto* seed_opt = app.add_option("--seed", seed, "noise seed (default: config/bench_plant.toml)");
   app.add_option("--report", report_path, "write the report JSON here");
   app.add_option("--csv", rq.csv, "write one row per sample here");

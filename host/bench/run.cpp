@@ -156,6 +156,8 @@ RunResult run_once(const plant::PlantModel& model, const std::string& model_dir,
   po.speed_rpm = request.speed_rpm.value_or(scenario.speed_rpm);
   po.touchdown = on_off("--touchdown", request.touchdown, scenario.touchdown_bearings);
   if (request.plant_step_clocks) po.step_clocks = *request.plant_step_clocks;
+  if (!request.plant_method.empty() && !plant::parse_step_method(request.plant_method, &po.step_method))
+    throw UsageError("--plant-method " + request.plant_method + ": must be rk4 or transition");
   std::unique_ptr<plant::Plant> plant_ptr;
   try {
     plant_ptr = std::make_unique<plant::Plant>(model, po);
@@ -269,6 +271,7 @@ RunResult run_once(const plant::PlantModel& model, const std::string& model_dir,
   result.trajectory = sink.trajectory();
   result.csv_rows = sink.rows();
   result.plant_step_clocks = plant.step_clocks();
+  result.plant_step_method = plant::step_method_name(plant.options().step_method);
   result.dac_hold_cycles_max = scheduler.dac_hold_cycles_max();
   if (shadow) {
     result.shadow = true;
@@ -344,6 +347,7 @@ ojson run_json(const plant::PlantModel& model, const Scenario& scenario, const R
   j["adc_to_dac_cycles_min"] = c.adc_to_dac_cycles_min;
   j["compute_cycles"] = c.compute_cycles_max;
   j["plant_step_clocks"] = r.plant_step_clocks;
+  j["plant_step_method"] = r.plant_step_method;
   j["dac_hold_cycles_max"] = r.dac_hold_cycles_max;
   j["overruns"] = c.overruns;
   j["saturations"] = c.mac_saturations + c.interp_saturations;

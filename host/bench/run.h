@@ -39,6 +39,7 @@ struct BenchRequest {
   std::optional<double> force_pu, reference_pu;  // override the scenario's step force / reference step
   std::optional<uint64_t> seed;
   std::optional<int> plant_step_clocks;  // the plant's integration step (default: bench_plant.json)
+  std::string plant_method;        // --plant-method: "" (bench_plant.json), "rk4", "transition"
   std::string touchdown;           // "" (scenario default), "on", "off"
   std::string interpolator = "sum_of_areas";
   std::string plant_model = "reduced";  // --plant reduced|full (plant.json | plant_full.json)
@@ -83,6 +84,7 @@ struct RunResult {
   std::string stop_reason;
   uint64_t csv_rows = 0;
   int plant_step_clocks = 0;
+  std::string plant_step_method;   // rk4 | transition
   uint64_t dac_hold_cycles_max = 0;
   bool shadow = false;             // shadow_float: HDL DAC words vs the float outputs, same inputs
   double shadow_rms_pu = 0.0, shadow_max_pu = 0.0;

@@ -297,6 +297,9 @@ void read_bench(const Reader& r, PlantModel& m) {
   PlantOptions& o = m.defaults;
   const json& integ = r.child(j, "", "integration");
   o.step_clocks = static_cast<int>(r.integer(integ, "integration", "step_clocks", 1, 100000));
+  const std::string method = r.string(r.child(integ, "integration", "method"), "integration.method");
+  if (!parse_step_method(method, &o.step_method))
+    r.fail("integration.method", "\"" + method + "\" is not a method (rk4 or transition)");
   const json& noise = r.child(j, "", "noise");
   o.seed = static_cast<uint64_t>(r.integer(noise, "noise", "seed", 0, INT64_MAX));
   o.process_force_std_n = r.nonnegative(noise, "noise", "process_force_std_pu") * m.force_base_n;

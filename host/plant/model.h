@@ -40,10 +40,23 @@ struct Unbalance {
   double phase_rad = 0.0;             // angle of the unbalance at t = 0, from +x toward +y
 };
 
+// How Plant::step() integrates (plant.h): classical RK4 on the whole nonlinear state, or the exact
+// discrete transition of the linearised plant with the nonlinear force residual held over the step.
+enum class StepMethod { kRk4, kTransition };
+inline const char* step_method_name(StepMethod m) { return m == StepMethod::kTransition ? "transition" : "rk4"; }
+// "rk4" | "transition"; false for anything else.
+inline bool parse_step_method(const std::string& name, StepMethod* out) {
+  if (name == "rk4") *out = StepMethod::kRk4;
+  else if (name == "transition") *out = StepMethod::kTransition;
+  else return false;
+  return true;
+}
+
 // Everything the bench may change per run. PlantModel::defaults holds config/bench_plant.toml.
 struct PlantOptions {
   uint64_t seed = 1;                  // noise seed: same seed, same bits
-  int step_clocks = 500;              // integration step in 10 ns clocks (RK4)
+  int step_clocks = 500;              // integration step in 10 ns clocks
+  StepMethod step_method = StepMethod::kRk4;  // integration.method: rk4 | transition (plant.h)
   bool linear_forces = false;         // true: F = k_i i_m + k_x x (eq. (2)) instead of the force field
   bool modulation_delay = true;       // pure delay of the current reference ahead of the loop (3)
   double process_force_std_n = 0.0;   // rms force noise per bearing axis, held over one sample Ts

@@ -5,6 +5,7 @@
 #include <sstream>
 #include <stdexcept>
 #include <string>
+#include <unsupported/Eigen/MatrixFunctions>
 
 #include "golden/fixed_point.h"
 #include "plant/sensor_filter.h"
@@ -197,7 +198,132 @@ Plant::Plant(const PlantModel& m, const PlantOptions& o)
 
   x_ = Eigen::VectorXd::Zero(n_);
   k1_ = k2_ = k3_ = k4_ = stage_ = x_;
+
+  // ---- transition method: the continuous matrix of z = [x; cos, sin; reference; held force; 1]
+  // at omega = 0 without unbalance (select_transition adds the speed's terms).
+  off_osc_ = n_;
+  off_u_ = n_ + 2;
+  nz_ = off_u_ + 2 * kAxes + 1;
+  if (o.step_method == StepMethod::kTransition) {
+    Eigen::MatrixXd& a = linear_a_;
+    a = Eigen::MatrixXd::Zero(nz_, nz_);
+    a.block(off_p_, off_dp_, nm_, nm_).setIdentity();
+    a.block(off_dp_, off_p_, nm_, nm_) = -minv_kc_.leftCols(nm_);  // -M^-1 K
+    a.block(off_dp_, off_dp_, nm_, nm_) = -minv_c_;                  // -M^-1 C (the gyroscopic term per speed)
+    // magnets linearised (2): M^-1 Phi_b^T (k_i i + k_x Phi_b p), i = C x_loop + D ref
+    a.block(off_dp_, off_p_, nm_, nm_) += position_stiffness_ * minv_bearing_ * bearing_shapes_;
+    for (int ax = 0; ax < kAxes; ++ax) {
+      const Eigen::VectorXd col = minv_bearing_.col(ax);
+      a.block(ax * nl_, ax * nl_, nl_, nl_) = loop_a_;
+      a.block(ax * nl_, off_u_ + ax, nl_, 1) = loop_b_;
+      a.block(off_dp_, ax * nl_, nm_, nl_) = current_stiffness_ * col * loop_c_;
+      a.block(off_dp_, off_u_ + ax, nm_, 1) = (current_stiffness_ * loop_d_) * col;
+      a.block(off_dp_, off_u_ + kAxes + ax, nm_, 1) = col;  // held force on the bearing axis
+    }
+    if (o.gravity) a.block(off_dp_, off_u_ + 2 * kAxes, nm_, 1) = gravity_accel_;
+    for (int sa = 0; sa < kAxes; ++sa) {
+      const int r = off_f_ + sa * nf_;
+      a.block(r, r, nf_, nf_) = filt_a_;
+      a.block(r, off_p_, nf_, nm_) = filt_b_ * sensor_shapes_.row(sa);
+    }
+    z_ = Eigen::VectorXd::Zero(nz_);
+    mid_ = Eigen::VectorXd::Zero(2 * kAxes);
+  }
   reset();
+}
+
+void Plant::BlockProduct::assign(const Eigen::MatrixXd& a) {
+  // Union-find over rows and columns (column c is node rows + c): a row joins every column it uses.
+  const int rows = static_cast<int>(a.rows()), cols = static_cast<int>(a.cols());
+  std::vector<int> parent(static_cast<size_t>(rows + cols));
+  for (size_t k = 0; k < parent.size(); ++k) parent[k] = static_cast<int>(k);
+  auto find = [&](int k) {
+    while (parent[static_cast<size_t>(k)] != k) k = parent[static_cast<size_t>(k)] = parent[static_cast<size_t>(parent[static_cast<size_t>(k)])];
+    return k;
+  };
+  for (int r = 0; r < rows; ++r)
+    for (int c = 0; c < cols; ++c)
+      if (a(r, c) != 0.0) parent[static_cast<size_t>(find(r))] = find(rows + c);
+  blocks_.clear();
+  std::vector<int> block_of(static_cast<size_t>(rows + cols), -1);
+  for (int r = 0; r < rows; ++r) {
+    const int root = find(r);
+    if (block_of[static_cast<size_t>(root)] < 0) {
+      block_of[static_cast<size_t>(root)] = static_cast<int>(blocks_.size());
+      blocks_.emplace_back();
+    }
+    blocks_[static_cast<size_t>(block_of[static_cast<size_t>(root)])].rows.push_back(r);
+  }
+  for (int c = 0; c < cols; ++c) {
+    const int b = block_of[static_cast<size_t>(find(rows + c))];
+    if (b >= 0) blocks_[static_cast<size_t>(b)].cols.push_back(c);  // else a column no row uses
+  }
+  for (Block& b : blocks_) {
+    b.a.resize(static_cast<Eigen::Index>(b.rows.size()), static_cast<Eigen::Index>(b.cols.size()));
+    for (size_t i = 0; i < b.rows.size(); ++i)
+      for (size_t j = 0; j < b.cols.size(); ++j)
+        b.a(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(j)) = a(b.rows[i], b.cols[j]);
+    b.in = Eigen::VectorXd::Zero(b.a.cols());
+    b.out = Eigen::VectorXd::Zero(b.a.rows());
+  }
+}
+
+void Plant::BlockProduct::apply(const Eigen::VectorXd& z, Eigen::VectorXd& y) const {
+  for (const Block& b : blocks_) {
+    for (size_t j = 0; j < b.cols.size(); ++j) b.in(static_cast<Eigen::Index>(j)) = z(b.cols[j]);
+    if (b.cols.empty()) {
+      b.out.setZero();
+    } else {
+      b.out.noalias() = b.a * b.in;
+    }
+    for (size_t i = 0; i < b.rows.size(); ++i) y(b.rows[i]) = b.out(static_cast<Eigen::Index>(i));
+  }
+}
+
+long Plant::BlockProduct::entries() const {
+  long n = 0;
+  for (const Block& b : blocks_) n += static_cast<long>(b.a.size());
+  return n;
+}
+
+void Plant::select_transition() {
+  for (size_t k = 0; k < transitions_.size(); ++k) {
+    if (transitions_[k].omega == omega_) {
+      transition_ = static_cast<int>(k);
+      return;
+    }
+  }
+  Eigen::MatrixXd a = linear_a_;
+  a.block(off_dp_, off_dp_, nm_, nm_) -= omega_ * minv_g_;
+  // the rotor angle's oscillator: d/dt [cos; sin] = omega [-sin; cos]
+  a(off_osc_, off_osc_ + 1) = -omega_;
+  a(off_osc_ + 1, off_osc_) = omega_;
+  // unbalance U Omega^2 [cos(angle + phase), sin(angle + phase)] = U Omega^2 R(phase) [cos; sin]
+  const double w2 = omega_ * omega_;
+  for (size_t e = 0; e < unbalance_u_.size(); ++e) {
+    const double f = unbalance_u_[e] * w2, cp = unbalance_cos_[e], sp = unbalance_sin_[e];
+    const auto mx = minv_unbalance_.col(2 * static_cast<Eigen::Index>(e));
+    const auto my = minv_unbalance_.col(2 * static_cast<Eigen::Index>(e) + 1);
+    a.block(off_dp_, off_osc_, nm_, 1) += f * (cp * mx + sp * my);
+    a.block(off_dp_, off_osc_ + 1, nm_, 1) += f * (cp * my - sp * mx);
+  }
+  const Eigen::MatrixXd scaled = a * (0.5 * step_s_);
+  const Eigen::MatrixXd half = scaled.exp();
+  const Eigen::MatrixXd full = half * half;
+  Transition t;
+  t.omega = omega_;
+  t.step.assign(full.topRows(n_));
+  Eigen::MatrixXd mid = Eigen::MatrixXd::Zero(2 * kAxes, nz_);
+  for (int ax = 0; ax < kAxes; ++ax) {
+    mid.row(ax) = loop_c_ * half.middleRows(ax * nl_, nl_);
+    mid(ax, off_u_ + ax) += loop_d_;
+  }
+  mid.bottomRows(kAxes) = bearing_shapes_ * half.middleRows(off_p_, nm_);
+  t.mid.assign(mid);
+  constexpr size_t kCacheSize = 16;
+  if (transitions_.size() >= kCacheSize) transitions_.erase(transitions_.begin());
+  transitions_.push_back(std::move(t));
+  transition_ = static_cast<int>(transitions_.size()) - 1;
 }
 
 void Plant::reset() {
@@ -212,6 +338,8 @@ void Plant::reset() {
   measurement_noise_.reseed(mix_seed(options_.seed ^ 0x6d65617375726eULL));  // "measurn"
   touchdown_ = TouchdownState{};
   field_clamped_ = false;
+  residual_n_ = Axes{};
+  rk4_fallback_steps_ = 0;
   set_speed_rpm(options_.speed_rpm);
   update_outputs();
 }
@@ -252,6 +380,7 @@ void Plant::set_speed_rpm(double speed_rpm) {
   auto damping = minv_kc_.rightCols(nm_);
   damping = minv_c_;
   damping += omega_ * minv_g_;
+  if (options_.step_method == StepMethod::kTransition) select_transition();
 }
 
 void Plant::place_rotor_m(const Axes& bearing_displacement_m) {
@@ -381,6 +510,19 @@ void Plant::step() {
     for (double& f : process_force_n_) f = options_.process_force_std_n * process_noise_.next();
   }
 
+  if (options_.step_method != StepMethod::kTransition) {
+    rk4_step();
+  } else if (!transition_step()) {
+    ++rk4_fallback_steps_;
+    rk4_step();
+  }
+
+  ++steps_;
+  angle_ = std::fmod(angle_ + omega_ * step_s_, kTwoPi);
+  update_outputs();
+}
+
+void Plant::rk4_step() {
   const double h = step_s_;
   if (!unbalance_u_.empty() && omega_ != 0.0) {
     // rotor angle at the start, middle and end of the step
@@ -404,10 +546,53 @@ void Plant::step() {
   x_ += (h / 3.0) * k2_;
   x_ += (h / 3.0) * k3_;
   x_ += (h / 6.0) * k4_;
+}
 
-  ++steps_;
-  angle_ = std::fmod(angle_ + omega_ * h, kTwoPi);
-  update_outputs();
+bool Plant::transition_step() {
+  const double h = step_s_;
+  if (options_.touchdown) {
+    // Contact possible within the step: radial displacement now (bearing_m_ is of x_) plus twice
+    // the distance the present velocity covers in a step, beyond the clearance less 0.1 %.
+    double vb[kAxes] = {0.0, 0.0, 0.0, 0.0};
+    const double* v = x_.data() + off_dp_;
+    const double* phi = bearing_shapes_t_.data();
+    for (int k = 0; k < nm_; ++k, phi += kAxes)
+      for (int ax = 0; ax < kAxes; ++ax) vb[ax] += phi[ax] * v[k];
+    const double reach = (1.0 - 1e-3) * options_.touchdown_clearance_m;
+    for (int b = 0; b < 2; ++b) {
+      const double bx = bearing_m_[static_cast<size_t>(2 * b)], by = bearing_m_[static_cast<size_t>(2 * b + 1)];
+      const double r = std::sqrt(bx * bx + by * by);
+      const double speed = std::sqrt(vb[2 * b] * vb[2 * b] + vb[2 * b + 1] * vb[2 * b + 1]);
+      if (r + 2.0 * speed * h > reach) return false;
+    }
+  }
+  const Transition& t = transitions_[static_cast<size_t>(transition_)];
+  z_.head(n_) = x_;
+  if (!unbalance_u_.empty() && omega_ != 0.0) {
+    z_(off_osc_) = std::cos(angle_);
+    z_(off_osc_ + 1) = std::sin(angle_);
+  }  // else the oscillator's columns are zero (no unbalance force) and z_ keeps 0
+  double held[kAxes];
+  for (int ax = 0; ax < kAxes; ++ax) {
+    z_(off_u_ + ax) = effective_reference_a_[static_cast<size_t>(ax)];
+    held[ax] = process_force_n_[static_cast<size_t>(ax)];
+  }
+  held[0] += disturbance_x_n_;
+  held[1] += disturbance_y_n_;
+  z_(off_u_ + 2 * kAxes) = 1.0;
+  if (!options_.linear_forces) {
+    // The residual at the mid-step state the linear part predicts with the last step's residual.
+    for (int ax = 0; ax < kAxes; ++ax) z_(off_u_ + kAxes + ax) = held[ax] + residual_n_[static_cast<size_t>(ax)];
+    t.mid.apply(z_, mid_);
+    for (int ax = 0; ax < kAxes; ++ax) {
+      const double i = mid_(ax), xb = mid_(kAxes + ax);
+      residual_n_[static_cast<size_t>(ax)] =
+          field_.force(i, xb, &field_clamped_) - (current_stiffness_ * i + position_stiffness_ * xb);
+    }
+  }
+  for (int ax = 0; ax < kAxes; ++ax) z_(off_u_ + kAxes + ax) = held[ax] + residual_n_[static_cast<size_t>(ax)];
+  t.step.apply(z_, x_);
+  return true;
 }
 
 void Plant::update_outputs() {

@@ -7,15 +7,30 @@
 //   Omega with gyroscopic coupling, modal damping, unbalance, gravity (option) ->
 //   sensor displacements -> sensor filter -> + measurement noise -> ADC -> ADC words (Q22 pu).
 //
-// Integration: classical fourth-order Runge-Kutta on the whole nonlinear state (current loops,
-// modal coordinates and velocities, sensor filters) with a fixed step of a whole number of 10 ns
-// clocks; the inputs (DAC words, disturbance, speed, process noise) are held over a step, the
-// unbalance force rotates within it. RK4 rather than an exact transition of the linear part with
-// the forces held: the force field, the contact and the unbalance all change within a step, and
-// holding them would cost first-order accuracy. tests/host_plant bounds RK4's error against the
-// exact ZOH solution of plant.json's linear model and against a 20x finer step (both ~1e-9 of
-// the response at the default 5 us step; the gate is 1e-6, which a second-order method fails).
-//
+// Integration (PlantOptions::step_method, config/bench_plant.toml integration.method), a fixed
+// step of a whole number of 10 ns clocks; the inputs (DAC words, disturbance, speed, process
+// noise) are held over a step, the unbalance force rotates within it.
+// * rk4 (default): classical fourth-order Runge-Kutta on the whole nonlinear state (current loops,
+//   modal coordinates and velocities, sensor filters); four derivative evaluations, each with four
+//   force-field lookups. tests/host_plant bounds its error against the exact ZOH solution of
+//   plant.json's linear model and against a 20x finer step (both ~1e-9 of the response at the
+//   default 5 us step; the gate is 1e-6, which a second-order method fails).
+// * transition: x[n+1] = Phi x[n] + Gamma u[n], Phi = exp(A h) of the plant with the magnets
+//   linearised (eq. (2): k_i i + k_x x inside A, with the loops, the modal rotor with damping and
+//   the gyroscopic term at the current speed, and the sensor filters); the unbalance is the output
+//   of an oscillator [cos, sin] of the rotor angle appended to A, so it is integrated exactly. u =
+//   the delayed current reference, the held bearing forces (process noise and disturbance, held
+//   anyway: exact) and gravity (constant: exact), and the force field's residual F(i, x) - (k_i i +
+//   k_x x), the only approximation: held over the step at its value at the mid-step state that
+//   the linear part predicts (with the last step's residual), so the method is of second order in
+//   the residual and exact for linear_forces. One product with a precomputed [Phi Gamma] (and an
+//   8-row one for the mid-step currents and displacements) and four lookups a step. Phi is
+//   recomputed by set_speed_rpm (a cache by speed). While a touchdown bearing can reach its
+//   retainer within the step (radial displacement + 2 |velocity| h beyond the clearance minus
+//   0.1 %), the step is an RK4 step: the contact is stiff and switches on within a step, and
+//   holding it would lose what rk4 resolves. tests/host_plant measures the method against the
+//   exact ZOH (linear) and a fine RK4 reference (nonlinear); README "Speed" has its cost.
+// The step must suit RK4 either way (omega h <= 0.5 for the fastest dynamics).
 // Modelling choices (the paper gives none of these): the modulation delay is a pure transport
 // delay of the current reference ahead of the closed loop (3), a whole number of steps; the
 // touchdown bearings are a radial spring-damper that only pushes, without friction (no
@@ -29,7 +44,8 @@
 // sensor displacements). Signs: x and y of plant.json's modal shapes; a positive control current
 // pulls toward +x / +y; the rotor spins from +x toward +y at Omega >= 0.
 //
-// step() allocates nothing; one step costs about a microsecond (tests/host_plant prints it).
+// step() allocates nothing; an RK4 step costs about a microsecond, a transition step about a
+// third of that (tests/host_plant prints both).
 #pragma once
 
 #include <Eigen/Dense>
@@ -118,6 +134,16 @@ class Plant {
   const Axes& bearing_force_n() const { ensure_readouts(); return magnetic_force_n_; }
   const Axes& contact_force_n() const { ensure_readouts(); return contact_force_n_; }
   const TouchdownState& touchdown() const { return touchdown_; }
+  // Transition method: steps taken by RK4 because a touchdown bearing could be in contact.
+  uint64_t rk4_fallback_steps() const { return rk4_fallback_steps_; }
+  // Transition method at the present speed: independent blocks of [Phi Gamma] and multiplications
+  // a step takes in its two products (0 for rk4).
+  int transition_blocks() const { return transition_ < 0 ? 0 : transitions_[static_cast<size_t>(transition_)].step.blocks(); }
+  long transition_multiplications() const {
+    if (transition_ < 0) return 0;
+    const Transition& t = transitions_[static_cast<size_t>(transition_)];
+    return t.step.entries() + t.mid.entries();
+  }
   // True once any force-field lookup fell outside the table's grid (and was clamped onto it).
   bool force_field_clamped() const { return field_clamped_; }
 
@@ -148,6 +174,11 @@ class Plant {
   void ensure_readouts() const;
   // dx/dt at state x at RK4 stage time 0 (start), 1 (middle) or 2 (end) of the current step.
   void derivative(const Eigen::VectorXd& x, int stage, Eigen::VectorXd& dx);
+  void rk4_step();
+  // The transition step; false (nothing done) when a touchdown bearing may touch within the step.
+  bool transition_step();
+  // The transition matrices of speed omega_ (from the cache, computed on a miss).
+  void select_transition();
   void update_outputs();
   void sample_adc();
   static Axes scaled(const Axes& a, double k) { return {a[0] * k, a[1] * k, a[2] * k, a[3] * k}; }
@@ -177,6 +208,36 @@ class Plant {
   double adc_lsb_pu_, dac_lsb_pu_;
   int64_t adc_code_max_, dac_code_max_;
   std::vector<int> flexible_x_, flexible_y_;  // mode indices of each plane's flexible modes, in order
+
+  // A matrix product y = A z split into the independent blocks of A's exact zeros (rows that share
+  // no column; at Omega = 0 the x and y planes), each a small dense product over gathered columns.
+  class BlockProduct {
+   public:
+    void assign(const Eigen::MatrixXd& a);
+    void apply(const Eigen::VectorXd& z, Eigen::VectorXd& y) const;
+    int blocks() const { return static_cast<int>(blocks_.size()); }
+    long entries() const;  // multiplications a product takes
+   private:
+    struct Block {
+      std::vector<int> rows, cols;
+      Eigen::MatrixXd a;
+      mutable Eigen::VectorXd in, out;
+    };
+    std::vector<Block> blocks_;
+  };
+  // transition method: z = [x; cos, sin of the rotor angle; reference (4); held force (4); 1]
+  struct Transition {
+    double omega = 0.0;
+    BlockProduct step;  // n x nz: [Phi Gamma] over one step
+    BlockProduct mid;   // 8 x nz: coil currents (4) and bearing displacements (4) at mid-step
+  };
+  std::vector<Transition> transitions_;  // cache by speed (set_speed_rpm)
+  int transition_ = -1;                  // index into transitions_ of omega_
+  Eigen::MatrixXd linear_a_;             // nz x nz continuous matrix at omega = 0 (the omega terms added per speed)
+  Eigen::VectorXd z_, mid_;
+  int off_osc_ = 0, off_u_ = 0, nz_ = 0;
+  Axes residual_n_{};                    // the last transition step's held force-field residual
+  uint64_t rk4_fallback_steps_ = 0;
 
   // state
   Eigen::VectorXd x_, k1_, k2_, k3_, k4_, stage_;

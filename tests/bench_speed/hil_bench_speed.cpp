@@ -9,7 +9,8 @@
 //
 // Configurations: cycle = every clock evaluated (advance), skip = idle clocks skipped
 // (advance_fast, same bits), skip_lanes4 = skipped and the 4-lane MAC build (other bits: the DAC
-// words come earlier in the sample; see README "Speed").
+// words come earlier in the sample; see README "Speed"); a suffix _transition (e.g.
+// skip_lanes4_transition) = the same with the plant's transition step instead of RK4 (other bits).
 #include <algorithm>
 #include <cstdio>
 #include <filesystem>
@@ -40,14 +41,20 @@ struct Config {
   std::string name;
   bool skip = false;
   int lanes = 1;
+  std::string plant_method;  // "": the model's (rk4)
 };
 
 Config parse_config(const std::string& name) {
-  if (name == "cycle") return {name, false, 1};
-  if (name == "skip") return {name, true, 1};
-  if (name == "skip_lanes4") return {name, true, 4};
-  if (name == "cycle_lanes4") return {name, false, 4};
-  throw std::invalid_argument("--configs " + name + ": not a configuration (choose cycle, skip, skip_lanes4, cycle_lanes4)");
+  const std::string suffix = "_transition";
+  const bool transition = name.size() > suffix.size() && name.compare(name.size() - suffix.size(), suffix.size(), suffix) == 0;
+  const std::string base = transition ? name.substr(0, name.size() - suffix.size()) : name;
+  Config c{name, false, 1, transition ? "transition" : ""};
+  if (base == "cycle") return c;
+  if (base == "skip") { c.skip = true; return c; }
+  if (base == "skip_lanes4") { c.skip = true; c.lanes = 4; return c; }
+  if (base == "cycle_lanes4") { c.lanes = 4; return c; }
+  throw std::invalid_argument("--configs " + name + ": not a configuration (choose cycle, skip, skip_lanes4, cycle_lanes4, "
+                              "each optionally with _transition)");
 }
 
 // DIR/adc.memh: one line a sample, {ch3, ch2, ch1, ch0} as 24 hex digits (the testbench's
@@ -86,13 +93,13 @@ int record(const amb::plant::PlantModel& model, const std::string& model_dir, co
 
 int main(int argc, char** argv) {
   CLI::App app{"hil_bench_speed: clocks/s and real-time factor of the HDL-in-the-loop disturbance run"};
-  std::string model_dir = AMB_DEFAULT_MODEL_DIR, configs = "cycle,skip,skip_lanes4", json_path, record_dir;
+  std::string model_dir = AMB_DEFAULT_MODEL_DIR, configs = "cycle,skip,skip_lanes4,skip_lanes4_transition", json_path, record_dir;
   double duration = 0.1;
   int runs = 5, samples = 20, plant_step = 0;
   app.add_option("--model", model_dir, "model folder")->capture_default_str();
   app.add_option("--duration", duration, "simulated seconds a run")->check(CLI::Range(0.001, 10.0))->capture_default_str();
   app.add_option("--runs", runs, "runs a configuration (the median is printed)")->check(CLI::Range(1, 99))->capture_default_str();
-  app.add_option("--configs", configs, "comma-separated: cycle, skip, skip_lanes4, cycle_lanes4")->capture_default_str();
+  app.add_option("--configs", configs, "comma-separated: cycle, skip, skip_lanes4, cycle_lanes4 (+ _transition: the plant's transition step)")->capture_default_str();
   app.add_option("--plant-step", plant_step, "plant integration step in clocks (0: the model's, 500); other results")
       ->check(CLI::Range(0, 5000));
   app.add_option("--json", json_path, "also write the medians to this JSON file");
@@ -109,7 +116,11 @@ int main(int argc, char** argv) {
     for (std::string c; std::getline(ss, c, ',');) list.push_back(parse_config(c));
     if (list.empty()) throw std::invalid_argument("--configs: give at least one configuration");
 
-    struct Samples { std::vector<double> cps, rtf, plant_us, share_model, share_plant, share_rest; uint64_t evaluations = 0, cycles = 0; };
+    struct Samples {
+      std::vector<double> cps, rtf, plant_us, share_model, share_plant, share_rest;
+      uint64_t evaluations = 0, cycles = 0, fallback_steps = 0;
+      double peak_error_pu = 0.0;
+    };
     std::vector<Samples> got(list.size());
     for (int i = 0; i < runs; ++i) {
       for (size_t c = 0; c < list.size(); ++c) {
@@ -119,6 +130,7 @@ int main(int argc, char** argv) {
         o.skip_idle = list[c].skip;
         o.lanes = list[c].lanes;
         o.plant_step_clocks = plant_step;
+        o.plant_method = list[c].plant_method;
         const SpeedRun r = run_scenario(model, o);
         const SchedulerTiming& t = r.timing;
         Samples& s = got[c];
@@ -130,6 +142,8 @@ int main(int argc, char** argv) {
         s.share_rest.push_back((t.total_s - t.controller_s - t.plant_s) / t.total_s);
         s.evaluations = r.counters.evaluations;
         s.cycles = r.cycles;
+        s.fallback_steps = r.plant_fallback_steps;
+        s.peak_error_pu = r.peak_error_pu;
       }
     }
     nlohmann::ordered_json out;
@@ -139,7 +153,7 @@ int main(int argc, char** argv) {
     out["plant_step_clocks"] = plant_step > 0 ? plant_step : model.defaults.step_clocks;
     std::printf("disturbance, HDL in the loop, %.3f s simulated, plant step %d clocks, median of %d runs\n", duration,
                 plant_step > 0 ? plant_step : model.defaults.step_clocks, runs);
-    std::printf("%-13s %12s %8s %10s %9s %7s %7s %7s\n", "config", "clocks/s", "RTF", "evals/clk", "plant us",
+    std::printf("%-23s %12s %8s %10s %9s %7s %7s %7s\n", "config", "clocks/s", "RTF", "evals/clk", "plant us",
                 "model", "plant", "rest");
     for (size_t c = 0; c < list.size(); ++c) {
       const Samples& s = got[c];
@@ -149,7 +163,7 @@ int main(int argc, char** argv) {
       std::sort(order.begin(), order.end(), [&](size_t a, size_t b) { return s.cps[a] < s.cps[b]; });
       const size_t mid = order[order.size() / 2];
       const double eval_share = static_cast<double>(s.evaluations) / static_cast<double>(s.cycles);
-      std::printf("%-13s %12.4g %8.3f %10.4f %9.3f %6.1f%% %6.1f%% %6.1f%%\n", list[c].name.c_str(), median(s.cps),
+      std::printf("%-23s %12.4g %8.3f %10.4f %9.3f %6.1f%% %6.1f%% %6.1f%%\n", list[c].name.c_str(), median(s.cps),
                   median(s.rtf), eval_share, median(s.plant_us), 100 * s.share_model[mid],
                   100 * s.share_plant[mid], 100 * s.share_rest[mid]);
       out["configs"][list[c].name] = {{"clocks_per_s", median(s.cps)},
@@ -160,12 +174,27 @@ int main(int argc, char** argv) {
                                       {"share_plant", s.share_plant[mid]},
                                       {"share_rest", s.share_rest[mid]},
                                       {"skip_idle", list[c].skip},
-                                      {"lanes", list[c].lanes}};
+                                      {"lanes", list[c].lanes},
+                                      {"plant_method", list[c].plant_method.empty() ? "rk4" : list[c].plant_method},
+                                      {"sensor1_peak_error_pu", s.peak_error_pu}};
     }
     if (list.size() > 1) {
       const double base = median(got[0].cps);
       for (size_t c = 1; c < list.size(); ++c)
         std::printf("%s / %s: %.2fx\n", list[c].name.c_str(), list[0].name.c_str(), median(got[c].cps) / base);
+    }
+    // RK4 and the transition step side by side (same HDL configuration).
+    for (size_t c = 0; c < list.size(); ++c) {
+      if (list[c].plant_method.empty()) continue;
+      for (size_t r = 0; r < list.size(); ++r) {
+        if (!list[r].plant_method.empty() || list[r].skip != list[c].skip || list[r].lanes != list[c].lanes) continue;
+        std::printf("plant step %s: rk4 %.3f us, transition %.3f us (%.2fx); RTF %.3f -> %.3f (%.2fx); sensor-one "
+                    "peak error %.6f vs %.6f pu; %llu transition steps by RK4 near the retainers\n",
+                    list[r].name.c_str(), median(got[r].plant_us), median(got[c].plant_us),
+                    median(got[r].plant_us) / median(got[c].plant_us), median(got[r].rtf), median(got[c].rtf),
+                    median(got[c].rtf) / median(got[r].rtf), got[r].peak_error_pu, got[c].peak_error_pu,
+                    static_cast<unsigned long long>(got[c].fallback_steps));
+      }
     }
     if (!json_path.empty()) {
       std::ofstream f(json_path);

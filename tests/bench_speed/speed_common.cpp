@@ -46,6 +46,8 @@ SpeedRun run_scenario(const plant::PlantModel& model, const SpeedOptions& opt) {
   po.speed_rpm = sc->speed_rpm;
   po.touchdown = sc->touchdown_bearings;
   if (opt.plant_step_clocks > 0) po.step_clocks = opt.plant_step_clocks;
+  if (!opt.plant_method.empty() && !plant::parse_step_method(opt.plant_method, &po.step_method))
+    throw std::invalid_argument("plant method " + opt.plant_method + ": must be rk4 or transition");
   plant::Plant plant(model, po);
 
   HdlLoopOptions o;
@@ -92,6 +94,7 @@ SpeedRun run_scenario(const plant::PlantModel& model, const SpeedOptions& opt) {
   run.peak_error_pu = m.sensor1_peak_error_pu;
   run.stable = m.stable;
   run.touchdown = m.touchdown;
+  run.plant_fallback_steps = plant.rk4_fallback_steps();
   return run;
 }
 

@@ -21,6 +21,7 @@ struct SpeedOptions {
   bool skip_idle = true;
   int lanes = 1;
   int plant_step_clocks = 0;        // 0: the model's default (bench_plant.json, 500)
+  std::string plant_method;         // "": the model's default (bench_plant.json); "rk4" | "transition"
   bool compensation_run = true;     // paired scenario: the compensated half (false: the uncompensated)
   bool record = false;              // keep the DAC writes and ADC words (equivalence, Icarus peer)
   bool timing = true;               // Scheduler::enable_timing
@@ -37,6 +38,7 @@ struct SpeedRun {
   bool compensation = false;
   double peak_error_pu = 0.0;       // metrics: sensor one
   bool stable = false, touchdown = false;
+  uint64_t plant_fallback_steps = 0;  // transition method: steps taken by RK4 near the retainers
 };
 
 SpeedRun run_scenario(const plant::PlantModel& model, const SpeedOptions& options);

@@ -35,8 +35,10 @@ const amb::plant::PlantModel& plant_model() {
   return m;
 }
 
-SpeedRun run(const std::string& scenario, bool compensation_run, bool skip, int lanes = 1) {
+SpeedRun run(const std::string& scenario, bool compensation_run, bool skip, int lanes = 1,
+             const std::string& plant_method = "") {
   SpeedOptions o;
+  o.plant_method = plant_method;
   o.model_dir = model_dir();
   o.scenario = scenario;
   o.duration_s = kDurationS;
@@ -60,11 +62,13 @@ void expect_same_counters(const LoopCounters& a, const LoopCounters& b) {
   EXPECT_EQ(a.adc_to_dac_cycles_min, b.adc_to_dac_cycles_min);
 }
 
-nlohmann::ordered_json report(const std::string& scenario, bool skip, int lanes = 1) {
+nlohmann::ordered_json report(const std::string& scenario, bool skip, int lanes = 1, const std::string& plant_method = "",
+                              double duration_s = kDurationS) {
   BenchRequest rq;
+  rq.plant_method = plant_method;
   rq.model_dir = model_dir();
   rq.scenario = scenario;
-  rq.duration_s = kDurationS;
+  rq.duration_s = duration_s;
   rq.skip_idle = skip;
   rq.lanes = lanes;
   nlohmann::ordered_json j;
@@ -170,6 +174,66 @@ TEST(Lanes, FourLanesWriteTheSameWordsEarlier) {
   strip(r1, keys);
   strip(r4, keys);
   EXPECT_EQ(r1.dump(), r4.dump());
+}
+
+// The plant's transition step (host/plant/plant.h): skipping idle clocks gives the same bits with it
+// too (the plant is stepped at the same boundaries with the same inputs either way).
+TEST(TransitionStep, SkipIdleGivesTheSameDacWords) {
+  const SpeedRun slow = run("disturbance", true, false, 1, "transition");
+  const SpeedRun fast = run("disturbance", true, true, 1, "transition");
+  ASSERT_GT(slow.dac_writes.size(), 4 * 200u);
+  ASSERT_EQ(slow.dac_writes.size(), fast.dac_writes.size());
+  size_t differing = 0;
+  for (size_t i = 0; i < slow.dac_writes.size(); ++i) {
+    const DacWrite& a = slow.dac_writes[i];
+    const DacWrite& b = fast.dac_writes[i];
+    if (a.cycle != b.cycle || a.channel != b.channel || a.word != b.word) ++differing;
+  }
+  EXPECT_EQ(differing, 0u);
+  EXPECT_EQ(slow.adc_words, fast.adc_words);
+  EXPECT_EQ(slow.peak_error_pu, fast.peak_error_pu);
+  nlohmann::ordered_json a = report("disturbance", false, 1, "transition"), b = report("disturbance", true, 1, "transition");
+  EXPECT_EQ(a.at("plant_step_method"), "transition");
+  strip(a, wall_and_evaluations());
+  strip(b, wall_and_evaluations());
+  EXPECT_EQ(a.dump(), b.dump());
+}
+
+// The `disturbance` scenario's report (its default 0.15 s) with the plant's RK4 and transition
+// steps, side by side. The two plants differ by ~1e-7 of the response (tests/host_plant accuracy:
+// the held force-field residual), i.e. ~1e-5 um against an ADC LSB of 0.24 um, so the ADC words
+// can differ only where a value lies that close to a rounding threshold, and each such flip is one
+// LSB into a stable loop. Bounds: the peak within one ADC LSB, the times (peak, settling,
+// recovery) within one sample, and the same verdicts.
+TEST(TransitionStep, DisturbanceReportFiguresAgreeWithRk4) {
+  const Scenario* sc = find_scenario("disturbance");
+  ASSERT_NE(sc, nullptr);
+  const nlohmann::ordered_json rk4 = report("disturbance", true, 1, "rk4", sc->duration_s);
+  const nlohmann::ordered_json tr = report("disturbance", true, 1, "transition", sc->duration_s);
+  EXPECT_EQ(rk4.at("plant_step_method"), "rk4");
+  EXPECT_EQ(tr.at("plant_step_method"), "transition");
+  const double lsb = rk4.at("adc_lsb_pu").get<double>(), ts = 5e-5;
+  std::printf("disturbance, %.2f s, HDL in the loop: %-28s %14s %14s %12s\n", sc->duration_s, "figure", "rk4",
+              "transition", "difference");
+  auto row = [&](const char* what, double a, double b) {
+    std::printf("  %-28s %14.7g %14.7g %12.3g\n", what, a, b, b - a);
+  };
+  auto number = [](const nlohmann::ordered_json& j, const char* key) { return j.at(key).get<double>(); };
+  const char* keys[] = {"sensor1_peak_pu", "sensor1_peak_um", "sensor1_peak_time_s", "settling_time_s",
+                        "steady_state_error_pu", "steady_state_rms_pu", "final_window_max_error_pu", "max_current_a",
+                        "max_bearing_displacement_pu"};
+  for (const char* k : keys) row(k, number(rk4, k), number(tr, k));
+  const double rec_a = rk4.at("fault").at("outcome_time_s").get<double>();
+  const double rec_b = tr.at("fault").at("outcome_time_s").get<double>();
+  row("recovery (fault.outcome_time_s)", rec_a, rec_b);
+  std::printf("  bounds: peak 1 ADC LSB = %.3g pu, times 1 sample = %g s\n", lsb, ts);
+  EXPECT_NEAR(number(tr, "sensor1_peak_pu"), number(rk4, "sensor1_peak_pu"), lsb);
+  EXPECT_NEAR(number(tr, "sensor1_peak_time_s"), number(rk4, "sensor1_peak_time_s"), ts * 1.0001);
+  EXPECT_NEAR(number(tr, "settling_time_s"), number(rk4, "settling_time_s"), ts * 1.0001);
+  EXPECT_NEAR(rec_b, rec_a, ts * 1.0001);
+  EXPECT_EQ(rk4.at("stable"), tr.at("stable"));
+  EXPECT_EQ(rk4.at("touchdown"), tr.at("touchdown"));
+  EXPECT_EQ(rk4.at("fault").at("outcome"), tr.at("fault").at("outcome"));
 }
 
 TEST(Lanes, AQuadraticFourLaneRunIsAUsageError) {

@@ -37,50 +37,105 @@ Eigen::MatrixXd to_matrix(const json& rows) {
 // checks that the integrator is of fourth order and that inputs, delay and units are right (one
 // step of delay off is ~2e-3). The fastest dynamics are the 5 kHz filter (|lambda h| = 0.16) and
 // the 2.35 kHz mode (0.074); the response itself is dominated by the rigid modes (lambda h ~ 2e-3).
-TEST(AccuracyLinearLimit, SensorResponseMatchesTheZohSolution) {
+struct LinearLimit {
+  double worst = 0.0, largest = 0.0, step_s = 0.0;
+  double floor = 0.0;  // the reference's own uncertainty: its change when A's entries move by one ulp
+  int steps = 0, delay = 0;
+};
+LinearLimit linear_limit(amb::plant::StepMethod method) {
   const auto& m = amb_test::model();
   PlantOptions o = amb_test::quiet_options();
   o.linear_forces = true;
   o.touchdown = false;
+  o.step_method = method;
   Plant plant(m, o);
   const json cont = read_json(amb_test::model_dir() / "plant.json")["continuous"];
   const Eigen::MatrixXd a = to_matrix(cont["A"]), b = to_matrix(cont["B"]), c = to_matrix(cont["C"]);
   const Eigen::Index n = a.rows(), nu = b.cols();
-  ASSERT_EQ(nu, 6) << "inputs: 4 control currents, 2 disturbance forces";
+  EXPECT_EQ(nu, 6) << "inputs: 4 control currents, 2 disturbance forces";
   Eigen::MatrixXd block = Eigen::MatrixXd::Zero(n + nu, n + nu);
   block.topLeftCorner(n, n) = a * plant.step_s();
   block.topRightCorner(n, nu) = b * plant.step_s();
   const Eigen::MatrixXd phi = block.exp();
   const Eigen::MatrixXd ad = phi.topLeftCorner(n, n), bd = phi.topRightCorner(n, nu);
+  // The same with every entry of A off by one unit in the last place (+ or -, four fixed patterns;
+  // the largest change counts): how well a model written to and read from double precision
+  // defines the response at all.
+  constexpr int kPatterns = 4;
+  std::vector<Eigen::MatrixXd> ad_ulp, bd_ulp;
+  uint64_t lcg = 12345;
+  for (int p = 0; p < kPatterns; ++p) {
+    Eigen::MatrixXd moved = block;
+    for (Eigen::Index k = 0; k < n; ++k)
+      for (Eigen::Index j = 0; j < n; ++j) {
+        lcg = lcg * 6364136223846793005ULL + 1442695040888963407ULL;
+        moved(k, j) *= 1.0 + ((lcg >> 63) ? 0x1p-52 : -0x1p-52);
+      }
+    const Eigen::MatrixXd phi_ulp = moved.exp();
+    ad_ulp.push_back(phi_ulp.topLeftCorner(n, n));
+    bd_ulp.push_back(phi_ulp.topRightCorner(n, nu));
+  }
 
   const double i_max = m.current_base_a;
   const Axes reference{0.02 * i_max, -0.01 * i_max, 0.0, 0.015 * i_max};  // a small current step
   const double dist_x = 5.0, dist_y = -3.0;                                // and a disturbance (N)
   plant.set_current_reference_a(reference);
   plant.set_disturbance_n(dist_x, dist_y);
-  const int delay = static_cast<int>(std::lround(m.modulation_delay_s / plant.step_s()));
+  LinearLimit r;
+  r.step_s = plant.step_s();
+  r.delay = static_cast<int>(std::lround(m.modulation_delay_s / plant.step_s()));
 
   Eigen::VectorXd x = Eigen::VectorXd::Zero(n), u(nu);
-  double worst = 0.0, largest = 0.0;
-  const int steps = static_cast<int>(std::lround(5e-3 / plant.step_s()));  // 5 ms open loop (unstable: k_x)
-  for (int k = 0; k < steps; ++k) {
-    for (int a_ = 0; a_ < 4; ++a_) u(a_) = k >= delay ? reference[a_] : 0.0;
+  std::vector<Eigen::VectorXd> x_ulp(kPatterns, x);
+  double ulp_worst = 0.0;
+  r.steps = static_cast<int>(std::lround(5e-3 / plant.step_s()));  // 5 ms open loop (unstable: k_x)
+  for (int k = 0; k < r.steps; ++k) {
+    for (int a_ = 0; a_ < 4; ++a_) u(a_) = k >= r.delay ? reference[a_] : 0.0;
     u(4) = dist_x;
     u(5) = dist_y;
     x = ad * x + bd * u;
     plant.step();
     const Eigen::VectorXd y = c * x;
+    for (int p = 0; p < kPatterns; ++p) {
+      x_ulp[p] = ad_ulp[p] * x_ulp[p] + bd_ulp[p] * u;
+      const Eigen::VectorXd y_ulp = c * x_ulp[p];
+      for (int s = 0; s < 4; ++s) ulp_worst = std::max(ulp_worst, std::abs(y_ulp(s) - y(s)));
+    }
     for (int s = 0; s < 4; ++s) {
-      worst = std::max(worst, std::abs(plant.sensor_displacement_m()[s] - y(s)));
-      largest = std::max(largest, std::abs(y(s)));
+      r.worst = std::max(r.worst, std::abs(plant.sensor_displacement_m()[s] - y(s)));
+      r.largest = std::max(r.largest, std::abs(y(s)));
     }
   }
-  const double relative = worst / largest;
-  std::cout << "    linear limit over 5 ms (" << steps << " steps of " << plant.step_s() * 1e6
-            << " us, delay " << delay << " steps): largest sensor response " << largest * 1e6 << " um, max error "
-            << worst * 1e12 << " pm = " << relative << " of it; bound 1e-6, margin " << 1e-6 / relative << "x\n";
-  EXPECT_GT(largest, 1e-6) << "the test must move the rotor";
+  r.floor = ulp_worst / r.largest;
+  return r;
+}
+
+TEST(AccuracyLinearLimit, SensorResponseMatchesTheZohSolution) {
+  const LinearLimit r = linear_limit(amb::plant::StepMethod::kRk4);
+  const double relative = r.worst / r.largest;
+  std::cout << "    RK4, linear limit over 5 ms (" << r.steps << " steps of " << r.step_s * 1e6
+            << " us, delay " << r.delay << " steps): largest sensor response " << r.largest * 1e6 << " um, max error "
+            << r.worst * 1e12 << " pm = " << relative << " of it; bound 1e-6, margin " << 1e-6 / relative << "x\n";
+  EXPECT_GT(r.largest, 1e-6) << "the test must move the rotor";
   EXPECT_LT(relative, 1e-6);
+}
+
+// The transition method in the linear limit: its Phi and Gamma are the exact ZOH discretisation of
+// the same continuous system, assembled by the plant from the modal matrices (M^-1 K, M^-1 C,
+// shapes, k_i, k_x, loop, filter) instead of read from plant.json's A and B, so the two differ by
+// rounding only. Bound: the reference's own uncertainty, the change of its response when every
+// entry of A moves by one ulp (computed above, the largest of four sign patterns; ~1e-11 of the response: the 5 ms open loop is
+// unstable and amplifies it). RK4 (9e-10) fails this bound by far.
+TEST(AccuracyLinearLimit, TransitionMatchesTheZohSolution) {
+  const LinearLimit r = linear_limit(amb::plant::StepMethod::kTransition);
+  const double relative = r.worst / r.largest;
+  std::cout << "    transition, linear limit over 5 ms (" << r.steps << " steps): largest sensor response "
+            << r.largest * 1e6 << " um, max error " << r.worst * 1e15 << " fm = " << relative << " of it; bound "
+            << "(the reference's change under one ulp of A) " << r.floor << ", margin " << r.floor / relative << "x\n";
+  EXPECT_GT(r.largest, 1e-6) << "the test must move the rotor";
+  EXPECT_GT(r.floor, 0.0);
+  EXPECT_LT(r.floor, 1e-10) << "the reference must be well defined";
+  EXPECT_LT(relative, r.floor);
 }
 
 // Integrator error: the full nonlinear plant (force field, delay, unbalance at 6000 rpm, process
@@ -88,42 +143,85 @@ TEST(AccuracyLinearLimit, SensorResponseMatchesTheZohSolution) {
 // a 20x finer step (25 clocks). RK4's global error scales with h^4, so the fine run is 1.6e5 times
 // more accurate and the difference is the default step's own error. Bound 1e-6 of the largest
 // sensor response, as for the linear limit (a second-order method: 4e-5).
+struct ClosedLoopRun {
+  std::vector<Axes> sensor;  // per sample
+  uint64_t fallback_steps = 0;
+};
+ClosedLoopRun closed_loop(int step_clocks, amb::plant::StepMethod method, bool linear_forces = false) {
+  const auto& m = amb_test::model();
+  PlantOptions o = m.defaults;
+  o.step_clocks = step_clocks;
+  o.step_method = method;
+  o.linear_forces = linear_forces;
+  o.measurement_std_m = 0.0;  // only the sensor read-out is compared; the ADC noise is drawn per step
+  o.speed_rpm = 6000.0;
+  Plant plant(m, o);
+  amb_test::PdController pd(m);
+  const int per_sample = static_cast<int>(std::lround(m.ts_s / plant.step_s()));
+  ClosedLoopRun run;
+  const int samples = static_cast<int>(std::lround(20e-3 / m.ts_s));
+  for (int n = 0; n < samples; ++n) {
+    if (n == samples / 4) plant.set_disturbance_n(0.2 * m.force_base_n, 0.0);
+    plant.set_current_reference_a(pd.update(plant.sensor_displacement_m()));
+    for (int k = 0; k < per_sample; ++k) plant.step();
+    run.sensor.push_back(plant.sensor_displacement_m());
+  }
+  EXPECT_FALSE(plant.touchdown().any());
+  run.fallback_steps = plant.rk4_fallback_steps();
+  return run;
+}
+
+// Largest |a - b| over the samples and sensors, and the largest |b|.
+std::pair<double, double> difference(const std::vector<Axes>& a, const std::vector<Axes>& b) {
+  double worst = 0.0, largest = 0.0;
+  for (size_t k = 0; k < b.size(); ++k)
+    for (int s = 0; s < 4; ++s) {
+      worst = std::max(worst, std::abs(a[k][s] - b[k][s]));
+      largest = std::max(largest, std::abs(b[k][s]));
+    }
+  return {worst, largest};
+}
+
 TEST(AccuracyIntegrator, DefaultStepAgainstA20xFinerStep) {
   const auto& m = amb_test::model();
-  auto run = [&](int step_clocks) {
-    PlantOptions o = m.defaults;
-    o.step_clocks = step_clocks;
-    o.measurement_std_m = 0.0;  // only the sensor read-out is compared; the ADC noise is drawn per step
-    o.speed_rpm = 6000.0;
-    Plant plant(m, o);
-    amb_test::PdController pd(m);
-    const int per_sample = static_cast<int>(std::lround(m.ts_s / plant.step_s()));
-    std::vector<Axes> out;
-    const int samples = static_cast<int>(std::lround(20e-3 / m.ts_s));
-    for (int n = 0; n < samples; ++n) {
-      if (n == samples / 4) plant.set_disturbance_n(0.2 * m.force_base_n, 0.0);
-      plant.set_current_reference_a(pd.update(plant.sensor_displacement_m()));
-      for (int k = 0; k < per_sample; ++k) plant.step();
-      out.push_back(plant.sensor_displacement_m());
-    }
-    EXPECT_FALSE(plant.touchdown().any());
-    return out;
-  };
   const int coarse_clocks = m.defaults.step_clocks, fine_clocks = coarse_clocks / 20;
   ASSERT_EQ(fine_clocks * 20, coarse_clocks);
-  const auto coarse = run(coarse_clocks), fine = run(fine_clocks);
-  double worst = 0.0, largest = 0.0;
-  for (size_t k = 0; k < fine.size(); ++k)
-    for (int s = 0; s < 4; ++s) {
-      worst = std::max(worst, std::abs(coarse[k][s] - fine[k][s]));
-      largest = std::max(largest, std::abs(fine[k][s]));
-    }
+  const auto coarse = closed_loop(coarse_clocks, amb::plant::StepMethod::kRk4).sensor;
+  const auto fine = closed_loop(fine_clocks, amb::plant::StepMethod::kRk4).sensor;
+  const auto [worst, largest] = difference(coarse, fine);
   const double relative = worst / largest;
   std::cout << "    RK4 step " << coarse_clocks << " vs " << fine_clocks << " clocks over 20 ms (closed loop, "
             << "nonlinear): largest response " << largest * 1e6 << " um, max difference " << worst * 1e12
             << " pm = " << relative << " of it; bound 1e-6, margin " << 1e-6 / relative << "x\n";
   EXPECT_GT(largest, 1e-6);
   EXPECT_LT(relative, 1e-6);
+}
+
+// TODO-NONLINEAR-COMMENT
+TEST(AccuracyIntegrator, TransitionAgainstAFineRk4Reference) {
+  const auto& m = amb_test::model();
+  using amb::plant::StepMethod;
+  const int coarse_clocks = m.defaults.step_clocks, fine_clocks = coarse_clocks / 20;
+  const auto fine = closed_loop(fine_clocks, StepMethod::kRk4).sensor;
+  const ClosedLoopRun coarse = closed_loop(coarse_clocks, StepMethod::kTransition);
+  const ClosedLoopRun half = closed_loop(coarse_clocks / 2, StepMethod::kTransition);
+  const auto linear = closed_loop(fine_clocks, StepMethod::kRk4, true).sensor;
+  const auto [worst, largest] = difference(coarse.sensor, fine);
+  const auto [worst_half, largest_half] = difference(half.sensor, fine);
+  const auto [nonlinear, unused] = difference(linear, fine);
+  (void)largest_half;
+  (void)unused;
+  const double relative = worst / largest, ratio = worst / worst_half;
+  std::cout << "    transition step " << coarse_clocks << " clocks vs RK4 at " << fine_clocks << " over 20 ms (closed loop, "
+            << "nonlinear): largest response " << largest * 1e6 << " um, max difference " << worst * 1e12
+            << " pm = " << relative << " of it; bound 1e-6, margin " << 1e-6 / relative << "x\n";
+  std::cout << "    at " << coarse_clocks / 2 << " clocks: " << worst_half * 1e12 << " pm; error ratio for half the step "
+            << ratio << " (second order: 4, first: 2; gate > 3); the force field's part of the response (vs linear "
+            << "forces) " << nonlinear * 1e6 << " um; RK4 fallback steps " << coarse.fallback_steps << "\n";
+  EXPECT_EQ(coarse.fallback_steps, 0u) << "the rotor stays far from the retainers";
+  EXPECT_GT(largest, 1e-6);
+  EXPECT_LT(relative, 1e-6);
+  EXPECT_GT(ratio, 3.0);
 }
 
 // The plant's bicubic force field against the generator's exact force law (gen.actuator, through

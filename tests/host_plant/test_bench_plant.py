@@ -55,12 +55,15 @@ def test_defaults_load(act):
     assert s["integration"]["step_clocks"] * 1e-8 * 5 == pytest.approx(act.params.modulation_delay_s)
     assert s["touchdown"]["clearance_m"] == act.touchdown_clearance_m < act.base_position_m
     assert s["gravity"]["enabled"] is False  # the paper's simulated tests show no gravity
+    assert s["integration"]["method"] == "rk4"  # the default (README "Speed": transition is less accurate)
     assert {u["station"] for u in s["unbalance"]} <= {"sensor_a", "bearing_a", "bearing_b", "sensor_b"}
 
 
 @pytest.mark.unit
 @pytest.mark.parametrize("edit, field, words", [
     (lambda d: d["integration"].update(step_clocks=300), "integration.step_clocks", "not a whole number"),
+    (lambda d: d["integration"].update(method="euler"), "integration.method", "must be one of rk4, transition"),
+    (lambda d: d["integration"].pop("method"), "integration.method", "missing"),
     (lambda d: d["adc"].update(bits=40), "adc.bits", "must be <= 24"),
     (lambda d: d["dac"].update(range_pu=2.5), "dac.range_pu", "must be <= 1.99"),
     (lambda d: d["unbalance"][0].update(station="coupling"), "unbalance[0].station", "must be one of"),

@@ -71,6 +71,8 @@ TEST(ModelFiles, LoadsTheGeneratedModel) {
   EXPECT_EQ(m.stations.at("sensor_a"), plant["stations"]["sensor_a"].get<int>());
   // bench_plant.json defaults
   EXPECT_EQ(m.defaults.step_clocks, read_json(amb_test::model_dir() / "bench_plant.json")["integration"]["step_clocks"]);
+  EXPECT_EQ(step_method_name(m.defaults.step_method),
+            read_json(amb_test::model_dir() / "bench_plant.json")["integration"]["method"].get<std::string>());
   EXPECT_GT(m.defaults.touchdown_clearance_m, 0.0);
   EXPECT_LT(m.defaults.touchdown_clearance_m, m.air_gap_m);
 }
@@ -124,6 +126,15 @@ TEST_F(BadModel, NotJson) {
   write("bench_plant.json", "{\"integration\": {\"step_clocks\": 500,");
   const std::string what = load_error();
   EXPECT_NE(what.find("bench_plant.json: <syntax>: not valid JSON"), std::string::npos);
+}
+
+TEST_F(BadModel, UnknownIntegrationMethod) {
+  json bench = read_json(dir_ / "bench_plant.json");
+  bench["integration"]["method"] = "euler";
+  write("bench_plant.json", bench.dump());
+  const std::string what = load_error();
+  std::cout << "    " << what << "\n";
+  EXPECT_NE(what.find("integration.method: \"euler\" is not a method (rk4 or transition)"), std::string::npos);
 }
 
 TEST_F(BadModel, WrongTypeAndRange) {

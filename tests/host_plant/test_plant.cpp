@@ -127,37 +127,59 @@ TEST(Determinism, SameSeedSameBitsOtherSeedOtherBits) {
   EXPECT_EQ(first, second);
 }
 
+// Both step methods, with the rotor held by the PD stand-in at Ts (away from the retainers, so the
+// transition method takes no RK4 steps), at 6000 rpm with unbalance and at standstill (where the x
+// and y planes decouple), with gravity and noise.
 TEST(Cost, StepAllocatesNothingAndIsCheap) {
-  PlantOptions o = amb_test::model().defaults;
-  o.speed_rpm = 6000.0;
-  o.gravity = true;
-  Plant plant(amb_test::model(), o);
-  plant.set_disturbance_n(50.0, -20.0);
-  plant.set_current_reference_words({q22(0.1), q22(0.2), q22(-0.1), q22(0.05)});
-  plant.step();
-  amb_test::start_counting_allocations();
-  for (int k = 0; k < 1000; ++k) {
-    plant.set_current_reference_words({q22(0.1), q22(0.2), q22(-0.1), q22(0.05)});
-    plant.step();
-  }
-  const long allocations = amb_test::stop_counting_allocations();
-  EXPECT_EQ(allocations, 0) << "Plant::step() must not allocate";
+  using amb::plant::StepMethod;
+  for (const auto& [method, speed_rpm] : {std::pair{StepMethod::kRk4, 6000.0}, std::pair{StepMethod::kTransition, 6000.0},
+                                          std::pair{StepMethod::kRk4, 0.0}, std::pair{StepMethod::kTransition, 0.0}}) {
+    PlantOptions o = amb_test::model().defaults;
+    o.speed_rpm = speed_rpm;
+    o.gravity = true;
+    o.step_method = method;
+    Plant plant(amb_test::model(), o);
+    amb_test::PdController pd(amb_test::model());
+    const int per_sample = static_cast<int>(std::lround(amb_test::model().ts_s / plant.step_s()));
+    plant.set_disturbance_n(50.0, -20.0);
+    auto run = [&](int steps) {
+      for (int k = 0; k < steps; ++k) {
+        if (plant.steps() % static_cast<uint64_t>(per_sample) == 0)
+          plant.set_current_reference_a(pd.update(plant.sensor_displacement_m()));
+        plant.step();
+      }
+    };
+    run(1);
+    amb_test::start_counting_allocations();
+    run(1000);
+    const long allocations = amb_test::stop_counting_allocations();
+    EXPECT_EQ(allocations, 0) << "Plant::step() (" << step_method_name(method) << ") must not allocate";
 
-  // CPU time of this thread, not wall time: the machine is shared, other jobs must not count.
-  auto cpu_us = [] {
-    timespec t{};
-    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
-    return t.tv_sec * 1e6 + t.tv_nsec * 1e-3;
-  };
-  const int steps = 100000;
-  const double t0 = cpu_us();
-  for (int k = 0; k < steps; ++k) plant.step();
-  const double us = (cpu_us() - t0) / steps;
-  const double sample_us = us * amb_test::model().ts_s / plant.step_s();
-  std::cout << "    one plant step (" << plant.step_s() * 1e6 << " us simulated): " << us << " us of CPU; per Ts: "
-            << sample_us << " us (a Verilated controller takes ~256 us per Ts at 19.5 M clocks/s)\n";
-  // Generous: ~10x the ~1 us measured (cache and frequency effects of a busy machine remain).
-  EXPECT_LT(us, 10.0);
+    // CPU time of this thread, not wall time: the machine is shared, other jobs must not count.
+    auto cpu_us = [] {
+      timespec t{};
+      clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+      return t.tv_sec * 1e6 + t.tv_nsec * 1e-3;
+    };
+    const int steps = 50000;  // 0.25 s: the PD stand-in holds the rotor for ~0.6 s (slow spillover)
+    const double t0 = cpu_us();
+    run(steps);
+    const double us = (cpu_us() - t0) / steps;
+    const double sample_us = us * amb_test::model().ts_s / plant.step_s();
+    std::cout << "    one plant step, " << step_method_name(method) << " (" << plant.step_s() * 1e6
+              << " us simulated, " << o.speed_rpm << " rpm): " << us << " us of CPU; per Ts: " << sample_us
+              << " us (a Verilated controller takes ~256 us per Ts at 19.5 M clocks/s)";
+    if (method == amb::plant::StepMethod::kTransition)
+      std::cout << "; " << plant.transition_blocks() << " block(s), " << plant.transition_multiplications()
+                << " multiplications";
+    std::cout << "\n";
+    // Generous: ~10x the ~1 us measured (cache and frequency effects of a busy machine remain).
+    EXPECT_LT(us, 10.0);
+    EXPECT_FALSE(plant.touchdown().any());
+    if (method == amb::plant::StepMethod::kTransition) {
+      EXPECT_EQ(plant.rk4_fallback_steps(), 0u);
+    }
+  }
 }
 
 TEST(Touchdown, WithoutCurrentTheRotorLandsOnTheRetainersUnderGravity) {
@@ -219,6 +241,24 @@ TEST(Touchdown, DisturbanceAtBearingAWithoutCurrent) {
   EXPECT_LT(td.max_radial_displacement_m[0], o.touchdown_clearance_m + 0.2 * m.air_gap_m);
   EXPECT_LT(td.max_radial_displacement_m[1], o.touchdown_clearance_m + 0.2 * m.air_gap_m);
   EXPECT_LT(std::abs(plant.bearing_displacement_m()[1]), 1e-3 * o.touchdown_clearance_m) << "no motion in y";
+
+  // The transition method steps by RK4 while a retainer can be touched: the same impact.
+  o.step_method = amb::plant::StepMethod::kTransition;
+  Plant cheap(m, o);
+  cheap.set_disturbance_n(200.0, 0.0);
+  for (int k = 0; k < 10000; ++k) cheap.step();
+  const auto& tc = cheap.touchdown();
+  std::cout << "    transition method: first contact A at " << tc.first_contact_s[0] * 1e3 << " ms (rk4 "
+            << td.first_contact_s[0] * 1e3 << "), max radial " << tc.max_radial_displacement_m[0] * 1e6 << " um (rk4 "
+            << td.max_radial_displacement_m[0] * 1e6 << "), " << cheap.rk4_fallback_steps() << " of 10000 steps by RK4\n";
+  EXPECT_TRUE(tc.touched[0]);
+  EXPECT_GT(cheap.rk4_fallback_steps(), 0u);
+  EXPECT_LT(cheap.rk4_fallback_steps(), 10000u);
+  // Before the contact the two differ by the held residual only (second order, ~1e-7 of the
+  // motion in tests/host_plant accuracy), so the contact starts in the same 5 us step.
+  EXPECT_NEAR(tc.first_contact_s[0], td.first_contact_s[0], 0.5 * plant.step_s());
+  EXPECT_NEAR(tc.max_radial_displacement_m[0], td.max_radial_displacement_m[0], 1e-3 * td.max_radial_displacement_m[0]);
+  o.step_method = amb::plant::StepMethod::kRk4;
 
   // Without retainers the same rotor leaves the clearance (and the force field's grid).
   o.touchdown = false;
