@@ -3,7 +3,9 @@
 # 6000 rpm with the HDL controller in the loop (--skip-idle: the same bits, faster). Checks that
 # memory stays flat (peak RSS at the start and at the end of the run, from the report), that the
 # counters do not drift (one sample per 5000 clocks exactly, no overrun, no saturation, no missing
-# DAC write) and that the report is complete. Not a ctest test (about half a minute or more).
+# DAC write), that the rotor levitates throughout (no touchdown, with the controller designed for
+# the speed: hil_bench --design-speed auto, README "Controllers designed at the rotor speed") and
+# that the report is complete. Not a ctest test (about half a minute or more).
 #   scripts/soak.sh [SECONDS] [OUT_DIR]      (defaults: 10, build/reports/soak)
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -22,7 +24,8 @@ r = json.load(open(report))
 rows = sum(1 for _ in open(table)) - 1
 maxrss = next((l.split(":")[1].strip() for l in open(timing) if "Maximum resident" in l), "?")
 need = ["status", "cycles", "samples", "overruns", "saturations", "saturation_detail", "stable", "touchdown",
-        "fault", "peak_rss_kb_start", "peak_rss_kb_end", "wall_s", "clocks_per_s", "outputs"]
+        "fault", "peak_rss_kb_start", "peak_rss_kb_end", "wall_s", "clocks_per_s", "outputs",
+        "controller_design_speed_rpm"]
 missing = [k for k in need if k not in r]
 grow = r["peak_rss_kb_end"] - r["peak_rss_kb_start"]
 print(f"soak: {r['simulated_s']} s simulated, {r['cycles']} clocks in {r['wall_s']:.1f} s wall "
@@ -32,6 +35,12 @@ print(f"soak: peak RSS at start {r['peak_rss_kb_start']} kB, at end {r['peak_rss
 print(f"soak: samples {r['samples']} (expected {r['cycles'] // 5000 + 1}), CSV rows {rows}, overruns {r['overruns']}, "
       f"saturations {r['saturation_detail']}, stable {r['stable']}, touchdown {r['touchdown']}, "
       f"steady-state rms {r['steady_state_rms_pu']:.3g} pu")
+base = r["position_base_um"]
+print(f"soak: {r['speed_rpm']:g} rpm, controller {r['variant']} designed at {r.get('controller_design_speed_rpm')} rpm; "
+      f"touchdown {r['touchdown']} (first {r['touchdown_time_s']}); vibration: sensor one peak {r['sensor1_peak_um']:.2f} um "
+      f"(at {r['sensor1_peak_time_s']:.4f} s), rms {r['steady_state_rms_pu'] * base:.2f} um over the final window, "
+      f"largest bearing displacement {r['max_bearing_displacement_pu'] * base:.2f} um "
+      f"({r['max_bearing_displacement_pu']:.4f} pu; retainer clearance 0.5 pu); max current {r['max_current_a']:.3f} A")
 problems = []
 if r["status"] != "ok": problems.append(f"status {r['status']}: {r['error']}")
 if missing: problems.append(f"report keys missing: {missing}")
