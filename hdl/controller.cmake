@@ -2,8 +2,8 @@
 # MAC engine and the interpolators.
 #  - hdl_lint_controller: verilator --lint-only -Wall and iverilog -g2012 -Wall of every top and
 #    parameter set (tests/hdl_controller/check_controller_hdl.py; ctest hdl.lint.controller)
-#  - hdl_resources_controller: Yosys synth_xilinx -family xc2vp of amb_controller (1 lane, 4096-word
-#    program RAM, sum-of-areas interpolator with the generated tables; run in build/model, where
+#  - hdl_resources_controller: Yosys synth_xilinx -family xc2vp of amb_controller (1 lane, two
+#    4096-word program banks, sum-of-areas interpolator with the generated tables; run in build/model, where
 #    the tables' default folder points) -> build/reports/yosys/amb_controller.json
 #  - controller_gates_hdl: the per-variant figures measured on the Verilated controller
 #    (tests/hdl_controller/controller_gates_measure) and the resources

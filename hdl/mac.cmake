@@ -1,7 +1,8 @@
 # MAC engine, dual-port BRAM, plant emulator (section VI-B, Table IV):
 #  - hdl_lint_mac: verilator --lint-only -Wall and iverilog -g2012 on every top / parameter set
 #  - hdl_resources_mac: Yosys synth_xilinx -family xc2vp of plant_emulator (1/2/4 lanes, with the
-#    plant's images) and mac_engine (1 lane) -> build/reports/yosys/*.json
+#    plant's images), mac_engine (1 lane, one program bank: the Table IV engine) and
+#    mac_engine_banks2 (1 lane, two banks: amb_controller's engine, reported) -> build/reports/yosys/*.json
 #  - hdl_gates_mac: those resources plus the plant update latency measured by the Verilated HDL
 #    (tests/hdl_mac/plant_latency) -> build/reports/hdl_gates.d/mac.json (merged by `hdl_gates`)
 set(AMB_MAC_HDL "${AMB_HDL_DIR}/mac_engine.sv" "${AMB_HDL_DIR}/mac_lane.sv" "${AMB_HDL_DIR}/dp_bram.sv")
@@ -35,6 +36,8 @@ function(amb_mac_yosys name top)
 endfunction()
 
 amb_mac_yosys(mac_engine mac_engine PARAMS LANES=1 FILES ${AMB_MAC_HDL})
+# the controller's engine: two program banks (active + shadow), reported beside Table IV
+amb_mac_yosys(mac_engine_banks2 mac_engine PARAMS LANES=1 PROG_BANKS=2 FILES ${AMB_MAC_HDL})
 foreach(lanes 1 2 4)
   if(lanes EQUAL 1)
     set(name plant_emulator)   # the Table IV configuration

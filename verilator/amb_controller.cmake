@@ -1,9 +1,10 @@
-# Verilated controller (issue 4): amb_controller with one MAC lane, a 4096-word program RAM and
+# Verilated controller (issue 4): amb_controller with one MAC lane, two 4096-word program banks and
 # either interpolator (classes Vamb_controller_sum_of_areas and Vamb_controller_quadratic), FST
 # tracing compiled in (off unless asked), and the thin wrapper
 # verilator/amb_controller_model.{h,cpp} (library amb_v_amb_controller).
 # The program RAM starts empty: the wrapper loads build/model/controller/<variant>/lanes1 at run
-# time through the second port, so swapping the variant needs no rebuild. The interpolator tables
+# time through the second port (into the shadow bank, then a swap), so swapping the variant needs
+# no rebuild. The interpolator tables
 # are read at construction from build/model/interp (or a folder given at run time).
 set(AMB_CONTROLLER_HDL_SOURCES
   "${AMB_HDL_DIR}/amb_controller.sv" "${AMB_HDL_DIR}/amb_sample_timer.sv"

@@ -99,10 +99,11 @@ def test_resources_for_the_record(gates):
     r = gates.get("hdl_resources", {}).get("amb_controller")
     if r is None:
         pytest.fail("controller_gates.json: no hdl_resources.amb_controller (controller_gates_hdl part)")
-    print(f"\n[record] amb_controller (1 lane, 4096-word program RAM, sum of areas), Yosys synth_xilinx xc2vp: "
+    print(f"\n[record] amb_controller (1 lane, two 4096-word program banks, sum of areas), Yosys synth_xilinx xc2vp: "
           f"paper - (controller not given; Table IV plant 1078 slices / 4 mult / 6 BRAM), ours {r['slices']} slices "
           f"(LUT4 {r['lut4']}, FF {r['flip_flops']}), {r['mult18x18']} MULT18X18, {r['ramb16']} RAMB16")
     # one MAC (4 MULT18X18) + the sum-of-areas interpolator (4): what the design instantiates
     assert r["mult18x18"] == 8
-    # program 4096 x 46 (12 RAMB16 of 4096 x 4), variables 512 x 24 (1), the table's two 1024 x 18 (2)
-    assert r["ramb16"] == 15
+    # program: two banks of 4096 x 46 (issue 7: active + shadow) = 8192 x 46 in 23 RAMB16 of
+    # 8192 x 2 (one bank was 12 of 4096 x 4); variables 512 x 24 (1); the table's two 1024 x 18 (2)
+    assert r["ramb16"] == 26

@@ -70,6 +70,25 @@ def test_resources_within_table_iv(gates, block):
 
 
 @pytest.mark.accuracy
+def test_two_program_banks_reported(gates):
+    # The Table IV engine above has one program bank (the paper's; the plant emulator keeps it).
+    # amb_controller's engine double-buffers the program (issue 7: glitch-free coefficient swaps):
+    # the same engine with twice the program RAM, which is more than Table IV's 6 RAMB16 - so it
+    # is reported, not gated against the paper; what is checked is that only the RAM grew.
+    one, two = gates["resources"]["mac_engine"], gates["resources"].get("mac_engine_banks2")
+    assert two is not None, "mac_engine_banks2 missing from the report"
+    print(f"\n[info] mac_engine, 2 program banks (1 lane, Yosys xc2vp): paper - (one program), ours {two['slices']} "
+          f"slices / {two['mult18x18']} MULT18X18 / {two['ramb16']} RAMB16; one bank {one['slices']} / "
+          f"{one['mult18x18']} / {one['ramb16']}: +{two['ramb16'] - one['ramb16']} RAMB16, "
+          f"+{two['slices'] - one['slices']} slices, +{two['flip_flops'] - one['flip_flops']} flip-flops")
+    assert two["mult18x18"] == MULTS_PER_LANE
+    # program 1024 x 46: 3 RAMB16 (1024 x 18) for one bank, 6 (2048 x 9) for two; variables 1
+    assert one["ramb16"] == 4 and two["ramb16"] == 7
+    # the bank logic: a bank bit, a pending flag and a 32-bit swap counter, nothing that scales
+    assert two["slices"] - one["slices"] <= 40
+
+
+@pytest.mark.accuracy
 def test_more_lanes_reported(gates):
     for lanes in (2, 4):
         r = gates["resources"].get(f"plant_emulator_lanes{lanes}")
