@@ -336,11 +336,11 @@ def add_arguments(p):
 
 
 def run(args) -> int:
-    doc = build_controllers(args.config_dir, args.variant)   # ConfigError / BudgetError: one line, exit 2
-    index = build_schedule(args.config_dir, standstill=doc)[1] if args.schedule and args.variant is None else None
     if args.schedule and args.variant is not None:
         raise ConfigError(Path(args.config_dir) / "controller.toml", "--schedule",
                           "designs every variant at every speed: leave out --variant")
+    doc = build_controllers(args.config_dir, args.variant)   # ConfigError / BudgetError: one line, exit 2
+    index = build_schedule(args.config_dir, standstill=doc)[1] if args.schedule else None
     if args.json:
         out = summary(doc)
         if index is not None:
