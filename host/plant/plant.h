@@ -44,8 +44,8 @@
 // sensor displacements). Signs: x and y of plant.json's modal shapes; a positive control current
 // pulls toward +x / +y; the rotor spins from +x toward +y at Omega >= 0.
 //
-// step() allocates nothing; an RK4 step costs about a microsecond, a transition step about a
-// third of that (tests/host_plant prints both).
+// step() allocates nothing; an RK4 step costs about a microsecond, a transition step about
+// half of that (tests/host_plant prints both).
 #pragma once
 
 #include <Eigen/Dense>

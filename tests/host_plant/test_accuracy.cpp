@@ -197,7 +197,16 @@ TEST(AccuracyIntegrator, DefaultStepAgainstA20xFinerStep) {
   EXPECT_LT(relative, 1e-6);
 }
 
-// TODO-NONLINEAR-COMMENT
+// The transition step on the same closed-loop nonlinear run, against RK4 at 25 clocks (its error
+// ~1e-11 of the response, so the reference is exact here). The linear part is exact; the only
+// approximation is the force-field residual F(i, x) - (k_i i + k_x x) held over each step at its
+// value at the predicted mid-step state: the midpoint rule, local error ~h^3/24 of its second
+// derivative, so the global error is of second order. Checked: halving the step must cut the
+// error by more than 3 (4 for second order; a residual held at its start-of-step value is first
+// order, 2). Bound: the plant's accuracy gate 1e-6 of the largest response, as for RK4 above; the
+// residual drives only a small part of the response (printed: vs a linear-forces run), which is
+// why a second-order treatment of it passes a gate that a second-order integration of the whole
+// state fails.
 TEST(AccuracyIntegrator, TransitionAgainstAFineRk4Reference) {
   const auto& m = amb_test::model();
   using amb::plant::StepMethod;
