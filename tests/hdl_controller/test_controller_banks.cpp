@@ -419,4 +419,38 @@ TEST(ControllerBanks, NoSampleMixesTwoCoefficientSets) {
               discriminating, va.c_str(), vb.c_str());
 }
 
+// A request that rides on an edge the fast path jumps over (advance_fast: one evaluated edge for
+// many idle clocks) swaps exactly as cycle by cycle: the same DAC writes at the same clocks.
+TEST(ControllerBanks, SwapOnASkippedEdgeAsCycleByCycle) {
+  std::string va, vb;
+  ASSERT_TRUE(pick_pair(&va, &vb)) << t::variants_problem();
+  std::vector<std::vector<ControllerDacWrite>> logs(2);
+  std::vector<uint64_t> evaluations(2);
+  for (int fast = 0; fast < 2; ++fast) {
+    AmbControllerModel hdl;
+    hdl.load_program(t::image_dir(va));
+    hdl.on_dac_write([&logs, fast](const ControllerDacWrite& w) { logs[fast].push_back(w); });
+    auto run = [&](uint64_t n) { fast ? hdl.advance_fast(n) : hdl.advance(n); };
+    for (int j = 0; j < 4; ++j) hdl.set_adc_word(j, 50000 * (j + 1));
+    const uint64_t t0 = hdl.clocks() + 1;    // the first tick
+    hdl.set_enable(true);
+    run(2 * kTs + 3000);                     // two samples, then idle in the third period
+    ASSERT_TRUE(hdl.quiescent());
+    hdl.load_program_shadow(t::image_dir(vb));   // 4096 clocks: across the next tick
+    run(t0 + 3 * kTs + 2500 - 1 - hdl.clocks());  // idle again, 2500 clocks after the 4th tick
+    ASSERT_TRUE(hdl.quiescent());
+    ASSERT_EQ(hdl.bank_swap_count(), 1u);
+    hdl.request_swap();                      // rides on the next edge: a jumped one when fast
+    run(3 * kTs);
+    EXPECT_EQ(hdl.bank_swap_count(), 2u);
+    evaluations[fast] = hdl.evaluations();
+  }
+  ASSERT_EQ(logs[0].size(), logs[1].size());
+  for (std::size_t n = 0; n < logs[0].size(); ++n) {
+    EXPECT_EQ(logs[0][n].clock, logs[1][n].clock) << n;
+    EXPECT_EQ(logs[0][n].word, logs[1][n].word) << n;
+  }
+  EXPECT_LT(evaluations[1], evaluations[0]);
+}
+
 }  // namespace
