@@ -596,7 +596,7 @@ bool Plant::transition_step() {
 }
 
 void Plant::update_outputs() {
-  readouts_valid_ = false;  // coil currents and forces: computed when asked (ensure_readouts)
+  readouts_valid_ = currents_valid_ = false;  // coil currents and forces: computed when asked (ensure_readouts)
   Eigen::Matrix<double, kAxes, 1> xb, xs;
   xb.noalias() = bearing_shapes_ * x_.segment(off_p_, nm_);
   xs.noalias() = sensor_shapes_ * x_.segment(off_p_, nm_);
@@ -632,6 +632,17 @@ void Plant::ensure_readouts() const {
   magnetic_force_n_ = out.magnetic_force_n;
   contact_force_n_ = out.contact_force_n;
   readouts_valid_ = true;
+}
+
+void Plant::ensure_currents() const {
+  if (readouts_valid_ || currents_valid_) return;
+  for (int a = 0; a < kAxes; ++a) {  // as in bearing_forces
+    const int o = a * nl_;
+    const double ref = effective_reference_a_[static_cast<size_t>(a)];
+    coil_current_a_[static_cast<size_t>(a)] =
+        (nl_ == 1 ? loop_c_(0) * x_(o) : loop_c_.dot(x_.segment(o, nl_))) + loop_d_ * ref;
+  }
+  currents_valid_ = true;
 }
 
 void Plant::sample_adc() {

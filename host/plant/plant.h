@@ -130,7 +130,7 @@ class Plant {
   Axes bearing_displacement_pu() const { return scaled(bearing_m_, 1.0 / position_base_m_); }
   const Axes& current_reference_a() const { return reference_a_; }     // after the DAC, before the delay
   // control current i_m (bias excluded), magnetic force and touchdown force of each bearing axis
-  const Axes& coil_current_a() const { ensure_readouts(); return coil_current_a_; }
+  const Axes& coil_current_a() const { ensure_currents(); return coil_current_a_; }
   const Axes& bearing_force_n() const { ensure_readouts(); return magnetic_force_n_; }
   const Axes& contact_force_n() const { ensure_readouts(); return contact_force_n_; }
   const TouchdownState& touchdown() const { return touchdown_; }
@@ -172,6 +172,8 @@ class Plant {
   // The force read-outs are computed on the first request after a step (saves a fifth force
   // evaluation per step when nobody reads them).
   void ensure_readouts() const;
+  // The coil currents alone (no force evaluation: the bench's metrics read them every step).
+  void ensure_currents() const;
   // dx/dt at state x at RK4 stage time 0 (start), 1 (middle) or 2 (end) of the current step.
   void derivative(const Eigen::VectorXd& x, int stage, Eigen::VectorXd& dx);
   void rk4_step();
@@ -255,7 +257,7 @@ class Plant {
   Words adc_words_{};
   Axes sensor_m_{}, measured_m_{}, sensor_station_m_{}, bearing_m_{};
   mutable Axes coil_current_a_{}, magnetic_force_n_{}, contact_force_n_{};
-  mutable bool readouts_valid_ = false;
+  mutable bool readouts_valid_ = false, currents_valid_ = false;
   TouchdownState touchdown_;
   mutable bool field_clamped_ = false;
 };

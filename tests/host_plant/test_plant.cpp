@@ -456,3 +456,21 @@ TEST(Readouts, PlacementWeightingFactorsAndTime) {
 }
 
 }  // namespace
+
+// The coil currents read alone (no force evaluation) are the very values the full read-out gives.
+TEST(Readouts, CurrentsAloneEqualTheFullReadout) {
+  PlantOptions o = amb_test::quiet_options();
+  Plant a(amb_test::model(), o), b(amb_test::model(), o);
+  const amb::plant::Axes ref{1.0, -0.5, 0.25, 0.75};
+  a.set_current_reference_a(ref);
+  b.set_current_reference_a(ref);
+  for (int k = 0; k < 20; ++k) {
+    a.step();
+    b.step();
+    const amb::plant::Axes alone = a.coil_current_a();
+    (void)b.bearing_force_n();
+    EXPECT_EQ(alone, b.coil_current_a()) << "step " << k;
+    EXPECT_EQ(a.bearing_force_n(), b.bearing_force_n());
+  }
+  EXPECT_NE(a.coil_current_a()[0], 0.0);
+}
