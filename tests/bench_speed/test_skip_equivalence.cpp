@@ -7,6 +7,7 @@
 // latency figures (which the test prints).
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <string>
@@ -226,7 +227,9 @@ TEST(TransitionStep, DisturbanceReportFiguresAgreeWithRk4) {
   const double rec_a = rk4.at("fault").at("outcome_time_s").get<double>();
   const double rec_b = tr.at("fault").at("outcome_time_s").get<double>();
   row("recovery (fault.outcome_time_s)", rec_a, rec_b);
-  std::printf("  bounds: peak 1 ADC LSB = %.3g pu, times 1 sample = %g s\n", lsb, ts);
+  const double peak_diff = std::fabs(number(tr, "sensor1_peak_pu") - number(rk4, "sensor1_peak_pu"));
+  std::printf("  bounds: peak 1 ADC LSB = %.3g pu (margin %.3gx), times 1 sample = %g s\n", lsb,
+              peak_diff > 0.0 ? lsb / peak_diff : INFINITY, ts);
   EXPECT_NEAR(number(tr, "sensor1_peak_pu"), number(rk4, "sensor1_peak_pu"), lsb);
   EXPECT_NEAR(number(tr, "sensor1_peak_time_s"), number(rk4, "sensor1_peak_time_s"), ts * 1.0001);
   EXPECT_NEAR(number(tr, "settling_time_s"), number(rk4, "settling_time_s"), ts * 1.0001);
