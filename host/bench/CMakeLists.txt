@@ -20,6 +20,7 @@ add_library(amb_bench STATIC
   extensions.cpp
   shadow.cpp
   faults.cpp
+  gain_schedule.cpp
   scenario.cpp
   run.cpp)
 target_include_directories(amb_bench PUBLIC "${CMAKE_SOURCE_DIR}/host")

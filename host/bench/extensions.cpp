@@ -5,6 +5,7 @@
 #include <cstring>
 #include <thread>
 
+#include "bench/gain_schedule.h"
 #include "bench/shadow.h"
 #include "lcm/sample_csv.h"
 
@@ -18,7 +19,8 @@ void SignalSink::open_csv(const std::string& path) {
   csv_path_ = path;
   csv_buffer_.resize(1 << 20);
   std::setvbuf(csv_, csv_buffer_.data(), _IOFBF, csv_buffer_.size());
-  const std::string header = lcm::signals_csv_header();
+  std::string header = lcm::signals_csv_header();
+  if (schedule_) header += ",rotor_speed_rpm,controller_design_speed_rpm";
   std::fputs(header.c_str(), csv_);
   std::fputc('\n', csv_);
 }
@@ -44,6 +46,7 @@ void SignalSink::on_sample(const Scheduler& s, const SampleEvent&) {
   if (csv_) {
     const std::string row = lcm::signals_csv_row(sample);
     std::fputs(row.c_str(), csv_);
+    if (schedule_) std::fprintf(csv_, ",%.17g,%.17g", s.plant().speed_rpm(), schedule_->design_rpm_at(s.cycle()));
     std::fputc('\n', csv_);
   }
   if (!publishers_.empty()) {

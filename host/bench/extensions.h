@@ -15,6 +15,7 @@
 
 namespace amb::bench {
 class FloatShadow;
+class GainScheduler;
 }
 
 namespace amb::bench {
@@ -45,6 +46,10 @@ class SignalSink final : public Extension {
   void keep_trajectory(uint64_t expected_samples);
   // Fill the float-controller fields of every sample from this shadow (added before the sink).
   void use_shadow(const FloatShadow* shadow) { shadow_ = shadow; }
+  // A run with a speed ramp: two more CSV columns after the LCM fields (call before open_csv),
+  // rotor_speed_rpm (the plant's speed at the sample) and controller_design_speed_rpm (the design
+  // the sample runs on). The LCM messages are unchanged.
+  void use_gain_schedule(const GainScheduler* schedule) { schedule_ = schedule; }
   unsigned events() const override { return kSample; }
   void on_start(const Scheduler& s) override;
   void on_sample(const Scheduler& s, const SampleEvent& e) override;
@@ -60,6 +65,7 @@ class SignalSink final : public Extension {
   std::vector<std::unique_ptr<lcm::Publisher>> publishers_;
   bool keep_ = false;
   const FloatShadow* shadow_ = nullptr;
+  const GainScheduler* schedule_ = nullptr;
   Trajectory trajectory_;
   uint64_t rows_ = 0;
   std::chrono::steady_clock::time_point start_;

@@ -51,6 +51,20 @@ FloatLoop::FloatLoop(controller::FloatController controller, std::string variant
   controller_.reset();
 }
 
+void carry_state_over(controller::FloatController& running, const controller::FloatController& design) {
+  const Eigen::VectorXd x = running.state();
+  const bool compensation = running.compensation();
+  running = design;
+  running.set_compensation(compensation);
+  running.set_state(x);
+}
+
+void FloatLoop::schedule_design(const DesignSwap& swap) {
+  if (swap.to >= designs_.size() || !designs_[swap.to].controller)
+    throw std::logic_error("FloatLoop::schedule_design: no such design");
+  switches_.push_back(swap);
+}
+
 void FloatLoop::set_adc_words(const plant::Words& words) {
   for (int j = 0; j < kAxes; ++j)
     adc_pu_[j] = static_cast<double>(words[static_cast<size_t>(j)]) * verilated::AmbControllerModel::kLsb;
@@ -88,6 +102,13 @@ void FloatLoop::run(uint64_t clocks, std::vector<DacWrite>& writes) {
     emit(tick - 1);
     for (bool p : pending_)
       if (p) ++overruns_;  // cannot happen: every offset < Ts
+    while (next_switch_ < switches_.size() && switches_[next_switch_].effect_cycle <= tick) {
+      const FloatDesign& d = designs_[switches_[next_switch_++].to];
+      carry_state_over(controller_, *d.controller);
+      offsets_ = d.dac_offsets;
+      latency_max_ = std::max(latency_max_, *std::max_element(offsets_.begin(), offsets_.end()));
+      latency_min_ = std::min(latency_min_, *std::max_element(offsets_.begin(), offsets_.end()));
+    }
     latched_adc_ = adc_pu_;
     latched_ref_ = ref_pu_;
     const Eigen::Vector4d out = controller_.step(latched_adc_, latched_ref_);

@@ -12,10 +12,13 @@
 #pragma once
 
 #include <array>
+#include <memory>
+#include <vector>
 #include <optional>
 #include <string>
 
 #include "amb_controller_model.h"
+#include "bench/gain_schedule.h"
 #include "bench/scheduler.h"
 #include "controller/float_controller.h"
 
@@ -29,7 +32,18 @@ std::array<int, kAxes> measure_hdl_dac_offsets(const std::string& model_dir, con
                                                bool compensation, verilated::Interpolator interpolator,
                                                const std::string& controller_dir = "");
 
-class FloatLoop final : public LoopController {
+// One design of the gain schedule as the float controller runs it: its system and the DAC offsets
+// the HDL of that design has.
+struct FloatDesign {
+  std::shared_ptr<const controller::FloatController> controller;
+  std::array<int, kAxes> dac_offsets{};
+};
+
+// Switches a float controller to another design's system, keeping its state vector (the designs'
+// states were checked to be the same) and the compensation switch.
+void carry_state_over(controller::FloatController& running, const controller::FloatController& design);
+
+class FloatLoop final : public LoopController, public DesignFollower {
  public:
   FloatLoop(controller::FloatController controller, std::string variant, const std::array<int, kAxes>& dac_offsets);
 
@@ -45,6 +59,11 @@ class FloatLoop final : public LoopController {
 
   const std::array<int, kAxes>& dac_offsets() const { return offsets_; }
 
+  // Gain scheduling: the designs, indexed as the GainScheduler's; schedule_design switches the
+  // system and the DAC offsets at the tick swap.effect_cycle (the HDL's first sample on it).
+  void set_designs(std::vector<FloatDesign> designs) { designs_ = std::move(designs); }
+  void schedule_design(const DesignSwap& swap) override;
+
  private:
   controller::FloatController controller_;
   std::string variant_;
@@ -58,6 +77,9 @@ class FloatLoop final : public LoopController {
   uint64_t next_edge_ = 0;
   uint64_t samples_ = 0, overruns_ = 0;
   bool enabled_ = false;
+  std::vector<FloatDesign> designs_;
+  std::vector<DesignSwap> switches_;   // pending, in order
+  size_t next_switch_ = 0;
 };
 
 }  // namespace amb::bench

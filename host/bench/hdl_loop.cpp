@@ -61,13 +61,72 @@ void HdlLoop::enable() {
   model_->set_enable(true);
 }
 
-void HdlLoop::run(uint64_t clocks, std::vector<DacWrite>& writes) {
-  sink_ = &writes;
+void HdlLoop::advance(uint64_t clocks) {
   if (options_.skip_idle)
     model_->advance_fast(clocks);
   else
     model_->advance(clocks);
+}
+
+void HdlLoop::run(uint64_t clocks, std::vector<DacWrite>& writes) {
+  sink_ = &writes;
+  if (images_.empty()) {
+    advance(clocks);
+    sink_ = nullptr;
+    return;
+  }
+  // With a gain schedule: the program stream interleaved with the running controller, and the
+  // bank of every sample observed at its tick edge.
+  if (!enabled_) throw std::logic_error("HdlLoop: a gain schedule runs only while the controller is enabled");
+  const uint64_t first = next_edge(), last = first + clocks - 1;
+  const uint64_t last_tick = last / kSampleClocks * kSampleClocks;
+  if (clocks > 1 && last_tick >= first && last_tick != last)
+    throw std::logic_error("HdlLoop: with a gain schedule, run() must end at the tick edge it spans");
+  while (clocks > 0) {
+    if (stream_ && next_edge() >= stream_first_) {
+      if (stream_pos_ == 0 && next_edge() != stream_first_)
+        throw std::logic_error("HdlLoop: the program stream started at edge " + std::to_string(next_edge()) +
+                               ", planned for " + std::to_string(stream_first_));
+      const uint64_t total = stream_->words();
+      const auto depth = static_cast<uint64_t>(stream_->depth());
+      if (stream_pos_ + 1 == total) model_->request_swap();  // rides on the last word's edge
+      model_->write_shadow_word(static_cast<int>(stream_pos_ / depth), static_cast<int>(stream_pos_ % depth),
+                                stream_->word(stream_pos_));
+      ++stream_pos_;
+      ++streamed_words_;
+      --clocks;
+      if (stream_pos_ == total) stream_.reset();
+      continue;
+    }
+    uint64_t n = clocks;
+    if (stream_) n = std::min(n, stream_first_ - next_edge());
+    advance(n);
+    clocks -= n;
+  }
+  if (last % kSampleClocks == 0) {
+    const int bank = model_->active_bank();  // after the tick edge: the bank this sample runs on
+    if (tick_bank_ >= 0 && bank != tick_bank_) bank_change_ticks_.push_back(last);
+    tick_bank_ = bank;
+  }
   sink_ = nullptr;
+}
+
+void HdlLoop::set_design_images(std::vector<std::shared_ptr<const ProgramImage>> images) {
+  for (const auto& i : images)
+    if (!i || i->lanes.size() != static_cast<size_t>(options_.lanes) ||
+        i->depth() != verilated::AmbControllerModel::kProgDepth)
+      throw std::invalid_argument("HdlLoop::set_design_images: an image for another build (lanes, depth)");
+  images_ = std::move(images);
+}
+
+void HdlLoop::schedule_design(const DesignSwap& swap) {
+  if (swap.to >= images_.size()) throw std::logic_error("HdlLoop::schedule_design: no image of that design");
+  if (stream_) throw std::logic_error("HdlLoop::schedule_design: the previous stream has not ended");
+  if (swap.words != images_[swap.to]->words())
+    throw std::logic_error("HdlLoop::schedule_design: the swap's word count is not the image's");
+  stream_ = images_[swap.to];
+  stream_first_ = swap.first_cycle;
+  stream_pos_ = 0;
 }
 
 LoopCounters HdlLoop::counters() const {

@@ -10,6 +10,7 @@
 #include <string>
 
 #include "amb_controller_model.h"
+#include "bench/gain_schedule.h"
 #include "bench/scheduler.h"
 
 namespace amb::bench {
@@ -25,7 +26,7 @@ struct HdlLoopOptions {
   int lanes = verilated::AmbControllerModel::kLanes;  // MAC lanes (1, or 4 with the sum of areas)
 };
 
-class HdlLoop final : public LoopController {
+class HdlLoop final : public LoopController, public DesignFollower {
  public:
   // Loads the program image; throws std::runtime_error (one line, naming the file) when it is
   // missing or does not fit the Verilated model.
@@ -45,7 +46,23 @@ class HdlLoop final : public LoopController {
                                int lanes = verilated::AmbControllerModel::kLanes);
   verilated::AmbControllerModel& model() { return *model_; }
 
+  // ---- gain scheduling (bench/gain_schedule.h) ------------------------------------------------
+  // The designs' program images, indexed as the GainScheduler's designs (their states were checked).
+  // schedule_design: from bench edge swap.first_cycle on, run() writes one word of design swap.to a
+  // clock into the shadow bank (write_shadow_word, the controller running meanwhile) and requests
+  // the swap with the last word. Every run() call must then end at a tick edge when it spans one
+  // (the scheduler's batches do).
+  void set_design_images(std::vector<std::shared_ptr<const ProgramImage>> images);
+  void schedule_design(const DesignSwap& swap) override;
+  // Ticks (bench cycles) of the samples that ran on another bank than the sample before them, as
+  // the HDL's prog_bank_o showed it after their tick edge; and the HDL's swap counter.
+  const std::vector<uint64_t>& bank_change_ticks() const { return bank_change_ticks_; }
+  uint32_t bank_swap_count() const { return model_->bank_swap_count(); }
+  uint64_t streamed_words() const { return streamed_words_; }
+
  private:
+  uint64_t next_edge() const { return model_->clocks() + 1 - base_; }  // bench cycle of the next edge (enabled)
+  void advance(uint64_t clocks);
   HdlLoopOptions options_;
   std::unique_ptr<verilated::AmbControllerModel> model_;
   std::vector<DacWrite>* sink_ = nullptr;
@@ -54,6 +71,12 @@ class HdlLoop final : public LoopController {
   bool enabled_ = false;
   int compute_max_ = 0, latency_max_ = 0, latency_min_ = 0, compute_last_ = 0, latency_last_ = 0;
   bool have_sample_ = false;
+  // gain scheduling
+  std::vector<std::shared_ptr<const ProgramImage>> images_;
+  std::shared_ptr<const ProgramImage> stream_;  // the image being written (null: none)
+  uint64_t stream_first_ = 0, stream_pos_ = 0, streamed_words_ = 0;
+  std::vector<uint64_t> bank_change_ticks_;
+  int tick_bank_ = -1;                           // bank of the latest sample (-1: none yet)
 };
 
 }  // namespace amb::bench

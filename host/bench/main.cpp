@@ -76,7 +76,10 @@ void list_scenarios() {
                 s.duration_s);
     if (s.reference_step_pu != 0.0) std::printf(", reference step %g pu at %g s", s.reference_step_pu, s.event_time_s);
     if (s.disturbance_pu != 0.0) std::printf(", step force %g pu at %g s", s.disturbance_pu, s.event_time_s);
-    if (s.speed_rpm != 0.0) std::printf(", %g rpm", s.speed_rpm);
+    if (s.speed_ramp)
+      std::printf(", run-up 0 -> %g rpm over the run, gain schedule %s", s.speed_rpm, s.gain_schedule ? "on" : "off");
+    else if (s.speed_rpm != 0.0)
+      std::printf(", %g rpm", s.speed_rpm);
     if (!s.uncompensated_variant.empty()) std::printf(", and %s without compensation", s.uncompensated_variant.c_str());
     if (!s.touchdown_bearings) std::printf(", no retainer bearings");
     std::printf("\n");
@@ -151,6 +154,10 @@ int main(int argc, char** argv) {
                  "controller design of the speed schedule: auto (the design speed nearest the rotor speed, "
                  "the lower on a tie) or RPM (a design speed of config/controller.toml [schedule])")
       ->capture_default_str();
+  app.add_option("--schedule", rq.schedule,
+                 "gain scheduling over speed in a run-up: on (stream the next design into the shadow program bank "
+                 "and swap as the speed passes a midpoint) or off (keep the start design); default: the scenario's")
+      ->check(CLI::IsMember({"on", "off"}));
   app.add_option("--compensation", rq.compensation, "inverse nonlinearity compensation on|off")
       ->check(CLI::IsMember({"on", "off"}));
   auto* duration_opt = app.add_option("--duration", duration, "simulated time, s (0, 60]");

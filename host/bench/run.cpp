@@ -90,26 +90,7 @@ bool on_off(const std::string& option, const std::string& value, bool fallback) 
 
 DesignChoice choose_design(const std::string& model_dir, const std::string& variant, double speed_rpm,
                            const std::string& design_speed) {
-  std::vector<DesignChoice> designs;
-  const std::string index = model_dir + "/controller_schedule/schedule.json";
-  if (std::filesystem::exists(index)) {
-    std::ifstream in(index);
-    nlohmann::json j;
-    try {
-      j = nlohmann::json::parse(in);
-      for (const auto& d : j.at("designs")) {
-        const auto& vs = d.at("variants");
-        if (std::find(vs.begin(), vs.end(), variant) == vs.end()) continue;
-        const std::string dir = d.at("dir").get<std::string>();
-        designs.push_back({d.at("speed_rpm").get<double>(), dir == "." ? model_dir : model_dir + "/" + dir});
-      }
-    } catch (const nlohmann::json::exception& e) {
-      std::string what = e.what();
-      std::replace(what.begin(), what.end(), '\n', ' ');
-      throw plant::ModelError(index + ": not a controller schedule (" + what + "; run python -m gen build)");
-    }
-  }
-  if (designs.empty()) designs.push_back({0.0, model_dir});  // no schedule: controller.json, designed at 0 rpm
+  const std::vector<DesignChoice> designs = scheduled_designs(model_dir, variant);
   std::string speeds;
   for (const DesignChoice& d : designs) speeds += (speeds.empty() ? "" : ", ") + fmt(d.speed_rpm);
   if (design_speed == "auto") {
@@ -134,6 +115,72 @@ DesignChoice choose_design(const std::string& model_dir, const std::string& vari
                    " rpm (it has " + speeds + "; config/controller.toml [schedule]), or use auto");
 }
 
+GainScheduleSetup make_gain_schedule(const std::string& model_dir, const RunSpec& spec, int lanes,
+                                     verilated::Interpolator interp, HdlLoop* hdl_loop, FloatLoop* float_loop) {
+  GainScheduleSetup out;
+  const std::vector<DesignChoice> designs = scheduled_designs(model_dir, spec.variant);
+  GainScheduleRule rule;
+  rule.hysteresis_rpm = kScheduleHysteresisRpm;
+  size_t initial = designs.size();
+  for (size_t i = 0; i < designs.size(); ++i) {
+    rule.speeds_rpm.push_back(designs[i].speed_rpm);
+    if (designs[i].speed_rpm == spec.design_speed_rpm) initial = i;
+  }
+  if (initial == designs.size())
+    throw std::logic_error("make_gain_schedule: the start design (" + fmt(spec.design_speed_rpm) +
+                           " rpm) is not in the schedule");
+  const uint64_t words = static_cast<uint64_t>(lanes) * verilated::AmbControllerModel::kProgDepth;
+  out.scheduler = std::make_unique<GainScheduler>(rule, initial, spec.gain_schedule, words);
+  if (!spec.gain_schedule) return out;
+  std::vector<std::vector<std::string>> states;
+  std::vector<std::vector<double>> scales;
+  for (const DesignChoice& d : designs) {
+    RunSpec ds = spec;
+    ds.controller_dir = d.dir;
+    auto fc = std::make_shared<controller::FloatController>(float_controller(model_dir, ds, interp));
+    fc->set_compensation(spec.compensation);
+    states.push_back(fc->system().states);
+    scales.push_back(state_scale_of(d.dir + "/controller.json", spec.variant));
+    out.float_designs.push_back(fc);
+  }
+  check_same_state_layout(spec.variant, designs, states, scales);
+  if (hdl_loop) {
+    std::vector<std::shared_ptr<const ProgramImage>> images;
+    std::vector<std::vector<std::string>> image_states;
+    for (const DesignChoice& d : designs) {
+      images.push_back(std::make_shared<const ProgramImage>(
+          read_program_image(HdlLoop::image_dir(d.dir, spec.variant, lanes), lanes)));
+      image_states.push_back(images.back()->states);
+    }
+    check_same_state_layout(spec.variant, designs, image_states, {});
+    hdl_loop->set_design_images(std::move(images));
+    out.scheduler->add_follower(*hdl_loop);
+  }
+  if (float_loop) {
+    std::vector<FloatDesign> fds;
+    for (size_t i = 0; i < designs.size(); ++i)
+      fds.push_back({out.float_designs[i],
+                     measure_hdl_dac_offsets(model_dir, spec.variant, spec.compensation, interp, designs[i].dir)});
+    float_loop->set_designs(std::move(fds));
+    out.scheduler->add_follower(*float_loop);
+  }
+  return out;
+}
+
+std::vector<uint64_t> check_hdl_swaps(const GainScheduler& gain, const HdlLoop& hdl, uint64_t last_tick) {
+  std::vector<uint64_t> planned;
+  for (const DesignSwap& w : gain.swaps())
+    if (w.effect_cycle <= last_tick) planned.push_back(w.effect_cycle);
+  if (planned != hdl.bank_change_ticks()) {
+    std::string a, b;
+    for (uint64_t t : planned) a += (a.empty() ? "" : ", ") + std::to_string(t);
+    for (uint64_t t : hdl.bank_change_ticks()) b += (b.empty() ? "" : ", ") + std::to_string(t);
+    throw std::runtime_error("gain schedule: the HDL's samples changed program bank at clocks [" + b +
+                             "], the schedule planned [" + a + "]");
+  }
+  return planned;
+}
+
 const std::vector<std::string>& wall_clock_keys() {
   static const std::vector<std::string> keys = {"wall_s", "real_time_factor", "clocks_per_s", "peak_rss_kb_start",
                                                  "peak_rss_kb_end"};
@@ -153,11 +200,17 @@ RunResult run_once(const plant::PlantModel& model, const std::string& model_dir,
 
   plant::PlantOptions po = model.defaults;
   if (request.seed) po.seed = *request.seed;
-  po.speed_rpm = request.speed_rpm.value_or(scenario.speed_rpm);
+  // A speed ramp (run-up) starts at 0 rpm and ends at the scenario's (or --speed's) speed.
+  const double end_speed_rpm = request.speed_rpm.value_or(scenario.speed_rpm);
+  po.speed_rpm = scenario.speed_ramp ? 0.0 : end_speed_rpm;
   po.touchdown = on_off("--touchdown", request.touchdown, scenario.touchdown_bearings);
   if (request.plant_step_clocks) po.step_clocks = *request.plant_step_clocks;
   if (!request.plant_method.empty() && !plant::parse_step_method(request.plant_method, &po.step_method))
     throw UsageError("--plant-method " + request.plant_method + ": must be rk4 or transition");
+  if (scenario.speed_ramp && po.step_method == plant::StepMethod::kTransition)
+    throw UsageError("--plant-method transition: " + scenario.name +
+                     " changes the speed every sample and the transition step computes its matrices anew for every "
+                     "speed; use --plant-method rk4");
   std::unique_ptr<plant::Plant> plant_ptr;
   try {
     plant_ptr = std::make_unique<plant::Plant>(model, po);
@@ -168,6 +221,8 @@ RunResult run_once(const plant::PlantModel& model, const std::string& model_dir,
 
   const verilated::Interpolator interp = interpolator_of(request.interpolator);
   std::unique_ptr<LoopController> loop;
+  HdlLoop* hdl_loop = nullptr;
+  FloatLoop* float_loop = nullptr;
   if (spec.implementation == "hdl") {
     HdlLoopOptions o;
     o.model_dir = model_dir;
@@ -178,13 +233,24 @@ RunResult run_once(const plant::PlantModel& model, const std::string& model_dir,
     o.fst_path = spec.trace;
     o.skip_idle = request.skip_idle;
     o.lanes = request.lanes;
-    loop = std::make_unique<HdlLoop>(o);
+    auto h = std::make_unique<HdlLoop>(o);
+    hdl_loop = h.get();
+    loop = std::move(h);
   } else {
     result.dac_offsets = measure_hdl_dac_offsets(model_dir, spec.variant, spec.compensation, interp, spec.controller_dir);
     controller::FloatController fc = float_controller(model_dir, spec, interp);
     fc.set_compensation(spec.compensation);
-    loop = std::make_unique<FloatLoop>(std::move(fc), spec.variant, result.dac_offsets);
+    auto f = std::make_unique<FloatLoop>(std::move(fc), spec.variant, result.dac_offsets);
+    float_loop = f.get();
+    loop = std::move(f);
   }
+
+  // Gain scheduling over speed (bench/gain_schedule.h): a speed-ramp scenario always has the
+  // scheduler (its report section and CSV columns); with the schedule off it keeps the start design.
+  GainScheduleSetup gs;
+  if (scenario.speed_ramp) gs = make_gain_schedule(model_dir, spec, request.lanes, interp, hdl_loop, float_loop);
+  GainScheduler* gain = gs.scheduler.get();
+  const std::vector<std::shared_ptr<const controller::FloatController>>& float_designs = gs.float_designs;
 
   // Faults (bench/faults.h): the controller seen through a faulty sensor or amplifier.
   std::unique_ptr<FaultyController> faulty;
@@ -199,6 +265,8 @@ RunResult run_once(const plant::PlantModel& model, const std::string& model_dir,
   Scheduler scheduler(model, plant, *in_loop);
   const double duration = request.duration_s.value_or(scenario.duration_s);
   const uint64_t cycles = sample_cycle_at_or_after(duration);
+  if (scenario.speed_ramp) scheduler.schedule_speed_ramp(0.0, end_speed_rpm, duration);
+  if (gain) scheduler.add(*gain);  // before the shadow and the sink: they read its decisions
   const bool has_event = scenario.reference_step_pu != 0.0 || scenario.disturbance_pu != 0.0;
   const uint64_t event_cycle = has_event ? sample_cycle_at_or_after(scenario.event_time_s) : 0;
   if (scenario.reference_step_pu != 0.0)
@@ -233,10 +301,15 @@ RunResult run_once(const plant::PlantModel& model, const std::string& model_dir,
     controller::FloatController fc = float_controller(model_dir, spec, interp);
     fc.set_compensation(spec.compensation);
     shadow = std::make_unique<FloatShadow>(std::move(fc));
+    if (gain && spec.gain_schedule) {
+      shadow->set_designs(float_designs);
+      gain->add_follower(*shadow);
+    }
     scheduler.add(*shadow);
   }
   SignalSink sink;
   if (shadow) sink.use_shadow(shadow.get());
+  if (gain) sink.use_gain_schedule(gain);
   if (!spec.csv.empty()) sink.open_csv(spec.csv);
   for (const std::string& url : spec.lcm_urls) sink.add_publisher(url, request.lcm_rate_hz);
   if (spec.keep_trajectory) sink.keep_trajectory(cycles / kSampleClocks + 2);
@@ -273,6 +346,30 @@ RunResult run_once(const plant::PlantModel& model, const std::string& model_dir,
   result.plant_step_clocks = plant.step_clocks();
   result.plant_step_method = plant::step_method_name(plant.options().step_method);
   result.dac_hold_cycles_max = scheduler.dac_hold_cycles_max();
+  if (gain) {
+    GainScheduleResult& g = result.schedule;
+    g.present = true;
+    g.enabled = gain->enabled();
+    g.hysteresis_rpm = gain->rule().hysteresis_rpm;
+    g.design_speeds_rpm = gain->rule().speeds_rpm;
+    g.initial = gain->initial();
+    g.ramp_start_rpm = 0.0;
+    g.ramp_end_rpm = end_speed_rpm;
+    g.ramp_end_s = seconds_of_cycle(cycles);
+    g.words_per_stream = gain->words_per_stream();
+    g.swaps = gain->swaps();
+    g.last_tick = result.cycles / kSampleClocks * kSampleClocks;
+    g.final_design = gain->design_at(g.last_tick);
+    g.clearance_m = po.touchdown_clearance_m;
+    if (hdl_loop) {
+      g.hdl = true;
+      g.hdl_bank_swap_count = hdl_loop->bank_swap_count();
+      g.hdl_streamed_words = hdl_loop->streamed_words();
+      g.hdl_bank_change_ticks = hdl_loop->bank_change_ticks();
+      // The HDL's own banks against the plan: every planned swap took effect at its tick, no other.
+      check_hdl_swaps(*gain, *hdl_loop, g.last_tick);
+    }
+  }
   if (shadow) {
     result.shadow = true;
     result.shadow_rms_pu = shadow->rms_difference_pu();
@@ -382,6 +479,59 @@ ojson run_json(const plant::PlantModel& model, const Scenario& scenario, const R
     f["altered_dac_writes"] = r.fault_altered_dac_writes;
     j["fault"] = f;
   }
+  if (r.schedule.present) {
+    const GainScheduleResult& g = r.schedule;
+    const double base_um = model.position_base_m * 1e6;
+    const double clearance_pu = g.clearance_m / model.position_base_m;
+    ojson gs;
+    gs["enabled"] = g.enabled;
+    gs["rule"] = "next design once the speed is more than hysteresis_rpm past the midpoint between two design speeds; "
+                 "its image streamed into the shadow program bank one word a clock while the controller runs, the "
+                 "swap requested with the last word, effective from the first sample tick at or after it";
+    gs["hysteresis_rpm"] = g.hysteresis_rpm;
+    gs["design_speeds_rpm"] = g.design_speeds_rpm;
+    gs["start_design_rpm"] = g.design_speeds_rpm[g.initial];
+    gs["final_design_rpm"] = g.design_speeds_rpm[g.final_design];
+    gs["ramp"] = {{"start_rpm", g.ramp_start_rpm},
+                  {"end_rpm", g.ramp_end_rpm},
+                  {"end_time_s", g.ramp_end_s},
+                  {"rpm_per_s", g.ramp_end_s > 0 ? (g.ramp_end_rpm - g.ramp_start_rpm) / g.ramp_end_s : 0.0},
+                  {"set", "every sample instant (50 us), held over the plant steps"}};
+    gs["words_per_swap"] = g.words_per_stream;
+    ojson swaps = ojson::array();
+    uint64_t effective = 0;
+    for (const DesignSwap& w : g.swaps) {
+      const bool took = w.effect_cycle <= g.last_tick;
+      effective += took ? 1 : 0;
+      swaps.push_back({{"time_s", seconds_of_cycle(w.decision_cycle)},
+                       {"speed_rpm", w.speed_rpm},
+                       {"from_design_rpm", w.from_rpm},
+                       {"to_design_rpm", w.to_rpm},
+                       {"first_word_clock", w.first_cycle},
+                       {"request_clock", w.request_cycle},
+                       {"effect_clock", took ? ojson(w.effect_cycle) : ojson(nullptr)},
+                       {"effect_time_s", took ? ojson(seconds_of_cycle(w.effect_cycle)) : ojson(nullptr)},
+                       {"words", w.words}});
+    }
+    gs["swaps"] = swaps;
+    gs["swaps_requested"] = g.swaps.size();
+    gs["swaps_effective"] = effective;
+    gs["hdl_bank_swap_count"] = g.hdl ? ojson(g.hdl_bank_swap_count) : ojson(nullptr);
+    gs["hdl_streamed_words"] = g.hdl ? ojson(g.hdl_streamed_words) : ojson(nullptr);
+    gs["hdl_bank_change_clocks"] = g.hdl ? ojson(g.hdl_bank_change_ticks) : ojson(nullptr);
+    gs["touchdown"] = m.touchdown;
+    gs["touchdown_time_s"] = m.touchdown ? ojson(m.touchdown_first_s) : ojson(nullptr);
+    gs["touchdown_speed_rpm"] =
+        m.touchdown && g.ramp_end_s > 0
+            ? ojson(g.ramp_start_rpm + (g.ramp_end_rpm - g.ramp_start_rpm) * std::min(1.0, m.touchdown_first_s / g.ramp_end_s))
+            : ojson(nullptr);
+    gs["peak_bearing_displacement_pu"] = m.max_bearing_displacement_pu;
+    gs["peak_bearing_displacement_um"] = m.max_bearing_displacement_pu * base_um;
+    gs["retainer_clearance_pu"] = clearance_pu;
+    gs["retainer_clearance_um"] = g.clearance_m * 1e6;
+    gs["peak_over_clearance"] = clearance_pu > 0 ? m.max_bearing_displacement_pu / clearance_pu : 0.0;
+    j["gain_schedule"] = gs;
+  }
   j["peak_rss_kb_start"] = r.peak_rss_kb_start;
   j["peak_rss_kb_end"] = r.peak_rss_kb_end;
   j["outputs"] = {{"csv", r.spec.csv.empty() ? ojson(nullptr) : ojson(r.spec.csv)},
@@ -431,6 +581,12 @@ int run_bench(const BenchRequest& rq, ojson& report) {
   const double speed = rq.speed_rpm.value_or(sc->speed_rpm);
   if (!(std::fabs(speed) <= kMaxSpeedRpm))
     throw UsageError("--speed " + fmt(speed) + ": must be within +-" + fmt(kMaxSpeedRpm) + " rpm");
+  if (!rq.schedule.empty() && !sc->speed_ramp)
+    throw UsageError("--schedule " + rq.schedule + ": only for a scenario whose speed changes (runup); " + sc->name +
+                     " runs at one speed (pick its design with --design-speed)");
+  const bool gain_schedule = on_off("--schedule", rq.schedule, sc->gain_schedule);
+  // The design at start: for the speed the rotor has then (a run-up: 0 rpm).
+  const double start_speed = sc->speed_ramp ? 0.0 : speed;
   if (rq.plant_step_clocks && !(*rq.plant_step_clocks >= 1 && kSampleClocks % static_cast<uint64_t>(*rq.plant_step_clocks) == 0))
     throw UsageError("--plant-step " + std::to_string(*rq.plant_step_clocks) +
                      ": must divide the 5000-clock sample period (e.g. 100, 250, 500)");
@@ -514,9 +670,10 @@ int run_bench(const BenchRequest& rq, ojson& report) {
     r.implementation = implementation;
     r.variant = variant;
     r.compensation = comp;
-    const DesignChoice design = choose_design(md, variant, speed, rq.design_speed);
+    const DesignChoice design = choose_design(md, variant, start_speed, rq.design_speed);
     r.controller_dir = design.dir;
     r.design_speed_rpm = design.speed_rpm;
+    r.gain_schedule = sc->speed_ramp && gain_schedule;
     r.csv = with_suffix(rq.csv, label == "uncompensated" ? label : "");
     r.trace = with_suffix(rq.trace, label == "uncompensated" ? label : "");
     r.lcm_urls = rq.lcm_urls;

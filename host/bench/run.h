@@ -6,6 +6,7 @@
 
 #include <array>
 #include <cstdint>
+#include <memory>
 #include <optional>
 #include <stdexcept>
 #include <string>
@@ -16,8 +17,10 @@
 #include "amb_controller_model.h"
 #include "bench/extensions.h"
 #include "bench/faults.h"
+#include "bench/gain_schedule.h"
 #include "bench/metrics.h"
 #include "bench/scenario.h"
+#include "controller/float_controller.h"
 #include "plant/model.h"
 
 namespace amb::bench {
@@ -34,6 +37,7 @@ struct BenchRequest {
   std::string scenario;
   std::string controller;          // "" (scenario default), a variant, "float" or "float:VARIANT"
   std::string design_speed = "auto";  // --design-speed: "auto" (nearest design to the speed) or rpm
+  std::string schedule;            // --schedule on|off: gain scheduling over speed ("" = the scenario's)
   std::string compensation;        // "" (scenario default), "on", "off"
   std::optional<double> duration_s, speed_rpm;
   std::optional<double> force_pu, reference_pu;  // override the scenario's step force / reference step
@@ -65,12 +69,31 @@ struct RunSpec {
   std::string variant;
   bool compensation = false;
   std::string controller_dir;      // the design's folder: model_dir, or model_dir/controller_schedule/<rpm>
-  double design_speed_rpm = 0.0;   // the speed that design was made for
+  double design_speed_rpm = 0.0;   // the speed that design was made for (a run-up: at the start)
+  bool gain_schedule = false;      // a speed-ramp scenario: switch designs with the speed (bench/gain_schedule.h)
   std::string csv, trace;
   std::vector<std::string> lcm_urls;
   bool keep_trajectory = false;
   bool shadow_float = false;       // the float controller as an open-loop shadow (bench/shadow.h)
   bool progress = false;
+};
+
+// What the gain schedule of a speed-ramp run did (report key gain_schedule).
+struct GainScheduleResult {
+  bool present = false;            // a speed-ramp scenario
+  bool enabled = false;
+  double hysteresis_rpm = 0.0;
+  std::vector<double> design_speeds_rpm;
+  size_t initial = 0, final_design = 0;
+  double ramp_start_rpm = 0.0, ramp_end_rpm = 0.0, ramp_end_s = 0.0;
+  uint64_t words_per_stream = 0;
+  std::vector<DesignSwap> swaps;   // every planned swap (effect_cycle may lie beyond the run's end)
+  uint64_t last_tick = 0;          // the run's last sample tick
+  bool hdl = false;                // the HDL's own figures below
+  uint32_t hdl_bank_swap_count = 0;  // prog_swap_count_o at the end (the start-up load's swap included)
+  uint64_t hdl_streamed_words = 0;
+  std::vector<uint64_t> hdl_bank_change_ticks;
+  double clearance_m = 0.0;        // the retainer bearings' radial clearance
 };
 
 struct RunResult {
@@ -95,6 +118,7 @@ struct RunResult {
   bool overrun_seen = false;
   double overrun_first_s = 0.0;
   long peak_rss_kb_start = 0, peak_rss_kb_end = 0;
+  GainScheduleResult schedule;
 };
 
 struct HdlFloatDifference {
@@ -113,17 +137,30 @@ RunResult run_once(const plant::PlantModel& model, const std::string& model_dir,
                    const BenchRequest& request, const RunSpec& spec);
 HdlFloatDifference compare_trajectories(const Trajectory& hdl, const Trajectory& flt);
 nlohmann::ordered_json run_json(const plant::PlantModel& model, const Scenario& scenario, const RunResult& run);
-// The controller designs of the speed schedule (model_dir/controller_schedule/schedule.json, written by
-// gen; without it the one design of model_dir/controller.json at 0 rpm).
-struct DesignChoice {
-  double speed_rpm = 0.0;
-  std::string dir;                 // model_dir, or model_dir/controller_schedule/<rpm>
-};
+// The controller designs of the speed schedule: scheduled_designs (bench/gain_schedule.h).
 // The design of `variant` for a rotor at `speed_rpm`: `design_speed` "auto" takes the variant's
 // design speed nearest to it (the lower one on a tie), a number the design at exactly that speed.
 // Throws UsageError (no such design speed for the variant) or plant::ModelError (bad schedule.json).
 DesignChoice choose_design(const std::string& model_dir, const std::string& variant, double speed_rpm,
                            const std::string& design_speed);
+// The gain schedule's hysteresis around the midpoint between two design speeds (README, runup).
+inline constexpr double kScheduleHysteresisRpm = 50.0;
+// The gain schedule of a speed-ramp run (run_once): the scheduler with the spec's start design and
+// the spec's on/off, and, when on, the designs loaded (float systems, HDL images for `lanes`), their
+// state layouts checked (plant::ModelError) and `hdl_loop` / `float_loop` (either may be null)
+// added as followers. Add the scheduler to the Scheduler before the float shadow, and make the
+// shadow follow it with float_designs.
+class HdlLoop;
+class FloatLoop;
+struct GainScheduleSetup {
+  std::unique_ptr<GainScheduler> scheduler;
+  std::vector<std::shared_ptr<const controller::FloatController>> float_designs;
+};
+GainScheduleSetup make_gain_schedule(const std::string& model_dir, const RunSpec& spec, int lanes,
+                                     verilated::Interpolator interpolator, HdlLoop* hdl_loop, FloatLoop* float_loop);
+// After the run: the ticks at which the HDL's samples changed bank must be the planned effect ticks
+// up to `last_tick` (returned); throws std::runtime_error naming both lists otherwise.
+std::vector<uint64_t> check_hdl_swaps(const GainScheduler& gain, const HdlLoop& hdl, uint64_t last_tick);
 // Keys that depend on the wall clock (left out when comparing two reports for determinism).
 const std::vector<std::string>& wall_clock_keys();
 // "path/run.csv" -> "path/run.uncompensated.csv" (the second run's outputs).

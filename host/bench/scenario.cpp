@@ -80,6 +80,22 @@ std::vector<Scenario> make() {
     c.paper = "not in the paper (its tests run at standstill)";
     s.push_back(c);
   }
+  {
+    Scenario c;
+    c.name = "runup";
+    c.summary = "run-up from 0 to 6000 rpm with the unbalance of config/bench_plant.toml, gain-scheduled controller (beyond the paper)";
+    c.variant = "flexible_balanced";
+    c.speed_rpm = 6000.0;        // the end speed (--speed): the top of config/controller.toml [schedule]
+    c.speed_ramp = true;
+    c.gain_schedule = true;
+    // 1 s: 6000 rpm/s (100 Hz/s), so the rotor spends 1/6 s in each 1000 rpm design band: over
+    // four times the integral action's 0.03-0.04 s time constant (config/controller.toml), so the
+    // loop settles between two swaps; the ramp's speed step per sample is 0.3 rpm. And 1e8 clocks
+    // take ~10 s of wall time with --skip-idle on this machine.
+    c.duration_s = 1.0;
+    c.paper = "not in the paper (its tests run at standstill)";
+    s.push_back(c);
+  }
   return s;
 }
 

@@ -18,7 +18,13 @@ struct Scenario {
   int reference_axis = 0;         // sensor axis of the reference step (0 = sensor one, x)
   double reference_step_pu = 0.0;  // reference step, pu of the air gap (0: none)
   double disturbance_pu = 0.0;    // step force through bearing A (node 5), x, pu of 1 pu force
-  double speed_rpm = 0.0;         // rotor speed (the plant's unbalance acts when it turns)
+  double speed_rpm = 0.0;         // rotor speed (the plant's unbalance acts when it turns); a ramp's end speed
+  // Run-up: the speed ramps linearly from 0 at t = 0 to speed_rpm at the end of the run, set at
+  // every sample instant (Scheduler::schedule_speed_ramp); the controller design at start is the
+  // one for 0 rpm (--design-speed auto).
+  bool speed_ramp = false;
+  // Gain scheduling over speed (bench/gain_schedule.h) by default (--schedule on|off overrides).
+  bool gain_schedule = false;
   bool touchdown_bearings = true;  // the plant's retainer bearings
   // `compensation`: a second run with this variant and the compensation off, in the same report.
   std::string uncompensated_variant;

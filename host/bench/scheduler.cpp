@@ -48,11 +48,25 @@ void Scheduler::schedule_speed(double time_s, double rpm) {
   actions_.push_back({sample_cycle_at_or_after(time_s), Action::Kind::kSpeed, 0, rpm, 0.0});
 }
 
+void Scheduler::schedule_speed_ramp(double start_rpm, double end_rpm, double end_time_s) {
+  if (!std::isfinite(start_rpm) || !std::isfinite(end_rpm))
+    throw std::invalid_argument("schedule_speed_ramp: the speeds must be finite");
+  const uint64_t end = sample_cycle_at_or_after(end_time_s);
+  if (end == 0) throw std::invalid_argument("schedule_speed_ramp: the ramp must end after t = 0");
+  ramp_start_rpm_ = start_rpm;
+  ramp_end_rpm_ = end_rpm;
+  ramp_end_cycle_ = end;
+}
+
 void Scheduler::request_stop(const std::string& reason) const {
   if (stop_reason_.empty()) stop_reason_ = reason.empty() ? "stopped" : reason;
 }
 
 void Scheduler::apply_actions(uint64_t cycle) {
+  if (ramp_end_cycle_ > 0) {
+    const double f = static_cast<double>(std::min(cycle, ramp_end_cycle_)) / static_cast<double>(ramp_end_cycle_);
+    plant_.set_speed_rpm(cycle >= ramp_end_cycle_ ? ramp_end_rpm_ : ramp_start_rpm_ + (ramp_end_rpm_ - ramp_start_rpm_) * f);
+  }
   while (next_action_ < actions_.size() && actions_[next_action_].cycle <= cycle) {
     const Action& a = actions_[next_action_++];
     switch (a.kind) {

@@ -161,6 +161,12 @@ class Scheduler {
   void schedule_reference(double time_s, int axis, double pu);
   void schedule_disturbance(double time_s, double force_x_n, double force_y_n);
   void schedule_speed(double time_s, double speed_rpm);
+  // A linear speed ramp (run-up): at every sample instant k up to the one at or after `end_time_s`
+  // the plant's speed is set to start + (end - start) * t_k / t_end (t_k = k Ts; then held at
+  // `end_rpm`), before that instant's scheduled actions, so a speed action still overrides it. A
+  // staircase with one tread a sample: the plant holds the speed over its steps, as every input.
+  void schedule_speed_ramp(double start_rpm, double end_rpm, double end_time_s);
+  bool has_speed_ramp() const { return ramp_end_cycle_ > 0; }
 
   // Run until bench cycle `cycles` (rounded up to a whole plant step), or until an extension
   // calls request_stop(). Call once.
@@ -208,6 +214,8 @@ class Scheduler {
   std::array<double, kAxes> dac_pu_{};
   plant::Words dac_words_{};
   double disturbance_x_n_ = 0.0, disturbance_y_n_ = 0.0;
+  double ramp_start_rpm_ = 0.0, ramp_end_rpm_ = 0.0;
+  uint64_t ramp_end_cycle_ = 0;   // 0: no ramp
   LoopCounters counters_;
   mutable std::string stop_reason_;
   bool ran_ = false;

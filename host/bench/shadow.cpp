@@ -2,12 +2,19 @@
 
 #include <algorithm>
 #include <cmath>
+#include <stdexcept>
 
 #include "amb_controller_model.h"
+#include "bench/float_loop.h"
 
 namespace amb::bench {
 
-void FloatShadow::on_sample(const Scheduler& s, const SampleEvent&) {
+void FloatShadow::schedule_design(const DesignSwap& swap) {
+  if (swap.to >= designs_.size() || !designs_[swap.to]) throw std::logic_error("FloatShadow::schedule_design: no such design");
+  switches_.push_back(swap);
+}
+
+void FloatShadow::on_sample(const Scheduler& s, const SampleEvent& e) {
   constexpr double kLsb = verilated::AmbControllerModel::kLsb;
   if (samples_ > 0) {  // the HDL's words of the previous sample against the shadow's
     for (size_t j = 0; j < kAxes; ++j) {
@@ -17,6 +24,8 @@ void FloatShadow::on_sample(const Scheduler& s, const SampleEvent&) {
     }
     ++compared_;
   }
+  while (next_switch_ < switches_.size() && switches_[next_switch_].effect_cycle <= e.cycle)
+    carry_state_over(controller_, *designs_[switches_[next_switch_++].to]);
   // The inputs the HDL latches at this tick: the plant's ADC words now, the references as words.
   Eigen::Vector4d x_m, x_ref;
   for (int j = 0; j < kAxes; ++j) {

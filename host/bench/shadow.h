@@ -12,13 +12,19 @@
 
 #include <array>
 #include <cstdint>
+#include <memory>
+#include <vector>
 
+#include "bench/gain_schedule.h"
 #include "bench/scheduler.h"
 #include "controller/float_controller.h"
 
 namespace amb::bench {
 
-class FloatShadow final : public Extension {
+// Gain scheduling: the shadow follows the schedule as the HDL does (set_designs, indexed as the
+// GainScheduler's designs): at the sample whose tick is swap.effect_cycle it switches to that
+// design's system, keeping its state, so each sample is compared on the HDL's design of it.
+class FloatShadow final : public Extension, public DesignFollower {
  public:
   explicit FloatShadow(controller::FloatController controller) : controller_(std::move(controller)) {
     controller_.reset();
@@ -33,12 +39,20 @@ class FloatShadow final : public Extension {
   double max_difference_pu() const { return max_pu_; }
   uint64_t compared() const { return compared_; }
 
+  void set_designs(std::vector<std::shared_ptr<const controller::FloatController>> designs) {
+    designs_ = std::move(designs);
+  }
+  void schedule_design(const DesignSwap& swap) override;
+
  private:
   controller::FloatController controller_;
   std::array<double, kAxes> previous_pu_{};
   std::array<double, kAxes> current_a_{};
   uint64_t samples_ = 0, compared_ = 0;
   double sum_sq_ = 0.0, max_pu_ = 0.0;
+  std::vector<std::shared_ptr<const controller::FloatController>> designs_;
+  std::vector<DesignSwap> switches_;
+  size_t next_switch_ = 0;
 };
 
 }  // namespace amb::bench

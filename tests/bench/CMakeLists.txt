@@ -5,6 +5,10 @@
 #                     against the CSV, determinism, --list-scenarios, scripts/plot_run.py
 #   bench.scenarios   pytest -m scenario: the paper's tests as gates (paper / ours / margin)
 #   bench.unbalance   pytest -m scenario: 6000 rpm with the speed-matched controller design, no touchdown
+#   bench.runup       pytest -m scenario: the run-up 0 -> 6000 rpm with gain scheduling on (swaps in order
+#                     at sample ticks, HDL vs float, no touchdown) and off (what happens)
+#   bench.runup.golden GoogleTest (label scenario): the run-up's HDL DAC words against the golden
+#                     controller on the same design schedule, bit for bit, every sample
 if(NOT AMB_BENCH_AVAILABLE)
   message(STATUS "tests/bench: skipped (host/bench is not built)")
   return()
@@ -35,3 +39,18 @@ endforeach()
 amb_add_pytest(NAME bench.unbalance FILE tests/bench/test_unbalance.py MARK scenario LABELS scenario)
 set_property(TEST bench.unbalance APPEND PROPERTY ENVIRONMENT "AMB_HIL_BENCH=$<TARGET_FILE:hil_bench>")
 set_tests_properties(bench.unbalance PROPERTIES TIMEOUT 300)
+
+amb_add_pytest(NAME bench.runup FILE tests/bench/test_runup.py MARK scenario LABELS scenario)
+set_property(TEST bench.runup APPEND PROPERTY ENVIRONMENT "AMB_HIL_BENCH=$<TARGET_FILE:hil_bench>")
+set_tests_properties(bench.runup PROPERTIES TIMEOUT 300)
+
+# The recorder of tests/bench_speed (speed_common: hil_bench's HDL run with every DAC write and
+# ADC word kept) is reused for the golden replay.
+add_executable(bench_runup_tests test_runup_golden.cpp)
+target_link_libraries(bench_runup_tests PRIVATE amb_bench_speed amb_bench GTest::gtest GTest::gtest_main)
+target_compile_options(bench_runup_tests PRIVATE -Wall -Wextra)
+target_compile_definitions(bench_runup_tests PRIVATE AMB_MODEL_DIR="${AMB_MODEL_DIR}")
+add_dependencies(bench_runup_tests model)
+add_test(NAME bench.runup.golden COMMAND bench_runup_tests)
+set_tests_properties(bench.runup.golden PROPERTIES LABELS scenario TIMEOUT 300
+  ENVIRONMENT "AMB_MODEL_DIR=${AMB_MODEL_DIR}")

@@ -321,7 +321,7 @@ def test_list_scenarios():
     result = run("--list-scenarios")
     assert result.returncode == 0
     names = [line.split()[0] for line in result.stdout.splitlines() if line and not line.startswith(" ")]
-    assert names == ["step", "disturbance", "rigid", "compensation", "unbalance"]
+    assert names == ["step", "disturbance", "rigid", "compensation", "unbalance", "runup"]
 
 
 @pytest.mark.unit

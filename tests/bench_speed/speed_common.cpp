@@ -7,6 +7,7 @@
 #include "bench/extensions.h"
 #include "bench/hdl_loop.h"
 #include "bench/metrics.h"
+#include "bench/run.h"
 #include "bench/scenario.h"
 #include "plant/plant.h"
 
@@ -43,24 +44,45 @@ SpeedRun run_scenario(const plant::PlantModel& model, const SpeedOptions& opt) {
   run.compensation = paired ? opt.compensation_run : sc->compensation;
 
   plant::PlantOptions po = model.defaults;
-  po.speed_rpm = sc->speed_rpm;
+  po.speed_rpm = sc->speed_ramp ? 0.0 : sc->speed_rpm;  // a run-up starts at rest
   po.touchdown = sc->touchdown_bearings;
   if (opt.plant_step_clocks > 0) po.step_clocks = opt.plant_step_clocks;
   if (!opt.plant_method.empty() && !plant::parse_step_method(opt.plant_method, &po.step_method))
     throw std::invalid_argument("plant method " + opt.plant_method + ": must be rk4 or transition");
   plant::Plant plant(model, po);
 
+  // A run-up (speed ramp): the design for 0 rpm at start, and the gain schedule as hil_bench runs it.
+  RunSpec spec;
+  spec.implementation = "hdl";
+  spec.variant = run.variant;
+  spec.compensation = run.compensation;
+  if (sc->speed_ramp) {
+    const DesignChoice start = choose_design(opt.model_dir, run.variant, 0.0, "auto");
+    spec.controller_dir = start.dir;
+    spec.design_speed_rpm = start.speed_rpm;
+    spec.gain_schedule = sc->gain_schedule;
+  }
+
   HdlLoopOptions o;
   o.model_dir = opt.model_dir;
+  o.controller_dir = spec.controller_dir;
   o.variant = run.variant;
   o.compensation = run.compensation;
   o.skip_idle = opt.skip_idle;
   o.lanes = opt.lanes;
   HdlLoop loop(o);
 
+  GainScheduleSetup gain;
+  if (sc->speed_ramp)
+    gain = make_gain_schedule(opt.model_dir, spec, opt.lanes, verilated::Interpolator::kSumOfAreas, &loop, nullptr);
+
   Scheduler scheduler(model, plant, loop);
   scheduler.enable_timing(opt.timing);
   const uint64_t cycles = sample_cycle_at_or_after(opt.duration_s);
+  if (sc->speed_ramp) {
+    scheduler.schedule_speed_ramp(0.0, sc->speed_rpm, opt.duration_s);
+    scheduler.add(*gain.scheduler);
+  }
   const bool has_event = sc->reference_step_pu != 0.0 || sc->disturbance_pu != 0.0;
   const uint64_t event_cycle = has_event ? sample_cycle_at_or_after(sc->event_time_s) : 0;
   if (sc->reference_step_pu != 0.0)
@@ -95,6 +117,10 @@ SpeedRun run_scenario(const plant::PlantModel& model, const SpeedOptions& opt) {
   run.stable = m.stable;
   run.touchdown = m.touchdown;
   run.plant_fallback_steps = plant.rk4_fallback_steps();
+  if (gain.scheduler) {
+    run.design_swaps = check_hdl_swaps(*gain.scheduler, loop, run.cycles / kSampleClocks * kSampleClocks);
+    run.bank_swap_count = loop.bank_swap_count();
+  }
   return run;
 }
 

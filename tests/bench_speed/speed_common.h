@@ -39,6 +39,8 @@ struct SpeedRun {
   double peak_error_pu = 0.0;       // metrics: sensor one
   bool stable = false, touchdown = false;
   uint64_t plant_fallback_steps = 0;  // transition method: steps taken by RK4 near the retainers
+  std::vector<uint64_t> design_swaps;  // a run-up: the ticks at which the HDL changed design (checked)
+  uint32_t bank_swap_count = 0;        // a run-up: the HDL's swap counter at the end
 };
 
 SpeedRun run_scenario(const plant::PlantModel& model, const SpeedOptions& options);

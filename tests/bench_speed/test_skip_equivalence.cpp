@@ -1,7 +1,8 @@
 // Idle skipping gives the same bits (issue 6): for EVERY scenario (both halves of a paired one),
 // the HDL-in-the-loop run with skip_idle and without gives the same DAC words at the same clocks,
 // the same ADC words at every sample, the same HDL counters, and the same hil_bench report (all
-// keys but the wall-clock ones and hdl_evaluations). Short runs: 12 ms, the step at 5 ms.
+// keys but the wall-clock ones and hdl_evaluations). Short runs: 12 ms, the step at 5 ms (runup:
+// 0 -> 6000 rpm in the 12 ms, so its gain schedule streams and swaps 6 designs).
 // Also: the 4-lane build writes the same DAC words, earlier in each sample, and with the plant's
 // 500-clock step the plant sees them at the same step boundary: the same report except the
 // latency figures (which the test prints).
@@ -116,6 +117,14 @@ TEST_P(EveryScenario, SkipIdleGivesTheSameDacWordsAtTheSameClocks) {
     EXPECT_EQ(slow.adc_words, fast.adc_words);
     expect_same_counters(slow.counters, fast.counters);
     EXPECT_EQ(slow.peak_error_pu, fast.peak_error_pu);  // bit for bit, not approximately
+    EXPECT_EQ(slow.design_swaps, fast.design_swaps);
+    EXPECT_EQ(slow.bank_swap_count, fast.bank_swap_count);
+    if (sc->speed_ramp) {  // the run-up changes design 6 times in 12 ms (0 -> 6000 rpm), each checked against the HDL
+      EXPECT_EQ(slow.design_swaps.size(), 6u);
+      EXPECT_EQ(slow.bank_swap_count, 7u);  // and the start-up load's swap
+      std::printf("%-12s %zu design swaps at the same ticks with and without skipping\n", GetParam().c_str(),
+                  slow.design_swaps.size());
+    }
     EXPECT_LT(fast.counters.evaluations, slow.counters.evaluations / 2);
     std::printf("%-12s %-22s %zu DAC writes identical; evaluated %llu of %llu clock edges (%.1f %%)\n",
                 GetParam().c_str(), slow.variant.c_str(), slow.dac_writes.size(),
@@ -133,13 +142,13 @@ TEST_P(EveryScenario, SkipIdleGivesTheSameReport) {
   EXPECT_EQ(slow.dump(), fast.dump());
 }
 
-INSTANTIATE_TEST_SUITE_P(Scenarios, EveryScenario, ::testing::Values("step", "disturbance", "rigid", "compensation", "unbalance"));
+INSTANTIATE_TEST_SUITE_P(Scenarios, EveryScenario, ::testing::Values("step", "disturbance", "rigid", "compensation", "unbalance", "runup"));
 
 TEST(EveryScenarioListed, TheTestCoversEveryScenario) {
   // A new scenario must be added to the list above.
   std::vector<std::string> names;
   for (const Scenario& s : scenarios()) names.push_back(s.name);
-  EXPECT_EQ(names, (std::vector<std::string>{"step", "disturbance", "rigid", "compensation", "unbalance"}));
+  EXPECT_EQ(names, (std::vector<std::string>{"step", "disturbance", "rigid", "compensation", "unbalance", "runup"}));
 }
 
 // The 4-lane build: the same DAC words (the accumulators are exact, only write-back rounds), each

@@ -1,0 +1,123 @@
+// Gain scheduling over speed at run time (issue 7): while the rotor runs up (Scheduler::
+// schedule_speed_ramp), the bench switches the controller to the design of config/controller.toml
+// [schedule] that suits the speed, the way host software on a real FPGA would: it streams the next
+// design's program image into the controller's SHADOW program bank through the BRAM's second port,
+// one word a clock while the controller keeps running on its active bank, then requests the swap,
+// which the HDL makes at the next sample boundary (hdl/amb_controller.sv; README "The controller HDL
+// and its program banks"). The controller's states (variable RAM) carry over: every design of a
+// variant has the same state layout, which is checked before the run (a mismatch is refused).
+//
+// The rule (GainScheduleRule::target): with the design speeds s_0 < s_1 < ... and design i active,
+// move to i + 1 once the speed is more than `hysteresis_rpm` above (s_i + s_{i+1}) / 2, to i - 1 once
+// it is more than that below (s_{i-1} + s_i) / 2 (repeated, so a fast ramp can skip designs). One
+// change at a time: a decision is made at a sample instant, and the next only after that change
+// took effect.
+//
+// Timing (the same for every follower, so the HDL and the float controller change design at the
+// same sample): decided at sample instant k (cycle c = 5000 k), the stream's first word is written
+// at the controller's next edge, `first` (= Scheduler::edges(), c - plant step + 1), and word n at
+// edge first + n; the swap request rides on the last word's edge, `request` = first + words - 1.
+// The HDL swaps at its next sample boundary, so the first sample on the new design is the one whose
+// tick is the first tick at or after `request`: effect = ceil(request / 5000) * 5000. The HDL loop
+// observes the bank every sample actually ran on and the run fails if that differs (a bench bug,
+// never silently). The float loop and the float shadow switch their system at the effect tick,
+// keeping their state vector.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "bench/scheduler.h"
+
+namespace amb::bench {
+
+// One controller design of the speed schedule.
+struct DesignChoice {
+  double speed_rpm = 0.0;
+  std::string dir;                 // model_dir, or model_dir/controller_schedule/<rpm>
+};
+// Every design of `variant`, ascending in speed: model_dir/controller_schedule/schedule.json
+// (written by gen), or without it the one design of model_dir/controller.json at 0 rpm. Throws
+// plant::ModelError for a bad schedule.json.
+std::vector<DesignChoice> scheduled_designs(const std::string& model_dir, const std::string& variant);
+
+// The host's copy of one design's HDL program image (<dir>/controller/<variant>/lanes<N>):
+// what it streams into the shadow bank, lane by lane, kProgDepth words each.
+struct ProgramImage {
+  std::string dir;
+  std::vector<std::string> states;
+  std::vector<std::vector<uint64_t>> lanes;
+  uint64_t words() const;
+  uint64_t word(uint64_t n) const;  // n-th word of the stream: lane n / depth, address n % depth
+  int depth() const { return lanes.empty() ? 0 : static_cast<int>(lanes.front().size()); }
+};
+// Throws std::runtime_error naming the file (missing, wrong lane count, bad .memh).
+ProgramImage read_program_image(const std::string& image_dir, int lanes);
+
+// The controller states of every design must be the same, name for name and in the same Q1.22
+// scale, for the states to carry over a swap: `states[i]` (from program.json or controller.json) and
+// `scales[i]` (controller.json bases.state_scale, empty if not compared) of design i against design 0.
+// Throws plant::ModelError naming the design, the first differing state and the fix.
+void check_same_state_layout(const std::string& variant, const std::vector<DesignChoice>& designs,
+                             const std::vector<std::vector<std::string>>& states,
+                             const std::vector<std::vector<double>>& scales);
+// controller.json's bases.state_scale of `variant` (empty when the file has none).
+std::vector<double> state_scale_of(const std::string& controller_json, const std::string& variant);
+
+struct GainScheduleRule {
+  std::vector<double> speeds_rpm;  // ascending
+  double hysteresis_rpm = 0.0;
+  size_t target(size_t active, double speed_rpm) const;
+};
+
+// One change of design, as planned at the decision (every follower gets the same).
+struct DesignSwap {
+  uint64_t decision_cycle = 0;     // the sample instant of the decision
+  double speed_rpm = 0.0;          // the rotor speed there
+  size_t from = 0, to = 0;         // design indices
+  double from_rpm = 0.0, to_rpm = 0.0;
+  uint64_t first_cycle = 0;        // edge of the stream's first word
+  uint64_t request_cycle = 0;      // edge of its last word, with the swap request
+  uint64_t effect_cycle = 0;       // tick of the first sample on the new design
+  uint64_t words = 0;              // words streamed
+};
+
+// Follows the schedule: the controller in the loop (HDL: streams the image and swaps; float:
+// switches its system) or the float shadow.
+class DesignFollower {
+ public:
+  virtual ~DesignFollower() = default;
+  virtual void schedule_design(const DesignSwap& swap) = 0;
+};
+
+// The rotor speed (Scheduler: the plant's) at each sample instant -> decisions -> followers. With
+// `enabled` false it only keeps the start design (and reports that). Add it before the followers'
+// own sample extensions (the float shadow) and before the signal sink (its CSV columns).
+class GainScheduler final : public Extension {
+ public:
+  GainScheduler(GainScheduleRule rule, size_t initial, bool enabled, uint64_t words_per_stream);
+  void add_follower(DesignFollower& follower) { followers_.push_back(&follower); }
+  unsigned events() const override { return kSample; }
+  void on_sample(const Scheduler& s, const SampleEvent& e) override;
+
+  const GainScheduleRule& rule() const { return rule_; }
+  bool enabled() const { return enabled_; }
+  size_t initial() const { return initial_; }
+  uint64_t words_per_stream() const { return words_; }
+  const std::vector<DesignSwap>& swaps() const { return swaps_; }
+  // The design the sample at `cycle` runs on (the latest swap with effect_cycle <= cycle).
+  size_t design_at(uint64_t cycle) const;
+  double design_rpm_at(uint64_t cycle) const { return rule_.speeds_rpm[design_at(cycle)]; }
+
+ private:
+  GainScheduleRule rule_;
+  size_t initial_ = 0, target_ = 0;  // target_: the design of the last decision
+  bool enabled_ = false;
+  uint64_t words_ = 0;
+  std::vector<DesignSwap> swaps_;
+  std::vector<DesignFollower*> followers_;
+};
+
+}  // namespace amb::bench
