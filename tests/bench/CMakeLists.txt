@@ -1,6 +1,7 @@
 # tests/bench: the lock-step scheduler and hil_bench (host/bench).
 #   bench.scheduler   GoogleTest (label unit): sample instants, DAC timing, per-clock extensions,
-#                     HDL ticks and latency, skip_idle bits, float-loop offsets, seeds
+#                     HDL ticks and latency, skip_idle bits, float-loop offsets, seeds; the gain
+#                     schedule's rule (hysteresis) and its state-layout check
 #   bench.cli         pytest -m unit: bad input (one line, exit code, report completed), LCM log
 #                     against the CSV, determinism, --list-scenarios, scripts/plot_run.py
 #   bench.scenarios   pytest -m scenario: the paper's tests as gates (paper / ours / margin)
@@ -14,7 +15,7 @@ if(NOT AMB_BENCH_AVAILABLE)
   return()
 endif()
 
-add_executable(bench_tests test_scheduler.cpp)
+add_executable(bench_tests test_scheduler.cpp test_gain_schedule.cpp)
 target_link_libraries(bench_tests PRIVATE amb_bench GTest::gtest GTest::gtest_main)
 target_compile_options(bench_tests PRIVATE -Wall -Wextra)
 target_compile_definitions(bench_tests PRIVATE AMB_MODEL_DIR="${AMB_MODEL_DIR}")
