@@ -1,11 +1,20 @@
 #!/usr/bin/env bash
 # The sanitizer build: configures a second build tree, build-asan/, with AddressSanitizer and
 # UndefinedBehaviorSanitizer on every C/C++ target (cmake/Sanitizers.cmake: -DAMB_SANITIZE=
-# address,undefined, RelWithDebInfo, -fno-omit-frame-pointer, -fno-sanitize-recover=undefined),
-# builds the executables of the C++ unit tests (the Verilated models included) and runs them with
-# ctest -L unit. Tests that run no C++ of ours are skipped there: the pytest files (the generator,
-# the hil_bench command line, campaigns), the Yosys gate builds, the lint and Icarus runs - their
-# commands are not executables of the build tree. Any sanitizer report fails the test that made it.
+# address,undefined, -fno-omit-frame-pointer, -fno-sanitize-recover=undefined; optimised at
+# -O1 -g1: line tables for the stacks, and a third of the compile time of RelWithDebInfo's -O2 -g,
+# which matters because this runs in CI), builds the executables of the C++ unit tests (the
+# Verilated models included) and hil_bench, and runs
+#   1. the C++ unit tests, ctest -L unit (bench_speed.equivalence among them runs every scenario
+#      for 12 ms through the bench library, with and without idle skipping);
+#   2. the scenario smoke runs: the sanitized hil_bench itself (command line, scheduler, plant,
+#      HDL, reports, CSV, LCM log) on every scenario of --list-scenarios for 10 ms, and a few
+#      option mixes (float controller, idle skip with 4 lanes, the transition plant step, a fault).
+# Tests that run no C++ of ours are skipped: the pytest files (the generator, campaigns), the
+# Yosys gate builds, the lint and Icarus runs - their commands are not executables of the build
+# tree. Any sanitizer report fails the test or run that made it.
+# ctest runs this script as the entry `sanitize.asan_ubsan` (tests/sanitize; BUILD_DIR=<build>/asan),
+# so CI (scripts/test.sh) builds and runs it; exclude it locally with ctest -LE sanitize.
 #
 #   scripts/sanitize.sh [ctest options]     e.g. scripts/sanitize.sh -E hdl   (skip the HDL tests)
 #
@@ -27,9 +36,10 @@ t0=$(date +%s)
 stage() { echo "sanitize.sh: $1 ($(( $(date +%s) - t0 )) s so far)"; }
 
 lcm_prefix=$("$py" -c 'import lcm,os;print(os.path.dirname(os.path.dirname(lcm.__file__)))')
-cmake -S . -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DAMB_SANITIZE="$sanitize" \
-      -DCMAKE_PREFIX_PATH="$lcm_prefix" -DAMB_PYTHON="$py" >/dev/null
-stage "configured $build (AMB_SANITIZE=$sanitize, RelWithDebInfo)"
+cmake -S . -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+      -DCMAKE_C_FLAGS_RELWITHDEBINFO="-O1 -g1 -DNDEBUG" -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1 -DNDEBUG" \
+      -DAMB_SANITIZE="$sanitize" -DCMAKE_PREFIX_PATH="$lcm_prefix" -DAMB_PYTHON="$py" >/dev/null
+stage "configured $build (AMB_SANITIZE=$sanitize, -O1 -g1)"
 
 # The unit tests whose command is an executable of this build tree, and their targets (an
 # executable is named after its target). ctest lists the unit tests; their commands come from the
@@ -59,7 +69,7 @@ done
 mapfile -t targets < <(printf '%s\n' "${targets[@]}" | sort -u)
 echo "sanitize.sh: ${#names[@]} C++ unit tests (${targets[*]})"
 
-cmake --build "$build" -j "$jobs" --target "${targets[@]}"
+cmake --build "$build" -j "$jobs" --target "${targets[@]}" hil_bench
 stage "built"
 
 # Stop at the first report, with a stack; leaks count (LeakSanitizer is part of ASan here).
@@ -116,5 +126,38 @@ print(r.stdout[-3000:] + r.stderr[-3000:] if r.returncode else r.stdout.strip().
 sys.exit(r.returncode)
 ' "$pattern" || status=1
 done
+stage "ran the unit tests (exit $status)"
+
+# Scenario smoke runs of the sanitized hil_bench (10 ms each; exit 0 = the job ran). Any sanitizer
+# report ends the process with a non-zero exit (halt_on_error) and fails the run.
+bench="$build/hil_bench"
+smoke="$build/sanitize_smoke"
+rm -rf "$smoke" && mkdir -p "$smoke"
+runs=0 failed=0
+smoke_run() {  # $1 label, rest: hil_bench options
+  local label=$1; shift
+  runs=$((runs + 1))
+  if "$bench" --model "$build/model" --duration 0.01 --report "$smoke/$label.json" "$@" \
+       >"$smoke/$label.log" 2>&1; then
+    echo "sanitize.sh: smoke $label: ok"
+  else
+    failed=$((failed + 1))
+    echo "sanitize.sh: smoke $label FAILED (hil_bench $*); its output:"
+    tail -40 "$smoke/$label.log"
+  fi
+}
+mapfile -t scenarios < <("$bench" --list-scenarios | awk '/^[a-z]/ {print $1}')
+for s in "${scenarios[@]}"; do
+  smoke_run "$s" --scenario "$s" --csv "$smoke/$s.csv" --lcm-log "$smoke/$s.lcmlog"
+done
+smoke_run float --scenario disturbance --controller float
+smoke_run skip_lanes4 --scenario disturbance --skip-idle --lanes 4
+smoke_run quadratic --scenario compensation --interpolator quadratic
+smoke_run full_plant --scenario disturbance --plant full --compare-float
+smoke_run blade_loss --scenario unbalance --fault blade-loss --fault-time 0.002
+smoke_run sensor_stuck --scenario disturbance --fault sensor-stuck --fault-time 0.002
+smoke_run transition --scenario disturbance --plant-method transition
+echo "sanitize.sh: scenario smoke runs: $((runs - failed)) of $runs clean"
+[ "$failed" -eq 0 ] || status=1
 stage "ran the tests (exit $status)"
 exit $status
