@@ -1212,6 +1212,17 @@ def loop_summary(ctrl_sys: StateSpace, out_map: np.ndarray, parts: Parts) -> dic
             "flexible_mode_damping": damp}
 
 
+def loop_margins(plant, ctrl: Controller, G) -> dict:
+    """Margins of a stable loop at the plant input: the simultaneous gain-scaling range and the
+    minimum return difference over the frequencies that matter (the plant's modes)."""
+    gm = gain_margins(plant.system, ctrl.system, G)
+    margins = {"gain_lower": gm["lower"], "gain_upper": gm["upper"],
+               "gain_lower_db": gm["lower_db"], "gain_upper_db": gm["upper_db"]}
+    margins.update(return_difference(plant.system, ctrl.system, G,
+                                     margin_frequencies(plant.system.ts, plant.mode_frequency_hz)))
+    return margins
+
+
 def analyse_controller(ctrl: Controller, parts: Parts) -> dict:
     """Closed loop with the 12-flexible-mode plant: stability, flexible-mode damping, margins,
     quantised coefficients, the paper's step tests."""
@@ -1220,14 +1231,7 @@ def analyse_controller(ctrl: Controller, parts: Parts) -> dict:
     cl = closed_loop(plant.system, ctrl.system, G)
     out = loop_summary(ctrl.system, G, parts)
     out["closed_loop_poles_hz_damping"] = poles_hz_damping(cl.A, cl.ts)
-    margins = {}
-    if out["closed_loop_stable"]:
-        gm = gain_margins(plant.system, ctrl.system, G)
-        margins.update({"gain_lower": gm["lower"], "gain_upper": gm["upper"],
-                        "gain_lower_db": gm["lower_db"], "gain_upper_db": gm["upper_db"]})
-        margins.update(return_difference(plant.system, ctrl.system, G,
-                                         margin_frequencies(cl.ts, plant.mode_frequency_hz)))
-    out["margins"] = margins
+    out["margins"] = loop_margins(plant, ctrl, G) if out["closed_loop_stable"] else {}
     if out["closed_loop_stable"]:
         out["measurement_noise_gain"] = measurement_noise_gain(plant.system, ctrl.system, G)
     # Quantised coefficients (Table IV) in the same loop.
@@ -1309,14 +1313,7 @@ def analyse_at_speed(ctrl: Controller, parts: Parts) -> dict:
     G = input_map(ctrl)
     out = loop_summary(ctrl.system, G, parts)
     out["design_speed_rpm"] = parts.design_speed_rpm
-    margins = {}
-    if out["closed_loop_stable"]:
-        gm = gain_margins(plant.system, ctrl.system, G)
-        margins.update({"gain_lower": gm["lower"], "gain_upper": gm["upper"],
-                        "gain_lower_db": gm["lower_db"], "gain_upper_db": gm["upper_db"]})
-        margins.update(return_difference(plant.system, ctrl.system, G,
-                                         margin_frequencies(plant.system.ts, plant.mode_frequency_hz)))
-    out["margins"] = margins
+    out["margins"] = loop_margins(plant, ctrl, G) if out["closed_loop_stable"] else {}
     q = quantised_system(ctrl.system, ctrl.name)
     rho_q = spectral_radius(closed_loop(plant.system, q, G).A)
     out["quantised"] = {"closed_loop_stable": bool(rho_q < 1.0), "spectral_radius": rho_q,

@@ -233,6 +233,16 @@ golden::MacLayout controller_layout() {
   return l;
 }
 
+golden::ControllerModel golden_controller(const std::string& variant) {
+  golden::ControllerModel g(controller_layout(), golden::ControllerInterpolator::kSumOfAreas,
+                            golden::make_interpolation(golden::ControllerInterpolator::kSumOfAreas,
+                                                       model_dir() + "/interp"));
+  g.load_program_dir(image_dir(variant));
+  g.clear_states();
+  g.set_compensation(read_program(variant).compensated);
+  return g;
+}
+
 AccuracyResult measure_accuracy(const std::string& variant, int samples, uint64_t seed,
                                 verilated::Interpolator method) {
   using verilated::AmbControllerModel;

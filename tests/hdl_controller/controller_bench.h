@@ -95,6 +95,9 @@ void attach(verilated::AmbControllerModel& hdl, HdlSample& record);
 golden::ControllerInterpolator golden_method(verilated::Interpolator method);
 controller::InverseMethod float_method(verilated::Interpolator method);
 golden::MacLayout controller_layout();
+// The golden controller of a variant (sum of areas), its program loaded, states cleared, the
+// compensation switch as its program needs (program.json "compensated").
+golden::ControllerModel golden_controller(const std::string& variant);
 
 // ---- accuracy: HDL against the float reference -------------------------------------------------
 struct AccuracyResult {

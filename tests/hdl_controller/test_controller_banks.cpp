@@ -37,15 +37,6 @@ namespace t = amb::test;
 
 constexpr uint64_t kTs = t::kSampleClocks;
 
-ControllerModel make_golden(const std::string& variant) {
-  ControllerModel g(t::controller_layout(), amb::golden::ControllerInterpolator::kSumOfAreas,
-                    amb::golden::make_interpolation(amb::golden::ControllerInterpolator::kSumOfAreas,
-                                                    t::model_dir() + "/interp"));
-  g.load_program_dir(t::image_dir(variant));
-  g.clear_states();
-  g.set_compensation(false);
-  return g;
-}
 
 // Two uncompensated variants, if possible two of the same structure (as many non-zero
 // coefficients: the same design with other weights, as gain scheduling swaps them).
@@ -206,7 +197,7 @@ TEST(ControllerBanks, BitExactWithRandomShadowWritesAndSwaps) {
 
   AmbControllerModel hdl;
   hdl.load_program(t::image_dir(va));
-  ControllerModel golden = make_golden(va);
+  ControllerModel golden = t::golden_controller(va);
   ASSERT_EQ(hdl.active_bank(), golden.active_bank());
   ASSERT_EQ(hdl.bank_swap_count(), golden.bank_swap_count());
   Loop loop(hdl, 4242);
@@ -380,7 +371,7 @@ TEST(ControllerBanks, NoSampleMixesTwoCoefficientSets) {
   EXPECT_EQ(hdl.bank_swap_count(), 1 + request_edges.size());   // the start-up load, then one each
 
   // per sample: both references from the same state, the selected set must match exactly
-  ControllerModel ga = make_golden(va), gb = make_golden(vb);
+  ControllerModel ga = t::golden_controller(va), gb = t::golden_controller(vb);
   const int states = t::controller_layout().max_states();
   int checked = 0, discriminating = 0, on_b = 0;
   std::size_t applied = 0;

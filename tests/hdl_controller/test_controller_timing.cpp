@@ -22,15 +22,6 @@ namespace t = amb::test;
 
 constexpr int kBudgetSamples = 3000;
 
-ControllerModel make_golden(const std::string& variant) {
-  ControllerModel g(t::controller_layout(), amb::golden::ControllerInterpolator::kSumOfAreas,
-                    amb::golden::make_interpolation(amb::golden::ControllerInterpolator::kSumOfAreas,
-                                                    t::model_dir() + "/interp"));
-  g.load_program_dir(t::image_dir(variant));
-  g.clear_states();
-  g.set_compensation(t::read_program(variant).compensated);
-  return g;
-}
 
 // Closed-loop samples through the HDL; returns (max compute, min/max ADC-to-DAC) over them.
 struct Timing {
@@ -105,7 +96,7 @@ TEST(ControllerOverrun, LateTickIsCountedAndSkipped) {
   AmbControllerModel hdl;
   hdl.load_program(t::image_dir(variant));
   hdl.set_compensation(t::read_program(variant).compensated);
-  ControllerModel golden = make_golden(variant);
+  ControllerModel golden = t::golden_controller(variant);
   HdlSample record;
   t::attach(hdl, record);
   const std::array<int64_t, 4> adc1{100000, -200000, 300000, -50000}, ref{0, 0, 0, 0};
@@ -210,7 +201,7 @@ TEST(ControllerProgramSwap, VariantSwapThroughSecondPort) {
     hdl.load_program(t::image_dir(variant));   // also clears the states
     const bool compensated = t::read_program(variant).compensated;
     hdl.set_compensation(compensated);
-    ControllerModel golden = make_golden(variant);
+    ControllerModel golden = t::golden_controller(variant);
     hdl.set_enable(true);
     for (int k = 0; k < 50; ++k) {
       std::array<int64_t, 4> adc{}, ref{};
