@@ -73,8 +73,10 @@ std::vector<Scenario> make() {
     c.variant = "flexible_balanced";
     // 6000 rpm = 100 Hz: twice the G2.5 reference speed of bench_plant.toml's unbalance, so the
     // unbalance force is 4x its 3000 rpm value (~0.13 pu in all), and about half the first bending
-    // mode (193.6 Hz); the controllers are designed at standstill, so this also shows how the
-    // gyroscopic coupling the observer does not model is tolerated.
+    // mode (193.6 Hz). hil_bench runs the design of config/controller.toml [schedule] nearest the
+    // speed (--design-speed auto: the 6000 rpm design, gyroscopics in its model); the standstill
+    // design (--design-speed 0) loses the 2nd bending mode's backward whirl here and touches down
+    // at 0.243 s (README, "Soak").
     c.speed_rpm = 6000.0;
     c.duration_s = 0.2;          // 20 revolutions: the synchronous response has settled
     c.paper = "not in the paper (its tests run at standstill)";
