@@ -1,0 +1,32 @@
+#!/usr/bin/env bash
+# The two speed builds of the benchmark (issue 6; README "Speed"), beside the Release tree build/:
+#   build/speed-lto   Release + link-time optimisation (-DAMB_LTO=ON)
+#   build/speed-pgo   Release + LTO + profile-guided optimisation: built with -DAMB_PGO=generate,
+#                     trained by one short hil_bench_speed run of every configuration (the profile
+#                     goes to build/speed-pgo/pgo), rebuilt with -DAMB_PGO=use
+# then: scripts/bench_speed.sh --build build/speed-lto, scripts/bench_speed.sh --build build/speed-pgo.
+# Only hil_bench_speed is built there (every executable that links the bench would redo the LTO
+# code generation of the Verilated models). Several minutes on 2 cores. Needs scripts/setup.sh.
+set -euo pipefail
+root=$(cd "$(dirname "$0")/.." && pwd)
+cd "$root"
+py="$root/.venv/bin/python"
+[ -x "$py" ] || { echo "build_speed.sh: $py does not exist: run scripts/setup.sh first" >&2; exit 2; }
+lcm_prefix=$("$py" -c 'import lcm,os;print(os.path.dirname(os.path.dirname(lcm.__file__)))')
+configure() {  # $1 dir, rest: options
+  local dir=$1; shift
+  cmake -S . -B "$dir" -G Ninja -DCMAKE_BUILD_TYPE=Release -DAMB_LTO=ON -DAMB_TEST_SANITIZE=OFF \
+        -DCMAKE_PREFIX_PATH="$lcm_prefix" -DAMB_PYTHON="$py" "$@" >/dev/null
+}
+configure build/speed-lto -DAMB_PGO=
+cmake --build build/speed-lto --target hil_bench_speed
+echo "build_speed.sh: build/speed-lto/hil_bench_speed built"
+
+configure build/speed-pgo -DAMB_PGO=generate
+rm -rf build/speed-pgo/pgo
+cmake --build build/speed-pgo --target hil_bench_speed
+build/speed-pgo/hil_bench_speed --model build/speed-pgo/model --duration 0.02 --runs 1 >/dev/null
+echo "build_speed.sh: trained ($(find build/speed-pgo/pgo -name '*.gcda' | wc -l) profiles)"
+configure build/speed-pgo -DAMB_PGO=use
+cmake --build build/speed-pgo --target hil_bench_speed
+echo "build_speed.sh: build/speed-pgo/hil_bench_speed built with the profile"
