@@ -84,48 +84,12 @@ export ASAN_OPTIONS="${ASAN_OPTIONS:-detect_leaks=1:abort_on_error=0:halt_on_err
 export LSAN_OPTIONS="${LSAN_OPTIONS:-suppressions=$supp:print_suppressions=0}"
 export UBSAN_OPTIONS="${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}"
 
-# Timing gates measure the uninstrumented build (a sanitized one runs 2-5x slower): these
-# GoogleTest cases are left out here, the rest of their ctest entry runs (one line each:
-# "ctest name|gtest pattern").
-timing_gates=(
-  "host_plant.unit|Cost.*"          # tests/host_plant/test_plant.cpp: CPU time of one plant step
-)
-gated=()
-for g in "${timing_gates[@]}"; do gated+=("${g%%|*}"); done
-plain=()
-for n in "${names[@]}"; do
-  [[ " ${gated[*]} " == *" $n "* ]] || plain+=("$n")
-done
-regex="^($(IFS='|'; echo "${plain[*]}" | sed 's/\./\\./g'))\$"
+# A fifth of the cases in the loop-heavy tests (fuzz.cpp_loaders, hdl.controller.bitexact read
+# it; they print their counts): the instrumented build runs ~5x slower, and what the sanitizers
+# look for is a path reached, not a count.
+export AMB_TEST_FRACTION=${AMB_TEST_FRACTION:-0.2}
 status=0
-ctest --test-dir "$build" -L unit -R "$regex" --output-on-failure "$@" || status=$?
-
-# The gated entries: the same command and environment as ctest's, the gate's cases filtered out.
-for g in "${timing_gates[@]}"; do
-  name=${g%%|*} pattern=${g##*|}
-  [[ " ${names[*]} " == *" $name "* ]] || continue
-  ctest --test-dir "$build" -R "^${name//./\\.}\$" --show-only=json-v1 | "$py" -c '
-import json, os, subprocess, sys
-pattern = sys.argv[1]
-t = json.load(sys.stdin)["tests"][0]
-cmd = list(t["command"])
-env = dict(os.environ)
-for p in t.get("properties", []):
-    if p["name"] == "ENVIRONMENT":
-        env.update(v.split("=", 1) for v in p["value"])
-    if p["name"] == "WORKING_DIRECTORY":
-        os.chdir(p["value"])
-old = [a for a in cmd if a.startswith("--gtest_filter=")]
-cmd = [a for a in cmd if not a.startswith("--gtest_filter=")]
-f = old[-1].split("=", 1)[1] if old else "*"
-f = f + (":" if "-" in f else "-") + pattern
-name = t["name"]
-print(f"sanitize.sh: {name} without its timing gate: --gtest_filter={f}", flush=True)
-r = subprocess.run(cmd + ["--gtest_filter=" + f], env=env, capture_output=True, text=True)
-print(r.stdout[-3000:] + r.stderr[-3000:] if r.returncode else r.stdout.strip().splitlines()[-1])
-sys.exit(r.returncode)
-' "$pattern" || status=1
-done
+ctest --test-dir "$build" -L unit -R "^($(IFS='|'; echo "${names[*]}" | sed 's/\./\\./g'))\$" --output-on-failure "$@" || status=$?
 stage "ran the unit tests (exit $status)"
 
 # Scenario smoke runs of the sanitized hil_bench (10 ms each; exit 0 = the job ran). Any sanitizer

@@ -23,6 +23,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdlib>
 #include <fstream>
 #include <functional>
@@ -46,7 +47,14 @@ namespace fs = std::filesystem;
 using nlohmann::json;
 
 constexpr uint64_t kSeed = 20260707;   // fixed: the same cases every run
-constexpr int kCasesPerFamily = 15;    // per file and family (AddressSanitizer: ~5x slower)
+constexpr int kCasesPerFamily = 15;    // per file and family
+// scripts/sanitize.sh sets AMB_TEST_FRACTION=0.2: the instrumented build runs ~5x slower, and a
+// fifth of the cases still reach every family and loader path (the counts are printed).
+int cases_per_family() {
+  const char* f = std::getenv("AMB_TEST_FRACTION");
+  const double fraction = f ? std::clamp(std::atof(f), 0.01, 1.0) : 1.0;
+  return std::max(1, static_cast<int>(std::lround(kCasesPerFamily * fraction)));
+}
 constexpr int kHugeArray = 200000;     // entries of a "huge" array (the real ones have at most 221)
 
 fs::path model_dir() {
@@ -340,7 +348,7 @@ class ScratchModel {
 
 // Runs every family on one file and checks each case.
 void fuzz_file(const Target& target, const std::function<Outcome(const ScratchModel&)>& load, uint64_t seed,
-               int per_family = kCasesPerFamily) {
+               int per_family = cases_per_family()) {
   ScratchModel scratch;
   const fs::path path = scratch.dir() / target.file;
   const std::string original = read_text(path);

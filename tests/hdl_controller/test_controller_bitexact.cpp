@@ -10,7 +10,10 @@
 // rows, interpolator clamps and limits, programs that do not match the switch).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <chrono>
+#include <cmath>
+#include <cstdlib>
 #include <random>
 #include <sstream>
 
@@ -28,6 +31,13 @@ namespace t = amb::test;
 
 constexpr int kClosedLoopSamples = 10000;
 constexpr int kRandomSamples = 1000;
+// scripts/sanitize.sh sets AMB_TEST_FRACTION=0.2: the instrumented build runs ~5x slower; a
+// fifth of the samples (2000 closed-loop + 200 random) still drive every path (the counts are printed).
+int scaled(int samples) {
+  const char* f = std::getenv("AMB_TEST_FRACTION");
+  const double fraction = f ? std::clamp(std::atof(f), 0.01, 1.0) : 1.0;
+  return std::max(1, static_cast<int>(std::lround(samples * fraction)));
+}
 
 // Compares one sample; returns false (with a message) at the first difference.
 bool same_sample(const ControllerSampleResult& g, const HdlSample& h, int k, std::string* why) {
@@ -145,7 +155,7 @@ void run_variant(const std::string& variant, Interpolator method, int closed_loo
 class ControllerBitExact : public ::testing::TestWithParam<std::string> {};
 
 TEST_P(ControllerBitExact, SumOfAreas) {
-  run_variant(GetParam(), Interpolator::kSumOfAreas, kClosedLoopSamples, kRandomSamples, 20240601);
+  run_variant(GetParam(), Interpolator::kSumOfAreas, scaled(kClosedLoopSamples), scaled(kRandomSamples), 20240601);
 }
 
 // Without controller.json there is nothing to instantiate: say why instead of passing quietly.
@@ -160,7 +170,7 @@ TEST(ControllerBitExactQuadratic, CompensatedVariants) {
   int tested = 0;
   for (const std::string& v : t::variants()) {
     if (!t::read_program(v).compensated) continue;
-    run_variant(v, Interpolator::kQuadratic, kClosedLoopSamples, kRandomSamples, 777);
+    run_variant(v, Interpolator::kQuadratic, scaled(kClosedLoopSamples), scaled(kRandomSamples), 777);
     ++tested;
   }
   EXPECT_GT(tested, 0) << "controller.json has no compensated variant";

@@ -130,7 +130,7 @@ TEST(Determinism, SameSeedSameBitsOtherSeedOtherBits) {
 // Both step methods, with the rotor held by the PD stand-in at Ts (away from the retainers, so the
 // transition method takes no RK4 steps), at 6000 rpm with unbalance and at standstill (where the x
 // and y planes decouple), with gravity and noise.
-TEST(Cost, StepAllocatesNothingAndIsCheap) {
+TEST(Cost, StepAllocatesNothing) {
   using amb::plant::StepMethod;
   for (const auto& [method, speed_rpm] : {std::pair{StepMethod::kRk4, 6000.0}, std::pair{StepMethod::kTransition, 6000.0},
                                           std::pair{StepMethod::kRk4, 0.0}, std::pair{StepMethod::kTransition, 0.0}}) {
@@ -173,8 +173,8 @@ TEST(Cost, StepAllocatesNothingAndIsCheap) {
       std::cout << "; " << plant.transition_blocks() << " block(s), " << plant.transition_multiplications()
                 << " multiplications";
     std::cout << "\n";
-    // Generous: ~10x the ~1 us measured (cache and frequency effects of a busy machine remain).
-    EXPECT_LT(us, 10.0);
+    // Printed, not gated: speed is measured by the benchmark (scripts/bench_speed.sh), not by a
+    // timed unit test on a shared machine.
     EXPECT_FALSE(plant.touchdown().any());
     if (method == amb::plant::StepMethod::kTransition) {
       EXPECT_EQ(plant.rk4_fallback_steps(), 0u);
