@@ -87,7 +87,8 @@ OPTIONS: dict[str, tuple[str, Any]] = {
     "seed": ("--seed", "seed"),
 }
 # Boolean flags, fixed options only (same bits either way, or outputs the campaign does not read).
-FLAGS: dict[str, str] = {"skip_idle": "--skip-idle"}
+# name: (option when true, option when false); hil_bench's default is true (--skip-idle).
+FLAGS: dict[str, tuple[str, str]] = {"skip_idle": ("--skip-idle", "--no-skip-idle")}
 
 # Default figures: the report keys of the hil_bench contract (README.md, "hil_bench") that do
 # not depend on the wall clock.
@@ -462,8 +463,8 @@ def load_campaign(path: Path | str, *, hil_bench: Path | None = None, model: Pat
         o.only(set(OPTIONS) | set(FLAGS))
         for k, v in o.data.items():
             if k in FLAGS:
-                if o.boolean(k, False):
-                    flags.append(FLAGS[k])
+                on, off = FLAGS[k]
+                flags.append(on if o.boolean(k, True) else off)
                 continue
             if any(a.name == k for a in axes):
                 raise o.error(k, f"is also an axis (axes.{k}); give it in one place")

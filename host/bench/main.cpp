@@ -192,7 +192,12 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"reduced", "full"}))
       ->capture_default_str();
   app.add_flag("--compare-float", rq.compare_float, "also run the float reference in the loop and report the difference");
-  app.add_flag("--skip-idle", rq.skip_idle, "skip evaluating the controller's idle clocks (same bits, faster)");
+  // On by default: bench_speed.equivalence proves it gives the same bits for every scenario. A
+  // trace (--trace) wants every clock, so it turns skipping off unless --skip-idle is given.
+  rq.skip_idle = true;
+  auto* skip_opt = app.add_flag("--skip-idle,!--no-skip-idle", rq.skip_idle,
+                                "skip evaluating the controller's idle clocks: the same bits, ~3x faster (default; "
+                                "--no-skip-idle evaluates every clock; --trace alone turns it off)");
   app.add_option("--lanes", rq.lanes, "MAC lanes of the HDL controller: 1, or 4 (sum of areas; shorter busy part, faster)")
       ->check(CLI::IsMember({1, 4}))
       ->capture_default_str();
@@ -228,6 +233,7 @@ int main(int argc, char** argv) {
     }
     return 2;
   }
+  if (!rq.trace.empty() && skip_opt->count() == 0) rq.skip_idle = false;
   if (list) {
     list_scenarios();
     return 0;
