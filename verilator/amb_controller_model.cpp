@@ -330,7 +330,7 @@ void AmbControllerModel::require_idle(const char* what) const {
                            " needs the controller idle (no sample in progress); call finish_sample() first");
 }
 
-ControllerProgramInfo AmbControllerModel::load_image(const std::string& dir, bool swap_with_last_word) {
+ControllerProgramImage AmbControllerModel::read_program_image(const std::string& dir, int lanes) {
   const std::string json_path = dir + "/program.json";
   std::ifstream in(json_path);
   if (!in) throw std::runtime_error(json_path + ": cannot open (run python -m gen build)");
@@ -352,17 +352,25 @@ ControllerProgramInfo AmbControllerModel::load_image(const std::string& dir, boo
   } catch (const nlohmann::json::exception& e) {
     throw std::runtime_error(json_path + ": " + e.what());
   }
-  if (info.lanes != options_.lanes)
+  if (info.lanes != lanes)
     throw std::runtime_error(json_path + ": a program for " + std::to_string(info.lanes) +
-                             " lanes, the model has " + std::to_string(options_.lanes));
+                             " lanes, the model has " + std::to_string(lanes));
   if (info.prog_depth != kProgDepth)
     throw std::runtime_error(json_path + ": program depth " + std::to_string(info.prog_depth) +
                              ", the model's PROG_DEPTH is " + std::to_string(kProgDepth) +
                              " (budget.program_depth in config/controller.toml)");
-  std::vector<std::vector<uint64_t>> lanes;
+  ControllerProgramImage image;
   for (int lane = 0; lane < info.lanes; ++lane)
-    lanes.push_back(golden::read_memh(dir + "/prog_lane" + std::to_string(lane) + ".memh",
+    image.lanes.push_back(golden::read_memh(dir + "/prog_lane" + std::to_string(lane) + ".memh",
                                       kInstructionBits, kProgDepth));
+  image.info = std::move(info);
+  return image;
+}
+
+ControllerProgramInfo AmbControllerModel::load_image(const std::string& dir, bool swap_with_last_word) {
+  ControllerProgramImage image = read_program_image(dir, options_.lanes);
+  const ControllerProgramInfo& info = image.info;
+  const auto& lanes = image.lanes;
   // everything is read and checked before the first word goes into the shadow
   for (int lane = 0; lane < info.lanes; ++lane) {
     for (int a = 0; a < kProgDepth; ++a) {
@@ -370,7 +378,7 @@ ControllerProgramInfo AmbControllerModel::load_image(const std::string& dir, boo
       core_->write_program(lane, a, lanes[lane][a]);
     }
   }
-  return info;
+  return image.info;
 }
 
 void AmbControllerModel::load_program(const std::string& dir, bool clear) {

@@ -73,6 +73,12 @@ struct ControllerProgramInfo {
   bool compensated = false;  // outputs are F_r (4) + x_b (4)
 };
 
+// A program image as read from disk: program.json's keys and every lane's kProgDepth words.
+struct ControllerProgramImage {
+  ControllerProgramInfo info;
+  std::vector<std::vector<uint64_t>> lanes;
+};
+
 class AmbControllerModel {
  public:
   static constexpr double kLsb = 1.0 / (1 << 22);
@@ -134,7 +140,11 @@ class AmbControllerModel {
   // the states (clear_states = true; needs the controller idle). Both loaders throw
   // std::runtime_error naming the file and the problem (wrong depth or lane count, missing file).
   void load_program(const std::string& image_dir, bool clear_states = true);
-  const ControllerProgramInfo& program() const { return info_; }  // of the last load_program
+  const ControllerProgramInfo& program() const { return info_; }
+  // Reads <dir>/program.json and prog_lane<n>.memh without touching a model (a host that streams
+  // the words itself, e.g. the bench's gain schedule): the same checks and errors as
+  // load_program for a build of `lanes` lanes.
+  static ControllerProgramImage read_program_image(const std::string& image_dir, int lanes);  // of the last load_program
   // The shadow only (no swap); returns what <dir>/program.json says.
   ControllerProgramInfo load_program_shadow(const std::string& image_dir);
   void write_shadow_word(int lane, int address, uint64_t word);  // one clock

@@ -8,7 +8,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "golden/mac_engine_model.h"
+#include "amb_controller_model.h"
 #include "plant/model.h"
 
 namespace amb::bench {
@@ -63,26 +63,11 @@ uint64_t ProgramImage::word(uint64_t n) const {
 }
 
 ProgramImage read_program_image(const std::string& dir, int lanes) {
-  const std::string json_path = dir + "/program.json";
-  std::ifstream in(json_path);
-  if (!in) throw std::runtime_error(json_path + ": cannot open (run python -m gen build)");
+  verilated::ControllerProgramImage read = verilated::AmbControllerModel::read_program_image(dir, lanes);
   ProgramImage image;
   image.dir = dir;
-  int bits = 0, depth = 0, file_lanes = 0;
-  try {
-    const nlohmann::json j = nlohmann::json::parse(in);
-    image.states = j.at("states").get<std::vector<std::string>>();
-    bits = j.at("instruction_bits").get<int>();
-    depth = j.at("prog_depth").get<int>();
-    file_lanes = j.at("lanes").get<int>();
-  } catch (const nlohmann::json::exception& e) {
-    throw std::runtime_error(json_path + ": " + one_line(e.what()) + " (run python -m gen build)");
-  }
-  if (file_lanes != lanes)
-    throw std::runtime_error(json_path + ": a program for " + std::to_string(file_lanes) + " lanes, the run has " +
-                             std::to_string(lanes));
-  for (int lane = 0; lane < lanes; ++lane)
-    image.lanes.push_back(golden::read_memh(dir + "/prog_lane" + std::to_string(lane) + ".memh", bits, depth));
+  image.states = std::move(read.info.states);
+  image.lanes = std::move(read.lanes);
   return image;
 }
 
