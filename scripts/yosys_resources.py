@@ -72,10 +72,18 @@ def main(argv=None) -> int:
             print(f"yosys_resources: yosys failed on {args.top}: " + " | ".join(tail), file=sys.stderr)
             return 1
         data = json.loads(stat.read_text())
-    mods = data["modules"]
-    key = next((k for k in mods if k.lstrip("\\") == args.top), None)
-    top = mods[key] if key else data.get("design", {})
-    cells = top.get("num_cells_by_type", {})
+    mods = data.get("modules", {})
+    # the top by its name, or as Yosys names it with parameters set: $paramod\TOP\NAME=VALUE...
+    key = next((k for k in mods if k.lstrip("\\") == args.top or k.startswith(f"$paramod\\{args.top}\\")), None)
+    if key is None:   # counting nothing would pass every "<=" gate on zeros
+        print(f"yosys_resources: top {args.top!r} not in Yosys's statistics (modules: {', '.join(mods) or 'none'}): "
+              "give the top module's name", file=sys.stderr)
+        return 1
+    cells = mods[key].get("num_cells_by_type", {})
+    if not cells:
+        print(f"yosys_resources: top {args.top!r} has no cells after synthesis: the design was optimised away "
+              "(check its outputs are connected)", file=sys.stderr)
+        return 1
     result = {"top": args.top, "params": args.param, **estimate(cells), "cells": cells}
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(result, indent=1) + "\n")

@@ -15,6 +15,12 @@ PAPER_UPDATE_CLOCKS = 1007                                     # Table IV, one Z
 PAPER_SLICES, PAPER_MULT18X18, PAPER_RAMB16 = 1078, 4, 6       # Table IV
 SLICE_ALLOWANCE = 1.5                                          # our slice estimate may be 1.5x the paper
 MULTS_PER_LANE = 4                                             # 24 x 28 bits = 2 x 2 MULT18X18
+# Lower bounds, so that a gate cannot pass on an empty or optimised-away design:
+# block RAM: the 1024 x 46 program in 1024 x 18 RAMB16 (3) + the 512 x 24 variables (1);
+MIN_RAMB16_ONE_LANE = 3 + 1
+# slices: the datapath's registers alone are 24 + 28 operand bits, a 48-bit accumulator, a 24-bit
+# write-back word and two 10-bit addresses = 144 flip-flops = 72 slices of 2 flip-flops.
+MIN_SLICES_ONE_LANE = (24 + 28 + 48 + 24 + 2 * 10) // 2
 
 
 @pytest.fixture(scope="module")
@@ -32,8 +38,11 @@ def gates() -> dict:
 @pytest.mark.latency
 def test_one_lane_update_within_table_iv(gates):
     ours = gates["plant_update_cycles"]["1"]
-    print(f"\n[gate] plant ZOH update, 1 lane: paper {PAPER_UPDATE_CLOCKS} clk, ours {ours} clk, "
-          f"margin {PAPER_UPDATE_CLOCKS - ours} clk")
+    nnz = gates["plant_nonzero_coefficients"]
+    print(f"\n[gate] plant ZOH update, 1 lane: paper {PAPER_UPDATE_CLOCKS} clk, ours {ours} clk "
+          f"({nnz} non-zero coefficients), margin {PAPER_UPDATE_CLOCKS - ours} clk")
+    # an empty program would pass the bound: the update does one MAC per non-zero coefficient
+    assert nnz > 0 and ours > nnz
     assert ours <= PAPER_UPDATE_CLOCKS
 
 
@@ -63,10 +72,13 @@ def test_resources_within_table_iv(gates, block):
           f"{PAPER_RAMB16} RAMB16; ours {r['slices']} / {r['mult18x18']} / {r['ramb16']}; margin "
           f"{limit - r['slices']} slices (limit {limit}), {PAPER_MULT18X18 - r['mult18x18']} MULT18X18, "
           f"{PAPER_RAMB16 - r['ramb16']} RAMB16")
+    print(f"[gate] {block}: lower bounds {MIN_SLICES_ONE_LANE} slices (datapath registers), {MULTS_PER_LANE} "
+          f"MULT18X18, {MIN_RAMB16_ONE_LANE} RAMB16 (program + variables)")
     assert r["mult18x18"] <= PAPER_MULT18X18
     assert r["mult18x18"] == MULTS_PER_LANE, "the 24x28 multiply must sit in MULT18X18s, not LUTs"
-    assert r["ramb16"] <= PAPER_RAMB16
-    assert r["slices"] <= limit
+    assert MIN_RAMB16_ONE_LANE <= r["ramb16"] <= PAPER_RAMB16, "program and variables must sit in block RAM"
+    assert MIN_SLICES_ONE_LANE <= r["slices"] <= limit
+    assert r["flip_flops"] >= 2 * MIN_SLICES_ONE_LANE
 
 
 @pytest.mark.accuracy
@@ -96,3 +108,36 @@ def test_more_lanes_reported(gates):
         print(f"\n[info] plant_emulator {lanes} lanes: {r['slices']} slices / {r['mult18x18']} MULT18X18 / "
               f"{r['ramb16']} RAMB16 (paper: one MAC only)")
         assert r["mult18x18"] == MULTS_PER_LANE * lanes
+        assert r["ramb16"] >= MIN_RAMB16_ONE_LANE and r["slices"] >= MIN_SLICES_ONE_LANE * lanes
+
+
+@pytest.mark.accuracy
+@pytest.mark.parametrize("stat,ok", [
+    ({"modules": {"\\other_top": {"num_cells_by_type": {"LUT4": 10}}}}, False),   # the top not among the modules
+    ({"modules": {"\\mac_engine": {"num_cells_by_type": {}}}}, False),           # the top optimised away
+    ({"modules": {"$paramod\\mac_engine\\LANES=2": {"num_cells_by_type": {"LUT4": 10, "FDRE": 6}}}}, True),
+])
+def test_resource_count_refuses_a_missing_top(tmp_path, stat, ok):
+    """scripts/yosys_resources.py counts the named top (also under the name Yosys gives it with
+    parameters set) or fails: all-zero counts would pass every "<=" gate above. A stand-in for
+    yosys writes the statistics."""
+    import subprocess
+    import sys
+    root = Path(__file__).resolve().parents[2]
+    fake = tmp_path / "yosys"
+    fake.write_text("#!/usr/bin/env python3\nimport json, re, sys\n"
+                    "out = re.search(r'-o (\\S+) stat -json', sys.argv[-1]).group(1)\n"
+                    f"json.dump({stat!r}, open(out, 'w'))\n")
+    fake.chmod(0o755)
+    hdl = tmp_path / "top.sv"
+    hdl.write_text("module mac_engine; endmodule\n")
+    proc = subprocess.run([sys.executable, str(root / "scripts" / "yosys_resources.py"), "--top", "mac_engine",
+                           "--out", str(tmp_path / "r.json"), "--yosys", str(fake), str(hdl)],
+                          capture_output=True, text=True)
+    print(f"\n[gate] yosys_resources on {stat}: exit {proc.returncode}, {proc.stderr.strip()}")
+    if ok:
+        r = json.loads((tmp_path / "r.json").read_text())
+        assert proc.returncode == 0 and r["lut4"] == 10 and r["flip_flops"] == 6 and r["slices"] == 5
+        return
+    assert proc.returncode == 1 and not (tmp_path / "r.json").exists()
+    assert "mac_engine" in proc.stderr and len(proc.stderr.strip().splitlines()) == 1
