@@ -51,6 +51,20 @@ def grid_points(grid: dict) -> np.ndarray:
     return grid["start"] + np.arange(grid["count"]) * grid["step"]
 
 
+# Every key of config/bench_plant.toml, by table: any other key is a typo (ConfigError, Table.only_known).
+BENCH_PLANT_KEYS = {
+    "integration": ("step_clocks", "method"),
+    "noise": ("seed", "process_force_std_pu", "measurement_std_m"),
+    "adc": ("bits", "range_pu"),
+    "dac": ("bits", "range_pu"),
+    "current_loop": ("modulation_delay",),
+    "touchdown": ("enabled", "stiffness_n_per_m", "damping_n_s_per_m"),
+    "gravity": ("enabled", "acceleration_m_s2"),
+    "unbalance": ("station", "mass_eccentricity_kg_m", "phase_deg"),
+    "force_field": ("points", "current_range_pu", "position_range_pu"),
+}
+
+
 def load_bench_plant(path: Path | str, act, clock_hz: float) -> dict:
     """Validate ``bench_plant.toml``; returns the dict written as ``bench_plant.json``.
 
@@ -58,10 +72,10 @@ def load_bench_plant(path: Path | str, act, clock_hz: float) -> dict:
     ``clock_hz`` the FPGA clock of plant.toml. A bad value raises ConfigError naming the file and
     the field.
     """
-    root = Table(load_toml(path), path)
-    integ, noise = root.table("integration"), root.table("noise")
-    adc, dac, loop = root.table("adc"), root.table("dac"), root.table("current_loop")
-    touch, grav, field = root.table("touchdown"), root.table("gravity"), root.table("force_field")
+    root = Table(load_toml(path), path).only_known(tuple(BENCH_PLANT_KEYS))
+    integ, noise, adc, dac, loop, touch, grav, field = (
+        root.table(k).only_known(BENCH_PLANT_KEYS[k]) for k in
+        ("integration", "noise", "adc", "dac", "current_loop", "touchdown", "gravity", "force_field"))
 
     step_clocks = integ.integer("step_clocks", lo=1, hi=100000)
     method = integ.string("method", choices=("rk4", "transition"))
@@ -86,6 +100,7 @@ def load_bench_plant(path: Path | str, act, clock_hz: float) -> dict:
     seed = noise.integer("seed", lo=0, hi=2 ** 63 - 1)
     unbalance = []
     for t in root.tables("unbalance"):
+        t.only_known(BENCH_PLANT_KEYS["unbalance"])
         station = t.string("station", choices=STATIONS)
         unbalance.append({"station": station,
                           "mass_eccentricity_kg_m": t.number("mass_eccentricity_kg_m", nonnegative=True, hi=1.0),

@@ -513,6 +513,9 @@ def parse_rotor_config(data: dict, path: Path | str, overrides: dict[str, float]
     unused = [u.name for u in unknowns if u.name not in res.used]
     if unused:
         raise ConfigError(path, f"parameters.{unused[0]}", "marked fit = true but used nowhere (use it or drop it)")
+    unused = [name for name in params if name not in res.used]   # a misspelt name, or a leftover
+    if unused:
+        raise ConfigError(path, f"parameters.{unused[0]}", "defined but used nowhere (use it or drop it)")
     return RotorSpec(path, length, tuple(sections), tuple(discs), tuple(stations),
                      tuple(v / 100 for v in measured), higher / 100, tuple(unknowns), target,
                      {k: params[k] for k in sorted(params)})

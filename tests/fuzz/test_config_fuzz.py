@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import collections
 import contextlib
+import copy
 import json
 import math
 import os
@@ -216,7 +217,7 @@ def report_counts():
     total = sum(TRIED.values())
     print(f"\nconfig fuzz: {total} inputs tried")
     for config in CONFIGS:
-        for family in FAMILIES + ("command line",):
+        for family in FAMILIES + ("every key", "command line",):
             outcomes = {o: n for (c, f, o), n in TRIED.items() if c == config and f == family}
             if outcomes:
                 print(f"  {config:17s} {family:10s} {sum(outcomes.values()):4d}: "
@@ -261,7 +262,8 @@ def check_input(config: str, family: str, data: bytes, desc: str, work: Path,
             else:
                 VALIDATORS[config](path, work)
         # a renamed key that still loads: an optional key misspelt took its default, silently
-        outcome = "loaded valid" if family != "rename" else "loaded valid (misspelt optional key ignored)"
+        assert family != "rename", f"{desc}: a misspelt key loaded (it must be refused as an unknown key)"
+        outcome = "loaded valid"
     except ConfigError as exc:
         msg = str(exc)
         assert "\n" not in msg, f"{desc}: the message is not one line: {msg!r}"
@@ -272,6 +274,9 @@ def check_input(config: str, family: str, data: bytes, desc: str, work: Path,
             pass   # "<syntax>" or the field the damage reached
         elif mutated_path is not None and not _related(exc.field, tm.field_name(mutated_path, doc),
                                                        mutated_path[-1], msg):
+            # a misspelt key is refused by its own name; other families may be refused by a field
+            # that follows from the mutated one (a deleted parameter named where it is used)
+            assert family != "rename", f"{desc}: refused, but the error names {exc.field!r}: {msg}"
             OTHER_FIELD[(config, family)].append((desc, exc.field))
         outcome = "rejected"
     except FormatError as exc:
@@ -320,6 +325,74 @@ for _config in CONFIGS:
         _t = _make_test(_config, _family)
         globals()[_t.__name__] = _t
 del _config, _family, _t
+
+
+# ------------------------------------------------------------------ every key misspelt, every table
+
+def _parse_only(config: str):
+    """The loader's reading and validation of ``config`` without the models built from it (the
+    rotor's calibration, the controller design): where unknown keys are refused."""
+    from gen.actuator import load_actuator
+    from gen.control import load_controller_config
+    from gen.force_field import load_bench_plant
+    from gen.rotor import parse_rotor_config
+    from gen.statespace import load_plant_config
+    from gen.config import load_toml
+    parts = real_parts()
+    return {"rotor.toml": lambda p: parse_rotor_config(load_toml(p), p),
+            "actuator.toml": load_actuator, "plant.toml": load_plant_config,
+            "controller.toml": load_controller_config,
+            "bench_plant.toml": lambda p: load_bench_plant(p, parts.actuator, parts.cfg.clock_hz)}[config]
+
+
+# At least this many keys per config (the real configs have 138, 33, 12, 71, 33): a walk that
+# finds fewer has lost the document and would pass on nothing.
+MIN_KEYS = {"rotor.toml": 100, "actuator.toml": 25, "plant.toml": 10, "controller.toml": 50, "bench_plant.toml": 25}
+
+
+@pytest.mark.unit
+@pytest.mark.parametrize("config", CONFIGS)
+def test_every_key_misspelt_and_every_unknown_key_refused(config, workdir):
+    """Every key of the real config renamed (``key_typo``), one at a time, and an unknown key added
+    to every table: each input is refused with a ConfigError naming the misspelt or added key (or,
+    for a name other entries refer to, a parameter or material, the message names it)."""
+    doc = _document(config)
+    load = _parse_only(config)
+    path = workdir / config
+    cases = []
+    for node, _ in tm.walk(doc):
+        if isinstance(node[-1], str):
+            out = copy.deepcopy(doc)
+            parent = tm.get(out, node[:-1])
+            typo = node[-1] + "_typo"
+            parent[typo] = parent.pop(node[-1])
+            cases.append((f"rename {tm.field_name(node, doc)} -> {typo}", out, node[:-1] + (typo,), node[-1]))
+    tables = [()] + [p for p, v in tm.walk(doc) if isinstance(v, dict)]
+    for node in tables:
+        out = copy.deepcopy(doc)
+        tm.get(out, node)["unknown_key_typo"] = 1.0
+        cases.append((f"add {tm.field_name(node + ('unknown_key_typo',), out)}", out,
+                      node + ("unknown_key_typo",), "unknown_key_typo"))
+    renamed = sum(1 for c in cases if c[0].startswith("rename"))
+    try:
+        for desc, out, new_path, key in cases:
+            path.write_text(tm.dumps(out))
+            try:
+                load(path)
+            except ConfigError as e:
+                exc = e
+            else:
+                pytest.fail(f"{config}: {desc}: loaded (an unknown key must be refused)")
+            want = tm.field_name(new_path, out)
+            assert "\n" not in str(exc) and exc.path == str(path), f"{desc}: {exc}"
+            assert exc.field.startswith(want) or (key.removesuffix("_typo") in exc.problem), \
+                f"{desc}: refused, but the error names {exc.field!r}, not {want!r}: {exc}"
+            TRIED[(config, "every key", "rejected")] += 1
+    finally:
+        path.write_bytes((CONFIG_DIR / config).read_bytes())
+    print(f"\n  {config}: {renamed} keys misspelt and {len(tables)} tables given an unknown key: "
+          f"{len(cases)} refused, each naming the key")
+    assert renamed >= MIN_KEYS[config], f"{config}: only {renamed} keys found (at least {MIN_KEYS[config]})"
 
 
 @pytest.mark.unit
