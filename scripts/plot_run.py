@@ -4,6 +4,7 @@ weighting factors of bending modes 1-4 (x plane) over time; with a second CSV bo
 over each other (e.g. compensated against uncompensated, Fig. 7).
 
     scripts/plot_run.py RUN.csv [OTHER.csv] --out DIR [--label A --label B] [--plane x|y]
+                        [--report RUN.json [--report OTHER.json]]
 
 Reads the CSV that ``hil_bench --csv`` writes (one row per 50 us sample; columns of
 host/lcm/sample_csv.h: ``time_s``, ``sensor_position_um[0]``, ``modal_weighting_x_um[0..3]``, ...)
@@ -12,6 +13,10 @@ and writes into DIR:
 - ``response.png``: sensor one (x) on top, the four modal weighting factors below (the figures'
   layout), all in um;
 - ``sensor1.png`` and ``modal_weighting.png``: the same two parts on their own.
+
+With ``--report`` (one per CSV) each modal weighting axis is marked with the mode's damping
+identified from the run (scripts/modal_damping.py: the report's ``modal_damping`` when it has
+one, else identified from the CSV): frequency, damping ratio, and whether the fit is confident.
 
 Bad input (a missing file, a CSV without the columns) is one line on stderr and exit code 2.
 
@@ -72,8 +77,37 @@ def read_run(path: Path, plane: str) -> dict[str, np.ndarray]:
     return {name: data[:, k] for k, name in enumerate(wanted)}
 
 
-def plot(runs: list[tuple[str, dict[str, np.ndarray]]], plane: str, out: Path) -> list[Path]:
-    """Write response.png, sensor1.png and modal_weighting.png into ``out``; returns the paths."""
+def damping_marks(csv_path: Path, report_path: Path, plane: str) -> list[str]:
+    """One mark per mode 1-4 of ``plane``: the identified frequency and damping ratio of the run."""
+    import json
+
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    import modal_damping
+
+    if not Path(report_path).is_file():
+        raise PlotError(f"{report_path}: no such report (write one with hil_bench --report FILE)")
+    report = json.loads(Path(report_path).read_text())
+    entries = report.get("modal_damping")
+    if entries is None:
+        try:
+            entries = modal_damping.identify_run(modal_damping.read_csv(csv_path), report, Path(report.get("model") or ""))
+        except modal_damping.InputError as e:
+            raise PlotError(str(e)) from None
+    marks = []
+    for n in range(1, 5):
+        e = next((e for e in entries if e["plane"] == plane and e["mode"] == n), None)
+        if e is None or e["damping_ratio"] is None:
+            marks.append("damping: not identified" + ("" if e is None or e["excited"] else " (not excited)"))
+        else:
+            marks.append(f"{e['frequency_hz']:.1f} Hz, zeta {e['damping_ratio']:.4f}"
+                         + ("" if e["confident"] else " (not confident)"))
+    return marks
+
+
+def plot(runs: list[tuple[str, dict[str, np.ndarray]]], plane: str, out: Path,
+         marks: list[list[str]] | None = None) -> list[Path]:
+    """Write response.png, sensor1.png and modal_weighting.png into ``out``; returns the paths.
+    ``marks``: per run, the text marked on each mode's axis (the identified damping)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -96,6 +130,10 @@ def plot(runs: list[tuple[str, dict[str, np.ndarray]]], plane: str, out: Path) -
             ax.plot(d["time_s"] * 1e3, d[modes[n]], style, lw=0.8, label=label)
         ax.set_ylabel(f"mode {n + 1} ({plane}, um)")
         ax.grid(True, alpha=0.3)
+        if marks:
+            text = "\n".join((f"{label}: " if len(runs) > 1 else "") + m[n] for (label, _), m in zip(runs, marks))
+            ax.text(0.99, 0.95, text, transform=ax.transAxes, ha="right", va="top", fontsize=7,
+                    bbox={"facecolor": "white", "alpha": 0.8, "edgecolor": "none"})
 
     written = []
     fig, axes = plt.subplots(5, 1, figsize=(7, 9), sharex=True)
@@ -135,6 +173,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, required=True, help="folder for the PNGs")
     parser.add_argument("--label", action="append", default=[], help="legend label of each CSV, in order")
     parser.add_argument("--plane", choices=["x", "y"], default="x", help="plane of the modal weighting factors")
+    parser.add_argument("--report", action="append", default=[], type=Path,
+                        help="report JSON of each CSV, in order: mark each mode's identified damping")
     args = parser.parse_args(argv)
     try:
         if len(args.runs) > 2:
@@ -142,8 +182,11 @@ def main(argv: list[str] | None = None) -> int:
         if args.label and len(args.label) != len(args.runs):
             raise PlotError(f"{len(args.label)} --label for {len(args.runs)} CSVs: give one per CSV or none")
         labels = args.label or [label_of(p) for p in args.runs]
+        if args.report and len(args.report) != len(args.runs):
+            raise PlotError(f"{len(args.report)} --report for {len(args.runs)} CSVs: give one per CSV or none")
         runs = [(label, read_run(p, args.plane)) for label, p in zip(labels, args.runs)]
-        for path in plot(runs, args.plane, args.out):
+        marks = [damping_marks(c, r, args.plane) for c, r in zip(args.runs, args.report)] or None
+        for path in plot(runs, args.plane, args.out, marks):
             print(path)
     except PlotError as e:
         print(f"plot_run: error: {e}", file=sys.stderr)

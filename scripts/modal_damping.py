@@ -1,0 +1,302 @@
+#!/usr/bin/env python3
+"""Per-mode damping identified from a bench run (docs/modal_damping.md).
+
+Reads a run's CSV (``modal_weighting_{x,y}_um[0..3]``: the plant's modal coordinates of bending
+modes 1-4 of each plane) and its report JSON (event time, model folder), and identifies, for each
+mode, its closed-loop frequency and damping ratio from the free response after the event, by the
+matrix pencil method (a Prony-family fit of a sum of damped exponentials, SVD-truncated):
+
+1. the modal signal band-passed around the mode's open-loop frequency (a causal Butterworth from
+   the event on: a filtered damped sinusoid keeps its pole, and the filter's own transient has
+   died out ``settle_s`` later, where the window starts; a zero-phase filter would add a growing
+   transient at the window's end), decimated to about 4x the band's upper edge;
+2. the matrix pencil of that window at a fixed model order gives the discrete poles z_k; the
+   amplitudes by least squares; poles in the band are kept;
+3. the mode's pole is the in-band pole with the largest energy over the window (|a|^2 sum |z|^2n);
+   ``fit_quality`` is the fraction of the window's energy that the fit reproduces (1 - |residual|^2 /
+   |signal|^2); ``damping_ratio_spread`` is the change of the identified damping between the first
+   and the last two thirds of the window, each fitted alone (its pole nearest the whole window's): a
+   second, independent confidence figure.
+
+Why not the logarithmic decrement: in the flexible variants a bending mode appears in the loop as
+two close poles (the plant mode and its observer image, e.g. 392 and 401 Hz for the 2nd mode):
+their beating makes the envelope non-exponential (a plateau, then a slow fall), and the decrement
+of such an envelope is not the damping of either pole. The pencil separates them.
+
+The prediction beside it: the closed-loop eigen-analysis of gen/control.py (flexible_mode_damping
+of the run's controller against the analysis plant), computed when asked (``predict``).
+
+Usage::
+
+    scripts/modal_damping.py RUN.csv --report RUN.json [--write] [--predict]
+
+prints one line per mode and a summary; ``--write`` adds ``modal_damping`` and
+``modal_damping_summary`` to the report JSON; ``--predict`` adds the predicted damping and the
+difference to each mode (needs the repository's ``gen`` package and config/).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+import scipy.signal
+
+REPO = Path(__file__).resolve().parent.parent
+PLANES = ("x", "y")
+N_MODES = 4
+SETTLE_S = 0.005           # skip the forced part right after the step
+BAND = (0.75, 1.3)         # band-pass edges, x the mode's open-loop frequency
+KEEP = (0.85, 1.15)        # poles kept as the mode's, x the open-loop frequency
+ORDER = 12                 # pencil model order (complex poles: 6 conjugate pairs in the band's reach)
+MIN_WINDOW_S = 0.03
+MIN_SAMPLES = 300          # decimate no further than this many samples in the window
+N_TAU = 4.0                # window: at most this many time constants of the mode (e^-4 = 1.8 %)
+# An identification is "confident" when the fit reproduces the window (fit_quality) and the two
+# overlapping sub-windows agree (damping_ratio_spread): within 20 % of the damping, plus 1e-4 for
+# the lightest modes (a tenth of the 2nd bending mode's structural damping, 5.5e-4... of Table II's
+# smallest figure).
+MIN_FIT_QUALITY = 0.95
+SPREAD_REL = 0.2
+SPREAD_ABS = 1e-4
+# A mode whose rms after the event is below this fraction of the run's largest modal rms is not
+# excited (the other plane of a noise-free run: numerical cross-coupling only): not identified.
+EXCITED_FRACTION = 0.01
+
+
+class InputError(ValueError):
+    """Bad input: the message names the problem and the fix."""
+
+
+def column(plane: str, mode: int) -> str:
+    return f"modal_weighting_{plane}_um[{mode - 1}]"
+
+
+def read_csv(path: Path) -> dict:
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(f"{path}: no such CSV (run hil_bench --csv {path})")
+    with open(path) as f:
+        header = f.readline().strip().split(",")
+    data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+    if data.shape[0] < 10:
+        raise InputError(f"{path}: {data.shape[0]} rows, too few to identify anything (run longer)")
+    return {name: data[:, i] for i, name in enumerate(header)}
+
+
+def open_loop_modes(model_dir: Path) -> dict:
+    """{(plane, n): (frequency_hz, damping_ratio)} of the bending modes in plant.json (Table II damping)."""
+    path = Path(model_dir) / "plant.json"
+    if not path.is_file():
+        raise InputError(f"{path}: no plant.json (pass --model, the gen build output folder)")
+    m = json.loads(path.read_text())["modal"]
+    out, count = {}, {"x": 0, "y": 0}
+    for plane, kind, f, z in zip(m["plane"], m["kind"], m["frequency_hz"], m["damping_ratio"]):
+        if kind != "flexible":
+            continue
+        count[plane] += 1
+        out[(plane, count[plane])] = (float(f), float(z))
+    return out
+
+
+def matrix_pencil(y: np.ndarray, order: int) -> tuple[np.ndarray, np.ndarray]:
+    """Poles z and complex amplitudes a of y[n] ~ sum a_k z_k^n (matrix pencil, SVD-truncated)."""
+    n = len(y)
+    L = n // 3
+    H = np.lib.stride_tricks.sliding_window_view(y, L + 1)           # (n - L, L + 1)
+    _, s, vh = np.linalg.svd(H, full_matrices=False)
+    r = min(order, int(np.sum(s > s[0] * 1e-9)))
+    v = vh[:r].conj().T                                               # (L + 1, r)
+    z = np.linalg.eigvals(np.linalg.pinv(v[:-1]) @ v[1:])
+    V = np.vander(z, n, increasing=True).T                            # (n, r)
+    a = np.linalg.lstsq(V, y.astype(complex), rcond=None)[0]
+    return z, a
+
+
+def identify(t: np.ndarray, y: np.ndarray, f0: float, t_start: float, t_end: float | None = None) -> dict | None:
+    """Frequency, damping ratio and fit figures of the mode near ``f0`` Hz in y(t) over [t_start, t_end]."""
+    t_end = float(t[-1]) if t_end is None else t_end
+    if not np.all(np.isfinite(y)):
+        return None
+    dt = float(np.median(np.diff(t)))
+    fs = 1.0 / dt
+    lo, hi = BAND[0] * f0, min(BAND[1] * f0, 0.45 * fs)
+    after = t >= t_start - SETTLE_S                    # the record from the event on
+    sos = scipy.signal.butter(4, [lo, hi], btype="bandpass", fs=fs, output="sos")
+    yb = scipy.signal.sosfilt(sos, y[after])
+    tb = t[after]
+    sel = (tb >= t_start) & (tb <= t_end)
+    q = max(1, min(int(fs / (4.0 * hi)), int(np.sum(sel)) // MIN_SAMPLES))
+    w = yb[sel][::q]
+    if len(w) < 30 or t_end - t_start < MIN_WINDOW_S:
+        return None
+    energy = float(np.sum(w ** 2))
+    if energy == 0.0:
+        return None
+
+    def fit(seg, near=None):
+        z, a = matrix_pencil(seg, ORDER)
+        s = np.log(z.astype(complex)) * fs / q
+        f = np.abs(s.imag) / (2 * math.pi)
+        k = np.arange(len(seg))
+        e = np.array([abs(ai) ** 2 * np.sum(np.abs(zi) ** (2 * k)) for zi, ai in zip(z, a)])
+        inband = np.flatnonzero((f >= KEEP[0] * f0) & (f <= KEEP[1] * f0) & (s.imag > 0))
+        if inband.size == 0:
+            return None
+        j = inband[np.argmax(e[inband])] if near is None else inband[np.argmin(np.abs(s[inband] - near))]
+        recon = np.real(np.vander(z, len(seg), increasing=True).T @ a)
+        quality = 1.0 - float(np.sum((seg - recon) ** 2)) / float(np.sum(seg ** 2))
+        poles = [{"frequency_hz": float(abs(s[i]) / (2 * math.pi)), "damping_ratio": float(-s[i].real / abs(s[i])),
+                  "energy_share": float(2 * e[i] / max(np.sum(e), 1e-300))} for i in inband]
+        return {"_s": s[j], "frequency_hz": float(abs(s[j]) / (2 * math.pi)), "damping_ratio": float(-s[j].real / abs(s[j])),
+                "fit_quality": quality, "poles": sorted(poles, key=lambda p: p["frequency_hz"])}
+
+    whole = fit(w)
+    if whole is None:
+        return None
+    third = len(w) // 3
+    first, last = fit(w[:2 * third], whole["_s"]), fit(w[third:], whole["_s"])
+    del whole["_s"]
+    spread = (abs(first["damping_ratio"] - last["damping_ratio"])
+              if first is not None and last is not None else None)
+    whole.update({"window_s": [float(t_start), float(t_end)], "damping_ratio_spread": spread,
+                  "rms_um": float(np.sqrt(np.mean(y[(t >= t_start) & (t <= t_end)] ** 2)))})
+    return whole
+
+
+def identify_run(csv: dict, report: dict, model_dir: Path, settle_s: float = SETTLE_S) -> list[dict]:
+    """``modal_damping`` of a run: one entry per plane and bending mode 1-4 with a CSV column."""
+    if "time_s" not in csv:
+        raise InputError("the CSV has no time_s column (a hil_bench --csv file is needed)")
+    t = csv["time_s"]
+    event = report.get("event_time_s")
+    event = 0.0 if event is None else float(event)
+    modes = open_loop_modes(model_dir)
+    after = t >= event + settle_s
+    rms = {(p, n): float(np.sqrt(np.mean(csv[column(p, n)][after] ** 2)))
+           for p in PLANES for n in range(1, N_MODES + 1) if column(p, n) in csv and np.any(after)}
+    floor = EXCITED_FRACTION * max(rms.values(), default=0.0)
+    out = []
+    for plane in PLANES:
+        for n in range(1, N_MODES + 1):
+            name = column(plane, n)
+            if name not in csv or (plane, n) not in modes:
+                continue
+            f0, zeta_ol = modes[(plane, n)]
+            excited = rms.get((plane, n), 0.0) > floor
+            r = identify(t, csv[name], f0, event + settle_s) if excited else None
+            if r is not None and r["damping_ratio"] > 0.0:
+                # Refit over N_TAU time constants of the mode found: past them the mode is at the
+                # quantisation / noise floor and only biases the fit.
+                tau = 1.0 / (r["damping_ratio"] * 2 * math.pi * r["frequency_hz"])
+                end = event + settle_s + max(MIN_WINDOW_S, N_TAU * tau)
+                if end < t[-1]:
+                    r = identify(t, csv[name], f0, event + settle_s, end) or r
+            if r is not None:
+                r["confident"] = bool(r["fit_quality"] >= MIN_FIT_QUALITY and r["damping_ratio_spread"] is not None
+                                      and r["damping_ratio_spread"] <= SPREAD_REL * abs(r["damping_ratio"]) + SPREAD_ABS)
+            entry = {"mode": n, "plane": plane, "open_loop_hz": f0, "structural_damping_ratio": zeta_ol, "excited": excited,
+                     "frequency_hz": None, "damping_ratio": None, "fit_quality": None,
+                     "damping_ratio_spread": None, "confident": False, "window_s": None, "rms_um": None,
+                     "poles": []}
+            if r is not None:
+                entry.update(r)
+            out.append(entry)
+    if not out:
+        raise InputError("the CSV has no modal_weighting_{x,y}_um columns (run hil_bench --csv with a current build)")
+    return out
+
+
+_PARTS: dict = {}
+
+
+def predicted(variant: str, config_dir: Path | None = None) -> dict:
+    """{(plane, mode): gen/control's flexible_mode_damping entry} for ``variant``: designed now from
+    config/ (gen.control.design_controller) and closed with the analysis plant, the same
+    eigen-analysis that writes controller.json's ``analysis`` -- asked, not copied, so it follows
+    any change of the configuration (the input delay, the weights)."""
+    sys.path.insert(0, str(REPO))
+    from gen.control import (closed_loop, design_controller, flexible_mode_damping, input_map, load_controller_config,
+                             load_parts)
+
+    config_dir = Path(config_dir) if config_dir else REPO / "config"
+    cc = load_controller_config(config_dir / "controller.toml")
+    if variant not in cc.variants:
+        raise InputError(f"variant {variant!r} is not in {config_dir}/controller.toml (known: {', '.join(cc.variants)})")
+    if config_dir not in _PARTS:
+        _PARTS[config_dir] = load_parts(config_dir)
+    parts = _PARTS[config_dir]
+    ctrl = design_controller(variant, cc.variants[variant], parts)
+    cl = closed_loop(parts.plant.system, ctrl.system, input_map(ctrl))
+    return {(d["plane"], d["mode"]): d for d in flexible_mode_damping(cl, parts.plant)}
+
+
+def add_prediction(entries: list[dict], pred: dict) -> None:
+    for e in entries:
+        p = pred.get((e["plane"], e["mode"]))
+        e["predicted_hz"] = None if p is None else p["closed_loop_hz"]
+        e["predicted_damping_ratio"] = None if p is None else p["damping_ratio"]
+        e["damping_ratio_difference"] = (None if p is None or e["damping_ratio"] is None
+                                         else e["damping_ratio"] - p["damping_ratio"])
+
+
+def fmt(v, spec=".5f"):
+    return "null" if v is None else format(v, spec)
+
+
+def summary(entries: list[dict]) -> str:
+    found = [e for e in entries if e["damping_ratio"] is not None and e["confident"]]
+    if not found:
+        return f"modal damping: no mode identified with confidence (of {len(entries)})"
+    least = min(found, key=lambda e: e["damping_ratio"])
+    return (f"modal damping: {len(found)}/{len(entries)} modes identified with confidence; least damped {least['plane']}{least['mode']} "
+            f"{least['frequency_hz']:.1f} Hz zeta {least['damping_ratio']:.5f} (fit {least['fit_quality']:.3f})")
+
+
+def lines(entries: list[dict]) -> list[str]:
+    out = []
+    for e in entries:
+        s = (f"  {e['plane']}{e['mode']}: {fmt(e['frequency_hz'], '.1f')} Hz zeta {fmt(e['damping_ratio'])} "
+             f"fit {fmt(e['fit_quality'], '.3f')} spread {fmt(e['damping_ratio_spread'])} "
+             f"{'confident' if e['confident'] else ('not excited' if not e['excited'] else 'NOT confident')} "
+             f"(structural {e['structural_damping_ratio']:.5f})")
+        if "predicted_damping_ratio" in e:
+            s += (f"  predicted {fmt(e['predicted_hz'], '.1f')} Hz zeta {fmt(e['predicted_damping_ratio'])}"
+                  f"  difference {fmt(e['damping_ratio_difference'], '+.5f')}")
+        out.append(s)
+    return out
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("csv", type=Path, help="the run's CSV (hil_bench --csv)")
+    ap.add_argument("--report", type=Path, required=True, help="the run's report JSON (hil_bench --report)")
+    ap.add_argument("--model", type=Path, default=None, help="model folder (default: the report's)")
+    ap.add_argument("--write", action="store_true", help="add modal_damping and modal_damping_summary to the report")
+    ap.add_argument("--predict", action="store_true", help="add gen/control's predicted damping and the difference")
+    args = ap.parse_args(argv)
+    try:
+        if not args.report.is_file():
+            raise InputError(f"{args.report}: no such report (run hil_bench --report {args.report})")
+        report = json.loads(args.report.read_text())
+        model = args.model or Path(report.get("model") or "")
+        entries = identify_run(read_csv(args.csv), report, model)
+        if args.predict:
+            add_prediction(entries, predicted(report["variant"]))
+    except InputError as e:
+        print(f"modal_damping: {e}", file=sys.stderr)
+        return 2
+    print("\n".join(lines(entries)))
+    print(summary(entries))
+    if args.write:
+        report["modal_damping"] = entries
+        report["modal_damping_summary"] = summary(entries)
+        args.report.write_text(json.dumps(report, indent=2) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
