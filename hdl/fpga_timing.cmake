@@ -52,34 +52,7 @@ endfunction()
 
 function(amb_fpga_timing_define)
   set(yosys_dir "${AMB_REPORT_DIR}/yosys")
-  # the MAC engine as the plant emulator and the controller instantiate it
-  foreach(lanes 1 2 4)
-    foreach(banks 1 2)
-      set(xc2vp "")
-      if(lanes EQUAL 1 AND banks EQUAL 1)
-        set(xc2vp XC2VP "${yosys_dir}/mac_engine.json")
-      elseif(lanes EQUAL 1)
-        set(xc2vp XC2VP "${yosys_dir}/mac_engine_banks2.json")
-      endif()
-      amb_fpga_timing_top(mac_engine_lanes${lanes}_banks${banks} mac_engine
-        PARAMS LANES=${lanes} PROG_BANKS=${banks} FILES ${AMB_MAC_HDL} ${xc2vp})
-    endforeach()
-  endforeach()
-  # the plant emulator of Table IV, with the plant's program image
-  amb_fpga_timing_top(plant_emulator plant_emulator
-    PARAMS LANES=1 "IMAGE_DIR=\"model/plant_emulator/lanes1\""
-    FILES "${AMB_HDL_DIR}/plant_emulator.sv" ${AMB_MAC_HDL}
-    DATA "${AMB_MODEL_DIR}/plant_emulator/lanes1=model/plant_emulator/lanes1"
-    XC2VP "${yosys_dir}/plant_emulator.json")
-  # the interpolators of Table III with the generated tables
-  foreach(method bilinear quadratic)
-    string(TOUPPER "${method}" upper)
-    amb_fpga_timing_top(interp_${method} interp_${method}
-      PARAMS "TABLE_DIR=\"interp/${method}\""
-      FILES ${AMB_INTERP_${upper}_HDL}
-      DATA "${AMB_MODEL_DIR}/interp/${method}=interp/${method}"
-      XC2VP "${yosys_dir}/interp_${method}.json")
-  endforeach()
+  # in this order: the slowest first (the flow works down the list)
   # the controller as the bench builds it (verilator/amb_controller.cmake): both interpolators, 1 and 4 lanes
   foreach(lanes 1 4)
     foreach(quadratic 0 1)
@@ -101,6 +74,34 @@ function(amb_fpga_timing_define)
     endforeach()
   endforeach()
 
+  # the interpolators of Table III with the generated tables
+  foreach(method bilinear quadratic)
+    string(TOUPPER "${method}" upper)
+    amb_fpga_timing_top(interp_${method} interp_${method}
+      PARAMS "TABLE_DIR=\"interp/${method}\""
+      FILES ${AMB_INTERP_${upper}_HDL}
+      DATA "${AMB_MODEL_DIR}/interp/${method}=interp/${method}"
+      XC2VP "${yosys_dir}/interp_${method}.json")
+  endforeach()
+  # the plant emulator of Table IV, with the plant's program image
+  amb_fpga_timing_top(plant_emulator plant_emulator
+    PARAMS LANES=1 "IMAGE_DIR=\"model/plant_emulator/lanes1\""
+    FILES "${AMB_HDL_DIR}/plant_emulator.sv" ${AMB_MAC_HDL}
+    DATA "${AMB_MODEL_DIR}/plant_emulator/lanes1=model/plant_emulator/lanes1"
+    XC2VP "${yosys_dir}/plant_emulator.json")
+  # the MAC engine as the plant emulator and the controller instantiate it
+  foreach(lanes 1 2 4)
+    foreach(banks 1 2)
+      set(xc2vp "")
+      if(lanes EQUAL 1 AND banks EQUAL 1)
+        set(xc2vp XC2VP "${yosys_dir}/mac_engine.json")
+      elseif(lanes EQUAL 1)
+        set(xc2vp XC2VP "${yosys_dir}/mac_engine_banks2.json")
+      endif()
+      amb_fpga_timing_top(mac_engine_lanes${lanes}_banks${banks} mac_engine
+        PARAMS LANES=${lanes} PROG_BANKS=${banks} FILES ${AMB_MAC_HDL} ${xc2vp})
+    endforeach()
+  endforeach()
   get_property(entries GLOBAL PROPERTY AMB_FPGA_TIMING_ENTRIES)
   set(doc "{\"tops\": []}")
   set(i 0)

@@ -2,7 +2,7 @@
 """Place and route every HDL top on an ECP5-85 (speed 6) and report Fmax, cells and critical path.
 
     fpga_timing.py --tops TOPS.json --out build/reports/fpga_timing.json --work build/fpga_timing
-                   [--full] [--only NAME ...] [--hdl DIR] [--jobs 2] [--cache DIR]
+                   [--full] [--only NAME ...] [--hdl DIR] [--cached-only] [--jobs 2] [--cache DIR]
 
 TOPS.json (written by hdl/fpga_timing.cmake from the source lists of hdl/*.cmake):
     {"tops": [{"name", "top", "files": [HDL...], "params": ["NAME=VALUE", ...],
@@ -24,6 +24,8 @@ from __future__ import annotations
 import argparse
 import concurrent.futures as cf
 import hashlib
+import heapq
+import itertools
 import json
 import os
 import re
@@ -56,6 +58,31 @@ def log(msg: str) -> None:
 
 class ToolError(Exception):
     pass
+
+
+class Slots:
+    """At most n tools at once, handed out by priority (lowest first), then first come first served."""
+
+    def __init__(self, n: int):
+        self.free = n
+        self.cv = threading.Condition()
+        self.waiting: list[tuple] = []
+        self.seq = itertools.count()
+
+    def acquire(self, priority: tuple) -> None:
+        with self.cv:
+            ticket = (priority, next(self.seq))
+            heapq.heappush(self.waiting, ticket)
+            while not (self.free > 0 and self.waiting[0] == ticket):
+                self.cv.wait()
+            heapq.heappop(self.waiting)
+            self.free -= 1
+            self.cv.notify_all()
+
+    def release(self) -> None:
+        with self.cv:
+            self.free += 1
+            self.cv.notify_all()
 
 
 def tool_version(exe: str, arg: str) -> str:
@@ -133,11 +160,14 @@ def yosys_script(top: dict, hdl: list[str]) -> str:
             f"tee -q -o synth_stat.json stat -json")
 
 
-def run_tool(cmd: list[str], cwd: Path, slots: threading.Semaphore, what: str, logfile: Path) -> float:
-    with slots:
+def run_tool(cmd: list[str], cwd: Path, slots: Slots, priority: tuple, what: str, logfile: Path) -> float:
+    slots.acquire(priority)
+    try:
         t0 = time.monotonic()
         proc = subprocess.run(cmd, cwd=cwd, capture_output=True, text=True)
         dt = time.monotonic() - t0
+    finally:
+        slots.release()
     (cwd / f"{logfile.stem}.out").write_text(proc.stdout + proc.stderr)
     if proc.returncode != 0:
         raise ToolError(f"{what} failed (exit {proc.returncode}), see {logfile}")
@@ -180,7 +210,7 @@ class Flow:
     def __init__(self, args, versions: dict):
         self.args = args
         self.versions = versions
-        self.slots = threading.Semaphore(args.jobs)
+        self.slots = Slots(args.jobs)
         self.cache = Path(args.cache)
 
     def cache_key(self, top: dict, script: str, design_hash: str, seed: int) -> str:
@@ -202,29 +232,33 @@ class Flow:
         tmp.write_text(json.dumps(result, indent=1, sort_keys=True))
         tmp.replace(self.cache / f"{key}.json")
 
-    def place(self, top: dict, folder: Path, seed: int) -> dict:
+    def place(self, top: dict, folder: Path, seed: int, priority: tuple) -> dict:
         name = top["top"]
         logname = f"{name}_seed{seed}.log"
         cmd = [self.args.nextpnr, *DEVICE_ARGS, "--freq", f"{TARGET_MHZ:g}", "--out-of-context",
                "--timing-allow-fail", "--seed", str(seed), "--json", f"{name}.json",
                "--log", logname, "--report", f"{name}_seed{seed}_report.json"]
-        dt = run_tool(cmd, folder, self.slots, f"{top['name']}: nextpnr-ecp5 seed {seed}", folder / logname)
+        dt = run_tool(cmd, folder, self.slots, priority, f"{top['name']}: nextpnr-ecp5 seed {seed}",
+                      folder / logname)
         res = parse_report(folder / f"{name}_seed{seed}_report.json", folder / logname)
         res["pnr_seconds"] = round(dt, 1)
         return res
 
-    def run(self, top: dict, seeds: list[int]) -> dict:
+    def run(self, top: dict, seeds: list[int], rank: int) -> dict:
+        """rank: the top's place in the queue; its synthesis and seeds go before later tops' tools."""
         folder = Path(self.args.work) / top["name"]
         hdl, design_hash = stage(top, folder)
         script = yosys_script(top, hdl)
         keys = {s: self.cache_key(top, script, design_hash, s) for s in seeds}
         results = {s: self.read_cache(k) for s, k in keys.items()}
         missing = [s for s, r in results.items() if r is None]
+        if missing and self.args.cached_only:
+            raise ToolError(f"seeds {missing} not in the cache {self.cache} (--cached-only): run without it")
         if missing:
             t0 = time.monotonic()
             log(f"{top['name']}: synth_ecp5, then seeds {missing}")
             ylog = folder / "yosys.log"
-            run_tool([self.args.yosys, "-q", "-l", "yosys.log", "-p", script], folder, self.slots,
+            run_tool([self.args.yosys, "-q", "-l", "yosys.log", "-p", script], folder, self.slots, (rank, 0),
                      f"{top['name']}: yosys synth_ecp5", ylog)
             stat = folder / "synth_stat.json"
             if not stat.is_file() or not (folder / f"{top['top']}.json").is_file():
@@ -232,7 +266,7 @@ class Flow:
             synth = synth_cells(stat, top["top"])
             synth_s = round(time.monotonic() - t0, 1)
             with cf.ThreadPoolExecutor(len(missing)) as pool:
-                futs = {s: pool.submit(self.place, top, folder, s) for s in missing}
+                futs = {s: pool.submit(self.place, top, folder, s, (rank, 1 + i)) for i, s in enumerate(missing)}
                 for s, fut in futs.items():
                     res = fut.result()
                     res.update({"synth_cells": synth, "synth_seconds": synth_s, "seed": s,
@@ -282,6 +316,8 @@ def main(argv=None) -> int:
     ap.add_argument("--only", nargs="+", default=None, help="just these tops (the report holds only them)")
     ap.add_argument("--hdl", type=Path, default=None,
                     help="take the HDL files of the same names from this folder (e.g. a `git archive` of a commit)")
+    ap.add_argument("--cached-only", action="store_true",
+                    help="run no tool: report the cached results, tops not in the cache as errors")
     ap.add_argument("--jobs", type=int, default=2, help="tools running at once (default 2)")
     ap.add_argument("--cache", default=os.environ.get("AMB_FPGA_TIMING_CACHE",
                                                       str(Path.home() / ".cache/amb-hil/fpga-timing")))
@@ -310,13 +346,13 @@ def main(argv=None) -> int:
     flow = Flow(args, versions)
     t0 = time.monotonic()
     report, errors = {}, []
-    # the slowest tops first, so the two slots stay busy at the end
-    order = sorted(tops, key=lambda t: (t["top"] != "amb_controller", t["name"]))
-    with cf.ThreadPoolExecutor(len(order)) as pool:
+    # tops in the tops file's order, each finished (synthesis, then its seeds) before the next starts
+    # a tool: a partial run leaves whole tops in the cache
+    with cf.ThreadPoolExecutor(len(tops)) as pool:
         futs = {}
-        for t in order:
+        for rank, t in enumerate(tops):
             seeds = list(SEEDS) if args.full else list(SEEDS[:int(t.get("ci_seeds", 1))])
-            futs[t["name"]] = (t, seeds, pool.submit(flow.run, t, seeds))
+            futs[t["name"]] = (t, seeds, pool.submit(flow.run, t, seeds, rank))
         for name, (t, seeds, fut) in futs.items():
             try:
                 report[name] = fut.result()
