@@ -2,12 +2,13 @@
 
   python -m campaign run CAMPAIGN.toml --out DIR [--scheduler ADDRESS] [--workers N]
                          [--hil-bench PATH] [--model DIR] [--config-dir DIR] [--retry-failed]
-                         [--progress-every N] [--no-plots]
+                         [--progress-every N] [--no-plots] [--stall-timeout S]
   python -m campaign status DIR [--json]     # counts; rebuilds table.csv and summary.*
   python -m campaign plot DIR                # rebuilds table, summary and plots/*.png
 
-Exit codes: 0 done, 1 some points are still to run (stopped runs), 2 bad input (one line on
-stderr), 130 interrupted (run the same command again to continue).
+Exit codes: 0 done, 1 some points are still to run (stopped runs, or tasks that never ran
+hil_bench: their errors in DIR/errors/), 2 bad input (one line on stderr), 130 interrupted (run the
+same command again to continue).
 """
 from __future__ import annotations
 
@@ -52,6 +53,9 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--progress-every", type=_positive, default=10,
                    help="a progress line every N points when stderr is not a terminal (default 10)")
     r.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    r.add_argument("--stall-timeout", type=_positive, default=60, metavar="S",
+                   help="a worker without heartbeat for S s is taken out, a task running longer than 2 x "
+                        "campaign.timeout_s + S is stalled, no worker for S s ends the run (default 60)")
     s = sub.add_parser("status", help="progress of a campaign folder; rebuilds its table and summary",
                        description="progress of a campaign folder; rebuilds its table and summary")
     s.add_argument("out", type=Path, help="the campaign's output folder")
@@ -73,7 +77,7 @@ def main(argv: list[str] | None = None) -> int:
             c = load_campaign(args.campaign, hil_bench=args.hil_bench, model=args.model, config_dir=args.config_dir)
             return run_campaign(c, args.out, scheduler=args.scheduler, workers=args.workers,
                                 retry_failed=args.retry_failed, progress_every=args.progress_every,
-                                plots=not args.no_plots)
+                                plots=not args.no_plots, stall_s=args.stall_timeout)
         from campaign.runner import folder_busy, load_output_campaign
         from campaign.table import rebuild, summary_text
         c = load_output_campaign(args.out)

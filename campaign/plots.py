@@ -21,7 +21,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from campaign.spec import Campaign, Plot  # noqa: E402
+from campaign.spec import OPTION_UNITS, Campaign, Plot, key_unit  # noqa: E402
 from campaign.table import _verdict  # noqa: E402
 
 MAX_LINES = 8
@@ -31,6 +31,24 @@ def _label(v: Any) -> str:
     if isinstance(v, float):
         return f"{v:.4g}"
     return str(v)
+
+
+def axis_label(c: Campaign, name: str) -> str:
+    """An axis or figure column with its unit: ``speed (rpm)``, ``sensor1_peak_pu (pu)``, a model
+    error as the factor or offset it applies to its config key."""
+    axis = next((a for a in c.axes if a.name == name), None)
+    if axis is not None and axis.kind == "config":
+        what = f"{axis.config} {axis.key}"
+        return {"scale": f"{name} (× nominal {what})", "offset": f"{name} (nominal + offset, {what})"}.get(
+            axis.mode, f"{name} ({what})")
+    if axis is not None:
+        unit = OPTION_UNITS.get(name)
+        return f"{name} ({unit})" if unit else name
+    figure = next((f for f in c.collect if f.name == name), None)
+    unit = key_unit(figure.key if figure else name)
+    if unit == "pu" and "current" not in name and "force" not in name and "disturbance" not in name:
+        unit = "pu of the air gap"
+    return f"{name} ({unit})" if unit else name
 
 
 def _sortable(values: list[Any]) -> list[Any]:
@@ -89,8 +107,8 @@ def figure_plot(c: Campaign, rows: list[dict], plot: Plot, path: Path) -> Path:
     if bad:
         ax.scatter([r[plot.x] for r in bad], [r[plot.y] for r in bad], marker="x", s=50, color="red",
                    zorder=5, label="not passed" if c.criteria else "unstable")
-    ax.set_xlabel(plot.x)
-    ax.set_ylabel(plot.y)
+    ax.set_xlabel(axis_label(c, plot.x))
+    ax.set_ylabel(axis_label(c, plot.y))
     title = f"{c.name}: {plot.y} against {plot.x} ({c.scenario})"
     if failed:
         title += f" — {failed} failed runs not shown"
@@ -134,8 +152,8 @@ def map_plot(c: Campaign, rows: list[dict], plot: Plot, path: Path) -> Path:
                 ax.text(i, j, text[j][i], ha="center", va="center", fontsize=7)
     ax.set_xticks(range(len(xs)), [_label(v) for v in xs], fontsize=8)
     ax.set_yticks(range(len(ys)), [_label(v) for v in ys], fontsize=8)
-    ax.set_xlabel(plot.x)
-    ax.set_ylabel(plot.y)
+    ax.set_xlabel(axis_label(c, plot.x))
+    ax.set_ylabel(axis_label(c, plot.y))
     what = f"pass ({c.criteria.source})" if c.criteria else ("are stable" if c.unstable else "ran ok")
     ax.set_title("\n".join(textwrap.wrap(f"{c.name}: share of points that {what}", 60)), fontsize=8)
     fig.colorbar(im, ax=ax, label="share passed")

@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import contextlib
 import fcntl
-import hashlib
 import json
 import logging
 import os
@@ -34,6 +33,7 @@ import signal
 import subprocess
 import sys
 import time
+import types
 import uuid
 from pathlib import Path
 
@@ -42,14 +42,6 @@ from campaign.plan import PLANT_FILES, Point, make_points
 from campaign.progress import Progress
 from campaign.spec import ROOT, Campaign, CampaignError, load_campaign
 from campaign.table import load_points, rebuild
-
-
-def _sha256(path: Path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as fh:
-        for block in iter(lambda: fh.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
 
 
 @contextlib.contextmanager
@@ -122,12 +114,12 @@ def snapshot(c: Campaign, out: Path, log=print) -> dict:
         if c.config_axes and not c.config_dir.is_dir():
             raise CampaignError(c.path, "campaign.config_dir", f"{c.config_dir}: no such config folder")
         meta = {"name": c.name, "campaign_file": str(c.path), "created_unix": round(time.time(), 3),
-                "hil_bench": {"source": str(c.hil_bench), "sha256": _sha256(c.hil_bench)},
+                "hil_bench": {"source": str(c.hil_bench), "sha256": worker.fingerprint(str(c.hil_bench))},
                 "model": {"source": str(c.model)},
                 "config_dir": {"source": str(c.config_dir)} if c.config_axes else None}
     else:
         src = Path(meta["hil_bench"]["source"])
-        if src.is_file() and _sha256(src) != meta["hil_bench"]["sha256"]:
+        if src.is_file() and worker.fingerprint(str(src)) != meta["hil_bench"]["sha256"]:
             log(f"note: {src} changed since this campaign started; it keeps running its own copy "
                 f"{out / 'bin' / 'hil_bench'} (a new --out uses the new one)", file=sys.stderr)
     bin_dir = out / "bin"
@@ -197,7 +189,7 @@ def write_plan(c: Campaign, out: Path, points: list[Point]) -> None:
 
 def _remove_leftovers(out: Path) -> None:
     """Temporary files of a runner that was killed (we hold the folder's lock: none is in use)."""
-    for folder in (out, out / "points", out / "reports", out / "models"):
+    for folder in (out, out / "points", out / "reports", out / "models", out / "errors"):
         if folder.is_dir():
             for tmp in folder.glob(".*.tmp"):
                 shutil.rmtree(tmp, ignore_errors=True) if tmp.is_dir() else tmp.unlink(missing_ok=True)
@@ -232,7 +224,8 @@ def _on_sigterm(signum, frame):  # noqa: ARG001
 
 
 def run_campaign(c: Campaign, out: Path, *, scheduler: str | None = None, workers: int | None = None,
-                 retry_failed: bool = False, progress_every: int = 10, plots: bool = True) -> int:
+                 retry_failed: bool = False, progress_every: int = 10, plots: bool = True,
+                 stall_s: float = 60.0) -> int:
     """Runs the pending points of ``c`` into ``out``; returns the exit code (0: every point done)."""
     out = out.resolve()
     with folder_lock(out):
@@ -255,10 +248,12 @@ def run_campaign(c: Campaign, out: Path, *, scheduler: str | None = None, worker
         failed_before = sum(done[k]["status"] == "failed" for k in finished)
         print(f"campaign {c.name}: {len(points)} points, {len(finished)} already done, {len(pending)} to run "
               f"(output {out})", file=sys.stderr, flush=True)
-        code = 0
+        code, left = 0, []
         if pending:
-            code = _execute(c, out, pending, scheduler=scheduler, workers=workers, already=len(finished),
-                            failed_already=failed_before, total=len(points), progress_every=progress_every)
+            result = _execute(c, out, pending, scheduler=scheduler, workers=workers, already=len(finished),
+                              failed_already=failed_before, total=len(points), progress_every=progress_every,
+                              stall_s=stall_s)
+            code, left = result["code"], result["left"]
         rows, summary = rebuild(c, out)
         written = []
         if plots:
@@ -272,29 +267,143 @@ def run_campaign(c: Campaign, out: Path, *, scheduler: str | None = None, worker
             print(f"interrupted: {summary['points']['done']} of {len(points)} points done; run the same command "
                   "again to continue", file=sys.stderr)
         elif summary["points"]["pending"]:
-            print(f"{summary['points']['pending']} points were not finished (stopped runs); run the same command "
-                  "again to finish them", file=sys.stderr)
+            why = (f"{len(left)} after infrastructure errors (hil_bench never ran; full errors in "
+                   f"{_errors_dir(out)}/), {summary['points']['pending'] - len(left)} stopped" if left else "stopped runs")
+            print(f"{summary['points']['pending']} points left ({why}); run the same command again to finish them",
+                  file=sys.stderr)
             code = code or 1
         return code
 
 
+# A task that never ran hil_bench (the task graph cannot be unpacked, its worker died or was lost,
+# it stalled) is not a result of its point: it is submitted again, at most this many times in all;
+# then the point is left not done with its full error in errors/<id>.json (exit 1: points left).
+ATTEMPTS = 3
+POLL_S = 1.0  # how often the runner looks at the cluster (heartbeats, stalled tasks)
+
+
+def ship(fn):
+    """``fn`` (a function of campaign/worker.py) as a copy that Dask must pickle by value.
+
+    distributed pickles a task graph with the standard pickle first, which stores a function by
+    reference (``campaign.worker.run_point``): the scheduler and the workers would then have to
+    import ``campaign``, and a cluster started from the venv alone cannot. The standard pickle
+    refuses a copy (it is not the object its module holds under that name), so distributed falls
+    back to cloudpickle, which stores it by value, and with it the worker module's helpers it calls
+    (the module is registered by value). The copy behaves exactly as ``fn``."""
+    import cloudpickle
+
+    cloudpickle.register_pickle_by_value(worker)
+    copy = types.FunctionType(fn.__code__, fn.__globals__, fn.__name__, fn.__defaults__, fn.__closure__)
+    copy.__kwdefaults__ = fn.__kwdefaults__
+    copy.__qualname__ = fn.__qualname__
+    copy.__module__ = fn.__module__
+    copy.__doc__ = fn.__doc__
+    return copy
+
+
+def _errors_dir(out: Path) -> Path:
+    return out / "errors"
+
+
+def _infra_record(task: dict, attempts: list[dict]) -> dict:
+    """A point left not done after infrastructure errors: errors/<id>.json (the table shows the last
+    error's line; ``attempts`` keeps each attempt's full error, the worker's traceback included)."""
+    return {"id": task["record"]["id"], "fingerprint": task["record"]["fingerprint"], "status": "pending",
+            "error": f"infrastructure ({len(attempts)} attempts, hil_bench never ran): {attempts[-1]['error']}",
+            "attempts": attempts, "finished_unix": round(time.time(), 3)}
+
+
+def _exception_texts(exc: BaseException) -> tuple[str, str]:
+    """(the exception's line, the full error with the traceback the worker sent)."""
+    import traceback
+    line = " ".join("".join(traceback.format_exception_only(type(exc), exc)).split()) or type(exc).__name__
+    return line, "".join(traceback.format_exception(type(exc), exc, exc.__traceback__)).strip()
+
+
+def _written_since(point_file: Path, since: float) -> dict | None:
+    """The point file a task wrote (after ``since``, wall clock), or None."""
+    try:
+        if point_file.stat().st_mtime < since - 1:
+            return None
+        return json.loads(point_file.read_text())
+    except (OSError, ValueError):
+        return None
+
+
+class _Watch:
+    """What the runner knows of the tasks in flight: since when each runs on which worker."""
+
+    def __init__(self, client, stall_s: float, task_limit_s: float, label: str = "campaign"):
+        self.client = client
+        self.label = label
+        self.stall_s = stall_s            # a worker silent (no heartbeat) this long is lost
+        self.task_limit_s = task_limit_s  # a task processing this long has stalled
+        self.since: dict[str, tuple[str, float]] = {}  # key -> (worker, first seen processing)
+        self.no_worker_since: float | None = None
+        self.workers: dict[str, str] = {}  # address -> name, of every worker seen
+        self.gone: list[str] = []          # workers that left the cluster during the run
+
+    def left_message(self) -> str:
+        if not self.gone:
+            return ""
+        counts = {n: self.gone.count(n) for n in dict.fromkeys(self.gone)}
+        return " (workers that left during the run: " + ", ".join(
+            f"{n}" + (f" {k} times" if k > 1 else "") for n, k in counts.items()) + ")"
+
+    def check(self, keys: set[str]) -> tuple[list[tuple[str, str]], list[tuple[str, str]], str | None]:
+        """(lost workers [(address, why)], stalled tasks [(key, why)], no-worker message or None)."""
+        now_wall, now = time.time(), time.monotonic()
+        info = self.client.scheduler_info(n_workers=-1)["workers"]
+        for address, name in list(self.workers.items()):
+            if address not in info:
+                del self.workers[address]
+                self.gone.append(name)
+                print(f"{self.label}: worker {address} ({name}) left the cluster (died, stopped or removed); its "
+                      "tasks go to the others", file=sys.stderr, flush=True)
+        self.workers.update({a: str(w.get("name")) for a, w in info.items()})
+        lost = [(a, f"worker {a} ({w.get('name')}) sent no heartbeat for {now_wall - w['last_seen']:.0f} s "
+                    f"(stopped, hung or cut off; limit {self.stall_s:g} s): taken out of the cluster")
+                for a, w in info.items() if now_wall - w.get("last_seen", now_wall) > self.stall_s]
+        if info:
+            self.no_worker_since = None
+        elif self.no_worker_since is None:
+            self.no_worker_since = now
+        no_worker = None
+        if self.no_worker_since is not None and now - self.no_worker_since > self.stall_s:
+            no_worker = (f"no Dask worker in the cluster for {now - self.no_worker_since:.0f} s (limit "
+                         f"{self.stall_s:g} s; start workers: dask worker ADDRESS --nthreads 1)"
+                         + self.left_message())
+        processing = self.client.processing()
+        seen = {}
+        for address, ks in processing.items():
+            for k in ks:
+                if k in keys:
+                    w, t = self.since.get(k, (address, now))
+                    seen[k] = (address, t if w == address else now)
+        self.since = seen
+        stalled = [(k, f"task ran {now - t:.0f} s on worker {w} without finishing (limit {self.task_limit_s:g} s: "
+                       "campaign.timeout_s plus the stall limit)")
+                   for k, (w, t) in seen.items() if now - t > self.task_limit_s]
+        return lost, stalled, no_worker
+
+
 def _execute(c: Campaign, out: Path, pending: list[Point], *, scheduler: str | None, workers: int | None,
-             already: int, failed_already: int, total: int, progress_every: int) -> int:
+             already: int, failed_already: int, total: int, progress_every: int, stall_s: float) -> dict:
+    """Runs ``pending``; returns {"code": 0 | 130, "left": [point ids left after infrastructure errors]}."""
     import warnings
 
-    import cloudpickle
-    from distributed import Client, LocalCluster, as_completed
+    from distributed import Client, LocalCluster, wait
 
     # The scheduler's HTTP server (health, metrics; localhost) moves to a free port when 8787 is taken.
     warnings.filterwarnings("ignore", message=r"Port \d+ is already in use")
 
-    # The worker functions travel by value: the workers need no copy of this package.
-    cloudpickle.register_pickle_by_value(worker)
     old_term = signal.signal(signal.SIGTERM, _on_sigterm)
     cluster = client = None
     progress = Progress(total=total, already=already, failed_already=failed_already, every=progress_every,
                         label=f"campaign {c.name}")
-    futures = []
+    active: dict = {}  # future -> point
+    left: list[str] = []
     try:
         if scheduler:
             try:
@@ -318,45 +427,112 @@ def _execute(c: Campaign, out: Path, pending: list[Point], *, scheduler: str | N
             raise CampaignError(scheduler or "LocalCluster", "workers", "no Dask worker joined within 120 s "
                                                                        "(start workers: dask worker ADDRESS --nthreads 1)") from None
         resources = _resources(client, scheduler)
-        _check_paths(client, [str(out / "bin" / "hil_bench"), str(out / "model"), str(out / "points"), sys.executable])
+        check_workers(client, out, needs_generator=any(p.model.key != "base" for p in pending))
 
+        run_point, build_model = ship(worker.run_point), ship(worker.build_model)
         session = uuid.uuid4().hex[:8]
-        model_futures = {}
-        point_of: dict[str, Point] = {}
-        for p in pending:
+        model_futures: dict = {}
+        attempts: dict[str, list[dict]] = {p.id: [] for p in pending}
+        task_of = {p.id: _task(c, out, p) for p in pending}
+        submitted: dict[str, float] = {}
+        removed: set[str] = set()
+
+        def model_future(p: Point):
             key = p.model.key
-            if key != "base" and key not in model_futures:
-                model_futures[key] = client.submit(worker.build_model, _model_spec(c, out, p), key=f"model-{key}-{session}",
-                                                   pure=False, priority=10, resources=resources)
-        for p in pending:
-            mf = model_futures.get(p.model.key)
-            f = client.submit(worker.run_point, _task(c, out, p), mf, key=f"point-{p.id}-{session}", pure=False,
+            if key == "base":
+                return None
+            f = model_futures.get(key)
+            if f is None or f.status in ("error", "cancelled", "lost"):
+                f = client.submit(build_model, _model_spec(c, out, p), key=f"model-{key}-{session}-{uuid.uuid4().hex[:6]}",
+                                  pure=False, priority=10, resources=resources)
+                model_futures[key] = f
+            return f
+
+        def submit(p: Point):
+            f = client.submit(run_point, task_of[p.id], model_future(p),
+                              key=f"point-{p.id}-{session}-{len(attempts[p.id])}", pure=False,
                               resources=resources, priority=-p.index)
-            futures.append(f)
-            point_of[f.key] = p
+            active[f] = p
+            submitted[f.key] = time.time()
+
+        def infrastructure_error(p: Point, key: str, line: str, full: str | None = None):
+            attempts[p.id].append({"task": key, "error": line, "full": full or line})
+            if len(attempts[p.id]) < ATTEMPTS:
+                submit(p)
+                return
+            rec = _infra_record(task_of[p.id], attempts[p.id])
+            worker.write_json_atomic(_errors_dir(out) / f"{p.id}.json", rec)
+            left.append(p.id)
+            print(f"{p.id}: left not done: {rec['error']} (full error: {_errors_dir(out) / (p.id + '.json')})",
+                  file=sys.stderr, flush=True)
+
+        for p in pending:
+            submit(p)
+        timeout_s = max(c.timeout_s, 1.0)
+        # A point task runs at most timeout_s (hil_bench is killed then); its model build as long again.
+        watch = _Watch(client, stall_s=stall_s, task_limit_s=2 * timeout_s + stall_s, label=f"campaign {c.name}")
+        watch.workers = {a: str(w.get("name")) for a, w in client.scheduler_info(n_workers=-1)["workers"].items()}
         progress.t0 = progress.clock()  # the rate counts from here, not from the cluster's start-up
-        for f in as_completed(futures):
-            p = point_of[f.key]
+        while active:
             try:
-                rec = f.result()
-                status = rec["status"]
-            except KeyboardInterrupt:
-                raise
-            except Exception as exc:  # the task itself broke (e.g. its worker died): the point failed
-                status = "failed"
-                task = _task(c, out, p)
-                rec = dict(task["record"], status="failed", figures={}, exit_code=None, elapsed_s=None,
-                           error=f"task error on the Dask worker: {type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}")
-                worker.write_json_atomic(Path(task["point_file"]), rec)
-            progress.update(status)
+                done, _ = wait(list(active), timeout=POLL_S, return_when="FIRST_COMPLETED")
+            except TimeoutError:
+                done = set()
+            for f in done:
+                p = active.pop(f)
+                try:
+                    # The record is held by the worker that ran the task: one that stopped answering
+                    # right after it would block a plain result() for ever.
+                    rec = f.result(timeout=stall_s)
+                except KeyboardInterrupt:
+                    raise
+                except TimeoutError:
+                    rec = _written_since(Path(task_of[p.id]["point_file"]), submitted[f.key])
+                    if rec is None:
+                        infrastructure_error(p, f.key, f"the task finished on a worker that no longer answers "
+                                                       f"(no result in {stall_s:g} s, no point file)")
+                        continue
+                except Exception as exc:  # the task never ran hil_bench: not a result of the point
+                    infrastructure_error(p, f.key, *_exception_texts(exc))
+                    continue
+                if rec["status"] != "interrupted":
+                    (_errors_dir(out) / f"{p.id}.json").unlink(missing_ok=True)
+                progress.update(rec["status"])
+            if not active:
+                break
+            lost, stalled, no_worker = watch.check({f.key for f in active})
+            for address, why in lost:
+                if address not in removed:
+                    print(f"campaign {c.name}: {why}", file=sys.stderr, flush=True)
+                    removed.add(address)
+                try:
+                    client.run_on_scheduler(ship(worker.remove_worker), address)
+                except Exception as exc:
+                    print(f"campaign {c.name}: cannot take {address} out of the cluster: {exc!r}", file=sys.stderr)
+            by_key = {f.key: f for f in active}
+            for key, why in stalled:
+                f = by_key[key]
+                p = active.pop(f)
+                f.cancel()
+                print(f"campaign {c.name}: {p.id}: {why}", file=sys.stderr, flush=True)
+                infrastructure_error(p, key, f"stalled: {why}")
+            if no_worker:
+                print(f"campaign {c.name}: {no_worker}: {len(active)} points left", file=sys.stderr, flush=True)
+                for f, p in list(active.items()):
+                    f.cancel()
+                    attempts[p.id].append({"task": f.key, "error": no_worker, "full": no_worker})
+                    rec = _infra_record(task_of[p.id], attempts[p.id])
+                    worker.write_json_atomic(_errors_dir(out) / f"{p.id}.json", rec)
+                    left.append(p.id)
+                active.clear()
         progress.close()
-        return 0
+        return {"code": 0, "left": left}
     except KeyboardInterrupt:
         progress.close()
         if client is not None:
             with contextlib.suppress(Exception):
-                client.cancel(futures)
-        return 130
+                client.cancel(list(active))
+        return {"code": 130, "left": left}
     finally:
         signal.signal(signal.SIGTERM, old_term)
         if client is not None:
@@ -381,12 +557,28 @@ def _resources(client, scheduler: str | None) -> dict | None:
     return None
 
 
-def _check_paths(client, paths: list[str]) -> None:
-    missing = client.run(worker.check_paths, paths)
-    for address, lost in sorted(missing.items()):
-        if lost:
-            raise CampaignError(address, "worker", f"cannot see {lost[0]}: the workers need the same paths as this "
-                                                   "machine (a shared folder)")
+def check_workers(client, out: Path, needs_generator: bool = False) -> None:
+    """Every worker sees the output folder (writable points/), the same hil_bench and model as this
+    machine (fingerprints), and for model builds this Python and checkout; else one line naming
+    the worker and what it lacks (CampaignError)."""
+    points = str(out / "points")
+    hashed = [str(out / "bin" / "hil_bench"), str(out / "model")]
+    paths = [points, *hashed] + ([sys.executable, str(ROOT)] if needs_generator else [])
+    here = {p: worker.fingerprint(p) for p in hashed}
+    seen = client.run(ship(worker.inspect_worker), paths, hashed)
+    for address, w in sorted(seen.items()):
+        where = f"{address} (host {w['host']})"
+        if w["missing"]:
+            raise CampaignError(where, "worker", f"cannot see {w['missing'][0]}: every worker needs the output folder, "
+                                                 "hil_bench and the model at the same paths as this machine (a shared "
+                                                 "folder; docs/campaigns.md)")
+        if not w["writable"]:
+            raise CampaignError(where, "worker", f"cannot write {points}: the workers write the point files there "
+                                                 "(mount the shared folder read-write)")
+        for p in hashed:
+            if w["hashes"].get(p) != here[p]:
+                raise CampaignError(where, "worker", f"sees another {p} (fingerprint {w['hashes'].get(p, '')[:12]}, "
+                                                     f"here {here[p][:12]}): the shared folder is not the same on it")
 
 
 def load_output_campaign(out: Path) -> Campaign:

@@ -86,6 +86,24 @@ OPTIONS: dict[str, tuple[str, Any]] = {
     "plant_step": ("--plant-step", "count"),  # the plant's RK4 step, clocks (a divisor of 5000)
     "seed": ("--seed", "seed"),
 }
+# The unit of each numeric option (hil_bench --help, README.md "hil_bench"): plot axes are labelled with it.
+OPTION_UNITS: dict[str, str] = {"speed": "rpm", "force": "pu of the force base", "reference": "pu of the air gap",
+                                "duration": "s", "plant_step": "clocks of 10 ns", "seed": ""}
+# The units of report keys, by the report's naming (README.md, "The report"): a key ending in
+# _pu is per unit (of the air gap for positions, of the force base for forces), _um in µm, ...
+KEY_UNITS: tuple[tuple[str, str], ...] = (
+    ("_pu", "pu"), ("_um", "µm"), ("_rpm", "rpm"), ("_s", "s"), ("_a", "A"), ("_n", "N"),
+    ("_percent", "%"), ("_lsb", "ADC LSB"), ("_cycles", "clocks of 10 ns"), ("_hz", "Hz"))
+
+
+def key_unit(key: str) -> str | None:
+    """The unit of a report key by its suffix (``cycles``: clocks), or None (a count, a flag)."""
+    leaf = key.rsplit(".", 1)[-1]
+    if leaf in ("cycles", "cycles_min") or leaf.startswith("adc_to_dac_cycles"):
+        return "clocks of 10 ns"
+    return next((unit for suffix, unit in KEY_UNITS if leaf.endswith(suffix)), None)
+
+
 # Boolean flags, fixed options only (same bits either way, or outputs the campaign does not read).
 # name: (option when true, option when false); hil_bench's default is true (--skip-idle).
 FLAGS: dict[str, tuple[str, str]] = {"skip_idle": ("--skip-idle", "--no-skip-idle")}

@@ -2,7 +2,8 @@
 
 ``table.csv``: one row per planned point (finished or not) — ``point``, ``index``, the axes,
 ``sample`` / ``replicate`` (when the campaign has them), ``seed``, the collected figures, ``pass``,
-``status`` (ok | failed | pending), ``error``, ``exit_code``, ``elapsed_s``, ``model_key``.
+``status`` (ok | failed | pending), ``error`` (of a pending point: the infrastructure error that left
+it not done, from ``errors/<id>.json``), ``exit_code``, ``elapsed_s``, ``model_key``.
 ``summary.json`` / ``summary.txt``: counts, the worst case overall and per axis value, the
 stability boundary along each numeric axis, the failed points with their errors.
 """
@@ -36,6 +37,20 @@ def load_points(out: Path) -> dict[str, dict]:
     return found
 
 
+def load_errors(out: Path) -> dict[str, dict]:
+    """Infrastructure errors of points left not done (``errors/<id>.json``, written by the runner)."""
+    found: dict[str, dict] = {}
+    folder = out / "errors"
+    for p in sorted(folder.glob("p*.json")) if folder.is_dir() else []:
+        try:
+            rec = json.loads(p.read_text())
+        except (OSError, ValueError):
+            continue
+        if isinstance(rec, dict) and rec.get("id") == p.stem:
+            found[p.stem] = rec
+    return found
+
+
 def _figure_value(rec: dict, out: Path, name: str, key: str) -> Any:
     figs = rec.get("figures") or {}
     if name in figs:
@@ -53,6 +68,7 @@ def _figure_value(rec: dict, out: Path, name: str, key: str) -> Any:
 
 def build_rows(c: Campaign, plan: list[dict], records: dict[str, dict], out: Path) -> list[dict]:
     rows = []
+    errors = load_errors(out)
     for p in plan:
         rec = records.get(p["id"])
         if rec is not None and rec.get("fingerprint") != p["fingerprint"]:
@@ -71,7 +87,10 @@ def build_rows(c: Campaign, plan: list[dict], records: dict[str, dict], out: Pat
         row["pass"] = c.criteria.evaluate(env) if (ok and c.criteria) else None
         row["_unstable"] = c.unstable.evaluate(env) if (ok and c.unstable) else None
         row["status"] = rec["status"] if rec else "pending"
-        row["error"] = rec.get("error") if rec else None
+        left = errors.get(p["id"]) if rec is None else None
+        if left is not None and left.get("fingerprint") != p["fingerprint"]:
+            left = None
+        row["error"] = rec.get("error") if rec else (left or {}).get("error")
         row["exit_code"] = rec.get("exit_code") if rec else None
         row["elapsed_s"] = rec.get("elapsed_s") if rec else None
         row["model_key"] = rec.get("model_key", p["model_key"]) if rec else p["model_key"]

@@ -1,20 +1,23 @@
 """What runs on a Dask worker: build one model, run one point. Standard library only.
 
-The runner ships these functions to the workers by value (cloudpickle), so a worker needs no copy
-of this package — only the paths in the tasks must be valid there: hil_bench, the model folders,
-the output folder and the Python that runs the generator (one shared folder; see README.md,
-"Campaigns"). Each task writes its result into the output folder itself, atomically (a temporary
-file renamed over the target), the moment it is finished: a runner killed at any time never loses
-a finished point, and a point file is never half-written.
+The runner ships these functions to the workers by value (cloudpickle; ``runner.ship``), so a worker
+needs no copy of this package — only the paths in the tasks must be valid there: hil_bench, the
+model folders, the output folder and the Python that runs the generator (one shared folder; see
+docs/campaigns.md). Nothing here may import ``campaign``: a worker cannot. Each task writes its
+result into the output folder itself, atomically (a temporary file renamed over the target), the
+moment it is finished: a runner killed at any time never loses a finished point, and a point file is
+never half-written.
 
 A point whose hil_bench was stopped by a signal (SIGINT/SIGTERM/SIGKILL/SIGHUP, exit 130) is not
-finished: no point file is written, so the next run of the campaign runs it again. Every other
-outcome is: ``ok`` (exit 0, a valid report with every collected key) or ``failed`` with a one-line
-error (a model that cannot be built, a non-zero exit, no or an invalid report, a missing figure, a
-timeout).
+finished: no point file is written, so the next run of the campaign runs it again. A hil_bench that
+cannot be started raises (the task never ran it: the runner retries it, it is no result). Every
+other outcome is: ``ok`` (exit 0, a valid report with every collected key) or ``failed`` with a
+one-line error (a model that cannot be built, a non-zero exit, no or an invalid report, a missing
+figure, a timeout).
 """
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import shutil
@@ -202,8 +205,9 @@ def run_point(task: dict, model: dict | None) -> dict:
         proc = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
                                 cwd=task["cwd"])
     except OSError as exc:
-        record["error"] = f"cannot start {argv[0]}: {exc.strerror} (is the path valid on this worker?)"
-        return _finish(task, record, t0)
+        # hil_bench never ran: not a result of the point, but of this worker (the runner retries it).
+        raise RuntimeError(f"cannot start {argv[0]} on {record['worker']}: {exc.strerror} "
+                           "(is the path valid on this worker?)") from None
     try:
         _, stderr = proc.communicate(timeout=task["timeout_s"])
     except subprocess.TimeoutExpired:
@@ -259,6 +263,42 @@ def _finish(task: dict, record: dict, t0: float) -> dict:
     return record
 
 
-def check_paths(paths: list[str]) -> list[str]:
-    """The paths this worker cannot see (for the runner's shared-folder check)."""
-    return [p for p in paths if not os.path.exists(p)]
+def fingerprint(path: str) -> str:
+    """SHA-256 of a file, or of a folder: of its files' relative paths and contents in sorted order
+    (links followed; PNGs, hidden and temporary files left out, as the runner's model snapshot)."""
+    root = Path(path)
+
+    def file_hash(p: Path) -> str:
+        h = hashlib.sha256()
+        with open(p, "rb") as fh:
+            for block in iter(lambda: fh.read(1 << 20), b""):
+                h.update(block)
+        return h.hexdigest()
+
+    if root.is_file():
+        return file_hash(root)
+    h = hashlib.sha256()
+    for dirpath, dirnames, filenames in os.walk(root, followlinks=True):
+        dirnames[:] = sorted(d for d in dirnames if not d.startswith("."))
+        for name in sorted(filenames):
+            if name.startswith(".") or name.endswith((".png", ".tmp")):
+                continue
+            p = Path(dirpath) / name
+            h.update(f"{p.relative_to(root)}\0{file_hash(p)}\n".encode())
+    return h.hexdigest()
+
+
+def inspect_worker(paths: list[str], hashed: list[str]) -> dict:
+    """What this worker sees (the runner's check before anything runs): the ``paths`` it cannot
+    see, whether it can write the first one (the points folder), and the fingerprints of ``hashed``."""
+    missing = [p for p in paths if not os.path.exists(p)]
+    writable = bool(paths) and paths[0] not in missing and os.access(paths[0], os.W_OK | os.X_OK)
+    hashes = {p: fingerprint(p) for p in hashed if p not in missing}
+    return {"host": socket.gethostname(), "pid": os.getpid(), "missing": missing, "writable": writable,
+            "hashes": hashes}
+
+
+async def remove_worker(address: str, dask_scheduler=None) -> str:
+    """Run on the scheduler (``client.run_on_scheduler``): takes a lost worker out of the cluster,
+    so that its tasks go to the others."""
+    return await dask_scheduler.remove_worker(address, stimulus_id=f"campaign-lost-worker-{time.time()}")

@@ -335,3 +335,18 @@ def test_doctests():
     for name in ("campaign.expr", "campaign.tomledit", "campaign.plan", "campaign.progress"):
         result = doctest.testmod(importlib.import_module(name))
         assert result.failed == 0 and result.attempted > 0, name
+
+
+def test_plot_axes_carry_units():
+    """Plot labels: an option axis with its unit, a figure with its report key's unit, a model error
+    as the factor it applies."""
+    from campaign.plots import axis_label
+    c = load_campaign(ROOT / "campaigns" / "disturbance_speed_model_error.toml")
+    assert axis_label(c, "speed") == "speed (rpm)"
+    assert axis_label(c, "force") == "force (pu of the force base)"
+    assert axis_label(c, "sensor1_peak_pu") == "sensor1_peak_pu (pu of the air gap)"
+    assert axis_label(c, "sensor1_peak_um") == "sensor1_peak_um (µm)"
+    assert axis_label(c, "max_current_a") == "max_current_a (A)"
+    assert axis_label(c, "disturbance_n") == "disturbance_n (N)"
+    assert axis_label(c, "saturations") == "saturations"
+    assert axis_label(c, "aluminium_modulus").startswith("aluminium_modulus (× nominal rotor.toml ")

@@ -127,3 +127,43 @@ def test_model_outcomes(tmp_path):
             "part": "plant", "base_model": str(tmp_path), "plant_files": [], "edits": [], "timeout_s": 5}
     result = build_model(spec)
     assert result["ok"] and not result["built"]
+
+
+def _unpickle_elsewhere(tmp_path, data: bytes, call: str) -> "subprocess.CompletedProcess":
+    """Unpickles ``data`` in a Python that cannot import campaign (-I: no cwd, no PYTHONPATH) and
+    evaluates ``call`` on it (``f``)."""
+    import subprocess
+    (tmp_path / "fn.pkl").write_bytes(data)
+    code = f"import pickle; f = pickle.load(open('fn.pkl', 'rb')); print({call})"
+    return subprocess.run([sys.executable, "-I", "-c", code], cwd=tmp_path, capture_output=True, text=True,
+                          timeout=60)
+
+
+def test_shipped_worker_functions_need_no_campaign_package(tmp_path):
+    """What the runner submits pickles by value through distributed's own pickler (the one task
+    graphs go through); the plain function pickles by reference and fails where campaign is not
+    importable (how a real cluster failed every point)."""
+    from distributed.protocol.pickle import dumps
+
+    from campaign import worker
+    from campaign.runner import ship
+
+    probe = tmp_path / "probe.bin"
+    probe.write_bytes(b"amb")
+    shipped = _unpickle_elsewhere(tmp_path, dumps([ship(worker.fingerprint), "graph"]), f"f[0]({str(probe)!r})")
+    assert shipped.returncode == 0, shipped.stderr
+    assert shipped.stdout.strip() == worker.fingerprint(str(probe))
+    plain = _unpickle_elsewhere(tmp_path, dumps([worker.fingerprint, "graph"]), f"f[0]({str(probe)!r})")
+    assert plain.returncode != 0 and "No module named 'campaign'" in plain.stderr, plain.stderr
+
+
+def test_fingerprint_of_a_folder_follows_contents_not_pngs(tmp_path):
+    from campaign.worker import fingerprint
+    (tmp_path / "m").mkdir()
+    (tmp_path / "m" / "plant.json").write_text("{}")
+    (tmp_path / "m" / "plot.png").write_bytes(b"x")
+    a = fingerprint(str(tmp_path / "m"))
+    (tmp_path / "m" / "plot.png").write_bytes(b"y")
+    assert fingerprint(str(tmp_path / "m")) == a
+    (tmp_path / "m" / "plant.json").write_text("{ }")
+    assert fingerprint(str(tmp_path / "m")) != a
