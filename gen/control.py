@@ -48,6 +48,7 @@ import scipy.optimize
 import scipy.signal
 
 from gen.config import ConfigError, Table, load_toml
+from gen.emit import PIPELINE_OVERHEAD   # the engine's: a run of L instructions takes L + it clocks
 from gen.fixedpoint import Q_COEFFICIENT, FormatError, quantise
 from gen.statespace import (BEARING_AXES, SENSOR_AXES, PlantConfig, StateSpace, load_plant_config,
                             overall_model)
@@ -1048,7 +1049,6 @@ class Program:
     source: str           # "gen.emit" or "estimate"
 
 
-PIPELINE_OVERHEAD_CLOCKS = 4   # hdl/mac_engine.sv: a run of L instructions takes L + 4 clocks
 MAX_STATES = 128               # mac_engine INDEX_BITS = 7
 MAX_IO = 64
 
@@ -1060,7 +1060,7 @@ def program_estimate(q: StateSpace, lanes: int) -> Program:
     per_row = np.maximum(1, np.count_nonzero(rows, axis=1))
     instr = int(per_row.sum())
     longest = int(math.ceil(instr / lanes))
-    return Program(instr, longest + PIPELINE_OVERHEAD_CLOCKS, lanes, "estimate")
+    return Program(instr, longest + PIPELINE_OVERHEAD, lanes, "estimate")
 
 
 def compile_program(ctrl: Controller, q: StateSpace, lanes: int, program_depth: int,

@@ -46,8 +46,12 @@ from gen.fixedpoint import (Q_COEFFICIENT, Q_VARIABLE, FormatError, from_word, q
 COEFFICIENT_BITS = Q_COEFFICIENT.bits       # 28
 VARIABLE_BITS = Q_VARIABLE.bits             # 24
 FRACTION_BITS = Q_VARIABLE.frac             # 22
-PIPELINE_OVERHEAD = 4   # clocks from start to the write-back of a lane's last instruction, minus its length
-WRITE_BACK_DELAY = 5    # instruction n of a lane is written back at clock edge n + 5 after start
+# The lane pipeline (hdl/mac_lane.sv): instruction n of a lane enters the accumulator at clock edge
+# n + ACCUMULATE_DELAY after start and, on row_end, is written back at edge n + WRITE_BACK_DELAY.
+ACCUMULATE_DELAY = 8
+WRITE_BACK_DELAY = 10
+# Clocks of a run minus the length of its longest lane when that ends with a row_end.
+PIPELINE_OVERHEAD = WRITE_BACK_DELAY - 1
 PLANT_LANES = (1, 2, 4)
 
 
@@ -204,8 +208,11 @@ class Program:
         """Clocks of one run as the engine's cycle counter reports them (start to last write)."""
         ends = []
         for ins in self.instructions:
-            last = ins[-1]
-            ends.append(len(ins) + (PIPELINE_OVERHEAD if last.row_end else PIPELINE_OVERHEAD - 1))
+            # the lane is busy up to the accumulate edge of its last instruction and the write-back
+            # of its last row_end, whichever comes later
+            row_ends = [n for n, i in enumerate(ins) if i.row_end]
+            ends.append(max(len(ins) - 1 + ACCUMULATE_DELAY,
+                            (row_ends[-1] + WRITE_BACK_DELAY) if row_ends else 0))
         return max(ends)
 
     @property

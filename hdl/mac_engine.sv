@@ -39,11 +39,13 @@
 // others are lost, and the sticky conflict_o is set: such a run is wrong and says so.
 //
 // ---- Timing ----
-// start_i is taken at a clock edge E0 while idle (ignored while busy). Instruction n of a lane is
-// written back (if row_end) at edge E(n+5); busy_o is high from E0 up to the edge of the last
-// write-back (when done_o rises for one clock and the bank flips). A run whose longest lane has
-// L instructions ending in a row_end therefore takes L + 4 clocks (kPipelineOverhead = 4 in the
-// golden model), counted in run_cycles_o. Output rows run first, and each output write is
+// start_i is taken at a clock edge E0 while idle (ignored while busy). Instruction n of a lane
+// reads its operand at edge E(n+3), enters the accumulator at E(n+8) and is written back (if
+// row_end) at edge E(n+10) (the ten stages of hdl/mac_lane.sv); busy_o is high from E0 up to the
+// edge of the last write-back (when done_o rises for one clock and the bank flips), or, when no
+// lane's last instruction is a row_end, up to the last accumulate edge. A run whose longest lane
+// has L instructions ending in a row_end therefore takes L + 9 clocks (kPipelineOverhead in the
+// golden model, PIPELINE_OVERHEAD in gen/emit.py), counted in run_cycles_o. Output rows run first, and each output write is
 // signalled (out_valid_o, out_index_o, out_word_o) in the clock after its edge, so a DAC can take
 // y[k] long before x[k+1] is complete.
 //

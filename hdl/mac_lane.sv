@@ -1,17 +1,29 @@
 // mac_lane: one multiply-accumulate lane of mac_engine (see mac_engine.sv for the instruction word,
 // the variable map and the timing). It owns its program RAM and its copy of the variable RAM
 // (every lane reads all variables through its own port A; the engine writes all copies at once
-// through port B), and a five-stage pipeline, one instruction a clock:
+// through port B), and a pipeline of ten stages, one instruction a clock. Instruction n of a run
+// started at edge E0 is held by stage k after edge E(n+k):
 //
-//   stage 0  fetch      program RAM address = pc_q                      (registered read)
-//   stage 1  operand    variable RAM address = source of the instruction (registered read)
-//   stage 2  multiply   product_q = variable (24 bit) * coefficient (28 bit)   -> 4 MULT18X18
-//   stage 3  accumulate acc_q = (first term of the row ? 2^21 : acc_q) + product_q
-//   stage 4  write-back word = saturate24(acc_q >>> 22) (round half up: the 2^21 is already in)
+//   1  fetch       program RAM word at pc n                 (block-RAM registered read)
+//   2  decode      instruction register; a stop is seen here (the two fetches behind it are dropped)
+//   3  operand     variable RAM word at the source           (block-RAM registered read)
+//   4  operand     operand and coefficient registers (no block-RAM clock-to-out on the multipliers)
+//   5  multiply    four partial products, each 18 x 18 bits -> 4 MULT18X18
+//   6  combine     the middle terms summed, the outer two concatenated
+//   7  product     the exact 52-bit product
+//   8  accumulate  acc = (first term of the row ? 2^21 : acc) + product
+//   9  write-back  word = saturate24(acc >>> 22), registered (round half up: the 2^21 is already in)
+//  10  the engine writes the word into every copy of the variable RAM at edge E(n+10)
 //
-// Starting the accumulator of each row at 2^21 instead of 0 makes the final arithmetic shift a
-// round-half-up of the exact sum, (sum + 2^21) >>> 22, exactly as amb::fx::round_shift, without
-// an extra adder at write-back.
+// The stages exist for the clock: every register-to-register path holds at most one block-RAM
+// clock-to-out, one multiplier, or one carry chain, so the lane closes 100 MHz on an ECP5 speed 6
+// (docs/fpga_timing.md). Starting the accumulator of each row at 2^21 instead of 0 makes the final
+// arithmetic shift a round-half-up of the exact sum, (sum + 2^21) >>> 22, exactly as
+// amb::fx::round_shift, without an extra adder at write-back.
+//
+// Product split: operand a = a_hi 2^17 + a_lo, coefficient b = b_hi 2^17 + b_lo (a_lo, b_lo
+// unsigned 17 bits; a_hi 7, b_hi 11 bits signed), so a b = a_hi b_hi 2^34 + (a_hi b_lo + a_lo b_hi)
+// 2^17 + a_lo b_lo. a_lo b_lo < 2^34, so the outer terms are a concatenation, not a sum.
 //
 // Program banks (PROG_BANKS = 2): the program RAM holds two banks of PROG_DEPTH words, physical
 // address {bank, pc}. Fetch reads the active bank prog_bank_i, the host port (port B) the other
@@ -39,7 +51,7 @@ module mac_lane #(
   input  logic                   prog_bank_i,     // active program bank (PROG_BANKS = 2)
   output logic                   active_o,        // fetching, or an instruction in the pipeline
   output logic                   active_next_o,   // active_o after the coming clock edge
-  // write-back request (stage 4); the engine writes it at the coming clock edge
+  // write-back request (stage 9); the engine writes it at the coming clock edge
   output logic                   wb_valid_o,
   output logic [AddrBits-1:0]    wb_dest_o,       // logical destination address
   output logic [VarBits-1:0]     wb_word_o,
@@ -65,7 +77,7 @@ module mac_lane #(
   localparam logic [AccBits-1:0] Half = AccBits'(1) << (FracBits - 1);   // 2^21
   localparam logic [PcBits-1:0] LastPc = PcBits'(PROG_DEPTH - 1);
 
-  // ---- stage 0: fetch ------------------------------------------------------------------------
+  // ---- stage 1: fetch ------------------------------------------------------------------------
   logic              fetch_q, fetch_d;
   logic [PcBits-1:0] pc_q, pc_d;
   logic [InstrBits-1:0] instr;
@@ -107,29 +119,39 @@ module mac_lane #(
     );
   end
 
-  // ---- stage 1: decode, operand read -----------------------------------------------------------
-  logic                   valid1_q;
-  logic                   stop_now;
+  // ---- stage 2: decode ----------------------------------------------------------------------
+  logic                   valid1_q, valid1_d;
+  logic                   valid2_q, valid2_d;
+  logic [InstrBits-1:0]   instr2_q;
+  logic                   stop_seen;
   logic [CoefBits-1:0]    instr_coef;
   logic [AddrBits-1:0]    instr_source, instr_dest;
   logic                   instr_row_end, instr_stop;
   logic [VarAddrBits-1:0] source_addr;
-  logic [VarBits-1:0]     operand;
 
-  assign instr_coef    = instr[CoefBits-1:0];
-  assign instr_source  = instr[CoefBits +: AddrBits];
-  assign instr_dest    = instr[CoefBits + AddrBits +: AddrBits];
-  assign instr_row_end = instr[InstrBits-2];
-  assign instr_stop    = instr[InstrBits-1];
+  assign instr_coef    = instr2_q[CoefBits-1:0];
+  assign instr_source  = instr2_q[CoefBits +: AddrBits];
+  assign instr_dest    = instr2_q[CoefBits + AddrBits +: AddrBits];
+  assign instr_row_end = instr2_q[InstrBits-2];
+  assign instr_stop    = instr2_q[InstrBits-1];
 
-  assign stop_now = valid1_q & instr_stop;
-  assign fetch_d  = start_i | (fetch_q & ~stop_now & (pc_q != LastPc));
-  assign pc_d     = start_i ? '0 : (fetch_q ? pc_q + 1'b1 : pc_q);
+  // A stop in stage 2 ends the fetch; the words fetched behind it (stage 1 and the one in the
+  // RAM) are dropped.
+  assign stop_seen = valid2_q & instr_stop;
+  assign fetch_d   = start_i | (fetch_q & ~stop_seen & (pc_q != LastPc));
+  assign pc_d      = start_i ? '0 : (fetch_q ? pc_q + 1'b1 : pc_q);
+  assign valid1_d  = fetch_q & ~stop_seen;
+  assign valid2_d  = valid1_q & ~stop_seen;
 
-  // x[k] is read from the current bank, inputs and outputs from the io region.
+  // ---- stage 3: operand read: x[k] from the current bank, inputs and outputs from the io region
   assign source_addr = instr_source[AddrBits-1]
                      ? {2'b10, instr_source[INDEX_BITS-1:0]}
                      : {1'b0, bank_i, instr_source[INDEX_BITS-1:0]};
+
+  logic [VarBits-1:0] operand3;
+  logic               valid3_q, row_end3_q;
+  logic [AddrBits-1:0] dest3_q;
+  logic [CoefBits-1:0] coef3_q;
 
   dp_bram #(
     .WIDTH     (VarBits),
@@ -137,9 +159,9 @@ module mac_lane #(
     .INIT_FILE ("")
   ) u_variables (
     .clk_i     (clk_i),
-    .a_en_i    (valid1_q),
+    .a_en_i    (valid2_q),
     .a_addr_i  (source_addr),
-    .a_rdata_o (operand),
+    .a_rdata_o (operand3),
     .b_en_i    (var_en_i),
     .b_we_i    (var_we_i),
     .b_addr_i  (var_addr_i),
@@ -147,39 +169,71 @@ module mac_lane #(
     .b_rdata_o (var_rdata_o)
   );
 
-  // ---- stage 2: multiply -------------------------------------------------------------------
-  logic                       valid2_q, row_end2_q;
-  logic [AddrBits-1:0]        dest2_q;
-  logic signed [CoefBits-1:0] coef2_q;
-  logic signed [ProductBits-1:0] product_d;
-
-  assign product_d = ProductBits'($signed(operand)) * ProductBits'(coef2_q);
-
-  // ---- stage 3: accumulate -------------------------------------------------------------------
-  logic                          valid3_q, row_end3_q, row_open_q, row_open_d;
-  logic [AddrBits-1:0]           dest3_q;
-  logic signed [ProductBits-1:0] product_q;
-  logic [AccBits-1:0]            acc_q, acc_d;
-
-  assign acc_d = (row_open_q ? acc_q : Half) + AccBits'(product_q);
-  assign row_open_d = start_i ? 1'b0 : (valid3_q ? ~row_end3_q : row_open_q);
-
-  // ---- stage 4: round (already in) and saturate ------------------------------------------------
-  logic                valid4_q;
+  // ---- stage 4: operand registers ------------------------------------------------------------
+  logic                valid4_q, row_end4_q;
   logic [AddrBits-1:0] dest4_q;
+  logic [VarBits-1:0]  operand4_q;
+  logic [CoefBits-1:0] coef4_q;
+
+  // ---- stage 5: partial products (each fits one MULT18X18) -----------------------------------
+  localparam int LoBits = 17;    // low halves a_lo, b_lo: unsigned
+  localparam int MidBits = 29;   // |a_lo b_hi| + |a_hi b_lo| < 2^27 + 2^23: 29 bits signed
+
+  logic signed [17:0] a_lo, a_hi, b_lo, b_hi;
+  logic signed [35:0] pp_ll_d, pp_lh_d, pp_hl_d, pp_hh_d;
+  logic               valid5_q, row_end5_q;
+  logic [AddrBits-1:0] dest5_q;
+  logic signed [35:0] pp_ll_q, pp_lh_q, pp_hl_q, pp_hh_q;
+
+  assign a_lo = $signed({1'b0, operand4_q[LoBits-1:0]});
+  assign a_hi = 18'($signed(operand4_q[VarBits-1:LoBits]));
+  assign b_lo = $signed({1'b0, coef4_q[LoBits-1:0]});
+  assign b_hi = 18'($signed(coef4_q[CoefBits-1:LoBits]));
+  assign pp_ll_d = a_lo * b_lo;
+  assign pp_lh_d = a_lo * b_hi;
+  assign pp_hl_d = a_hi * b_lo;
+  assign pp_hh_d = a_hi * b_hi;
+
+  // ---- stage 6: middle sum, outer concatenation ------------------------------------------------
+  logic                          valid6_q, row_end6_q;
+  logic [AddrBits-1:0]           dest6_q;
+  logic signed [MidBits-1:0]     mid6_q;
+  logic signed [ProductBits-1:0] outer6_q;
+
+  // ---- stage 7: product ----------------------------------------------------------------------
+  logic                          valid7_q, row_end7_q;
+  logic [AddrBits-1:0]           dest7_q;
+  logic signed [ProductBits-1:0] product7_q;
+
+  // ---- stage 8: accumulate -------------------------------------------------------------------
+  logic                valid8_q, row_open_q, row_open_d;
+  logic [AddrBits-1:0] dest8_q;
+  logic [AccBits-1:0]  acc_q, acc_d;
+
+  assign acc_d = (row_open_q ? acc_q : Half) + AccBits'(product7_q);
+  assign row_open_d = start_i ? 1'b0 : (valid7_q ? ~row_end7_q : row_open_q);
+
+  // ---- stage 9: round (already in) and saturate, registered ------------------------------------
+  logic                valid9_q, saturated9_q;
+  logic [AddrBits-1:0] dest9_q;
+  logic [VarBits-1:0]  word9_q;
   logic                fits;
+  logic [VarBits-1:0]  word_d;
 
   // The result fits 24 bits when acc bits [AccBits-1:ResultMsb] are all equal.
-  assign fits = (acc_q[AccBits-1:ResultMsb] == '0) || (acc_q[AccBits-1:ResultMsb] == '1);
-  assign wb_valid_o     = valid4_q;
-  assign wb_dest_o      = dest4_q;
-  assign wb_saturated_o = valid4_q & ~fits;
-  assign wb_word_o      = fits ? acc_q[ResultMsb:ResultLsb]
-                               : {acc_q[AccBits-1], {(VarBits-1){~acc_q[AccBits-1]}}};
+  assign fits   = (acc_q[AccBits-1:ResultMsb] == '0) || (acc_q[AccBits-1:ResultMsb] == '1);
+  assign word_d = fits ? acc_q[ResultMsb:ResultLsb]
+                       : {acc_q[AccBits-1], {(VarBits-1){~acc_q[AccBits-1]}}};
 
-  assign active_o      = fetch_q | valid1_q | valid2_q | valid3_q | valid4_q;
-  assign active_next_o = fetch_d | (fetch_q & ~stop_now) | valid1_q | valid2_q
-                       | (valid3_q & row_end3_q);
+  assign wb_valid_o     = valid9_q;
+  assign wb_dest_o      = dest9_q;
+  assign wb_saturated_o = valid9_q & saturated9_q;
+  assign wb_word_o      = word9_q;
+
+  assign active_o      = fetch_q | valid1_q | valid2_q | valid3_q | valid4_q | valid5_q | valid6_q
+                       | valid7_q | valid8_q | valid9_q;
+  assign active_next_o = fetch_d | valid1_d | valid2_d | valid2_q | valid3_q | valid4_q | valid5_q
+                       | valid6_q | (valid7_q & row_end7_q) | valid8_q;
 
   // ---- registers ---------------------------------------------------------------------------
   always_ff @(posedge clk_i or negedge rst_ni) begin
@@ -190,14 +244,24 @@ module mac_lane #(
       valid2_q   <= 1'b0;
       valid3_q   <= 1'b0;
       valid4_q   <= 1'b0;
+      valid5_q   <= 1'b0;
+      valid6_q   <= 1'b0;
+      valid7_q   <= 1'b0;
+      valid8_q   <= 1'b0;
+      valid9_q   <= 1'b0;
       row_open_q <= 1'b0;
     end else begin
       fetch_q    <= fetch_d;
       pc_q       <= pc_d;
-      valid1_q   <= fetch_q & ~stop_now;
-      valid2_q   <= valid1_q;
+      valid1_q   <= valid1_d;
+      valid2_q   <= valid2_d;
       valid3_q   <= valid2_q;
-      valid4_q   <= valid3_q & row_end3_q;
+      valid4_q   <= valid3_q;
+      valid5_q   <= valid4_q;
+      valid6_q   <= valid5_q;
+      valid7_q   <= valid6_q;
+      valid8_q   <= valid7_q & row_end7_q;
+      valid9_q   <= valid8_q;
       row_open_q <= row_open_d;
     end
   end
@@ -206,19 +270,52 @@ module mac_lane #(
   // instruction, so idle clocks cost neither toggles nor simulation time.
   always_ff @(posedge clk_i) begin
     if (valid1_q) begin
-      coef2_q    <= instr_coef;
-      dest2_q    <= instr_dest;
-      row_end2_q <= instr_row_end;
+      instr2_q   <= instr;
     end
     if (valid2_q) begin
-      product_q  <= product_d;
-      dest3_q    <= dest2_q;
-      row_end3_q <= row_end2_q;
+      coef3_q    <= instr_coef;
+      dest3_q    <= instr_dest;
+      row_end3_q <= instr_row_end;
     end
     if (valid3_q) begin
-      acc_q      <= acc_d;
+      operand4_q <= operand3;
+      coef4_q    <= coef3_q;
       dest4_q    <= dest3_q;
+      row_end4_q <= row_end3_q;
+    end
+    if (valid4_q) begin
+      pp_ll_q    <= pp_ll_d;
+      pp_lh_q    <= pp_lh_d;
+      pp_hl_q    <= pp_hl_d;
+      pp_hh_q    <= pp_hh_d;
+      dest5_q    <= dest4_q;
+      row_end5_q <= row_end4_q;
+    end
+    if (valid5_q) begin
+      mid6_q     <= MidBits'(pp_lh_q) + MidBits'(pp_hl_q);
+      outer6_q   <= {pp_hh_q[ProductBits-2*LoBits-1:0], pp_ll_q[2*LoBits-1:0]};
+      dest6_q    <= dest5_q;
+      row_end6_q <= row_end5_q;
+    end
+    if (valid6_q) begin
+      product7_q <= outer6_q + (ProductBits'(mid6_q) <<< LoBits);
+      dest7_q    <= dest6_q;
+      row_end7_q <= row_end6_q;
+    end
+    if (valid7_q) begin
+      acc_q      <= acc_d;
+      dest8_q    <= dest7_q;
+    end
+    if (valid8_q) begin
+      word9_q      <= word_d;
+      saturated9_q <= ~fits;
+      dest9_q      <= dest8_q;
     end
   end
+
+  // Bits that carry no information: the partial products' top bits repeat their sign.
+  logic unused_pp;
+  assign unused_pp = ^{pp_ll_q[35:2*LoBits], pp_lh_q[35:MidBits], pp_hl_q[35:MidBits],
+                       pp_hh_q[35:ProductBits-2*LoBits]};
 
 endmodule

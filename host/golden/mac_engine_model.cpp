@@ -126,15 +126,18 @@ MacRunResult MacEngineModel::run() {
       code[lane].push_back(MacInstruction::decode(programs[lane][pc], layout_));
       if (code[lane].back().stop) break;
     }
-    const int length = static_cast<int>(code[lane].size());
-    run_end = std::max(run_end, length + (code[lane].back().row_end ? kPipelineOverhead
-                                                                     : kPipelineOverhead - 1));
+    // the lane is busy up to the accumulate edge of its last instruction and the write-back of its
+    // last row_end, whichever comes later
+    const int last = static_cast<int>(code[lane].size()) - 1;
+    run_end = std::max(run_end, last + kAccumulateDelay);
+    for (int n = last; n >= 0 && n + kWriteBackDelay > last + kAccumulateDelay; --n)
+      if (code[lane][n].row_end) run_end = std::max(run_end, n + kWriteBackDelay);
   }
   std::vector<int64_t> sum(layout_.lanes, 0);
   std::vector<bool> row_open(layout_.lanes, false);
-  for (int edge = 2; edge <= run_end; ++edge) {
+  for (int edge = kOperandReadDelay; edge <= run_end; ++edge) {
     for (int lane = 0; lane < layout_.lanes; ++lane) {
-      const int n = edge - 2;
+      const int n = edge - kOperandReadDelay;
       if (n >= static_cast<int>(code[lane].size())) continue;
       const MacInstruction& ins = code[lane][n];
       const int64_t operand = variables_[physical(ins.source, false)];

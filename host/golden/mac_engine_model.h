@@ -1,10 +1,11 @@
 // Golden model of hdl/mac_engine.sv: bit-exact values, saturations, conflicts and cycle counts.
 //
 // It executes the same instruction words (see the header of hdl/mac_engine.sv) over the same
-// variable memory (two state banks and the io region), with the engine's timing: instruction n of
-// a lane reads its operand at clock edge n + 2 after start (before that edge's writes: the RAM is
-// read-first) and, on row_end, is written back at edge n + 5; two write-backs at one edge are a
-// conflict (the lowest lane is written). Arithmetic is amb::fx (fixed_point.h): exact products and
+// variable memory (two state banks and the io region), with the engine's timing (hdl/mac_lane.sv):
+// instruction n of a lane reads its operand at clock edge n + 3 after start (before that edge's
+// writes: the RAM is read-first), enters the accumulator at edge n + 8 and, on row_end, is written
+// back at edge n + 10; two write-backs at one edge are a conflict (the lowest lane is written).
+// Arithmetic is amb::fx (fixed_point.h): exact products and
 // sums, round_shift by 22 (round half up), saturate to 24 bits. The accumulator of the HDL has
 // 52 + log2(prog_depth) bits and a row has at most prog_depth terms of magnitude <= 2^50, so it
 // never wraps; neither does the int64 sum here.
@@ -61,10 +62,13 @@ struct MacRunResult {
 
 class MacEngineModel {
  public:
+  // Instruction n of a lane reads its operand at clock edge n + kOperandReadDelay after start,
+  // enters the accumulator at n + kAccumulateDelay and is written back at n + kWriteBackDelay.
+  static constexpr int kOperandReadDelay = 3;
+  static constexpr int kAccumulateDelay = 8;
+  static constexpr int kWriteBackDelay = 10;
   // Clocks of a run minus the length of its longest lane when that ends with a row_end.
-  static constexpr int kPipelineOverhead = 4;
-  // Instruction n is written back at clock edge n + kWriteBackDelay after start.
-  static constexpr int kWriteBackDelay = 5;
+  static constexpr int kPipelineOverhead = kWriteBackDelay - 1;
 
   explicit MacEngineModel(MacLayout layout);
 

@@ -14,7 +14,7 @@ import pytest
 
 import gen.emit
 from gen.config import ConfigError
-from gen.emit import (DEFAULT_LAYOUT, PIPELINE_OVERHEAD, WRITE_BACK_DELAY, EngineLayout, Instruction,
+from gen.emit import (ACCUMULATE_DELAY, DEFAULT_LAYOUT, PIPELINE_OVERHEAD, WRITE_BACK_DELAY, EngineLayout, Instruction,
                       compile_state_space, read_program_image, round_saturate, write_artefacts)
 from gen.fixedpoint import Q_COEFFICIENT, FormatError, write_memh
 
@@ -96,7 +96,8 @@ def test_program_is_sparse_outputs_first_balanced_and_collision_free(lanes):
     for ins in prog.instructions:
         assert ins[-1].stop and not any(i.stop for i in ins[:-1])
     # timing: the longest lane + pipeline overhead
-    ends = [len(ins) + (PIPELINE_OVERHEAD if ins[-1].row_end else PIPELINE_OVERHEAD - 1)
+    ends = [max([len(ins) - 1 + ACCUMULATE_DELAY] +
+                [n + WRITE_BACK_DELAY for n, i in enumerate(ins) if i.row_end])
             for ins in prog.instructions]
     assert prog.cycles_predicted == max(ends)
     out_edges = [n + WRITE_BACK_DELAY for ins in prog.instructions for n, i in enumerate(ins)
