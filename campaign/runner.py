@@ -318,6 +318,9 @@ def _exception_texts(exc: BaseException) -> tuple[str, str]:
     """(the exception's line, the full error with the traceback the worker sent)."""
     import traceback
     line = " ".join("".join(traceback.format_exception_only(type(exc), exc)).split()) or type(exc).__name__
+    cause = exc.__cause__ or exc.__context__
+    if cause is not None:
+        line += " (caused by " + " ".join("".join(traceback.format_exception_only(type(cause), cause)).split()) + ")"
     return line, "".join(traceback.format_exception(type(exc), exc, exc.__traceback__)).strip()
 
 
@@ -565,7 +568,13 @@ def check_workers(client, out: Path, needs_generator: bool = False) -> None:
     hashed = [str(out / "bin" / "hil_bench"), str(out / "model")]
     paths = [points, *hashed] + ([sys.executable, str(ROOT)] if needs_generator else [])
     here = {p: worker.fingerprint(p) for p in hashed}
-    seen = client.run(ship(worker.inspect_worker), paths, hashed)
+    try:
+        seen = client.run(ship(worker.inspect_worker), paths, hashed)
+    except Exception as exc:  # noqa: BLE001 - any failure of the check is the cluster's
+        line = " ".join(str(exc).split()) or type(exc).__name__
+        raise CampaignError("cluster", "workers", f"the check of the workers failed ({type(exc).__name__}: {line}): "
+                                                  "are the scheduler and the workers running the same Python and "
+                                                  "dask versions as this machine?") from None
     for address, w in sorted(seen.items()):
         where = f"{address} (host {w['host']})"
         if w["missing"]:
