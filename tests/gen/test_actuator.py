@@ -227,19 +227,33 @@ def test_tables_are_deterministic(act, tables):
     assert again["current"].tobytes() == tables["sum_of_areas"]["current"].tobytes()
 
 
+# Table III of the paper, stated here (the gate's bound must not come from the code it judges):
+# rms / maximum implementation error of the force-field interpolation, N.
+TABLE_III_N = {"sum_of_areas": (0.71, 4.12), "quadratic_surface": (0.72, 8.88)}
+
+
+@pytest.mark.unit
+def test_generator_reports_table_iii_as_the_paper_gives_it():
+    """gen/actuator_cli.py prints and writes Table III beside our figures: its copy is the paper's."""
+    ours = {k: (v["rms_n"], v["max_n"]) for k, v in PAPER_TABLE_III.items()}
+    print(f"Table III: paper {TABLE_III_N}, gen/actuator_cli.py {ours}")
+    assert ours == TABLE_III_N
+
+
 @pytest.mark.accuracy
 def test_float_table_error_against_table_iii(act, tables):
     errors = table_errors(act, 301, tables)
     print(f"float tables, before quantisation, {errors['points']} attainable points of 301 x 301 "
           f"(attainable fraction {errors['attainable_fraction']:.3f}):")
     for name, label in (("sum_of_areas", "sum of areas"), ("quadratic_surface", "2nd-order surfaces")):
-        ours, paper = errors[name], PAPER_TABLE_III[name]
-        print(f"  {label:<20} rms: paper {paper['rms_n']:.2f} N, ours {ours['rms_n']:.3f} N, "
-              f"margin {paper['rms_n'] - ours['rms_n']:+.3f} N | max: paper {paper['max_n']:.2f} N, "
-              f"ours {ours['max_n']:.3f} N, margin {paper['max_n'] - ours['max_n']:+.3f} N")
+        ours, (paper_rms, paper_max) = errors[name], TABLE_III_N[name]
+        print(f"  {label:<20} rms: paper {paper_rms:.2f} N, ours {ours['rms_n']:.3f} N, "
+              f"margin {paper_rms - ours['rms_n']:+.3f} N | max: paper {paper_max:.2f} N, "
+              f"ours {ours['max_n']:.3f} N, margin {paper_max - ours['max_n']:+.3f} N")
         # the paper's figures include the FPGA's quantisation; the float tables must do at least as well
-        assert ours["rms_n"] <= paper["rms_n"]
-        assert ours["max_n"] <= paper["max_n"]
+        assert errors["points"] > 0 and ours["rms_n"] > 0.0, "nothing measured"
+        assert ours["rms_n"] <= paper_rms
+        assert ours["max_n"] <= paper_max
 
 
 @pytest.mark.unit

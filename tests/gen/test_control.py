@@ -473,12 +473,35 @@ def schedule(parts):
     return control_cli.build_schedule(CONFIG_DIR, parts=parts)
 
 
+def _written_loop_radius(docs: dict, name: str, speed_rpm: float, parts) -> float:
+    """Spectral radius of the loop closed from the matrices of the written controller document of
+    ``name`` at ``speed_rpm`` (the 0 rpm design: controller.json's, designed here) and the
+    12-flexible-mode plant at that speed, assembled here: x_p' = A_p x_p + B_u G u,
+    u = C_c x_c + D_c y, x_c' = A_c x_c + B_c y, y = C_p x_p (G: the compensation's input map)."""
+    if speed_rpm == 0.0:   # designed again, without its analysis (the figures checked against)
+        from unittest import mock
+        with mock.patch.object(ctl, "analyse_controller", lambda ctrl, parts: {}):
+            doc = control_cli.build_controllers(CONFIG_DIR, only=name, parts=parts)
+    else:
+        doc = next(d for s, d in docs.items() if float(s) == speed_rpm)
+    e = doc[name]
+    Ac, Bc, Cc, Dc = (np.array(e[k], dtype=float) for k in ("A", "B", "C", "D"))
+    comp = e.get("compensation")
+    G = np.eye(4) if not comp else np.hstack([comp["force_gain"] * np.eye(4), -comp["position_gain"] * np.eye(4)])
+    plant = parts.at_speed(speed_rpm).plant.system
+    Ap, Bu, Cp = plant.A, plant.B[:, :4], plant.C
+    Bm, Dm = Bc[:, :4], Dc[:, :4]   # the measurement inputs (the rest: references)
+    A = np.block([[Ap + Bu @ G @ Dm @ Cp, Bu @ G @ Cc], [Bm @ Cp, Ac]])
+    return float(np.max(np.abs(np.linalg.eigvals(A))))
+
+
 @pytest.mark.accuracy
 def test_scheduled_designs_stable_at_their_own_speed(schedule, parts, config):
     """Each scheduled design against the 12-flexible-mode plant at its own speed: stable (float and
     Q5.22), every plant flexible mode damped, margins on both sides of 1, states inside Q1.22."""
     docs, index = schedule
     assert list(index["speeds_rpm"]) == list(config.schedule_speeds_rpm) and len(docs) >= 1
+    checked = 0
     for name, rows in index["analysis"].items():
         for r in rows:
             w = r["least_damped_mode"]
@@ -490,11 +513,20 @@ def test_scheduled_designs_stable_at_their_own_speed(schedule, parts, config):
                   f"({w['plane']}{w['mode']} at {w['closed_loop_hz']:.1f} Hz), gain margin {gm[0]:.2f} / "
                   f"+{gm[1]:.2f} dB, disk margin {r['disk_phase_margin_deg']:.1f} deg, state peak "
                   f"{r['controller_state_peak_pu']:.3f} pu (limit 2)")
-            assert r["closed_loop_stable"] and r["spectral_radius"] < 1.0
-            assert r["quantised_closed_loop_stable"]
+            # build_schedule refuses a design that is unstable (float or Q5.22) or whose states leave
+            # Q1.22 (control_cli._check_scheduled): asserting those figures here could not fail.
+            # Independent of that analysis: the loop closed anew from the written matrices.
+            rho = _written_loop_radius(docs, name, r["speed_rpm"], parts)
+            print(f"  written controller.json matrices, loop closed here: spectral radius {rho:.6f} "
+                  f"(analysis {r['spectral_radius']:.6f}), margin {1 - rho:.2e}")
+            assert rho < 1.0
+            assert abs(rho - r["spectral_radius"]) <= 1e-9
             assert r["min_flexible_mode_damping"] > 0.0
             assert gm[0] < 0.0 < gm[1]
-            assert r["controller_state_peak_pu"] < 2.0
+            checked += 1
+    designed = sum(len(rows) for rows in index["analysis"].values())
+    print(f"scheduled designs checked: {checked} of {designed}")
+    assert checked == designed >= len(config.schedule_speeds_rpm)
     for lo in index["left_out"]:
         print(f"{lo['variant']} at {lo['speed_rpm']:.0f} rpm: left out ({lo['reason']})")
         assert lo["speed_rpm"] not in [r["speed_rpm"] for r in index["analysis"][lo["variant"]]]

@@ -566,8 +566,28 @@ def _gate(name: str, paper: float, ours: float, bound: float = GATE) -> None:
     assert abs(err) <= bound
 
 
+# What the gates below are worth: gen/rotor_fit.py calibrates the five `fit = true` parameters of
+# config/rotor.toml against seven targets, the totals mass / Ip / Id and the four free-free
+# frequencies of the paper's calculation (frequency_target = "calculated"). test_gate_totals and
+# test_gate_free_free_frequencies therefore check that the fit met its targets (two more targets
+# than unknowns: it can miss). Independent of the fit: the length and largest diameter (inputs),
+# the measured frequencies (not fitted) and the same model on a finer mesh (the fit ran on the
+# coarse one) - the gates after them.
+FIT_TARGETS = ("mass_kg", "ip_kgm2", "id_kgm2", "free_free_1_hz", "free_free_2_hz", "free_free_3_hz",
+               "free_free_4_hz")
+# Measured frequencies: the paper's own calculation is up to 2.54 % off its measurement (mode 4,
+# 1206.6 vs 1238.0 Hz); a model of the same rotor must be within 3 % of the measurement.
+MEASURED_GATE = 0.03
+# Mesh convergence: the fitted rotor on a mesh 4x finer stays within the 1 % gate and moves less
+# than 0.2 % (a coarser conforming mesh is stiffer: it may only come down).
+MESH_REFINE, MESH_GATE = 4, 2e-3
+
+
 @pytest.mark.accuracy
 def test_gate_totals(rotor):
+    names = tuple(t.name for t in rotor.calibration.targets)
+    print(f"(mass, Ip, Id are fit targets: the fit's targets {names})")
+    assert names == FIT_TARGETS
     _gate("mass_kg", PAPER["mass_kg"], rotor.mass_kg)
     _gate("ip_kgm2", PAPER["ip_kgm2"], rotor.ip_kgm2)
     _gate("id_kgm2", PAPER["id_kgm2"], rotor.id_kgm2)
@@ -586,3 +606,28 @@ def test_gate_free_free_frequencies(rotor):
               f"(the paper's own calculation: {100 * (PAPER_CALCULATED_HZ[k] / p - 1):+.2f} %)")
     cal = rotor.calibration
     print(f"calibration residual: rms {100 * cal.rms_relative_error:.3f} %, max {100 * cal.max_relative_error:.3f} %")
+
+
+@pytest.mark.accuracy
+def test_gate_measured_frequencies_not_fitted(rotor):
+    """The measured free-free frequencies of Table II, which the fit did not see."""
+    assert rotor.calibration.frequency_target == "calculated", "fitted to the measured: this gate checks a target"
+    ours = rotor.free_free_hz(4)
+    assert len(ours) == len(PAPER_MEASURED_HZ) == 4
+    for k, (p, o) in enumerate(zip(PAPER_MEASURED_HZ, ours)):
+        _gate(f"free_free_{k + 1}_hz (measured, not fitted)", p, o, MEASURED_GATE)
+
+
+@pytest.mark.accuracy
+def test_gate_mesh_converged(rotor):
+    """The fitted parameters on a mesh MESH_REFINE times finer than the one the fit ran on."""
+    fine = RotorModel(rotor.spec, refine=MESH_REFINE, validate_stations=False)
+    assert fine.n_nodes > rotor.n_nodes
+    coarse_hz, fine_hz = rotor.free_free_hz(4), fine.free_free_hz(4)
+    for k, (p, c, f) in enumerate(zip(PAPER_CALCULATED_HZ, coarse_hz, fine_hz)):
+        _gate(f"free_free_{k + 1}_hz, {fine.n_nodes}-node mesh (calculated)", p, f)
+        move = c / f - 1
+        print(f"GATE rotor free_free_{k + 1}_hz mesh convergence: {rotor.n_nodes} nodes {c:.2f} Hz, "
+              f"{fine.n_nodes} nodes {f:.2f} Hz, {100 * move:+.3f} %, bound {100 * MESH_GATE:g} %, "
+              f"margin {100 * (MESH_GATE - abs(move)):.3f} %")
+        assert 0.0 <= move < MESH_GATE
