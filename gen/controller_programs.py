@@ -24,8 +24,8 @@ interpolation with the state rows)::
                                + 1 (done seen) + interpolation_cycles (compensated only)
 
 ``interpolation_cycles`` is one batch of 4 interpolations and the DAC write after it: 4 requests
-every 2 clocks into the 6-clock sum-of-areas pipeline (6 + 3 x 2 + 1 = 13) or every 7 clocks
-into the 8-clock quadratic one (8 + 3 x 7 + 1 = 30): the slower of the two, so either HDL build
+every 2 clocks into the 9-clock sum-of-areas pipeline (9 + 3 x 2 + 1 = 16) or every 8 clocks
+into the 10-clock quadratic one (10 + 3 x 8 + 1 = 35): the slower of the two, so either HDL build
 fits.
 
 Extra program.json keys: ``variant``, ``compensated``, ``ts_s``, ``sample_clocks``,
@@ -59,7 +59,7 @@ INDEX_BITS = 7              # the controller's engine: 128 states, 64 inputs and
 AXES = 4
 LANE_CHOICES = (1, 2, 4)
 # One batch of 4 interpolations plus the DAC write (hdl/interp_bilinear.sv, interp_quadratic.sv).
-INTERPOLATION_CYCLES = {"sum_of_areas": 6 + 3 * 2 + 1, "quadratic": 8 + 3 * 7 + 1}
+INTERPOLATION_CYCLES = {"sum_of_areas": 9 + 3 * 2 + 1, "quadratic": 10 + 3 * 8 + 1}
 SYSTEM_KEYS = ("states", "inputs", "outputs", "A", "B", "C", "D", "ts_s")
 
 

@@ -12,7 +12,7 @@
 //   edge e      the engine writes output row o (out_valid_i is high in the clock after e)
 //   edge e + 1  the word is registered here; the pair of its axis may now be complete
 //   edge a      a request is accepted (a >= e + 2 of the pair's later word, req_ready permitting)
-//   edge r      the interpolator registers the result (bilinear r = a + 5, quadratic r = a + 7)
+//   edge r      the interpolator registers the result (bilinear r = a + 8, quadratic r = a + 9)
 //   edge r + 1  the controller writes the DAC register (res_valid_o is high before this edge)
 // settled_o: no complete pair left to request and no request in flight apart from the result
 // being delivered in this clock (and no output word arriving in it): the compensation of the

@@ -19,16 +19,24 @@
 //              overflow: the areas sum to 1, so |i_c| <= max |entry| < 2), then limited to
 //              +-1 pu (interp_limit; res_saturated_o says it was)
 //
-// Schedule (stage k register loaded k clocks after the accepting edge; 4 MULT18X18, shared):
-//   S0 offsets (combinational from the ports)  -> mult m0, m1: offset x scale (x, F)
-//   S1 scaled coordinates                       -> index/fraction split, odd-row weight, addresses
-//   S2 addresses, x_o, x_e, y                   -> RAM read; mult m2: x_o * y
-//   S3 A_o,hi, x_o, y, x_e - y, RAM data        -> areas; mult m0..m3: area x entry
-//   S4 four products                            -> sum and round
-//   S5 result (res_valid_o)                     : 6 clocks for one request
-// m0 and m1 work at offsets 0 and 3 after an accept, m2 at 2 and 3, so a new request may not be
-// accepted 1 or 3 clocks after another: back-to-back requests go in every 2 clocks (5 requests:
-// 6 + 4 * 2 = 14 clocks; the paper's VHDL took 9 and 17).
+// Schedule (stage k registers load k clocks after the accepting edge, edge 0; 4 MULT18X18,
+// shared). Every multiplier has its operands in fabric registers and its product in a fabric
+// register (Yosys packs no registers into MULT18X18D here), the block-RAM outputs are registered
+// in fabric, and no stage puts logic between a multiplier and its product register:
+//   S0 offsets (interp_axis_clamp from the ports) -> operands m0, m1: offset, scale (x, F)
+//   S1 products m0, m1: scaled coordinates
+//   S2 index/fraction split -> operands m2: x_o, y; RAM addresses
+//   S3 product m2: x_o y; RAM read (the RAM's own register); x_o, y copied
+//   S4 areas (A_o,hi = round(x_o y / 2^16), ...; operands m3: A_o,lo, entry); RAM data in fabric
+//   S5 operands m0..m2: area, entry
+//   S6 products m0..m3: area x entry
+//   S7 pair sums (even row + 2^9, odd row)
+//   S8 result = limit((even + odd) >> 10)  (res_valid_o): 9 clocks for one request
+// m0 and m1 take operands at offsets 0 and 5 after an accept, m2 at 2 and 5 (m3 at 4, held
+// through 5), so two requests may not be accepted 3 or 5 clocks apart; a request is not accepted
+// 1, 3 or 5 clocks after another, which keeps back-to-back requests at every 2 clocks (5
+// requests: 9 + 4 * 2 = 17 clocks; the paper's VHDL took 9 and 17). amb::golden::ControllerModel
+// models this handshake (kBilinearLatency = 8: accept -> result registered).
 //
 // Tables: $readmemh of TABLE_DIR/{geometry,rows_even,rows_odd}.memh (gen/interp_tables.py). In
 // simulation the plusarg +interp_bilinear_dir=DIR overrides TABLE_DIR (the Verilator wrapper sets
@@ -111,9 +119,13 @@ module interp_bilinear #(
   assign f_edge = geometry[7][OffsetBits-1:0];
 
   // ---------------------------------------------------------------- accept
+  localparam int Stages = 9;  // S0..S8
   logic accept;
-  logic [2:0] accepted_q;  // accepted_q[k]: a request was accepted k+1 clocks ago
-  assign req_ready_o = !accepted_q[0] && !accepted_q[2];
+  logic [Stages-1:0] valid_q;  // valid_q[k]: stage k holds a request (loaded k clocks after its accept)
+  logic [Stages-1:0] clamped_q;
+  logic [TAG_BITS-1:0] tag_q [Stages];
+  // not 1, 3 or 5 clocks after an accept (see the schedule)
+  assign req_ready_o = !valid_q[0] && !valid_q[2] && !valid_q[4];
   assign accept = req_valid_i && req_ready_o;
 
   // ---------------------------------------------------------------- S0: offsets
@@ -146,107 +158,83 @@ module interp_bilinear #(
     .clamped_o(f_clamped)
   );
 
-  logic valid0_q, valid1_q, valid2_q, valid3_q, valid4_q, valid5_q;
-  logic [5:0] clamped_q;  // per stage S0..S5
-  logic [TAG_BITS-1:0] tag0_q, tag1_q, tag2_q, tag3_q, tag4_q, tag5_q;
-  logic [OffsetBits-1:0] x_offset0_q, f_offset0_q;
-
   // ---------------------------------------------------------------- multipliers
-  logic signed [17:0] m0_a, m0_b, m1_a, m1_b, m2_a, m2_b, m3_a, m3_b;
-  logic signed [ProductBits-1:0] m0_p, m1_p, m2_p, m3_p;
-  assign m0_p = m0_a * m0_b;
-  assign m1_p = m1_a * m1_b;
-  assign m2_p = m2_a * m2_b;
-  assign m3_p = m3_a * m3_b;
+  // Operand registers m*_a_q, m*_b_q (loaded in S0, S2 or S5), product registers m*_p_q (loaded
+  // every clock: stage k + 1 reads the product of the operands stage k loaded).
+  logic signed [17:0] m0_a_q, m0_b_q, m1_a_q, m1_b_q, m2_a_q, m2_b_q, m3_a_q, m3_b_q;
+  logic signed [ProductBits-1:0] m0_p_q, m1_p_q, m2_p_q, m3_p_q;
 
-  // S3 state used by the area products
-  logic [FracBits:0] a_hi3_q, x_odd3_q;
-  logic [FracBits-1:0] y3_q;
-  logic signed [FracBits+1:0] rest3_q;  // x_e - y
-  logic [FracBits:0] area_o_hi, area_o_lo, area_e_hi, area_e_lo;
-  logic signed [EntryBits-1:0] even_lo_q, even_hi_q, odd_lo_q, odd_hi_q;  // RAM outputs
-
-  assign area_o_hi = a_hi3_q;
-  assign area_o_lo = x_odd3_q - a_hi3_q;
-  assign area_e_hi = (FracBits + 1)'(y3_q) - a_hi3_q;
-  assign area_e_lo = (FracBits + 1)'(rest3_q + $signed({1'b0, a_hi3_q}));
-
-  // S2 state used by m2
-  logic [FracBits:0] x_odd2_q, x_even2_q;
-  logic [FracBits-1:0] y2_q;
-
-  always_comb begin
-    if (valid3_q) begin  // areas x entries
-      m0_a = $signed({1'b0, area_e_lo});
-      m0_b = even_lo_q;
-      m1_a = $signed({1'b0, area_e_hi});
-      m1_b = even_hi_q;
-    end else begin       // offsets x scales
-      m0_a = $signed({1'b0, x_offset0_q});
-      m0_b = $signed({1'b0, x_scale});
-      m1_a = $signed({1'b0, f_offset0_q});
-      m1_b = $signed({1'b0, f_scale});
-    end
-    if (valid3_q) begin
-      m2_a = $signed({1'b0, area_o_hi});
-      m2_b = odd_hi_q;
-    end else begin       // x_o * y
-      m2_a = $signed({1'b0, x_odd2_q});
-      m2_b = $signed({2'b0, y2_q});
-    end
-    m3_a = $signed({1'b0, area_o_lo});
-    m3_b = odd_lo_q;
+  always_ff @(posedge clk_i) begin
+    m0_p_q <= m0_a_q * m0_b_q;
+    m1_p_q <= m1_a_q * m1_b_q;
+    m2_p_q <= m2_a_q * m2_b_q;
+    m3_p_q <= m3_a_q * m3_b_q;
   end
-
-  // ---------------------------------------------------------------- S1: scaled coordinates
-  logic [CoordBits-1:0] x_coord1_q;
-  logic [CoordFBits-1:0] f_coord1_q;
 
   // ---------------------------------------------------------------- S2: split, addresses
   logic [RowBits-1:0] ix;
   logic [ColBits-1:0] iy;
-  logic [FracBits-1:0] x_frac;
+  logic [FracBits-1:0] x_frac, y_frac;
   logic [FracBits:0] x_frac_c;  // 1 - x_frac
+  logic [FracBits:0] x_odd;
   logic [HalfRowBits-1:0] even_half, odd_half;  // row / 2 of the even and the odd corner row
-  logic [AddrBits-1:0] addr_even_lo, addr_odd_lo;
-  logic [AddrBits-1:0] addr_even_lo2_q, addr_odd_lo2_q;
-  logic [ColBits-1:0] iy2_q;
 
-  assign ix = x_coord1_q[CoordBits-1:FracBits];
-  assign x_frac = x_coord1_q[FracBits-1:0];
+  // S1 holds the scaled coordinates in m0_p_q (x) and m1_p_q (F): offset * scale >> 10
+  // (< cells * 2^16 by the limit)
+  assign ix = m0_p_q[ScaleFrac + FracBits +: RowBits];
+  assign x_frac = m0_p_q[ScaleFrac +: FracBits];
+  assign iy = m1_p_q[ScaleFrac + FracBits +: ColBits];
+  assign y_frac = m1_p_q[ScaleFrac +: FracBits];
   assign x_frac_c = (FracBits + 1)'(One) - {1'b0, x_frac};
-  assign iy = f_coord1_q[CoordFBits-1:FracBits];
+  assign x_odd = ix[0] ? x_frac_c : {1'b0, x_frac};
   assign even_half = ix[RowBits-1:1] + HalfRowBits'(ix[0]);  // (ix + 1) / 2
   assign odd_half = ix[RowBits-1:1];
-  assign addr_even_lo = {even_half, iy};
-  assign addr_odd_lo = {odd_half, iy};
 
-  // The RAMs: two registered read ports each (columns iy and iy + 1), enabled in S2.
-  logic [AddrBits-1:0] addr_even_hi, addr_odd_hi;
-  assign addr_even_hi = {addr_even_lo2_q[AddrBits-1:ColBits], iy2_q + 1'b1};
-  assign addr_odd_hi = {addr_odd_lo2_q[AddrBits-1:ColBits], iy2_q + 1'b1};
+  logic [HalfRowBits-1:0] even_half2_q, odd_half2_q;
+  logic [ColBits-1:0] iy2_q, iy_next2_q;
+  // x_o and y are copied from m2's operand registers in S3 (the request 2 clocks ahead loads
+  // them with its areas at that edge)
+  logic [FracBits:0] x_odd3_q;
+  logic [FracBits-1:0] y3_q;
+
+  // ---------------------------------------------------------------- S3: the RAMs
+  // Two read ports each (columns iy and iy + 1), enabled in S3; their data is registered again
+  // in fabric in S4 (the block RAM's clock-to-out leaves no time for logic behind it).
+  logic [EntryBits-1:0] even_lo3_q, even_hi3_q, odd_lo3_q, odd_hi3_q;
+  logic signed [EntryBits-1:0] even_lo4_q, even_hi4_q, odd_hi4_q;  // odd_lo: m3_b_q
 
   always_ff @(posedge clk_i) begin
-    if (valid2_q) begin
-      even_lo_q <= rows_even[addr_even_lo2_q];
-      even_hi_q <= rows_even[addr_even_hi];
-      odd_lo_q <= rows_odd[addr_odd_lo2_q];
-      odd_hi_q <= rows_odd[addr_odd_hi];
+    if (valid_q[2]) begin
+      even_lo3_q <= rows_even[{even_half2_q, iy2_q}];
+      even_hi3_q <= rows_even[{even_half2_q, iy_next2_q}];
+      odd_lo3_q <= rows_odd[{odd_half2_q, iy2_q}];
+      odd_hi3_q <= rows_odd[{odd_half2_q, iy_next2_q}];
     end
   end
 
-  // ---------------------------------------------------------------- S4, S5
-  logic signed [SumBits-1:0] p_even_lo4_q, p_even_hi4_q, p_odd_lo4_q, p_odd_hi4_q;
-  logic signed [SumBits-1:0] sum;
-  // Two-input adders: without `keep` Yosys merges the five-operand sum into one $macc and maps
-  // it to a LUT adder tree about twice the size of three carry chains.
-  (* keep *) logic signed [SumBits-1:0] sum_even, sum_odd;
-  logic [VarBits-1:0] current, current5_q;
-  logic saturated, saturated5_q;
+  // ---------------------------------------------------------------- S4, S5: areas
+  // S4 computes the areas from the product x_o y (in m2_p_q) and the copies of x_o and y; m3,
+  // not shared, takes its area straight into its operand register (held through S5)
+  (* keep *) logic [FracBits:0] a_hi;          // A_o,hi = round(x_o y / 2^16), round half up
+  (* keep *) logic signed [FracBits+1:0] rest;  // x_e - y = 1 - x_o - y
+  logic [FracBits:0] area_o_lo, area_e_hi, area_e_lo;
+  logic [FracBits:0] area_o_hi4_q, area_e_hi4_q, area_e_lo4_q;
+  assign a_hi = m2_p_q[FracBits +: FracBits + 1] + (FracBits + 1)'(m2_p_q[FracBits-1]);
+  assign rest = $signed((FracBits + 2)'(One)) - $signed({1'b0, x_odd3_q}) - $signed({2'b0, y3_q});
+  assign area_o_lo = x_odd3_q - a_hi;
+  assign area_e_hi = (FracBits + 1)'(y3_q) - a_hi;
+  assign area_e_lo = (FracBits + 1)'(rest + $signed({1'b0, a_hi}));
 
-  assign sum_even = p_even_lo4_q + p_even_hi4_q;
-  assign sum_odd = p_odd_lo4_q + p_odd_hi4_q;
-  assign sum = sum_even + sum_odd + SumBits'(1 << 9);
+  // ---------------------------------------------------------------- S7, S8: sums
+  logic signed [SumBits-1:0] sum_even7_q, sum_odd7_q, sum;
+  // Two-input adders: without `keep` Yosys merges a multi-operand sum into one $macc and maps
+  // it to a LUT adder tree about twice the size of carry chains.
+  (* keep *) logic signed [SumBits-1:0] pair_even;
+  assign pair_even = m0_p_q[SumBits-1:0] + m1_p_q[SumBits-1:0];
+  assign sum = sum_even7_q + sum_odd7_q;
+
+  logic [VarBits-1:0] current, current8_q;
+  logic saturated, saturated8_q;
 
   interp_limit #(
     .IN_BITS(VarBits),
@@ -261,82 +249,88 @@ module interp_bilinear #(
   // ---------------------------------------------------------------- registers
   always_ff @(posedge clk_i or negedge rst_ni) begin
     if (!rst_ni) begin
-      accepted_q <= '0;
-      valid0_q <= 1'b0;
-      valid1_q <= 1'b0;
-      valid2_q <= 1'b0;
-      valid3_q <= 1'b0;
-      valid4_q <= 1'b0;
-      valid5_q <= 1'b0;
+      valid_q <= '0;
     end else begin
-      accepted_q <= {accepted_q[1:0], accept};
-      valid0_q <= accept;
-      valid1_q <= valid0_q;
-      valid2_q <= valid1_q;
-      valid3_q <= valid2_q;
-      valid4_q <= valid3_q;
-      valid5_q <= valid4_q;
+      valid_q <= {valid_q[Stages-2:0], accept};
     end
   end
 
   always_ff @(posedge clk_i) begin
-    // S0
-    if (accept) begin
-      x_offset0_q <= x_offset;
-      f_offset0_q <= f_offset;
-      clamped_q[0] <= x_clamped || f_clamped;
-      tag0_q <= req_tag_i;
+    // S0 and S5 share the operands of m0 and m1, S2 and S5 those of m2 (never at one edge)
+    if (valid_q[4]) begin  // S5: area x entry
+      m0_a_q <= $signed({1'b0, area_e_lo4_q});
+      m0_b_q <= even_lo4_q;
+      m1_a_q <= $signed({1'b0, area_e_hi4_q});
+      m1_b_q <= even_hi4_q;
+      m2_a_q <= $signed({1'b0, area_o_hi4_q});
+      m2_b_q <= odd_hi4_q;
+    end else begin
+      if (accept) begin    // S0: offset x scale
+        m0_a_q <= $signed({1'b0, x_offset});
+        m0_b_q <= $signed({1'b0, x_scale});
+        m1_a_q <= $signed({1'b0, f_offset});
+        m1_b_q <= $signed({1'b0, f_scale});
+      end
+      if (valid_q[1]) begin  // S2: x_o * y
+        m2_a_q <= $signed({1'b0, x_odd});
+        m2_b_q <= $signed({2'b0, y_frac});
+      end
     end
-    // S1: coordinate = offset * scale >> 10 (< cells * 2^16 by the limit)
-    if (valid0_q) begin
-      x_coord1_q <= m0_p[ScaleFrac +: CoordBits];
-      f_coord1_q <= m1_p[ScaleFrac +: CoordFBits];
-      clamped_q[1] <= clamped_q[0];
-      tag1_q <= tag0_q;
-    end
-    // S2
-    if (valid1_q) begin
-      x_odd2_q <= ix[0] ? x_frac_c : {1'b0, x_frac};
-      x_even2_q <= ix[0] ? {1'b0, x_frac} : x_frac_c;
-      y2_q <= f_coord1_q[FracBits-1:0];
+    // S2: RAM addresses (rows (ix + 1) / 2 and ix / 2, columns iy and iy + 1)
+    if (valid_q[1]) begin
+      even_half2_q <= even_half;
+      odd_half2_q <= odd_half;
       iy2_q <= iy;
-      addr_even_lo2_q <= addr_even_lo;
-      addr_odd_lo2_q <= addr_odd_lo;
-      clamped_q[2] <= clamped_q[1];
-      tag2_q <= tag1_q;
+      iy_next2_q <= iy + 1'b1;
     end
-    // S3: A_o,hi = round(x_o y / 2^16)
-    if (valid2_q) begin
-      a_hi3_q <= m2_p[FracBits +: FracBits + 1] + (FracBits + 1)'(m2_p[FracBits-1]);
-      x_odd3_q <= x_odd2_q;
-      y3_q <= y2_q;
-      rest3_q <= $signed({1'b0, x_even2_q}) - $signed({2'b0, y2_q});
-      clamped_q[3] <= clamped_q[2];
-      tag3_q <= tag2_q;
+    // S3
+    if (valid_q[2]) begin
+      x_odd3_q <= m2_a_q[FracBits:0];
+      y3_q <= m2_b_q[FracBits-1:0];
     end
-    // S4: area x entry
-    if (valid3_q) begin
-      p_even_lo4_q <= m0_p[SumBits-1:0];
-      p_even_hi4_q <= m1_p[SumBits-1:0];
-      p_odd_hi4_q <= m2_p[SumBits-1:0];
-      p_odd_lo4_q <= m3_p[SumBits-1:0];
-      clamped_q[4] <= clamped_q[3];
-      tag4_q <= tag3_q;
+    // S4: the areas; RAM data into fabric (m3 is not shared: its operand registers take its
+    // area and entry directly)
+    if (valid_q[3]) begin
+      area_o_hi4_q <= a_hi;
+      area_e_hi4_q <= area_e_hi;
+      area_e_lo4_q <= area_e_lo;
+      m3_a_q <= $signed({1'b0, area_o_lo});
+      even_lo4_q <= even_lo3_q;
+      even_hi4_q <= even_hi3_q;
+      m3_b_q <= odd_lo3_q;
+      odd_hi4_q <= odd_hi3_q;
     end
-    // S5: Q2.32 -> Q1.22, round half up
-    if (valid4_q) begin
-      current5_q <= current;
-      saturated5_q <= saturated;
-      clamped_q[5] <= clamped_q[4];
-      tag5_q <= tag4_q;
+    // S7: pair sums, the even one with the result's rounding half
+    if (valid_q[6]) begin
+      sum_even7_q <= pair_even + SumBits'(1 << 9);
+      sum_odd7_q <= m2_p_q[SumBits-1:0] + m3_p_q[SumBits-1:0];
+    end
+    // S8: Q2.32 -> Q1.22, round half up, limited
+    if (valid_q[7]) begin
+      current8_q <= current;
+      saturated8_q <= saturated;
     end
   end
 
-  assign res_valid_o = valid5_q;
-  assign res_current_o = current5_q;
-  assign res_clamped_o = clamped_q[5];
-  assign res_saturated_o = saturated5_q;
-  assign res_tag_o = tag5_q;
+  // clamp flag and tag along the stages
+  always_ff @(posedge clk_i) begin
+    if (accept) begin
+      clamped_q[0] <= x_clamped || f_clamped;
+      tag_q[0] <= req_tag_i;
+    end
+    for (int k = 1; k < Stages; k++) begin
+      if (valid_q[k-1]) begin
+        clamped_q[k] <= clamped_q[k-1];
+        tag_q[k] <= tag_q[k-1];
+      end
+    end
+  end
+
+  assign res_valid_o = valid_q[Stages-1];
+  assign res_current_o = current8_q;
+  assign res_clamped_o = clamped_q[Stages-1];
+  assign res_saturated_o = saturated8_q;
+  assign res_tag_o = tag_q[Stages-1];
 
   interp_batch_stats #(
     .CYCLE_BITS(16),
@@ -346,8 +340,8 @@ module interp_bilinear #(
     .clk_i(clk_i),
     .rst_ni(rst_ni),
     .accept_i(accept),
-    .result_i(valid4_q),
-    .clamped_i(clamped_q[4]),
+    .result_i(valid_q[Stages-2]),
+    .clamped_i(clamped_q[Stages-2]),
     .busy_o(busy_o),
     .batch_done_o(batch_done_o),
     .batch_cycles_o(batch_cycles_o),
@@ -357,10 +351,13 @@ module interp_bilinear #(
 
   // Bits that carry no information: the products' top bits repeat their sign (35-bit values);
   // the sum's low bits are rounded off and its top bit repeats its sign (|i_c| < 2, see above);
-  // the geometry words' spare high bits.
+  // the geometry words' spare high bits; the coordinates' bits above the index (0 by the limit).
   logic unused_bits;
-  assign unused_bits = ^{m0_p[ProductBits-1:SumBits], m1_p[ProductBits-1:SumBits],
-                         m2_p[ProductBits-1:SumBits], m3_p[ProductBits-1:SumBits],
+  assign unused_bits = ^{m0_p_q[ProductBits-1:SumBits], m1_p_q[ProductBits-1:SumBits],
+                         m2_p_q[ProductBits-1:SumBits], m3_p_q[ProductBits-1:SumBits],
+                         m0_p_q[ScaleFrac-1:0], m1_p_q[ScaleFrac-1:0],
+                         m0_p_q[SumBits-1:ScaleFrac + CoordBits],
+                         m1_p_q[SumBits-1:ScaleFrac + CoordFBits],
                          sum[9:0], sum[SumBits-1:10+VarBits],
                          geometry[1][VarBits-1:OffsetBits], geometry[2][VarBits-1:OffsetBits],
                          geometry[3][VarBits-1:OffsetBits], geometry[5][VarBits-1:OffsetBits],

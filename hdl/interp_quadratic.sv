@@ -15,17 +15,23 @@
 // gen/interp_tables.py refuses coefficients for which t1 or t2 would leave Q2.16, so their
 // saturation is a safety net that no accepted table reaches; the sum cannot overflow (36 bits).
 //
-// Schedule: ONE MULT18X18 and one adder, both shared; one request takes them at these clocks
-// after the accepting edge (step_q, one-hot):
-//   0 offset_x * scale_x -> x coordinate     1 offset_F * scale_F -> F coordinate
-//   2 RAM read of c0..c4 at (ix, iy)         3 c3 * v + c1 -> t (t1)
-//   4 u * t + c0 -> acc                      5 c4 * v + c2 -> t (t2)
-//   6 v * t + acc -> i_c
-// The result is registered 7 clocks after the accepting edge (8 clocks for one request); a new
-// request is accepted at the edge that registers the previous result, so requests go in every
-// 7 clocks (5 requests: 8 + 4 * 7 = 36 clocks; the paper's VHDL took 10 and 50). The operands
-// are selected by AND-OR of the one-hot step: Yosys maps a case mux on this family to a MUXF
-// tree fed by LUT1s, twice the size.
+// Schedule: ONE MULT18X18, shared, and three adders (t1 and t2, acc, the result). The
+// multiplier's operands sit in fabric registers (ma_q, mb_q, loaded through an AND-OR of the
+// one-hot step: Yosys maps a case mux on this family to a MUXF tree fed by LUT1s, twice the
+// size) and its product in one (prod_q, loaded every clock); the block-RAM outputs are
+// registered in fabric. Edges after the accepting edge 0
+// (step_q[k] is high in the clock after edge k):
+//   0 operands offset_x, scale_x                  1 product: x coordinate; operands offset_F, scale_F
+//   2 product: F coordinate; RAM read of c0..c4 at (ix, iy) (the F index straight from the
+//     multiplier, the x index from prod_q)
+//   3 coefficients in fabric registers; v      4 operands c3, v
+//   5 product c3 v; operands c4, v             6 product c4 v; t1 = sat(c1 + c3 v) -> operands t1, u
+//   7 product u t1; t2 = sat(c2 + c4 v) -> operands t2, v
+//   8 product v t2; acc = c0 + u t1            9 result = limit(acc + v t2)
+// The result is registered 9 clocks after the accepting edge (10 clocks for one request). The
+// multiplier takes operands at edges 0, 1, 4, 5, 6 and 7, so a new request is accepted 8 clocks
+// after the previous one at the earliest (5 requests: 10 + 4 * 8 = 42 clocks; the paper's VHDL
+// took 10 and 50). amb::golden::ControllerModel models this handshake (kQuadraticLatency = 9).
 //
 // Tables: $readmemh of TABLE_DIR/{geometry,c0,c1,c2,c3,c4}.memh (gen/interp_tables.py); in
 // simulation +interp_quadratic_dir=DIR overrides TABLE_DIR.
@@ -67,8 +73,6 @@ module interp_quadratic #(
   localparam int FBits = $clog2(F_PIECES);
   localparam int AddrBits = XBits + FBits;
   localparam int Depth = 1 << AddrBits;
-  localparam int XCoordBits = XBits + FracBits;
-  localparam int FCoordBits = FBits + FracBits;
   localparam int SumBits = 36;                    // |c0 2^16| + |u t1| + |v t2| < 2^35
 
   // ---------------------------------------------------------------- tables
@@ -113,11 +117,12 @@ module interp_quadratic #(
   assign f_edge = geometry[7][OffsetBits-1:0];
 
   // ---------------------------------------------------------------- sequencer
-  localparam int Steps = 7;
+  localparam int Steps = 9;
+  localparam int Interval = 8;  // clocks between two accepts, at least
   logic [Steps-1:0] step_q;  // one-hot: the clock of the request in the schedule; 0 when idle
   logic accept, last;
   assign last = step_q[Steps-1];
-  assign req_ready_o = (step_q[Steps-2:0] == '0);  // idle, or the last step
+  assign req_ready_o = (step_q[Interval-2:0] == '0);  // idle, or at the last two steps
   assign accept = req_valid_i && req_ready_o;
 
   // ---------------------------------------------------------------- offsets (at accept)
@@ -150,59 +155,55 @@ module interp_quadratic #(
     .clamped_o(f_clamped)
   );
 
-  logic [OffsetBits-1:0] x_offset_q, f_offset_q;
-  logic clamped_q;
-  logic [TAG_BITS-1:0] tag_q;
-  logic [XCoordBits-1:0] x_coord_q;
-  logic [FCoordBits-1:0] f_coord_q;
-  logic [FracBits-1:0] u, v;
-  logic [AddrBits-1:0] addr;
-  assign u = x_coord_q[FracBits-1:0];
-  assign v = f_coord_q[FracBits-1:0];
-  assign addr = {x_coord_q[XCoordBits-1:FracBits], f_coord_q[FCoordBits-1:FracBits]};
+  logic [OffsetBits-1:0] f_offset_q;
+  logic clamped_q, clamped_late_q;               // the late copies outlive the next accept
+  logic [TAG_BITS-1:0] tag_q, tag_late_q;
 
-  logic signed [CoeffBits-1:0] c0_q, c1_q, c2_q, c3_q, c4_q;  // RAM outputs
+  // ---------------------------------------------------------------- the multiplier
+  logic [17:0] ma_d, mb_d;
+  logic signed [17:0] ma_q, mb_q;
+  logic signed [ProductBits-1:0] product, prod_q;
+  assign product = ma_q * mb_q;
+
+  // ---------------------------------------------------------------- the tables
+  logic [FracBits-1:0] u_q, v_q;
+  logic [AddrBits-1:0] addr;
+  assign addr = {prod_q[ScaleFrac + FracBits +: XBits], product[ScaleFrac + FracBits +: FBits]};
+
+  logic [CoeffBits-1:0] c0_ram, c1_ram, c2_ram, c3_ram, c4_ram;  // the RAMs' own registers
+  logic signed [CoeffBits-1:0] c0_q, c1_q, c2_q, c3_q, c4_q;    // ... again in fabric
   always_ff @(posedge clk_i) begin
-    if (step_q[2]) begin
-      c0_q <= c0_rom[addr];
-      c1_q <= c1_rom[addr];
-      c2_q <= c2_rom[addr];
-      c3_q <= c3_rom[addr];
-      c4_q <= c4_rom[addr];
+    if (step_q[1]) begin
+      c0_ram <= c0_rom[addr];
+      c1_ram <= c1_rom[addr];
+      c2_ram <= c2_rom[addr];
+      c3_ram <= c3_rom[addr];
+      c4_ram <= c4_rom[addr];
     end
   end
 
-  // ---------------------------------------------------------------- the multiplier and adder
-  logic signed [CoeffBits-1:0] t_q;   // t1, then t2
+  // ---------------------------------------------------------------- the adders
+  // t = sat18((c 2^16 + 2^15 + product) >> 16) for c = c1 (step 5) and c2 (step 6): the constant
+  // low half only adds the product's bit 15 as a carry into c + product[35:16] (20 bits, the
+  // same bits as the 36-bit sum's top 20); acc = c0 2^16 + 2^9 + u t1 (step 7); the result
+  // limit((acc + v t2) >> 10) (step 8). Each adder takes registers only.
+  localparam int TBits = SumBits - 16;
+  logic signed [CoeffBits-1:0] t_coef_q;  // c1, then c2
   logic signed [SumBits-1:0] acc_q;
-  logic [17:0] mul_a, mul_b;
-  logic signed [ProductBits-1:0] product;
-  logic [SumBits-1:0] addend;
-  logic signed [SumBits-1:0] sum;
-  logic [CoeffBits-1:0] sum_q16;  // sat18(sum >> 16)
+  logic [TBits+1:0] t_wide;
+  logic [TBits-1:0] t_sum;
+  logic [SumBits-1:0] sum;
+  logic [CoeffBits-1:0] sum_q16;  // sat18(t_sum)
   logic [VarBits-1:0] sum_q22;    // limit(sum >> 10)
   logic sum_limited;
-  logic use_v;
 
-  assign use_v = step_q[3] || step_q[5] || step_q[6];
-  assign mul_a = ({18{step_q[0]}} & {1'b0, x_offset_q})
-               | ({18{step_q[1]}} & {1'b0, f_offset_q})
-               | ({18{step_q[3]}} & c3_q)
-               | ({18{step_q[5]}} & c4_q)
-               | ({18{step_q[4] || step_q[6]}} & t_q);
-  assign mul_b = ({18{step_q[0]}} & {1'b0, x_scale})
-               | ({18{step_q[1]}} & {1'b0, f_scale})
-               | ({18{step_q[4]}} & {2'b0, u})
-               | ({18{use_v}} & {2'b0, v});
-  assign addend = ({SumBits{step_q[3]}} & SumBits'($signed({c1_q, 16'h8000})))
-                | ({SumBits{step_q[4]}} & SumBits'($signed({c0_q, 16'h0200})))
-                | ({SumBits{step_q[5]}} & SumBits'($signed({c2_q, 16'h8000})))
-                | ({SumBits{step_q[6]}} & acc_q);
-  assign product = $signed(mul_a) * $signed(mul_b);
-  assign sum = $signed(addend) + SumBits'(product);
+  // ({a, 1} + {b, c}) >> 1 = a + b + c: the carry-in of one carry chain
+  assign t_wide = {(TBits + 1)'(t_coef_q), 1'b1} + {1'b0, prod_q[SumBits-1:16], prod_q[15]};
+  assign t_sum = t_wide[TBits:1];
+  assign sum = acc_q + prod_q;
 
-  interp_saturate #(.IN_BITS(SumBits - 16), .OUT_BITS(CoeffBits)) u_sat_t (
-    .value_i(sum[SumBits-1:16]),
+  interp_saturate #(.IN_BITS(TBits), .OUT_BITS(CoeffBits)) u_sat_t (
+    .value_i(t_sum),
     .value_o(sum_q16)
   );
   interp_limit #(.IN_BITS(SumBits - 10), .OUT_BITS(VarBits), .LIMIT(1 << 22)) u_limit (
@@ -210,6 +211,19 @@ module interp_quadratic #(
     .value_o(sum_q22),
     .limited_o(sum_limited)
   );
+
+  // operands for the next clock's product (0 when no step multiplies)
+  logic use_v;
+  assign use_v = step_q[3] || step_q[4] || step_q[6];
+  assign ma_d = ({18{accept}} & {1'b0, x_offset})
+              | ({18{step_q[0]}} & {1'b0, f_offset_q})
+              | ({18{step_q[3]}} & c3_q)
+              | ({18{step_q[4]}} & c4_q)
+              | ({18{step_q[5] || step_q[6]}} & sum_q16);
+  assign mb_d = ({18{accept}} & {1'b0, x_scale})
+              | ({18{step_q[0]}} & {1'b0, f_scale})
+              | ({18{step_q[5]}} & {2'b0, u_q})
+              | ({18{use_v}} & {2'b0, v_q});
 
   // ---------------------------------------------------------------- registers
   logic res_valid_q, res_clamped_q, res_saturated_q;
@@ -227,29 +241,43 @@ module interp_quadratic #(
   end
 
   always_ff @(posedge clk_i) begin
+    ma_q <= $signed(ma_d);
+    mb_q <= $signed(mb_d);
+    prod_q <= product;
     if (accept) begin
-      x_offset_q <= x_offset;
       f_offset_q <= f_offset;
       clamped_q <= x_clamped || f_clamped;
       tag_q <= req_tag_i;
     end
-    if (step_q[0]) begin
-      x_coord_q <= product[ScaleFrac +: XCoordBits];
+    if (step_q[1]) begin  // x coordinate: offset * scale >> 10 (< cells * 2^16 by the limit)
+      u_q <= prod_q[ScaleFrac +: FracBits];
     end
-    if (step_q[1]) begin
-      f_coord_q <= product[ScaleFrac +: FCoordBits];
+    if (step_q[2]) begin
+      v_q <= prod_q[ScaleFrac +: FracBits];
+      c0_q <= c0_ram;
+      c1_q <= c1_ram;
+      c2_q <= c2_ram;
+      c3_q <= c3_ram;
+      c4_q <= c4_ram;
     end
-    if (step_q[3] || step_q[5]) begin
-      t_q <= sum_q16;
+    if (step_q[3]) begin
+      clamped_late_q <= clamped_q;
+      tag_late_q <= tag_q;
     end
     if (step_q[4]) begin
-      acc_q <= sum;
+      t_coef_q <= c1_q;
     end
-    if (step_q[6]) begin
+    if (step_q[5]) begin
+      t_coef_q <= c2_q;
+    end
+    if (step_q[7]) begin
+      acc_q <= SumBits'($signed({c0_q, 16'h0200})) + prod_q;
+    end
+    if (step_q[8]) begin
       res_current_q <= sum_q22;
       res_saturated_q <= sum_limited;
-      res_clamped_q <= clamped_q;
-      res_tag_q <= tag_q;
+      res_clamped_q <= clamped_late_q;
+      res_tag_q <= tag_late_q;
     end
   end
 
@@ -268,7 +296,7 @@ module interp_quadratic #(
     .rst_ni(rst_ni),
     .accept_i(accept),
     .result_i(last),
-    .clamped_i(clamped_q),
+    .clamped_i(clamped_late_q),
     .busy_o(busy_o),
     .batch_done_o(batch_done_o),
     .batch_cycles_o(batch_cycles_o),
@@ -277,9 +305,12 @@ module interp_quadratic #(
   );
 
   // Bits without information: the sum's bits below the 2^-22 of the result (rounded off); the
-  // geometry words' spare high bits.
+  // carry-in trick's spare ends of t_wide; the product's bits outside the F index where the RAM
+  // address takes it; the geometry words' spare high bits.
   logic unused_bits;
-  assign unused_bits = ^{sum[9:0],
+  assign unused_bits = ^{sum[9:0], t_wide[TBits+1], t_wide[0],
+                         product[ProductBits-1:ScaleFrac + FracBits + FBits],
+                         product[ScaleFrac + FracBits - 1:0],
                          geometry[1][VarBits-1:OffsetBits], geometry[2][VarBits-1:OffsetBits],
                          geometry[3][VarBits-1:OffsetBits], geometry[5][VarBits-1:OffsetBits],
                          geometry[6][VarBits-1:OffsetBits], geometry[7][VarBits-1:OffsetBits]};

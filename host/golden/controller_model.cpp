@@ -85,6 +85,9 @@ void ControllerModel::compensate(const MacRunResult& run, ControllerSampleResult
   if (!interpolation_)
     throw std::logic_error("ControllerModel: compensation on, but no interpolation model was given");
   const int latency = method_ == ControllerInterpolator::kQuadratic ? kQuadraticLatency : kBilinearLatency;
+  // interp_quadratic accepts 8 clocks after its previous accept at the earliest; interp_bilinear
+  // not 1, 3 or 5 clocks after an accept (their header comments give the schedules)
+  constexpr int kQuadraticInterval = 8;
   const int engine_seen = kEngineStart + run.cycles + 1;
   // Words registered at an edge: edge -> (output index, word).
   std::multimap<int, std::pair<int, int64_t>> arrivals;
@@ -106,10 +109,11 @@ void ControllerModel::compensate(const MacRunResult& run, ControllerSampleResult
     while (req_valid && !((ready_axes >> axis) & 1u)) ++axis;
     bool req_ready;
     if (method_ == ControllerInterpolator::kQuadratic) {
-      req_ready = accepts.empty() || edge >= accepts.back() + kQuadraticLatency;
+      req_ready = accepts.empty() || edge >= accepts.back() + kQuadraticInterval;
     } else {
-      req_ready = std::find(accepts.begin(), accepts.end(), edge - 1) == accepts.end() &&
-                  std::find(accepts.begin(), accepts.end(), edge - 3) == accepts.end();
+      req_ready = true;
+      for (const int ago : {1, 3, 5})
+        req_ready = req_ready && std::find(accepts.begin(), accepts.end(), edge - ago) == accepts.end();
     }
     const bool accept = req_valid && req_ready;
     const auto result = results.find(edge - 1);          // res_valid_o high before this edge

@@ -65,8 +65,8 @@ class ControllerModel {
   static constexpr int kAxes = 4;
   static constexpr int kInputs = 8;         // x_m (4), x_ref (4)
   static constexpr int kEngineStart = 8;    // the engine starts at this edge after the tick
-  static constexpr int kBilinearLatency = 5;    // accept -> result registered
-  static constexpr int kQuadraticLatency = 7;
+  static constexpr int kBilinearLatency = 8;    // accept -> result registered (hdl/interp_bilinear.sv)
+  static constexpr int kQuadraticLatency = 9;   // (hdl/interp_quadratic.sv)
 
   // interpolation may be empty when the compensation is never switched on.
   ControllerModel(MacLayout layout, ControllerInterpolator method, InterpolationFunction interpolation);

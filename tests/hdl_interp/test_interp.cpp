@@ -16,6 +16,7 @@
 #include <string>
 #include <vector>
 
+#include "golden/controller_model.h"
 #include "golden/fixed_point.h"
 #include "golden/interp_model.h"
 #include "interp_models.h"
@@ -24,6 +25,7 @@ namespace {
 
 namespace fs = std::filesystem;
 using amb::golden::BilinearModel;
+using amb::golden::ControllerModel;
 using amb::golden::InterpAxis;
 using amb::golden::InterpResult;
 using amb::golden::QuadraticModel;
@@ -213,6 +215,10 @@ TEST(InterpBilinear, LatencyCounter) {
     const InterpBatch b = hdl->run_batch(requests);
     EXPECT_EQ(b.cycles, b.observed_cycles) << n << " requests";
     EXPECT_EQ(b.requests, n);
+    // the cycle contract of the header (a request every 2 clocks) with the latency the golden
+    // controller model assumes
+    EXPECT_EQ(b.cycles, static_cast<unsigned>(ControllerModel::kBilinearLatency + 1 + 2 * (n - 1)))
+        << n << " requests vs ControllerModel::kBilinearLatency";
     std::printf("sum of areas: %zu request(s) in %u clocks (paper: 1 in 9, 5 in 17)\n", n, b.cycles);
   }
 }
@@ -268,6 +274,10 @@ TEST(InterpQuadratic, LatencyCounter) {
     const InterpBatch b = hdl->run_batch(requests);
     EXPECT_EQ(b.cycles, b.observed_cycles) << n << " requests";
     EXPECT_EQ(b.requests, n);
+    // the cycle contract of the header (a request every 8 clocks) with the latency the golden
+    // controller model assumes
+    EXPECT_EQ(b.cycles, static_cast<unsigned>(ControllerModel::kQuadraticLatency + 1 + 8 * (n - 1)))
+        << n << " requests vs ControllerModel::kQuadraticLatency";
     std::printf("2nd-order surfaces: %zu request(s) in %u clocks (paper: 1 in 10, 5 in 50)\n", n, b.cycles);
   }
 }
@@ -321,21 +331,22 @@ TEST(InterpModel, MissingTablesGiveAClearError) {
 }
 
 TEST(InterpGolden, ReadMemhRejectsBadImages) {
+  // (size_t depths: the interpolators' reader, not the MAC engine's of mac_engine_model.h)
   ScratchTables scratch("memh");
   const std::string path = scratch.dir() + "/bad.memh";
   {
     std::ofstream(path) << "00001\n3ffff\nzz\n";
   }
-  EXPECT_THROW(amb::golden::read_memh(path, 18, 3), std::runtime_error);
+  EXPECT_THROW(amb::golden::read_memh(path, 18, size_t{3}), std::runtime_error);
   {
     std::ofstream(path) << "00001\n7ffff\n";  // 19 bits
   }
-  EXPECT_THROW(amb::golden::read_memh(path, 18, 2), std::runtime_error);
+  EXPECT_THROW(amb::golden::read_memh(path, 18, size_t{2}), std::runtime_error);
   {
     std::ofstream(path) << "00001\n3ffff\n";
   }
-  EXPECT_THROW(amb::golden::read_memh(path, 18, 3), std::runtime_error);  // too short
-  const auto w = amb::golden::read_memh(path, 18, 2);
+  EXPECT_THROW(amb::golden::read_memh(path, 18, size_t{3}), std::runtime_error);  // too short
+  const auto w = amb::golden::read_memh(path, 18, size_t{2});
   EXPECT_EQ(w[0], 1);
   EXPECT_EQ(w[1], -1);
 }
