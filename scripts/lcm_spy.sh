@@ -6,10 +6,12 @@
 #   scripts/lcm_spy.sh [URL] [lcm-spy options...]
 #
 # URL: default $LCM_DEFAULT_URL, else udpm://239.255.76.67:7667?ttl=0 (LCM's default, DESIGN.md).
-# Builds build/lcm/amb_types.jar first (target amb_types_jar: lcm-gen --java, javac against the
-# wheel's lcm.jar, jar cf), configuring build/ if needed. An LCM log can be watched with
-# lcm-logplayer on the same URL. Note: listening on udpm joins the multicast group on whatever
-# interface the route to 239.0.0.0/8 uses; this script warns when that is not the loopback.
+# The types jar ($AMB_BUILD_DIR/lcm/amb_types.jar, default build/lcm/amb_types.jar, the same file
+# the CMake target amb_types_jar makes) is made only when it is missing or older than
+# host/lcm/types/*.lcm or the wheel's lcm.jar: lcm-gen --java, javac against lcm.jar, jar cf (no
+# CMake, no build tree needed). An LCM log can be watched with lcm-logplayer on the same URL.
+# Note: listening on udpm joins the multicast group on whatever interface the route to
+# 239.0.0.0/8 uses; this script warns when that is not the loopback. docs/live_monitoring.md.
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 die() { echo "lcm_spy.sh: $*" >&2; exit 2; }
@@ -21,31 +23,35 @@ prefix=$("$python" -c 'import lcm,os;print(os.path.dirname(os.path.dirname(lcm._
 spy="$prefix/bin/lcm-spy"
 lcm_jar="$prefix/share/java/lcm.jar"
 jchart_jar="$prefix/share/java/jchart2d-3.2.2.jar"
-types_jar="$root/build/lcm/amb_types.jar"
+types_jar="${AMB_BUILD_DIR:-$root/build}/lcm/amb_types.jar"
 for f in "$spy" "$lcm_jar" "$jchart_jar"; do
   [ -e "$f" ] || die "the lcm wheel lacks $f: reinstall it (scripts/setup.sh)"
 done
 command -v java >/dev/null || die "no java on PATH: install a JRE (apt-get install -y default-jre)"
 
-# The jar: build target amb_types_jar (a no-op when it is up to date with host/lcm/types/*.lcm).
-# When the build tree cannot build right now (e.g. another part's generator fails while build.ninja
-# regenerates), make the jar directly with the same three steps instead.
-direct_jar() {
+# The jar: made only when missing or stale (the same three steps as the CMake target amb_types_jar).
+types=("$root"/host/lcm/types/*.lcm)
+stale=""
+if [ ! -f "$types_jar" ]; then
+  stale="missing"
+else
+  for f in "${types[@]}" "$lcm_jar"; do
+    if [ "$f" -nt "$types_jar" ]; then stale="older than $f"; break; fi
+  done
+fi
+if [ -n "$stale" ]; then
   command -v javac >/dev/null && command -v jar >/dev/null ||
-    die "no javac/jar for $types_jar: apt-get install -y default-jdk-headless"
-  local tmp; tmp=$(mktemp -d)
-  "$prefix/bin/lcm-gen" --java --jpath "$tmp/java" "$root"/host/lcm/types/*.lcm >/dev/null
+    die "no javac/jar to make $types_jar ($stale): apt-get install -y default-jdk-headless"
+  echo "lcm_spy.sh: making $types_jar ($stale)" >&2
+  tmp=$(mktemp -d)
+  trap 'rm -rf "$tmp"' EXIT
+  "$prefix/bin/lcm-gen" --java --jpath "$tmp/java" "${types[@]}" >/dev/null
   mkdir -p "$tmp/classes" "$(dirname "$types_jar")"
   javac -nowarn -encoding UTF-8 -cp "$lcm_jar" -d "$tmp/classes" "$tmp"/java/amb/*.java
-  jar cf "$types_jar" -C "$tmp/classes" .
+  jar cf "$types_jar.$$.tmp" -C "$tmp/classes" .
+  mv -f "$types_jar.$$.tmp" "$types_jar"   # a rename: a concurrent start never sees half a jar
   rm -rf "$tmp"
-}
-if [ ! -f "$root/build/CMakeCache.txt" ]; then
-  "$root/scripts/configure.sh" || true
-fi
-if ! cmake --build "$root/build" --target amb_types_jar >/dev/null 2>&1 || [ ! -f "$types_jar" ]; then
-  echo "lcm_spy.sh: cmake could not build amb_types_jar now; making $types_jar directly" >&2
-  direct_jar
+  trap - EXIT
 fi
 
 url="${1:-${LCM_DEFAULT_URL:-udpm://239.255.76.67:7667?ttl=0}}"
