@@ -476,6 +476,7 @@ def _execute(c: Campaign, out: Path, pending: list[Point], *, scheduler: str | N
         watch = _Watch(client, stall_s=stall_s, task_limit_s=2 * timeout_s + stall_s, label=f"campaign {c.name}")
         watch.workers = {a: str(w.get("name")) for a, w in client.scheduler_info(n_workers=-1)["workers"].items()}
         progress.t0 = progress.clock()  # the rate counts from here, not from the cluster's start-up
+        last_check = 0.0
         while active:
             try:
                 done, _ = wait(list(active), timeout=POLL_S, return_when="FIRST_COMPLETED")
@@ -503,6 +504,9 @@ def _execute(c: Campaign, out: Path, pending: list[Point], *, scheduler: str | N
                 progress.update(rec["status"])
             if not active:
                 break
+            if time.monotonic() - last_check < POLL_S:
+                continue
+            last_check = time.monotonic()
             lost, stalled, no_worker = watch.check({f.key for f in active})
             for address, why in lost:
                 if address not in removed:

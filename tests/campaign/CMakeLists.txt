@@ -2,7 +2,8 @@
 #   campaign.spec   pytest -m unit: malformed campaign files (one line), points, seeds, draws, model
 #                   variants, key-path edits, expressions, table/summary/boundary, progress, doctests
 #   campaign.worker pytest -m unit: a point's outcome by fault injection (bad exit, no/invalid report,
-#                   missing key, timeout, crash, stopped by a signal, model failed or cached)
+#                   missing key, timeout, crash, stopped by a signal, model failed or cached); the
+#                   shipped worker functions unpickle where campaign is not importable; fingerprints
 #   campaign.run    pytest -m scenario: campaigns/small.toml on a LocalCluster (--scheduler) equals
 #                   hil_bench by hand; SIGKILL mid-campaign and resume; failed model points
 #   campaign.cluster          label cluster: a real cluster (dask scheduler + 2 dask worker started

@@ -1,7 +1,9 @@
 """How a worker classifies a point's outcome (marker ``unit``), by fault injection: small stand-in
 executables that fail the ways a hil_bench run can (bad exit, no report, invalid report, missing
 key, timeout, crash, stopped by a signal). The campaign against the real hil_bench is
-test_campaign_run.py; these faults are hard to make the real one produce on purpose."""
+test_campaign_run.py; these faults are hard to make the real one produce on purpose. Also: what the
+runner ships to the workers unpickles in a Python that cannot import campaign (the plain function
+does not), and the fingerprint the workers are checked with."""
 from __future__ import annotations
 
 import json
