@@ -17,6 +17,7 @@ add_library(amb_bench STATIC
   float_loop.cpp
   signals.cpp
   metrics.cpp
+  modal_damping.cpp
   extensions.cpp
   shadow.cpp
   faults.cpp

@@ -46,6 +46,7 @@ void MetricsExtension::on_sample(const Scheduler& s, const SampleEvent& ev) {
   }
   const uint64_t window_start =
       options_.run_cycles > options_.final_window_cycles ? options_.run_cycles - options_.final_window_cycles : 0;
+  decay_.on_sample(p, ev.cycle, window_start, options_.final_window_cycles, options_.event_cycle);
   if (ev.cycle >= window_start && ev.cycle > options_.event_cycle) {
     window_sum_ += e1;
     window_sum_sq_ += e1 * e1;
@@ -73,6 +74,7 @@ void MetricsExtension::on_finish(const Scheduler& s) {
     m_.steady_state_error_pu = window_sum_ / static_cast<double>(window_n_);
     m_.steady_state_rms_pu = std::sqrt(window_sum_sq_ / static_cast<double>(window_n_));
   }
+  m_.modal_decay = decay_.result(seconds_of_cycle(options_.final_window_cycles));
   m_.stable = m_.finite && !m_.touchdown && !s.stopped() && window_n_ > 0 &&
               m_.final_window_max_error_pu <= options_.stable_band_pu;
 }

@@ -23,6 +23,7 @@
 #include <cstdint>
 #include <optional>
 
+#include "bench/modal_damping.h"
 #include "bench/scheduler.h"
 
 namespace amb::bench {
@@ -49,6 +50,7 @@ struct Metrics {
   double max_current_a = 0.0;
   double max_bearing_displacement_pu = 0.0;
   bool stable = false;
+  ModalDecay modal_decay;   // each bending mode's rms, final window vs the one before (modal_damping.h)
 };
 
 class MetricsExtension final : public Extension {
@@ -67,6 +69,7 @@ class MetricsExtension final : public Extension {
   bool outside_at_end_ = false, any_after_event_ = false, ever_outside_ = false;
   double window_sum_ = 0.0, window_sum_sq_ = 0.0;
   uint64_t window_n_ = 0;
+  ModalDecayTracker decay_;
 };
 
 }  // namespace amb::bench

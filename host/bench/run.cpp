@@ -412,6 +412,7 @@ ojson run_json(const plant::PlantModel& model, const Scenario& scenario, const R
   j["real_time_factor"] = r.wall_s > 0 ? r.simulated_s / r.wall_s : 0.0;
   j["clocks_per_s"] = r.wall_s > 0 ? static_cast<double>(r.cycles) / r.wall_s : 0.0;
   j["stable"] = m.stable;
+  j["modal_decay"] = modal_decay_json(m.modal_decay);
   j["touchdown"] = m.touchdown;
   j["touchdown_time_s"] = m.touchdown ? ojson(m.touchdown_first_s) : ojson(nullptr);
   j["stopped"] = r.stop_reason.empty() ? ojson(nullptr) : ojson(r.stop_reason);
