@@ -8,7 +8,7 @@
 namespace amb::bench {
 
 std::optional<bool> ModalDecay::all_decaying() const {
-  if (modes.empty()) return std::nullopt;
+  if (modes.empty() || !measured) return std::nullopt;
   bool all = true;
   for (const ModeDecay& m : modes) {
     if (!m.decaying) return std::nullopt;
@@ -66,11 +66,12 @@ ModalDecay ModalDecayTracker::result(double window_s) const {
   d.samples_previous = n_prev_;
   d.samples_final = n_final_;
   d.modes = modes_;
-  // Two full windows of the same length, or not measured.
-  const bool measured = n_final_ > 0 && n_prev_ == n_final_;
+  // Two windows of (nearly) the same length, or not measured: the final one holds the run's last
+  // sample instant too, so it may have one sample more.
+  d.measured = n_final_ > 0 && n_prev_ > 0 && n_prev_ + 1 >= n_final_;
   for (size_t i = 0; i < d.modes.size(); ++i) {
     ModeDecay& m = d.modes[i];
-    if (!measured) continue;
+    if (!d.measured) continue;
     m.rms_previous_m = std::sqrt(sum_prev_[i] / static_cast<double>(n_prev_));
     m.rms_final_m = std::sqrt(sum_final_[i] / static_cast<double>(n_final_));
     if (m.rms_previous_m > 0.0 && std::isfinite(m.rms_final_m)) {
@@ -97,7 +98,7 @@ nlohmann::ordered_json modal_decay_json(const ModalDecay& d) {
   j["not_decaying"] = all ? ojson(d.not_decaying()) : ojson(nullptr);
   ojson modes = ojson::array();
   for (const ModeDecay& m : d.modes) {
-    const bool measured = d.samples_final > 0 && d.samples_previous == d.samples_final;
+    const bool measured = d.measured;
     modes.push_back({{"plane", std::string(1, m.plane)},
                      {"mode", m.mode},
                      {"rms_previous_um", measured ? ojson(m.rms_previous_m * 1e6) : ojson(nullptr)},

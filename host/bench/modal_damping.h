@@ -5,7 +5,8 @@
 // band. This tracker compares, for every flexible mode of the plant (both planes, every mode the
 // model has: 1-4 of plant.json, more with --plant full), the rms of its modal coordinate (the
 // modal weighting factor, m) over the final window with the rms over the window of the same
-// length just before it, both after the event:
+// length just before it (the final one also holds the run's last sample instant), both after the
+// event:
 //
 //   ratio = rms(final window) / rms(previous window); decaying = ratio < 1
 //
@@ -39,6 +40,7 @@ struct ModeDecay {
 struct ModalDecay {
   double window_s = 0.0;              // length of each of the two windows
   uint64_t samples_previous = 0, samples_final = 0;
+  bool measured = false;               // both windows after the event and of about the same length
   std::vector<ModeDecay> modes;
   // Every mode decaying; empty when not measured.
   std::optional<bool> all_decaying() const;
