@@ -53,7 +53,7 @@ void MetricsExtension::on_sample(const Scheduler& s, const SampleEvent& ev) {
     ++window_n_;
     for (size_t j = 0; j < kAxes; ++j) {
       const double e = p.sensor_displacement_m()[j] / base - s.reference_pu()[j];
-      m_.final_window_max_error_pu = std::max(m_.final_window_max_error_pu, std::isfinite(e) ? std::fabs(e) : INFINITY);
+      window_max_error_ = std::max(window_max_error_, std::isfinite(e) ? std::fabs(e) : INFINITY);
     }
   }
 }
@@ -70,13 +70,15 @@ void MetricsExtension::on_finish(const Scheduler& s) {
     // The first sample instant after the last one outside the band, from the event.
     m_.settling_time_s = ever_outside_ ? seconds_of_cycle(last_outside_ + kSampleClocks - options_.event_cycle) : 0.0;
   }
-  if (window_n_ > 0) {
+  m_.final_window_samples = window_n_;
+  if (window_n_ > 0) {   // else not measured: the figures stay empty (null in the report)
     m_.steady_state_error_pu = window_sum_ / static_cast<double>(window_n_);
     m_.steady_state_rms_pu = std::sqrt(window_sum_sq_ / static_cast<double>(window_n_));
+    m_.final_window_max_error_pu = window_max_error_;
   }
   m_.modal_decay = decay_.result(seconds_of_cycle(options_.final_window_cycles));
   m_.stable = m_.finite && !m_.touchdown && !s.stopped() && window_n_ > 0 &&
-              m_.final_window_max_error_pu <= options_.stable_band_pu;
+              window_max_error_ <= options_.stable_band_pu;
 }
 
 }  // namespace amb::bench

@@ -15,6 +15,10 @@
 //                          null when it is still outside the band at the end
 //   steady_state_error_pu  mean of (x1 - x1_ref) over the final window (noise averages out)
 //   steady_state_rms_pu    rms of (x1 - x1_ref) over the final window
+//   final_window_max_error_pu  max |x - x_ref| of every sensor axis over the final window
+//   final_window_samples   sample instants in the final window; when 0 (a run that stopped
+//                          before its final window) the three figures above were not measured:
+//                          empty, written as null in the report, never 0
 //   stable                 every value finite, no touchdown, and in the final window every
 //                          sensor axis within stable_band_pu of its reference
 #pragma once
@@ -45,8 +49,9 @@ struct Metrics {
   double sensor1_peak_error_pu = 0.0;
   double overshoot_pu = 0.0;
   std::optional<double> settling_time_s;
-  double steady_state_error_pu = 0.0, steady_state_rms_pu = 0.0;
-  double final_window_max_error_pu = 0.0;   // over every sensor axis
+  std::optional<double> steady_state_error_pu, steady_state_rms_pu;
+  std::optional<double> final_window_max_error_pu;   // over every sensor axis (inf: not finite)
+  uint64_t final_window_samples = 0;
   double max_current_a = 0.0;
   double max_bearing_displacement_pu = 0.0;
   bool stable = false;
@@ -67,7 +72,7 @@ class MetricsExtension final : public Extension {
   Metrics m_;
   uint64_t last_outside_ = 0;
   bool outside_at_end_ = false, any_after_event_ = false, ever_outside_ = false;
-  double window_sum_ = 0.0, window_sum_sq_ = 0.0;
+  double window_sum_ = 0.0, window_sum_sq_ = 0.0, window_max_error_ = 0.0;
   uint64_t window_n_ = 0;
   ModalDecayTracker decay_;
 };

@@ -432,11 +432,15 @@ ojson run_json(const plant::PlantModel& model, const Scenario& scenario, const R
   }
   j["settling_time_s"] = nullable(m.settling_time_s);
   j["settling_band_pu"] = kSettlingBandPu;
-  j["steady_state_error_pu"] = m.steady_state_error_pu;
-  j["steady_state_error_lsb"] = m.steady_state_error_pu / lsb_pu;
-  j["steady_state_rms_pu"] = m.steady_state_rms_pu;
+  // null when not measured (no sample instant in the final window: the run stopped before it)
+  j["steady_state_error_pu"] = nullable(m.steady_state_error_pu);
+  j["steady_state_error_lsb"] =
+      m.steady_state_error_pu ? ojson(*m.steady_state_error_pu / lsb_pu) : ojson(nullptr);
+  j["steady_state_rms_pu"] = nullable(m.steady_state_rms_pu);
   j["adc_lsb_pu"] = lsb_pu;
-  j["final_window_max_error_pu"] = finite_or_null(m.final_window_max_error_pu);
+  j["final_window_max_error_pu"] =
+      m.final_window_max_error_pu ? finite_or_null(*m.final_window_max_error_pu) : ojson(nullptr);
+  j["final_window_samples"] = m.final_window_samples;
   j["stable_band_pu"] = kStableBandPu;
   j["max_current_a"] = m.max_current_a;
   j["max_current_pu"] = m.max_current_a / model.current_base_a;

@@ -78,9 +78,26 @@ def scenario_report(name: str, *args: str) -> dict:
     return _cache[key]
 
 
+# The final window (the last 20 ms, at most half the time after the step) of the step and
+# disturbance gates holds at least this many sample instants (5 ms): a run that stopped early has
+# none, and its steady-state figures are null, not 0.
+MIN_FINAL_WINDOW_SAMPLES = 100
+
+
+def assert_ran_to_the_end(r: dict) -> None:
+    """The run was not stopped, is stable, and its final window was measured."""
+    print(f"  run: stopped {r['stopped']}, stable {r['stable']}, final window {r['final_window_samples']} samples "
+          f"(at least {MIN_FINAL_WINDOW_SAMPLES})")
+    assert r["stopped"] is None, f"the run stopped early: {r['stopped']}"
+    assert r["final_window_samples"] >= MIN_FINAL_WINDOW_SAMPLES, \
+        f"final window of {r['final_window_samples']} samples: its figures were not measured"
+    assert r["stable"], f"unstable: final-window error {r['final_window_max_error_pu']} pu > {r['stable_band_pu']} pu"
+
+
 @pytest.mark.scenario
 def test_disturbance_flexible_holds_the_step_force():
     r = scenario_report("disturbance", "--duration", "0.1")
+    assert_ran_to_the_end(r)
     band = r["settling_band_pu"]
     final_error = r["final_window_max_error_pu"]
     gate("disturbance 0.6 pu, flexible: peak displacement at sensor one", "Fig. 6 (no figure given)",
@@ -148,6 +165,7 @@ def test_compensation_reduces_the_peak_error():
 @pytest.mark.scenario
 def test_step_reference_integral_action_removes_the_error():
     r = scenario_report("step")
+    assert_ran_to_the_end(r)
     lsb = r["adc_lsb_pu"]
     gate("0.6 pu reference step at sensor one: overshoot", "Figs. 5-6 (no figure given)",
          f"{fmt(r['overshoot_pu'])} pu ({fmt(r['overshoot_percent'])} %)", "reported only")
@@ -407,6 +425,14 @@ def test_sigint_completes_the_report(tmp_path):
     assert proc.returncode == 130
     assert r["status"] == "error" and "interrupted" in r["error"] and r["stopped"]
     assert 0 < r["simulated_s"] < 30
+    # stopped before its final window (the last 20 ms of 30 s): the steady-state figures were not
+    # measured, and say so (null), instead of reading 0
+    print(f"  final window {r['final_window_samples']} samples: steady_state_error_pu {r['steady_state_error_pu']}, "
+          f"steady_state_rms_pu {r['steady_state_rms_pu']}, final_window_max_error_pu {r['final_window_max_error_pu']}, "
+          f"stable {r['stable']}")
+    assert r["final_window_samples"] == 0 and r["stable"] is False
+    for key in ("steady_state_error_pu", "steady_state_error_lsb", "steady_state_rms_pu", "final_window_max_error_pu"):
+        assert r[key] is None, f"{key} = {r[key]} although nothing was measured"
     rows = table.read_text().splitlines()
     assert len(rows) == r["outputs"]["csv_rows"] + 1, "the CSV is complete up to the stop"
 
