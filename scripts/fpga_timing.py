@@ -255,21 +255,19 @@ class Flow:
         if missing and self.args.cached_only:
             raise ToolError(f"seeds {missing} not in the cache {self.cache} (--cached-only): run without it")
         if missing:
-            t0 = time.monotonic()
             log(f"{top['name']}: synth_ecp5, then seeds {missing}")
             ylog = folder / "yosys.log"
-            run_tool([self.args.yosys, "-q", "-l", "yosys.log", "-p", script], folder, self.slots, (rank, 0),
+            synth_s = run_tool([self.args.yosys, "-q", "-l", "yosys.log", "-p", script], folder, self.slots, (rank, 0),
                      f"{top['name']}: yosys synth_ecp5", ylog)
             stat = folder / "synth_stat.json"
             if not stat.is_file() or not (folder / f"{top['top']}.json").is_file():
                 raise ToolError(f"{top['name']}: yosys wrote no netlist, see {ylog}")
             synth = synth_cells(stat, top["top"])
-            synth_s = round(time.monotonic() - t0, 1)
             with cf.ThreadPoolExecutor(len(missing)) as pool:
                 futs = {s: pool.submit(self.place, top, folder, s, (rank, 1 + i)) for i, s in enumerate(missing)}
                 for s, fut in futs.items():
                     res = fut.result()
-                    res.update({"synth_cells": synth, "synth_seconds": synth_s, "seed": s,
+                    res.update({"synth_cells": synth, "synth_seconds": round(synth_s, 1), "seed": s,
                                 "design_hash": design_hash})
                     self.write_cache(keys[s], res)
                     results[s] = dict(res, cached=False)
