@@ -95,13 +95,31 @@ void InterruptCheck::on_sample(const Scheduler& s, const SampleEvent&) {
   if (interrupt_requested()) s.request_stop("interrupted (SIGINT)");
 }
 
-void RealtimePacer::on_start(const Scheduler&) { start_ = std::chrono::steady_clock::now(); }
+void RealtimePacer::on_start(const Scheduler& s) {
+  start_ = std::chrono::steady_clock::now();
+  start_sim_s_ = s.time_s();
+  factor_ = std::numeric_limits<double>::quiet_NaN();
+}
 
 void RealtimePacer::on_sample(const Scheduler& s, const SampleEvent& e) {
   if (e.sample % 20 != 0) return;  // every 1 ms of simulated time
+  const double sim_s = s.time_s() - start_sim_s_;
+  const auto now = std::chrono::steady_clock::now();
+  if (std::isnan(factor_) && sim_s >= kMeasureS) {
+    const double wall_s = std::chrono::duration<double>(now - start_).count();
+    factor_ = wall_s > 0.0 ? sim_s / wall_s : std::numeric_limits<double>::infinity();
+    if (factor_ < kKeepUp && warn_ != nullptr) {
+      std::fprintf(warn_,
+                   "hil_bench: --realtime: this run cannot keep up with the wall clock: %.2fx real time "
+                   "(%.3f s simulated in %.3f s); live views lag behind. Faster: --lanes 4, --skip-idle "
+                   "(the default), --plant-method transition (docs/live_monitoring.md)\n",
+                   factor_, sim_s, wall_s);
+      std::fflush(warn_);
+    }
+  }
   const auto target = start_ + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
-                                   std::chrono::duration<double>(s.time_s()));
-  if (std::chrono::steady_clock::now() < target) std::this_thread::sleep_until(target);
+                                   std::chrono::duration<double>(sim_s));
+  if (now < target) std::this_thread::sleep_until(target);
 }
 
 void ProgressBar::on_start(const Scheduler& s) {

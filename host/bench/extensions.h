@@ -5,6 +5,7 @@
 #include <atomic>
 #include <chrono>
 #include <cstdio>
+#include <limits>
 #include <memory>
 #include <string>
 #include <vector>
@@ -73,15 +74,25 @@ class SignalSink final : public Extension {
 };
 
 // --realtime: the simulated time never runs ahead of the wall clock (checked every millisecond
-// of simulated time). A run slower than real time is not slowed further.
+// of simulated time). A run slower than real time is not slowed further: once kMeasureS of
+// simulated time has run, the pacer measures the factor it reached (simulated s / wall s) and,
+// below kKeepUp, says so once on stderr with the options that make the bench faster.
 class RealtimePacer final : public Extension {
  public:
+  static constexpr double kMeasureS = 0.25;  // s of simulated time before the factor is judged
+  static constexpr double kKeepUp = 0.95;    // a factor below this cannot follow the wall clock
+  explicit RealtimePacer(std::FILE* warn = stderr) : warn_(warn) {}
   unsigned events() const override { return kSample; }
   void on_start(const Scheduler& s) override;
   void on_sample(const Scheduler& s, const SampleEvent& e) override;
+  // The factor measured after kMeasureS (NaN before, or in a shorter run).
+  double measured_factor() const { return factor_; }
 
  private:
+  std::FILE* warn_;
   std::chrono::steady_clock::time_point start_;
+  double start_sim_s_ = 0.0;
+  double factor_ = std::numeric_limits<double>::quiet_NaN();
 };
 
 // A progress bar on stderr, redrawn at most 10 times a second; only when stderr is a terminal
