@@ -242,6 +242,9 @@ def run_campaign(c: Campaign, out: Path, *, scheduler: str | None = None, worker
         _remove_leftovers(out)
         done = {k: r for k, r in load_points(out).items()}
         by_id = {p.id: p for p in points}
+        # Earlier versions wrote an infrastructure error as a failed point ("task error on the Dask
+        # worker: ..."): not a result, so it runs again.
+        done = {k: r for k, r in done.items() if not str(r.get("error") or "").startswith(LEGACY_INFRA_ERROR)}
         finished = {k for k, r in done.items() if k in by_id and r.get("fingerprint") == by_id[k].fingerprint
                     and (r["status"] == "ok" or not retry_failed)}
         pending = [p for p in points if p.id not in finished]
@@ -279,6 +282,7 @@ def run_campaign(c: Campaign, out: Path, *, scheduler: str | None = None, worker
 # it stalled) is not a result of its point: it is submitted again, at most this many times in all;
 # then the point is left not done with its full error in errors/<id>.json (exit 1: points left).
 ATTEMPTS = 3
+LEGACY_INFRA_ERROR = "task error on the Dask worker:"
 POLL_S = 1.0  # how often the runner looks at the cluster (heartbeats, stalled tasks)
 
 
