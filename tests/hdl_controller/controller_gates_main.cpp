@@ -9,12 +9,16 @@
 //   nonzero_coefficients  MACs of the compiled program (program.json)
 //   hdl_vs_float_max_pu   largest |DAC_hdl - i_c,float| of the free-running loops (HDL + plant
 //                         against float controller + plant, same scenario)
-//   hdl_vs_float_bound_pu its propagated bound (null for a compensated variant: nonlinear loop)
+//   hdl_vs_float_bound_pu its propagated bound in pu; never null: the string "unstable" when the
+//                         loop's spectral radius is not below 1 (the bound is infinite), "nonlinear
+//                         loop" for a compensated variant (no propagated bound)
+//   hdl_vs_float_spectral_radius  the HDL loop's spectral radius (linear variants; else null)
 //   hdl_vs_float_one_step_max_pu / _one_step_bound_pu / one_step_violations: the per-sample check
 //   samples, sample_clocks, mac_cycles_predicted, predicted_compute_cycles, interpolator
 // and, with --design-keys (the control developer's part controller_gates.d/design.json does not
 // provide them), closed_loop_stable and min_flexible_mode_damping from controller.json's
 // "analysis" of each variant. --resources adds {"hdl_resources": {NAME: <yosys_resources.py JSON>}}.
+#include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <fstream>
@@ -79,7 +83,14 @@ int main(int argc, char** argv) {
       v["adc_to_dac_cycles"] = r.max_adc_to_dac_cycles;
       v["nonzero_coefficients"] = program.nonzero_coefficients;
       v["hdl_vs_float_max_pu"] = r.closed_loop_max_pu;
-      v["hdl_vs_float_bound_pu"] = r.closed_loop_bound_pu >= 0 ? json(r.closed_loop_bound_pu) : json(nullptr);
+      if (r.compensated) {
+        v["hdl_vs_float_bound_pu"] = "nonlinear loop";
+        v["hdl_vs_float_spectral_radius"] = nullptr;
+      } else {
+        v["hdl_vs_float_bound_pu"] =
+            std::isfinite(r.closed_loop_bound_pu) ? json(r.closed_loop_bound_pu) : json("unstable");
+        v["hdl_vs_float_spectral_radius"] = r.closed_loop_spectral_radius;
+      }
       v["hdl_vs_float_one_step_max_pu"] = r.one_step_max_pu;
       v["hdl_vs_float_one_step_bound_pu"] = r.one_step_max_bound_pu;
       v["hdl_vs_float_one_step_violations"] = r.one_step_violations;

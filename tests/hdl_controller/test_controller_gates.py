@@ -23,12 +23,27 @@ CLOCK_US = 0.01
 HDL_KEYS = ("compute_cycles", "adc_to_dac_cycles", "nonzero_coefficients", "hdl_vs_float_max_pu")
 
 
+# The controller variants of config/controller.toml (rigid, flexible_balanced,
+# flexible_attenuating, flexible_compensated): fewer in controller.json means the model or its
+# format moved, and a parametrised gate would pass on nothing.
+MIN_VARIANTS = 4
+
+
 def variant_names() -> list[str]:
+    """The variants of build/model/controller.json; an error (at collection, so the ctest entry
+    fails) when the file is missing or lists fewer than MIN_VARIANTS."""
     path = MODEL / "controller.json"
     if not path.is_file():
-        return []
+        raise FileNotFoundError(f"{path} missing: build the model first (`cmake --build build --target model`)")
     data = json.loads(path.read_text())
-    return list(data.get("variants") or [k for k, v in data.items() if isinstance(v, dict) and "A" in v])
+    names = list(data.get("variants") or [k for k, v in data.items() if isinstance(v, dict) and "A" in v])
+    if len(names) < MIN_VARIANTS:
+        raise ValueError(f"{path}: {len(names)} controller variants ({names}), expected at least {MIN_VARIANTS}: "
+                         "the model or its format changed; rebuild it or update this gate")
+    return names
+
+
+VARIANTS = variant_names()
 
 
 @pytest.fixture(scope="module")
@@ -51,7 +66,7 @@ def figures(gates: dict, variant: str) -> dict:
 
 
 @pytest.mark.latency
-@pytest.mark.parametrize("variant", variant_names())
+@pytest.mark.parametrize("variant", VARIANTS)
 def test_compute_within_sample_period(gates, variant):
     v = figures(gates, variant)
     ours = v["compute_cycles"]
@@ -64,7 +79,7 @@ def test_compute_within_sample_period(gates, variant):
 
 
 @pytest.mark.latency
-@pytest.mark.parametrize("variant", variant_names())
+@pytest.mark.parametrize("variant", VARIANTS)
 def test_adc_to_dac_latency_beside_ts(gates, variant):
     v = figures(gates, variant)
     ours = v["adc_to_dac_cycles"]
@@ -76,7 +91,7 @@ def test_adc_to_dac_latency_beside_ts(gates, variant):
 
 
 @pytest.mark.accuracy
-@pytest.mark.parametrize("variant", variant_names())
+@pytest.mark.parametrize("variant", VARIANTS)
 def test_hdl_against_float_reference(gates, variant):
     v = figures(gates, variant)
     one, one_bound = v["hdl_vs_float_one_step_max_pu"], v["hdl_vs_float_one_step_bound_pu"]
@@ -85,13 +100,31 @@ def test_hdl_against_float_reference(gates, variant):
     assert v["hdl_vs_float_one_step_violations"] == 0
     assert v["hdl_saturations"] == 0, "the closed-loop run saturated: the bound does not apply"
     ours, bound = v["hdl_vs_float_max_pu"], v["hdl_vs_float_bound_pu"]
-    if bound is None:
+    compensated = v["interpolator"] != "none"
+    if compensated:
+        assert bound == "nonlinear loop", f"{variant}: compensated variant with bound {bound!r}"
         print(f"[gate] {variant}: HDL vs float, free running: ours {ours:.3g} pu (nonlinear interpolator in the "
               f"loop: no propagated bound; the one-step bound above covers every sample)")
     else:
-        print(f"[gate] {variant}: HDL vs float, free running: bound {bound:.3g} pu (propagated), ours {ours:.3g} pu, "
-              f"margin {bound - ours:.3g} pu")
-        assert ours <= bound
+        # a linear variant always has a propagated bound: "unstable" (spectral radius >= 1) fails
+        rho = v["hdl_vs_float_spectral_radius"]
+        assert isinstance(bound, (int, float)), \
+            f"{variant}: HDL loop bound {bound!r} (spectral radius {rho}): the linear loop is unstable"
+        print(f"[gate] {variant}: HDL vs float, free running: bound {bound:.3g} pu (propagated, spectral radius "
+              f"{rho:.6f}), ours {ours:.3g} pu, margin {bound - ours:.3g} pu")
+        assert rho < 1.0 and ours <= bound
+
+
+@pytest.mark.latency
+@pytest.mark.accuracy
+def test_every_variant_measured(gates):
+    """controller_gates.json has figures for every variant of controller.json (and no fewer than
+    MIN_VARIANTS): a gate parametrised over the variants cannot pass on an empty list."""
+    measured = sorted(k for k, v in gates.items() if isinstance(v, dict) and "compute_cycles" in v)
+    print(f"\n[gate] controller variants: expected at least {MIN_VARIANTS}, controller.json {len(VARIANTS)}, "
+          f"measured {len(measured)} ({', '.join(measured)})")
+    assert len(VARIANTS) >= MIN_VARIANTS
+    assert set(VARIANTS) <= set(measured), f"not measured: {sorted(set(VARIANTS) - set(measured))}"
 
 
 @pytest.mark.accuracy
