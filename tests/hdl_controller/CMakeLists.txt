@@ -10,7 +10,17 @@ target_compile_definitions(amb_controller_bench PUBLIC AMB_MODEL_DIR="${AMB_MODE
 add_executable(hdl_controller_tests test_controller_bitexact.cpp)
 target_link_libraries(hdl_controller_tests PRIVATE amb_controller_bench GTest::gtest_main)
 
-add_test(NAME hdl.controller.bitexact COMMAND hdl_controller_tests --gtest_filter=*ControllerBitExact*)
+# A suite chosen by --gtest_filter passes with no test when the names drift: each entry fails
+# (FAIL_REGULAR_EXPRESSION, checked besides the exit code) unless at least MIN tests ran and none
+# was skipped (the per-variant suites: 4 variants, config/controller.toml). The command stays the
+# test executable (scripts/sanitize.sh runs it too).
+function(amb_controller_gtest_at_least test min)
+  math(EXPR below "${min} - 1")
+  set_property(TEST ${test} APPEND PROPERTY FAIL_REGULAR_EXPRESSION
+               "\\[==========\\] [0-${below}] tests? from" "\\[  SKIPPED \\]")
+endfunction()
+add_test(NAME hdl.controller.bitexact COMMAND hdl_controller_tests
+         --gtest_filter=*ControllerBitExact*)
 set_tests_properties(hdl.controller.bitexact PROPERTIES LABELS unit)
 
 # the double-buffered program banks (issue 7): bit-exact with shadow traffic, and the glitch test
@@ -26,10 +36,15 @@ set_tests_properties(hdl.controller.accuracy PROPERTIES LABELS accuracy)
 
 add_executable(hdl_controller_timing test_controller_timing.cpp)
 target_link_libraries(hdl_controller_timing PRIVATE amb_controller_bench GTest::gtest_main)
-add_test(NAME hdl.controller.budget COMMAND hdl_controller_timing --gtest_filter=Variants/ControllerBudget*)
+add_test(NAME hdl.controller.budget COMMAND hdl_controller_timing
+         --gtest_filter=Variants/ControllerBudget*)
 set_tests_properties(hdl.controller.budget PROPERTIES LABELS latency)
-add_test(NAME hdl.controller.sequencing COMMAND hdl_controller_timing --gtest_filter=-Variants/ControllerBudget*)
+add_test(NAME hdl.controller.sequencing COMMAND hdl_controller_timing
+         --gtest_filter=-Variants/ControllerBudget*)
 set_tests_properties(hdl.controller.sequencing PROPERTIES LABELS unit)
+amb_controller_gtest_at_least(hdl.controller.bitexact 6)
+amb_controller_gtest_at_least(hdl.controller.budget 4)
+amb_controller_gtest_at_least(hdl.controller.sequencing 7)
 
 # ---- lint and Icarus ------------------------------------------------------------------------
 add_test(NAME hdl.lint.controller

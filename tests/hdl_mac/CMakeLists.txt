@@ -38,13 +38,26 @@ target_link_libraries(amb_mac_plant_reference PUBLIC Eigen3::Eigen amb_golden PR
 add_executable(plant_emulator_tests test_plant_emulator.cpp)
 target_link_libraries(plant_emulator_tests PRIVATE amb_v_plant_emulator amb_mac_plant_reference GTest::gtest_main)
 target_compile_definitions(plant_emulator_tests PRIVATE AMB_PLANT_JSON="${AMB_MODEL_DIR}/plant.json")
+# A suite chosen by --gtest_filter passes with no test when the names drift: each entry fails
+# (FAIL_REGULAR_EXPRESSION, checked besides the exit code) unless at least MIN tests ran and none
+# was skipped. The command stays the test executable (scripts/sanitize.sh runs it too).
+function(amb_gtest_at_least test min)
+  math(EXPR below "${min} - 1")
+  set_property(TEST ${test} APPEND PROPERTY FAIL_REGULAR_EXPRESSION
+               "\\[==========\\] [0-${below}] tests? from" "\\[  SKIPPED \\]")
+endfunction()
 add_test(NAME hdl.mac.plant.unit COMMAND plant_emulator_tests
          --gtest_filter=PlantEmulatorImages.*:PlantEmulatorBitExact.*:PlantEmulatorTrace.*:PlantEmulatorLockStep.*)
-add_test(NAME hdl.mac.plant.latency COMMAND plant_emulator_tests --gtest_filter=PlantEmulatorLatency.*)
-add_test(NAME hdl.mac.plant.accuracy COMMAND plant_emulator_tests --gtest_filter=PlantEmulatorAccuracy.*)
+add_test(NAME hdl.mac.plant.latency COMMAND plant_emulator_tests
+         --gtest_filter=PlantEmulatorLatency.*)
+add_test(NAME hdl.mac.plant.accuracy COMMAND plant_emulator_tests
+         --gtest_filter=PlantEmulatorAccuracy.*)
 set_tests_properties(hdl.mac.plant.unit PROPERTIES LABELS unit)
 set_tests_properties(hdl.mac.plant.latency PROPERTIES LABELS latency)
 set_tests_properties(hdl.mac.plant.accuracy PROPERTIES LABELS accuracy)
+amb_gtest_at_least(hdl.mac.plant.unit 4)
+amb_gtest_at_least(hdl.mac.plant.latency 1)
+amb_gtest_at_least(hdl.mac.plant.accuracy 1)
 
 # the latency figure of the gate report (hdl/mac.cmake runs it for hdl_gates_mac)
 add_executable(plant_latency plant_latency_main.cpp)
