@@ -6,7 +6,8 @@ root=$(cd "$(dirname "$0")/.." && pwd)
 cd "$root"
 
 debs=(cmake ninja-build g++ pkg-config verilator libeigen3-dev libgtest-dev yosys iverilog
-      nlohmann-json3-dev libcli11-dev libglib2.0-dev python3-venv)
+      nlohmann-json3-dev libcli11-dev libglib2.0-dev python3-venv
+      clang libclang-rt-14-dev)   # clang + its libFuzzer/sanitizer runtimes: tests/fuzz_libfuzzer
 missing=()
 for p in "${debs[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
