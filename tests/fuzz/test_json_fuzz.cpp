@@ -81,6 +81,7 @@ struct Target {
   std::vector<std::string> read;            // JSON pointers of the parts the loader reads
   std::vector<std::string> free_length;     // arrays of any length (an entry more or less is valid)
   std::vector<std::string> optional;        // keys the loader documents as optional
+  std::vector<std::string> no_node;         // families with no node to corrupt in this file (checked)
 };
 
 // Loader notation of a pointer: keys joined by '.', array indices as [n] ("modal.mass[3][4]").
@@ -358,10 +359,15 @@ void fuzz_file(const Target& target, const std::function<Outcome(const ScratchMo
   for (const std::string family : {"truncate", "delete", "retype", "length", "nan", "huge"}) {
     for (int n = 0; n < per_family; ++n) {
       const std::optional<Case> made = corruptor.make(family);
+      const bool stated = std::find(target.no_node.begin(), target.no_node.end(), family) != target.no_node.end();
       if (!made) {
-        std::cout << "  " << target.file << ": no node for " << family << "\n";
+        std::cout << "  " << target.file << ": no node for " << family << (stated ? " (stated)" : "") << "\n";
+        // a family that finds nothing to corrupt would pass on zero cases
+        EXPECT_TRUE(stated) << target.file << ": no node for the family " << family
+                            << " (the file changed? state it in the target's no_node)";
         break;
       }
+      EXPECT_FALSE(stated) << target.file << ": the family " << family << " is stated to have no node, but has";
       const Case& c = *made;
       write_text(path, c.text);
       const Outcome o = load(scratch);
@@ -391,6 +397,9 @@ void fuzz_file(const Target& target, const std::function<Outcome(const ScratchMo
     }
   }
   write_text(path, original);
+  const int families = 6 - static_cast<int>(target.no_node.size());
+  EXPECT_GE(cases, families * per_family) << target.file << ": fewer cases than " << families << " families x "
+                                          << per_family;
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   std::cout << "  " << target.file << ": " << cases << " corrupted files, " << refused
             << " refused with the loader's error: " << named << " name the key (or its parent), " << sized << " a key sized by it, " << syntax
@@ -405,28 +414,33 @@ const Target kPlant{"plant.json",
                      "/actuator/current_stiffness", "/actuator/position_stiffness", "/actuator/bias_current_a",
                      "/actuator/current_loop", "/sensor_filter"},
                     {},
+                    {},
                     {}};
 const Target kForceField{"force_field.json",
                          {"/current_a", "/position_m", "/force_n", "/modulation_delay_s", "/air_gap_m",
                           "/bases/position_m", "/bases/current_a"},
+                         {},
                          {},
                          {}};
 const Target kBench{"bench_plant.json",
                     {"/integration", "/noise", "/adc", "/dac", "/current_loop/modulation_delay", "/touchdown",
                      "/gravity", "/unbalance"},
                     {"/unbalance"},
-                    {}};
+                    {},
+                    {"length"}};   // no array of fixed length
 const Target kController{"controller.json",
                          {"/variants", "/rigid/states", "/rigid/inputs", "/rigid/outputs", "/rigid/A", "/rigid/B",
                           "/rigid/C", "/rigid/D", "/rigid/ts_s", "/flexible_compensated/states",
                           "/flexible_compensated/outputs", "/flexible_compensated/A", "/flexible_compensated/C",
                           "/flexible_compensated/D", "/flexible_compensated/ts_s"},
                          {"/variants"},
-                         {"/variants"}};   // without it: every object with A, B, C, D (variant_names)
+                         {"/variants"},   // without it: every object with A, B, C, D (variant_names)
+                         {}};
 const Target kActuator{"actuator.json",
                        {"/tables/output_limit_pu", "/tables/sum_of_areas/x_breaks", "/tables/sum_of_areas/f_breaks",
                         "/tables/sum_of_areas/current", "/tables/quadratic_surface/x_edges",
                         "/tables/quadratic_surface/f_edges", "/tables/quadratic_surface/coeffs"},
+                       {},
                        {},
                        {}};
 
