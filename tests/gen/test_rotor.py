@@ -377,14 +377,16 @@ def test_modal_damping_from_table_two(rotor):
 # ---------------------------------------------------------------------------------------------
 
 @pytest.mark.unit
-def test_calibration_is_deterministic_and_fast(config_data):
+def test_calibration_is_deterministic_and_bounded(config_data):
     gen.rotor._FIT_CACHE.clear()
     a = load_rotor(CONFIG)
     gen.rotor._FIT_CACHE.clear()
     b = load_rotor(CONFIG)
-    seconds = max(a.calibration.seconds, b.calibration.seconds)
-    print(f"calibration: {a.calibration.evaluations} FE builds, {seconds:.3f} s (budget 3 s)")
-    assert seconds < 3.0
+    # The cost is counted in FE builds, not seconds (wall time on a shared machine is no gate).
+    print(f"calibration: {a.calibration.evaluations} FE builds (bound 100), "
+          f"{max(a.calibration.seconds, b.calibration.seconds):.3f} s (information)")
+    assert a.calibration.evaluations == b.calibration.evaluations
+    assert a.calibration.evaluations <= 100
     assert np.array_equal(a.M, b.M) and np.array_equal(a.K, b.K) and np.array_equal(a.G, b.G)
     assert a.spec.parameters == b.spec.parameters
     fitted = {u.name for u in a.calibration.unknowns}
