@@ -22,7 +22,7 @@ std::string ModalDecay::not_decaying() const {
   for (const ModeDecay& m : modes) {
     if (!m.decaying || *m.decaying) continue;
     char b[64];
-    std::snprintf(b, sizeof b, "%s%c%d (x%.3g)", out.empty() ? "" : ", ", m.plane, m.mode, *m.ratio);
+    std::snprintf(b, sizeof b, "%s%c%d (x%.3f)", out.empty() ? "" : ", ", m.plane, m.mode, *m.ratio);
     out += b;
   }
   return out;
