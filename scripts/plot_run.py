@@ -15,8 +15,9 @@ and writes into DIR:
 - ``sensor1.png`` and ``modal_weighting.png``: the same two parts on their own.
 
 With ``--report`` (one per CSV) each modal weighting axis is marked with the mode's damping
-identified from the run (scripts/modal_damping.py: the report's ``modal_damping`` when it has
-one, else identified from the CSV): frequency, damping ratio, and whether the fit is confident.
+identified from that CSV (scripts/modal_damping.py; the report gives the event time and the
+model): frequency, damping ratio, and whether the fit is confident. The `compensation` scenario's
+one report serves both of its CSVs.
 
 Bad input (a missing file, a CSV without the columns) is one line on stderr and exit code 2.
 
@@ -87,12 +88,10 @@ def damping_marks(csv_path: Path, report_path: Path, plane: str) -> list[str]:
     if not Path(report_path).is_file():
         raise PlotError(f"{report_path}: no such report (write one with hil_bench --report FILE)")
     report = json.loads(Path(report_path).read_text())
-    entries = report.get("modal_damping")
-    if entries is None:
-        try:
-            entries = modal_damping.identify_run(modal_damping.read_csv(csv_path), report, Path(report.get("model") or ""))
-        except modal_damping.InputError as e:
-            raise PlotError(str(e)) from None
+    try:   # from this CSV (a report's modal_damping may belong to another of its runs)
+        entries = modal_damping.identify_run(modal_damping.read_csv(csv_path), report, Path(report.get("model") or ""))
+    except modal_damping.InputError as e:
+        raise PlotError(str(e)) from None
     marks = []
     for n in range(1, 5):
         e = next((e for e in entries if e["plane"] == plane and e["mode"] == n), None)
