@@ -68,16 +68,6 @@ module amb_compensation #(
   end
   assign accept = req_valid && req_ready;
 
-  // The request's two words, registered: req_force_q / req_position_q hold force_q[req_axis] /
-  // position_q[req_axis] in every clock, so the interpolator's input range clamp starts at a
-  // register and not behind the 4-way axis mux (the 100 MHz path). They are loaded with the words
-  // of the axis that the next clock's request selects, from the next clock's registers.
-  logic [Axes-1:0]    have_force_d, have_position_d, issued_d, ready_axes_d;
-  logic [TagBits-1:0] req_axis_d;
-  logic [VarBits-1:0] force_d [Axes];
-  logic [VarBits-1:0] position_d [Axes];
-  logic [VarBits-1:0] req_force_q, req_position_q;
-
   // ---- the interpolator ----------------------------------------------------------------------
   logic        interp_busy, interp_batch_done;
   logic [15:0] interp_batch_cycles;
@@ -92,8 +82,8 @@ module amb_compensation #(
       .rst_ni           (rst_ni),
       .req_valid_i      (req_valid),
       .req_ready_o      (req_ready),
-      .req_position_i   (req_position_q),
-      .req_force_i      (req_force_q),
+      .req_position_i   (position_q[req_axis]),
+      .req_force_i      (force_q[req_axis]),
       .req_tag_i        (req_axis),
       .res_valid_o      (res_valid_o),
       .res_current_o    (res_current_o),
@@ -115,8 +105,8 @@ module amb_compensation #(
       .rst_ni           (rst_ni),
       .req_valid_i      (req_valid),
       .req_ready_o      (req_ready),
-      .req_position_i   (req_position_q),
-      .req_force_i      (req_force_q),
+      .req_position_i   (position_q[req_axis]),
+      .req_force_i      (force_q[req_axis]),
       .req_tag_i        (req_axis),
       .res_valid_o      (res_valid_o),
       .res_current_o    (res_current_o),
@@ -145,44 +135,6 @@ module amb_compensation #(
   assign is_position = out_valid_i && (out_index_i >= OUT_INDEX_BITS'(Axes))
                        && (out_index_i < OUT_INDEX_BITS'(2 * Axes));
 
-  always_comb begin
-    have_force_d    = have_force_q;
-    have_position_d = have_position_q;
-    issued_d        = issued_q;
-    for (int j = 0; j < Axes; j++) begin
-      force_d[j]    = force_q[j];
-      position_d[j] = position_q[j];
-    end
-    if (clear_i) begin
-      have_force_d    = '0;
-      have_position_d = '0;
-      issued_d        = '0;
-    end else begin
-      if (is_force) begin
-        have_force_d[out_axis] = 1'b1;
-      end
-      if (is_position) begin
-        have_position_d[out_axis] = 1'b1;
-      end
-      if (accept) begin
-        issued_d[req_axis] = 1'b1;
-      end
-    end
-    if (is_force) begin
-      force_d[out_axis] = out_word_i;
-    end
-    if (is_position) begin
-      position_d[out_axis] = out_word_i;
-    end
-    ready_axes_d = have_force_d & have_position_d & ~issued_d;
-    req_axis_d = '0;
-    for (int j = Axes - 1; j >= 0; j--) begin
-      if (ready_axes_d[j]) begin
-        req_axis_d = TagBits'(j);
-      end
-    end
-  end
-
   always_ff @(posedge clk_i or negedge rst_ni) begin
     if (!rst_ni) begin
       have_force_q    <= '0;
@@ -190,20 +142,32 @@ module amb_compensation #(
       issued_q        <= '0;
       in_flight_q     <= '0;
     end else begin
-      have_force_q    <= have_force_d;
-      have_position_q <= have_position_d;
-      issued_q        <= issued_d;
-      in_flight_q     <= in_flight_q + 3'(accept) - 3'(res_valid_o);
+      if (clear_i) begin
+        have_force_q    <= '0;
+        have_position_q <= '0;
+        issued_q        <= '0;
+      end else begin
+        if (is_force) begin
+          have_force_q[out_axis] <= 1'b1;
+        end
+        if (is_position) begin
+          have_position_q[out_axis] <= 1'b1;
+        end
+        if (accept) begin
+          issued_q[req_axis] <= 1'b1;
+        end
+      end
+      in_flight_q <= in_flight_q + 3'(accept) - 3'(res_valid_o);
     end
   end
 
   always_ff @(posedge clk_i) begin
-    for (int j = 0; j < Axes; j++) begin
-      force_q[j]    <= force_d[j];
-      position_q[j] <= position_d[j];
+    if (is_force) begin
+      force_q[out_axis] <= out_word_i;
     end
-    req_force_q    <= force_d[req_axis_d];
-    req_position_q <= position_d[req_axis_d];
+    if (is_position) begin
+      position_q[out_axis] <= out_word_i;
+    end
   end
 
   assign settled_o = !req_valid && !out_valid_i && (in_flight_q == 3'(res_valid_o));
