@@ -74,7 +74,9 @@ def main(argv=None) -> int:
         data = json.loads(stat.read_text())
     mods = data.get("modules", {})
     # the top by its name, or as Yosys names it with parameters set: $paramod\TOP\NAME=VALUE...
-    key = next((k for k in mods if k.lstrip("\\") == args.top or k.startswith(f"$paramod\\{args.top}\\")), None)
+    # (or, with long parameter lists, $paramod$HASH\TOP)
+    key = next((k for k in mods if k.lstrip("\\") == args.top or k.startswith(f"$paramod\\{args.top}\\")
+                or (k.startswith("$paramod$") and k.endswith(f"\\{args.top}"))), None)
     if key is None:   # counting nothing would pass every "<=" gate on zeros
         print(f"yosys_resources: top {args.top!r} not in Yosys's statistics (modules: {', '.join(mods) or 'none'}): "
               "give the top module's name", file=sys.stderr)

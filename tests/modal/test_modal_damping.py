@@ -170,7 +170,7 @@ def test_identification_recovers_the_linear_loop(variant):
              f"eigenvalue zeta {p['damping_ratio']:.5f} (tolerance {tol:.2e})",
              f"zeta {e['damping_ratio']:.5f} ({e['frequency_hz']:.1f} Hz)", f"{tol - abs(d):+.2e}")
         assert abs(d) <= tol
-        assert abs(e["frequency_hz"] - p["closed_loop_hz"]) <= 0.1
+        assert abs(e["frequency_hz"] - p["closed_loop_hz"]) <= IDENTIFICATION_REL * p["closed_loop_hz"]
 
 
 @pytest.mark.accuracy
