@@ -6,9 +6,13 @@ from __future__ import annotations
 import json
 import math
 import os
+import sys
 from pathlib import Path
 
 import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
+from gen.emit import PIPELINE_OVERHEAD  # noqa: E402  (the one source of the engine's pipeline depth)
 
 REPORT = Path(os.environ.get("AMB_REPORT_DIR", Path(__file__).resolve().parents[2] / "build" / "reports"))
 PAPER_UPDATE_CLOCKS = 1007                                     # Table IV, one ZOH update
@@ -50,7 +54,10 @@ def test_one_lane_update_within_table_iv(gates):
 def test_update_is_nonzeros_per_lane_plus_overhead(gates):
     nnz = gates["plant_nonzero_coefficients"]
     overhead = gates["plant_pipeline_overhead"]
-    assert overhead == 4   # hdl/mac_lane.sv: fetch, operand, multiply, accumulate, write-back
+    # The compiler's figure (gen/emit.py, written into the image's manifest) is the engine's pipeline:
+    # a run of L instructions takes L + overhead clocks; the clocks measured on the HDL must match it.
+    print(f"\n[gate] pipeline overhead: compiler (gen/emit.py) {PIPELINE_OVERHEAD} clk, image {overhead} clk")
+    assert overhead == PIPELINE_OVERHEAD, "the image was built by another compiler: rebuild the model"
     cycles = {int(k): v for k, v in gates["plant_update_cycles"].items()}
     assert sorted(cycles) == [1, 2, 4]
     print(f"\n[gate] non-zero coefficients {nnz}, pipeline overhead {overhead} clk")
