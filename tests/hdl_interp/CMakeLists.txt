@@ -43,3 +43,6 @@ amb_add_pytest(NAME hdl.interp.gates.latency FILE tests/hdl_interp/test_interp_g
                LABELS latency DEPENDS_FIXTURES hdl_gates)
 amb_add_pytest(NAME hdl.interp.gates.accuracy FILE tests/hdl_interp/test_interp_gates.py MARK accuracy
                LABELS accuracy DEPENDS_FIXTURES hdl_gates)
+
+# ---- a second simulator: Icarus runs both interpolators against the golden models ---------------
+include("${CMAKE_CURRENT_SOURCE_DIR}/iverilog_sim.cmake")
