@@ -73,3 +73,6 @@ amb_add_pytest(NAME hdl.controller.gates.accuracy FILE tests/hdl_controller/test
 # ---- gen/controller_programs.py: images, budget refusals, one-line errors ----------------------
 amb_add_pytest(NAME hdl.controller.programs FILE tests/hdl_controller/test_controller_programs.py
                MARK unit LABELS unit)
+
+# ---- a second simulator: Icarus runs amb_controller against the golden controller --------------
+include("${CMAKE_CURRENT_SOURCE_DIR}/iverilog_sim.cmake")
