@@ -12,11 +12,12 @@
 // random segment.
 //
 //   controller_vectors --images DIR --tables DIR --method sum_of_areas|quadratic --samples N
-//                      --seed S --out DIR [--swap-images DIR2 --swap-sample K]
+//                      --seed S --out DIR [--swap-images DIR2 --swap-sample K [--swap-back-sample K2]]
 //
 // With --swap-images the image DIR2 is written into the shadow bank from the start (the HDL bench
 // writes its non-zero words through the program port while the first samples run) and a swap is
 // requested during the work of sample K: by the boundary rule it takes effect from sample K + 1.
+// A second request in sample K2 > K brings the first set back (the shadow then holds it).
 // DIR (--images) is build/model/controller/<variant>/lanes<L> (program.json, prog_lane<n>.memh).
 // Writes OUT/stimulus.memh (one sample a line: {compensation, ref[3..0], adc[3..0]}, 24-bit words,
 // 49 hex digits), OUT/expected.txt ("d k offset channel word" per DAC write, "s k compute
@@ -59,7 +60,7 @@ std::string hex24(int64_t w) {
 int main(int argc, char** argv) {
   std::string images, tables, method = "sum_of_areas", out;
   std::string swap_images;
-  int samples = 0, swap_sample = -1;
+  int samples = 0, swap_sample = -1, swap_back_sample = -1;
   uint64_t seed = 1;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
@@ -73,6 +74,7 @@ int main(int argc, char** argv) {
     else if (a == "--out") out = v;
     else if (a == "--swap-images") swap_images = v;
     else if (a == "--swap-sample") swap_sample = std::stoi(v);
+    else if (a == "--swap-back-sample") swap_back_sample = std::stoi(v);
     else usage("unknown option " + a);
   }
   if (images.empty() || tables.empty() || out.empty()) usage("--images, --tables and --out are required");
@@ -80,6 +82,8 @@ int main(int argc, char** argv) {
   if (method != "sum_of_areas" && method != "quadratic") usage("--method must be sum_of_areas or quadratic");
   if (!swap_images.empty() && (swap_sample < 1 || swap_sample >= samples))
     usage("--swap-sample must lie in 1 .. samples - 1 with --swap-images");
+  if (swap_back_sample != -1 && (swap_images.empty() || swap_back_sample <= swap_sample || swap_back_sample >= samples))
+    usage("--swap-back-sample must lie in --swap-sample + 1 .. samples - 1");
   const ControllerInterpolator interp =
       method == "quadratic" ? ControllerInterpolator::kQuadratic : ControllerInterpolator::kSumOfAreas;
   try {
@@ -133,13 +137,13 @@ int main(int argc, char** argv) {
       clamps += g.interp_clamps;
       missing += g.dac_missing;
       // a request during sample k's work waits for its end edge
-      if (k == swap_sample && !swap_images.empty()) golden.request_swap();
+      if ((k == swap_sample || k == swap_back_sample) && !swap_images.empty()) golden.request_swap();
     }
     meta << "lanes " << layout.lanes << "\nprog_depth " << layout.prog_depth << "\ncompensated " << int(compensated)
          << "\nsamples " << samples << "\ncompensated_samples " << compensated_samples << "\ndac_writes " << writes
          << "\nmac_saturations " << mac_sat << "\ninterp_saturations " << interp_sat << "\ninterp_clamps " << clamps
-         << "\ndac_missing " << missing << "\nswaps " << (swap_images.empty() ? 0 : 1) << "\nswap_sample "
-         << swap_sample << '\n';
+         << "\ndac_missing " << missing << "\nswaps " << (swap_images.empty() ? 0 : swap_back_sample < 0 ? 1 : 2)
+         << "\nswap_sample " << swap_sample << "\nswap_back_sample " << swap_back_sample << '\n';
     std::printf("controller_vectors: %d samples, %ld DAC writes, saturations mac/interp %ld/%ld, clamps %ld, "
                 "missing %ld -> %s\n", samples, writes, mac_sat, interp_sat, clamps, missing, out.c_str());
   } catch (const std::exception& e) {

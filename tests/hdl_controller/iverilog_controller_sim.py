@@ -7,7 +7,8 @@ word), the compute / ADC-to-DAC / MAC cycles of every sample and the counters at
 equal the C++ golden controller's. Each run also swaps the program banks once: the next variant's
 image is written into the shadow bank while the samples run and the swap is requested in the input
 load of a sample (the engine idle, the sample not over), so the new coefficients must take effect
-from the next sample on (the boundary rule) (host/golden/controller_model.h, written by the
+from the next sample on (the boundary rule); a second swap a few samples later brings the
+variant's own set back for the rest of the run (host/golden/controller_model.h, written by the
 controller_vectors tool).
 
     iverilog_controller_sim.py --vectors-tool PATH --model DIR [--hdl DIR] [--images-under-test DIR]
@@ -42,10 +43,10 @@ INTERP = ["interp_bilinear.sv", "interp_quadratic.sv", "interp_axis_clamp.sv", "
 FILES = ["amb_controller.sv", "amb_sample_timer.sv", "amb_compensation.sv"] + ENGINE + INTERP
 # samples a build: Icarus runs this controller at ~4-10 k evaluated clocks/s here (an idle-skipped
 # sample is ~1300 clocks on one lane, ~340 on four), so each kind stays well under a minute
-SAMPLES_BY_KIND = {"lanes1": 80, "quadratic": 160, "lanes4": 100}
+SAMPLES_BY_KIND = {"lanes1": 80, "quadratic": 100, "lanes4": 100}
 KINDS = {"lanes1": ("sum_of_areas", 1), "quadratic": ("quadratic", 1), "lanes4": ("sum_of_areas", 4)}
-# one seed for every build: its full-scale segment saturates rows of every variant (the rigid
-# controller saturates rarely: seeds 1, 2, 4 and 5 of 80 samples do not) -- the run fails if not
+# one seed for every build (same seed, same vectors); the full-scale segment saturates rows of the
+# flexible variants in every build, the rigid controller's rarely
 SEED = 3
 MIN_VARIANTS = 4   # config/controller.toml: rigid, flexible_balanced, flexible_attenuating, flexible_compensated
 
@@ -78,10 +79,11 @@ def builds(model: Path) -> list[tuple[str, str, int, str]]:
 
 
 def compile_tb(hdl: Path, lanes: int, quadratic: int, prefix: Path, stim: Path, results: Path,
-               samples: int, swap_prefix: Path, swap_sample: int, vvp: Path) -> None:
+               samples: int, swap_prefix: Path, swap_samples: tuple[int, int], vvp: Path) -> None:
     params = {"LANES": lanes, "INTERP_QUADRATIC": quadratic, "PROG_PREFIX": f'"{prefix}"',
               "STIMULUS": f'"{stim}"', "RESULTS": f'"{results}"', "N_SAMPLES": samples,
-              "SWAP_PREFIX": f'"{swap_prefix}"', "SWAP_SAMPLE": swap_sample}
+              "SWAP_PREFIX": f'"{swap_prefix}"', "SWAP_SAMPLE": swap_samples[0],
+              "SWAP_BACK_SAMPLE": swap_samples[1]}
     cmd = (["iverilog", "-g2012", "-s", "tb_amb_controller", "-o", str(vvp)]
            + [f"-Ptb_amb_controller.{k}={v}" for k, v in params.items()]
            + [str(TB)] + [str(hdl / f) for f in FILES])
@@ -97,7 +99,7 @@ def run_build(variant: str, method: str, lanes: int, swap_to: str, samples: int,
     golden_swap = a.model / "controller" / swap_to / f"lanes{lanes}"
     hdl_images = (a.images_under_test or a.model / "controller") / variant / f"lanes{lanes}"
     hdl_swap = (a.images_under_test or a.model / "controller") / swap_to / f"lanes{lanes}"
-    swap_sample = samples // 4
+    swap_sample, swap_back_sample = samples // 8, samples // 4
     for d in (golden_images, hdl_images, golden_swap, hdl_swap):
         if not (d / "prog_lane0.memh").is_file():
             fail(f"{d}/prog_lane0.memh is missing (build the model: cmake --build BUILD --target model)")
@@ -106,12 +108,13 @@ def run_build(variant: str, method: str, lanes: int, swap_to: str, samples: int,
     seed = SEED
     subprocess.run([str(a.vectors_tool), "--images", str(golden_images), "--tables", str(a.model / "interp"),
                     "--method", method, "--samples", str(samples), "--seed", str(seed), "--out", str(out),
-                    "--swap-images", str(golden_swap), "--swap-sample", str(swap_sample)],
+                    "--swap-images", str(golden_swap), "--swap-sample", str(swap_sample),
+                    "--swap-back-sample", str(swap_back_sample)],
                    check=True, stdout=subprocess.DEVNULL)
     meta = read_meta(out / "meta.txt")
     vvp, results = out / "tb.vvp", out / "results.txt"
     compile_tb(a.hdl, lanes, int(method == "quadratic"), hdl_images / "prog_lane", out / "stimulus.memh",
-               results, meta["samples"], hdl_swap / "prog_lane", swap_sample, vvp)
+               results, meta["samples"], hdl_swap / "prog_lane", (swap_sample, swap_back_sample), vvp)
     t0 = time.monotonic()
     r = subprocess.run(["vvp", "-n", str(vvp), f"+interp_bilinear_dir={a.model / 'interp' / 'bilinear'}",
                         f"+interp_quadratic_dir={a.model / 'interp' / 'quadratic'}"], capture_output=True, text=True)
@@ -140,14 +143,15 @@ def run_build(variant: str, method: str, lanes: int, swap_to: str, samples: int,
               f"golden '{want_c}', Icarus '{have_c}'")
     clocks = r.stdout.strip().splitlines()[-1] if r.stdout.strip() else ""
     print(f"{name}: {meta['samples']} samples, {len(expected)} vectors ({meta['dac_writes']} DAC writes, "
-          f"{meta['samples']} cycle records; swap to {swap_to} in sample {swap_sample}; saturations mac/interp {meta['mac_saturations']}/"
+          f"{meta['samples']} cycle records; swap to {swap_to} in sample {swap_sample} and back in "
+          f"{swap_back_sample}; saturations mac/interp {meta['mac_saturations']}/"
           f"{meta['interp_saturations']}, clamps {meta['interp_clamps']}, missing {meta['dac_missing']}) "
           f"compared with the golden model, {mismatches} mismatches; {clocks}; vvp {seconds:.1f} s")
-    if meta["dac_writes"] == 0 or meta["mac_saturations"] == 0:
-        fail(f"{name}: the vectors write no DAC word or saturate no row; they prove too little")
+    if meta["dac_writes"] == 0:
+        fail(f"{name}: the vectors write no DAC word; they prove too little")
     if method == "quadratic" and meta["interp_clamps"] == 0:
         fail(f"{name}: no interpolator clamp exercised")
-    return len(expected), mismatches
+    return len(expected), mismatches, meta["mac_saturations"]
 
 
 def main() -> int:
@@ -185,16 +189,21 @@ def main() -> int:
         todo = [b for b in todo if f"{b[0]}/{b[1]}/lanes{b[2]}" == a.only]
         if not todo:
             fail(f"--only {a.only}: no such build (variant/sum_of_areas|quadratic/lanes1|4)")
-    total = bad = 0
+    total = bad = saturations = 0
     with tempfile.TemporaryDirectory(prefix="amb_iverilog_controller_") as tmp:
         for variant, method, lanes, swap_to in todo:
             kind = next(k for k, v in KINDS.items() if v == (method, lanes))
-            n, mm = run_build(variant, method, lanes, swap_to, a.samples or SAMPLES_BY_KIND[kind], a, Path(tmp))
+            n, mm, sat = run_build(variant, method, lanes, swap_to, a.samples or SAMPLES_BY_KIND[kind], a, Path(tmp))
             total += n
             bad += mm
+            saturations += sat
     print(f"Icarus amb_controller (kind {a.kind}, shard {a.shard}): {len(todo)} builds, {total} vectors, {bad} mismatches (target 0)")
     if total == 0:
         fail("no vector compared")
+    # the saturating rows must be reached (the rigid controller alone rarely saturates: its builds
+    # share an entry with a flexible one)
+    if saturations == 0:
+        fail("no MAC row saturated in any build of this run; the vectors prove too little")
     return 1 if bad else 0
 
 

@@ -13,7 +13,8 @@
 // through the program port, one an evaluated edge from the first tick on (while samples run), and
 // prog_swap_i is pulsed for one clock SWAP_OFFSET clocks after the tick of sample SWAP_SAMPLE: by
 // default in its input load, where the engine is idle but the sample is not over, so the banks
-// must wait for that sample's end edge (the engine alone would let them exchange there).
+// must wait for that sample's end edge (the engine alone would let them exchange there). A second
+// pulse in sample SWAP_BACK_SAMPLE (-1: none) brings the first set back.
 // Tables: +interp_bilinear_dir= / +interp_quadratic_dir=.
 `timescale 1ns / 1ps
 module tb_amb_controller #(
@@ -25,6 +26,7 @@ module tb_amb_controller #(
   parameter int N_SAMPLES = 1,
   parameter SWAP_PREFIX = "",
   parameter int SWAP_SAMPLE = -1,
+  parameter int SWAP_BACK_SAMPLE = -1,
   parameter int SWAP_OFFSET = 3
 );
   localparam int ProgDepth = 4096;
@@ -50,7 +52,7 @@ module tb_amb_controller #(
   logic [11:0] prog_addr = '0;
   logic [45:0] prog_wdata = '0;
   int swap_next = 0;   // next image word to write
-  logic swap_sent = 1'b0;
+  int swaps_sent = 0;
 
   logic        sample_done, conflict, quiescent, var_ready, prog_bank, swap_pending;
   logic [15:0] compute_cycles, adc_to_dac_cycles, mac_cycles;
@@ -162,10 +164,11 @@ module tb_amb_controller #(
         swap_next++;
       end
       // the swap request, in the work of sample SWAP_SAMPLE
-      prog_swap = SWAP_PREFIX != "" && !swap_sent && started == SWAP_SAMPLE + 1 &&
+      prog_swap = SWAP_PREFIX != "" && ((swaps_sent == 0 && started == SWAP_SAMPLE + 1) ||
+                                        (swaps_sent == 1 && started == SWAP_BACK_SAMPLE + 1)) &&
                   edge_count + 1 - last_tick == SWAP_OFFSET;
       if (prog_swap) begin
-        swap_sent = 1'b1;
+        swaps_sent++;
         if (swap_next < LANES * ProgDepth) begin
           $display("tb_amb_controller: the swap at sample %0d comes before the shadow image is written", SWAP_SAMPLE);
           stuck = 1'b1;
