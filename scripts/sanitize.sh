@@ -12,7 +12,10 @@
 #      option mixes (float controller, idle skip with 4 lanes, the transition plant step, a fault).
 # Tests that run no C++ of ours are skipped: the pytest files (the generator, campaigns), the
 # Yosys gate builds, the lint and Icarus runs - their commands are not executables of the build
-# tree. Any sanitizer report fails the test or run that made it.
+# tree. So is fuzz.cpp_loaders: the same loaders run under clang's ASan and UBSan in
+# fuzz.libfuzzer (tests/fuzz_libfuzzer), on 10^5 and more coverage-guided inputs against its
+# few hundred listed ones; building and running it here again took ~3 of the entry's ~30 CPU
+# minutes. Any sanitizer report fails the test or run that made it.
 # ctest runs this script as the entry `sanitize.asan_ubsan` (tests/sanitize; BUILD_DIR=<build>/asan),
 # so CI (scripts/test.sh) builds and runs it; exclude it locally with ctest -LE sanitize.
 #
@@ -47,12 +50,13 @@ stage "configured $build (AMB_SANITIZE=$sanitize, -O1 -g1)"
 mapfile -t tests < <(ctest --test-dir "$build" -L unit --show-only=json-v1 | "$py" -c '
 import json, os, pathlib, re, sys
 build = os.path.realpath(sys.argv[1])
+covered_elsewhere = {"fuzz.cpp_loaders"}   # fuzz.libfuzzer (see the header)
 unit = {t["name"] for t in json.load(sys.stdin)["tests"]}
 command = {}
 for f in pathlib.Path(build).rglob("CTestTestfile.cmake"):
     for m in re.finditer(r"^add_test\(\[=\[(.+?)\]=\] \"([^\"]+)\"", f.read_text(), re.M):
         command[m.group(1)] = m.group(2)
-for name in sorted(unit):
+for name in sorted(unit - covered_elsewhere):
     exe = command.get(name, "")
     if os.path.realpath(exe).startswith(build + os.sep):
         print(name, os.path.basename(exe))

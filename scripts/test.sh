@@ -7,4 +7,6 @@ scripts/setup.sh
 scripts/configure.sh
 cmake --build build
 cd build
-exec ctest --output-on-failure "$@"
+# Tests run side by side, one per core (ctest -j; the longest, by their COST property, start first;
+# the entries that build in build/ hold RESOURCE_LOCK build_tree). CTEST_JOBS overrides the count.
+exec ctest --output-on-failure -j "${CTEST_JOBS:-$(nproc)}" "$@"

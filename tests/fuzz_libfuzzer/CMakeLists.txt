@@ -18,7 +18,7 @@ if(NOT CMAKE_SOURCE_DIR STREQUAL CMAKE_CURRENT_SOURCE_DIR)
   add_test(NAME fuzz.libfuzzer
            COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/run_fuzz.sh" --build "${CMAKE_BINARY_DIR}/fuzz_libfuzzer"
                    --model "${AMB_MODEL_DIR}" --cxx "${AMB_CLANGXX}")
-  set_tests_properties(fuzz.libfuzzer PROPERTIES LABELS fuzz TIMEOUT 1200)
+  set_tests_properties(fuzz.libfuzzer PROPERTIES LABELS fuzz TIMEOUT 1200 COST 2000)
   return()
 endif()
 

@@ -63,7 +63,7 @@ if(NOT TEST controller.gates.build)
   add_test(NAME controller.gates.build
            COMMAND ${CMAKE_COMMAND} --build ${CMAKE_BINARY_DIR} --target controller_gates)
   set_tests_properties(controller.gates.build PROPERTIES FIXTURES_SETUP controller_gates
-                       LABELS "unit;latency;accuracy")
+                       LABELS "unit;latency;accuracy" RESOURCE_LOCK build_tree COST 1000)
 endif()
 amb_add_pytest(NAME hdl.controller.gates.latency FILE tests/hdl_controller/test_controller_gates.py
                MARK latency LABELS latency DEPENDS_FIXTURES controller_gates)

@@ -37,7 +37,8 @@ foreach(_list IN LISTS _amb_test_lists)
 endforeach()
 if(NOT TEST hdl.gates.build AND NOT _amb_gates_fixture_elsewhere)
   add_test(NAME hdl.gates.build COMMAND ${CMAKE_COMMAND} --build ${CMAKE_BINARY_DIR} --target hdl_gates)
-  set_tests_properties(hdl.gates.build PROPERTIES FIXTURES_SETUP hdl_gates LABELS "unit;latency;accuracy")
+  set_tests_properties(hdl.gates.build PROPERTIES FIXTURES_SETUP hdl_gates LABELS "unit;latency;accuracy"
+                       RESOURCE_LOCK build_tree COST 500)
 endif()
 amb_add_pytest(NAME hdl.interp.gates.latency FILE tests/hdl_interp/test_interp_gates.py MARK latency
                LABELS latency DEPENDS_FIXTURES hdl_gates)

@@ -67,7 +67,8 @@ target_link_libraries(plant_latency PRIVATE amb_v_plant_emulator nlohmann_json::
 if(NOT TEST hdl.gates.build)
   add_test(NAME hdl.gates.build
            COMMAND ${CMAKE_COMMAND} --build ${CMAKE_BINARY_DIR} --target hdl_gates)
-  set_tests_properties(hdl.gates.build PROPERTIES FIXTURES_SETUP hdl_gates LABELS "unit;latency;accuracy")
+  set_tests_properties(hdl.gates.build PROPERTIES FIXTURES_SETUP hdl_gates LABELS "unit;latency;accuracy"
+                       RESOURCE_LOCK build_tree COST 500)
 endif()
 amb_add_pytest(NAME hdl.mac.gates.latency FILE tests/hdl_mac/test_mac_gates.py MARK latency
                LABELS latency DEPENDS_FIXTURES hdl_gates)

@@ -18,4 +18,5 @@ add_test(NAME sanitize.asan_ubsan
          COMMAND "${CMAKE_COMMAND}" -E env "BUILD_DIR=${CMAKE_BINARY_DIR}/asan"
                  "${CMAKE_SOURCE_DIR}/scripts/sanitize.sh"
          WORKING_DIRECTORY "${CMAKE_SOURCE_DIR}")
-set_tests_properties(sanitize.asan_ubsan PROPERTIES LABELS sanitize TIMEOUT 3600 RUN_SERIAL ON)
+set_tests_properties(sanitize.asan_ubsan PROPERTIES LABELS sanitize TIMEOUT 3600
+                     COST 10000)   # the longest entry: started first when ctest runs tests in parallel

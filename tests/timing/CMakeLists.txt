@@ -15,7 +15,7 @@ if(AMB_TEST_FPGA_TIMING)
   # the flow runs two tools at once: nothing else beside it on the two cores; a cold cache takes
   # tens of minutes on a busy machine
   set_tests_properties(timing.fpga.build PROPERTIES FIXTURES_SETUP fpga_timing LABELS timing
-                       RUN_SERIAL TRUE TIMEOUT 5400)
+                       RUN_SERIAL TRUE TIMEOUT 5400 RESOURCE_LOCK build_tree)
   amb_add_pytest(NAME timing.fpga.fmax FILE tests/timing/test_fpga_timing.py LABELS timing
                  DEPENDS_FIXTURES fpga_timing)
 endif()
