@@ -44,7 +44,7 @@ add_custom_target(hdl_gates
 if(AMB_HDL_GATE_PARTS)
   add_dependencies(hdl_gates ${AMB_HDL_GATE_PARTS})
 endif()
-# Same for the controller (issue 4): AMB_CONTROLLER_GATE_PARTS -> controller_gates.json.
+# Same for the controller's gate parts: AMB_CONTROLLER_GATE_PARTS -> controller_gates.json.
 get_property(AMB_CONTROLLER_GATE_PARTS GLOBAL PROPERTY AMB_CONTROLLER_GATE_PARTS)
 add_custom_target(controller_gates
   COMMAND ${AMB_PYTHON} "${CMAKE_SOURCE_DIR}/scripts/merge_gates.py"

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The benchmark of the bench (issue 6; README "Speed"). Not a test: it times things.
+# The benchmark of the bench (docs/speed.md). Not a test: it times things.
 #   scripts/bench_speed.sh [--duration S] [--runs N] [--samples K] [--callgrind] [--build DIR]
 # 1. build/hil_bench_speed: the disturbance scenario, HDL in the loop, S simulated seconds, N runs
 #    of each configuration (cycle by cycle, idle skipped, idle skipped + 4 MAC lanes, and that with

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The two speed builds of the benchmark (issue 6; README "Speed"), beside the Release tree build/:
+# The two speed builds of the benchmark (docs/speed.md), beside the Release tree build/:
 #   build/speed-lto   Release + link-time optimisation (-DAMB_LTO=ON)
 #   build/speed-pgo   Release + LTO + profile-guided optimisation: built with -DAMB_PGO=generate,
 #                     trained by one short hil_bench_speed run of every configuration (the profile

@@ -1,10 +1,10 @@
 #!/usr/bin/env bash
-# Soak benchmark (issue 7): 10 simulated seconds (1e9 clocks) of the unbalance scenario at
+# Soak benchmark: 10 simulated seconds (1e9 clocks) of the unbalance scenario at
 # 6000 rpm with the HDL controller in the loop (--skip-idle: the same bits, faster). Checks that
 # memory stays flat (peak RSS at the start and at the end of the run, from the report), that the
 # counters do not drift (one sample per 5000 clocks exactly, no overrun, no saturation, no missing
 # DAC write), that the rotor levitates throughout (no touchdown, with the controller designed for
-# the speed: hil_bench --design-speed auto, README "Controllers designed at the rotor speed") and
+# the speed: hil_bench --design-speed auto, docs/hil_bench.md) and
 # that the report is complete. Not a ctest test (about half a minute or more).
 #   scripts/soak.sh [SECONDS] [OUT_DIR]      (defaults: 10, build/reports/soak)
 set -euo pipefail

@@ -1,4 +1,4 @@
-# Verilated controller (issue 4): amb_controller with one MAC lane, two 4096-word program banks and
+# Verilated controller: amb_controller with one MAC lane, two 4096-word program banks and
 # either interpolator (classes Vamb_controller_sum_of_areas and Vamb_controller_quadratic), FST
 # tracing compiled in (off unless asked), and the thin wrapper
 # verilator/amb_controller_model.{h,cpp} (library amb_v_amb_controller).
@@ -31,7 +31,7 @@ foreach(method sum_of_areas quadratic)
                    "-GBILINEAR_TABLE_DIR=\"${AMB_CONTROLLER_TABLES}/bilinear\""
                    "-GQUADRATIC_TABLE_DIR=\"${AMB_CONTROLLER_TABLES}/quadratic\"")
 endforeach()
-# The speed build (issue 6): four MAC lanes, sum of areas (AmbControllerModel::Options::lanes = 4,
+# The speed build: four MAC lanes, sum of areas (AmbControllerModel::Options::lanes = 4,
 # hil_bench --lanes 4). Same HDL, same ports; the programs come from .../lanes4.
 verilate(amb_v_amb_controller
   SOURCES ${AMB_CONTROLLER_HDL_SOURCES}

@@ -85,7 +85,7 @@ class AmbControllerModel {
   static constexpr int kAxes = 4;
   static constexpr int kLanes = 1;           // LANES of the default Verilated builds
   // Lane counts with a Verilated build (Options::lanes): 1 for both interpolators; 4 for the sum of
-  // areas only (the speed build, issue 6: the busy part of a sample is ~4x shorter; a quadratic
+  // areas only (the speed build: the busy part of a sample is ~4x shorter; a quadratic
   // 4-lane build would add another model compile for every build of the tree).
   static bool has_build(Interpolator interpolator, int lanes);
   static constexpr int kProgDepth = 4096;    // PROG_DEPTH of the Verilated builds

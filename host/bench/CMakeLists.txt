@@ -37,7 +37,7 @@ set_target_properties(hil_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY "${CMAKE_BIN
 # The model artefacts are read at run time; build them with the bench.
 add_dependencies(hil_bench model)
 
-# ---- Build flags for speed (issue 6; README "Speed"). Release comes from the top CMakeLists.
+# ---- Build flags for speed (docs/speed.md). Release comes from the top CMakeLists.
 # AMB_LTO: link-time optimisation (INTERPROCEDURAL_OPTIMIZATION) of the bench, the plant and the
 # Verilated controller. AMB_PGO=generate: instrument them (run scripts/bench_speed.sh or
 # hil_bench_speed once: the profile goes to <build>/pgo); AMB_PGO=use: rebuild with that profile.

@@ -1,10 +1,10 @@
-// Gain scheduling over speed at run time (issue 7): while the rotor runs up (Scheduler::
+// Gain scheduling over speed at run time: while the rotor runs up (Scheduler::
 // schedule_speed_ramp), the bench switches the controller to the design of config/controller.toml
 // [schedule] that suits the speed, the way host software on a real FPGA would: it streams the next
 // design's program image into the controller's SHADOW program bank through the BRAM's second port,
 // one word a clock while the controller keeps running on its active bank, then requests the swap,
-// which the HDL makes at the next sample boundary (hdl/amb_controller.sv; README "The controller HDL
-// and its program banks"). The controller's states (variable RAM) carry over: every design of a
+// which the HDL makes at the next sample boundary (hdl/amb_controller.sv; docs/hdl.md,
+// "Program banks"). The controller's states (variable RAM) carry over: every design of a
 // variant has the same state layout, which is checked before the run (a mismatch is refused).
 //
 // The rule (GainScheduleRule::target): with the design speeds s_0 < s_1 < ... and design i active,

@@ -102,7 +102,7 @@ class LoopController {
 
 class Scheduler;
 
-// Where the wall time of Scheduler::run went (enable_timing; for the speed benchmark, issue 6).
+// Where the wall time of Scheduler::run went (enable_timing; for the speed benchmark).
 // Two steady_clock reads per plant step and per controller call, nothing when off.
 struct SchedulerTiming {
   double total_s = 0.0;        // the whole of run()

@@ -1,4 +1,4 @@
-"""The run-up with gain scheduling over speed (ctest bench.runup, label ``scenario``; issue 7).
+"""The run-up with gain scheduling over speed (ctest bench.runup, label ``scenario``).
 
 `runup`: the rotor from 0 to 6000 rpm over 1 s with config/bench_plant.toml's unbalance,
 flexible_balanced, HDL in the loop. With the schedule on, the bench streams each next design's
@@ -110,7 +110,7 @@ def test_runup_without_gain_schedule_reports_what_happens():
     # the report is consistent with itself: the section's figures are the run's
     assert g["touchdown"] == off["touchdown"] and g["touchdown_time_s"] == off["touchdown_time_s"]
     assert g["peak_bearing_displacement_pu"] == off["max_bearing_displacement_pu"]
-    # what happens (measured, README "runup"): the standstill design loses the rotor on the way up
+    # what happens (measured, docs/hil_bench.md): the standstill design loses the rotor on the way up
     assert off["touchdown"] is True and off["stable"] is False
     assert 0.0 < g["touchdown_time_s"] < off["simulated_s"]
     assert g["touchdown_speed_rpm"] == pytest.approx(6000.0 * g["touchdown_time_s"] / off["simulated_s"])

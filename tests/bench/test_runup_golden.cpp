@@ -1,5 +1,5 @@
 // The run-up's gain schedule against the golden controller, sample by sample (ctest
-// bench.runup.golden, label scenario; issue 7): `runup` (0 -> 6000 rpm over 1 s, flexible_balanced,
+// bench.runup.golden, label scenario): `runup` (0 -> 6000 rpm over 1 s, flexible_balanced,
 // the schedule on), HDL in the loop with --skip-idle, every ADC word and DAC write recorded. The
 // golden ControllerModel (host/golden, bit-exact with the HDL) is then fed the same ADC words and
 // switched to each design at the tick the schedule planned (its shadow bank loaded with the image

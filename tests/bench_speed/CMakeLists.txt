@@ -1,4 +1,4 @@
-# tests/bench_speed (issue 6): the bench's speed.
+# tests/bench_speed: the bench's speed (docs/speed.md).
 #   bench_speed.equivalence  GoogleTest (label unit): for every scenario, skip_idle on and off give
 #                            the same DAC words at the same clocks and the same report; 4 lanes
 #                            give the same DAC words earlier

@@ -1,4 +1,4 @@
-// amb_controller_replay_tb: the Icarus Verilog peer of the Verilated controller (issue 6). Replays
+// amb_controller_replay_tb: the Icarus Verilog peer of the Verilated controller. Replays
 // the ADC words a bench run recorded (hil_bench_speed --record DIR: one line a sample,
 // {ch3, ch2, ch1, ch0} in 24 hex digits) into the same amb_controller HDL, and writes every DAC
 // register write as "cycle channel word" (cycle 0 = the first tick edge, as the bench counts), so

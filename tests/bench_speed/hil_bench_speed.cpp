@@ -1,4 +1,4 @@
-// hil_bench_speed: the benchmark of the bench (issue 6). Runs the `disturbance` scenario with the
+// hil_bench_speed: the benchmark of the bench. Runs the `disturbance` scenario with the
 // HDL in the loop for a fixed simulated time, in several configurations side by side, each
 // --runs times (round robin, so machine load hits every configuration alike), and prints the
 // medians: clocks/s, real-time factor, plant cost per step, and (of the median run) the share of the wall time in the
@@ -9,7 +9,7 @@
 //
 // Configurations: cycle = every clock evaluated (advance), skip = idle clocks skipped
 // (advance_fast, same bits), skip_lanes4 = skipped and the 4-lane MAC build (other bits: the DAC
-// words come earlier in the sample; see README "Speed"); a suffix _transition (e.g.
+// words come earlier in the sample; see docs/speed.md); a suffix _transition (e.g.
 // skip_lanes4_transition) = the same with the plant's transition step instead of RK4 (other bits).
 #include <algorithm>
 #include <cstdio>

@@ -1,4 +1,4 @@
-// Idle skipping gives the same bits (issue 6): for EVERY scenario (both halves of a paired one),
+// Idle skipping gives the same bits: for EVERY scenario (both halves of a paired one),
 // the HDL-in-the-loop run with skip_idle and without gives the same DAC words at the same clocks,
 // the same ADC words at every sample, the same HDL counters, and the same hil_bench report (all
 // keys but the wall-clock ones and hdl_evaluations). Short runs: 12 ms, the step at 5 ms (runup:

@@ -1,4 +1,4 @@
-# tests/faults: the bench under faults, SIGINT and bad command lines (issue 7, part 2).
+# tests/faults: the bench under faults, SIGINT and bad command lines (docs/guarantees.md).
 #   faults.overrun    GoogleTest (unit): --on-overrun continue|stop with an overrunning controller
 #   faults.cli        pytest -m unit: SIGINT flushes CSV + LCM log + partial report; bad command lines
 #   faults.scenarios  pytest -m scenario: each injected fault's outcome, saturation per block

@@ -1,4 +1,4 @@
-"""hil_bench under faults (host/bench/faults.h), SIGINT and bad command lines (issue 7, part 2).
+"""hil_bench under faults (host/bench/faults.h), SIGINT and bad command lines (docs/guarantees.md).
 
 Marker ``scenario``: each injected fault, the saturation counters per block, and the outcome the
 report gives (touchdown / recovered, with the time). Marker ``unit``: SIGINT flushes the CSV, the

@@ -1,4 +1,4 @@
-# Bad input tried systematically (issue 7, part 1): property-based tests of the generator's TOML
+# Bad input tried systematically (docs/guarantees.md): property-based tests of the generator's TOML
 # and .memh loaders (hypothesis), and a randomized GoogleTest (fixed seed) of the C++ JSON and
 # .memh loaders. All ctest label `unit`; TIMEOUTs turn a hang into a failure.
 add_executable(fuzz_loader_tests test_json_fuzz.cpp)

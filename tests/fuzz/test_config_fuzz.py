@@ -1,4 +1,4 @@
-"""Bad input to the generator's TOML loaders, tried systematically (issue 7, part 1).
+"""Bad input to the generator's TOML loaders, tried systematically (docs/guarantees.md).
 
 Each test takes one real config of config/ and mutates it with hypothesis (tests/fuzz/
 toml_mutations.py): delete a key or table, misspell a key, change a value's type, NaN / inf, huge

@@ -1,4 +1,4 @@
-// Bad input to the C++ loaders, randomized with a fixed seed (issue 7, part 1).
+// Bad input to the C++ loaders, randomized with a fixed seed (docs/guarantees.md).
 //
 // The real build/model/plant.json, force_field.json, bench_plant.json (amb::plant::load_plant_model,
 // ModelError), controller.json and actuator.json (amb::controller::FloatController::load, ConfigError)

@@ -1,4 +1,4 @@
-"""Bad .memh images for the generator's readers and writer, tried with hypothesis (issue 7, part 1).
+"""Bad .memh images for the generator's readers and writer, tried with hypothesis.
 
 ``gen.fixedpoint.read_memh`` (and ``gen.emit.read_program_image`` on top of it) must read exactly
 what ``$readmemh`` and the C++ golden readers read of an image ``write_memh`` writes: one word of

@@ -1,4 +1,4 @@
-# Controller HDL (issue 4, part 2): amb_controller against its golden model (unit), the sample
+# Controller HDL: amb_controller against its golden model (unit), the sample
 # budget and latency (latency), against the float reference (accuracy), lint, and the gate part
 # controller_gates.d/hdl.json.
 add_library(amb_controller_bench STATIC controller_bench.cpp)
@@ -23,7 +23,7 @@ add_test(NAME hdl.controller.bitexact COMMAND hdl_controller_tests
          --gtest_filter=*ControllerBitExact*)
 set_tests_properties(hdl.controller.bitexact PROPERTIES LABELS unit)
 
-# the double-buffered program banks (issue 7): bit-exact with shadow traffic, and the glitch test
+# the double-buffered program banks: bit-exact with shadow traffic, and the glitch test
 add_executable(hdl_controller_banks test_controller_banks.cpp)
 target_link_libraries(hdl_controller_banks PRIVATE amb_controller_bench GTest::gtest_main)
 add_test(NAME hdl.controller.banks COMMAND hdl_controller_banks)

@@ -1,4 +1,4 @@
-// The double-buffered program banks of the Verilated amb_controller (issue 7: a coefficient
+// The double-buffered program banks of the Verilated amb_controller (a coefficient
 // update through the BRAM's second port during a run, without a glitch), in a closed loop with
 // the linear plant, clock by clock:
 //  - BitExact: shadow writes (image words and random words) and swap requests at random clocks,

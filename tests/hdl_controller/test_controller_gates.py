@@ -137,6 +137,6 @@ def test_resources_for_the_record(gates):
           f"(LUT4 {r['lut4']}, FF {r['flip_flops']}), {r['mult18x18']} MULT18X18, {r['ramb16']} RAMB16")
     # one MAC (4 MULT18X18) + the sum-of-areas interpolator (4): what the design instantiates
     assert r["mult18x18"] == 8
-    # program: two banks of 4096 x 46 (issue 7: active + shadow) = 8192 x 46 in 23 RAMB16 of
+    # program: two banks of 4096 x 46 (active + shadow) = 8192 x 46 in 23 RAMB16 of
     # 8192 x 2 (one bank was 12 of 4096 x 4); variables 512 x 24 (1); the table's two 1024 x 18 (2)
     assert r["ramb16"] == 26

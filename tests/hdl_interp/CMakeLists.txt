@@ -1,4 +1,4 @@
-# The force-field interpolators (issue 3, part 2; section VI-A, Table III): bit-exactness of the
+# The force-field interpolators (section VI-A, Table III): bit-exactness of the
 # Verilated HDL against the golden models (unit), lint and Icarus (unit), and the Table III gates
 # read from build/reports/hdl_gates.json (latency, accuracy; hdl/interp.cmake writes the part).
 

@@ -1,4 +1,4 @@
-# MAC engine, dual-port BRAM and plant emulator (issue 3, part 1): bit-exactness (unit), plant
+# MAC engine, dual-port BRAM and plant emulator (Table IV): bit-exactness (unit), plant
 # update latency (latency), closed-loop accuracy and Table IV resources (accuracy), lint.
 
 # ---- shared vectors: gen/emit.py's programs and integer-model results ----------------------

@@ -91,7 +91,7 @@ def test_resources_within_table_iv(gates, block):
 @pytest.mark.accuracy
 def test_two_program_banks_reported(gates):
     # The Table IV engine above has one program bank (the paper's; the plant emulator keeps it).
-    # amb_controller's engine double-buffers the program (issue 7: glitch-free coefficient swaps):
+    # amb_controller's engine double-buffers the program (glitch-free coefficient swaps):
     # the same engine with twice the program RAM, which is more than Table IV's 6 RAMB16 - so it
     # is reported, not gated against the paper; what is checked is that only the RAM grew.
     one, two = gates["resources"]["mac_engine"], gates["resources"].get("mac_engine_banks2")

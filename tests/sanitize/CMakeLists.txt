@@ -1,5 +1,5 @@
 # tests/sanitize: the AddressSanitizer + UndefinedBehaviorSanitizer build as one ctest entry
-# (issue 7, "a CI build with ASan and UBSan running the unit and scenario tests").
+# (a CI build with ASan and UBSan running the unit and scenario tests; docs/guarantees.md).
 #   sanitize.asan_ubsan   scripts/sanitize.sh with BUILD_DIR=<build>/asan: configures and builds a
 #                         second tree with -DAMB_SANITIZE=address,undefined (-O1 -g1), runs its C++
 #                         unit tests and the scenario smoke runs of the sanitized hil_bench.
