@@ -1,6 +1,6 @@
 // The lock-step scheduler of the HIL bench: one loop owns the 100 MHz clock, the plant and the
 // controller in the loop, and calls registered extensions (recorder, metrics, LCM publisher,
-// pacing, progress, checkers) at the events they asked for (DESIGN.md, host/bench).
+// pacing, progress, checkers) at the events they asked for (docs/architecture.md).
 //
 // Like OpenTitan's hw/dv/verilator simulation controller, the loop is the only thing that knows
 // both the controller and the plant; everything else is an Extension. Unlike it, most extensions
