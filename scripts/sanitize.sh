@@ -15,7 +15,11 @@
 # tree. So is fuzz.cpp_loaders: the same loaders run under clang's ASan and UBSan in
 # fuzz.libfuzzer (tests/fuzz_libfuzzer), on 10^5 and more coverage-guided inputs against its
 # few hundred listed ones; building and running it here again took ~3 of the entry's ~30 CPU
-# minutes. Any sanitizer report fails the test or run that made it.
+# minutes. And host_plant.unit: its executable (three Eigen-heavy files, ~6 CPU minutes to build
+# instrumented) checks the plant's numerics; the plant's code runs instrumented in
+# bench_speed.equivalence (the whole bench, every scenario, with and without idle skipping) and in
+# the smoke runs below (the full plant, the transition method and the faults among them).
+# Any sanitizer report fails the test or run that made it.
 # ctest runs this script as the entry `sanitize.asan_ubsan` (tests/sanitize; BUILD_DIR=<build>/asan),
 # so CI (scripts/test.sh) builds and runs it; exclude it locally with ctest -LE sanitize.
 #
@@ -50,7 +54,7 @@ stage "configured $build (AMB_SANITIZE=$sanitize, -O1 -g1)"
 mapfile -t tests < <(ctest --test-dir "$build" -L unit --show-only=json-v1 | "$py" -c '
 import json, os, pathlib, re, sys
 build = os.path.realpath(sys.argv[1])
-covered_elsewhere = {"fuzz.cpp_loaders"}   # fuzz.libfuzzer (see the header)
+covered_elsewhere = {"fuzz.cpp_loaders", "host_plant.unit"}   # see the header
 unit = {t["name"] for t in json.load(sys.stdin)["tests"]}
 command = {}
 for f in pathlib.Path(build).rglob("CTestTestfile.cmake"):

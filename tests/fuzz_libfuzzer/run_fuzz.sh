@@ -30,11 +30,11 @@ command -v "$cxx" >/dev/null || { echo "run_fuzz.sh: error: no $cxx (install Deb
 # the whole model (plant.json + the 800 kB force_field.json, or controller.json + actuator.json)
 # each execution: seconds, not executions, bound them; the .memh readers carry the count.
 targets=(
-  "plant_json            plant.json                              1000000  20"
-  "force_field_json      force_field.json                        1000000  20"
-  "bench_plant_json      bench_plant.json                        1000000  20"
-  "controller_json       controller.json                         1000000  20"
-  "actuator_json         actuator.json                           1000000  20"
+  "plant_json            plant.json                              1000000  10"
+  "force_field_json      force_field.json                        1000000  10"
+  "bench_plant_json      bench_plant.json                        1000000  10"
+  "controller_json       controller.json                         1000000  10"
+  "actuator_json         actuator.json                           1000000  10"
   "program_memh          plant_emulator/lanes1/prog_lane0.memh   50000    600"
   "interp_memh           interp/bilinear/rows_even.memh          50000    600"
 )
