@@ -39,7 +39,7 @@ class _Parser(argparse.ArgumentParser):
 
 def _parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="python -m campaign",
-                     description="Campaigns of hil_bench runs on Dask: run, status, plot (README.md, \"Campaigns\").")
+                     description="Campaigns of hil_bench runs on Dask: run, status, plot (docs/campaigns.md).")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND", parser_class=_Parser)
     r = sub.add_parser("run", help="run (or continue) a campaign", description="run (or continue) a campaign")
     r.add_argument("campaign", type=Path, help="the campaign file (TOML; examples in campaigns/)")

@@ -1,7 +1,7 @@
 """The campaign description file (TOML): what to run, over which axes, what to collect and judge.
 
 A campaign is one hil_bench scenario run over a grid of axis values (and, for Monte Carlo, a number
-of random draws), each point one hil_bench process. The file (README.md, "Campaigns"; examples in
+of random draws), each point one hil_bench process. The file (docs/campaigns.md; examples in
 campaigns/):
 
 .. code-block:: toml
@@ -86,10 +86,10 @@ OPTIONS: dict[str, tuple[str, Any]] = {
     "plant_step": ("--plant-step", "count"),  # the plant's RK4 step, clocks (a divisor of 5000)
     "seed": ("--seed", "seed"),
 }
-# The unit of each numeric option (hil_bench --help, README.md "hil_bench"): plot axes are labelled with it.
+# The unit of each numeric option (hil_bench --help, docs/hil_bench.md): plot axes are labelled with it.
 OPTION_UNITS: dict[str, str] = {"speed": "rpm", "force": "pu of the force base", "reference": "pu of the air gap",
                                 "duration": "s", "plant_step": "clocks of 10 ns", "seed": ""}
-# The units of report keys, by the report's naming (README.md, "The report"): a key ending in
+# The units of report keys, by the report's naming (docs/hil_bench.md, "The report"): a key ending in
 # _pu is per unit (of the air gap for positions, of the force base for forces), _um in µm, ...
 KEY_UNITS: tuple[tuple[str, str], ...] = (
     ("_pu", "pu"), ("_um", "µm"), ("_rpm", "rpm"), ("_s", "s"), ("_a", "A"), ("_n", "N"),
@@ -108,7 +108,7 @@ def key_unit(key: str) -> str | None:
 # name: (option when true, option when false); hil_bench's default is true (--skip-idle).
 FLAGS: dict[str, tuple[str, str]] = {"skip_idle": ("--skip-idle", "--no-skip-idle")}
 
-# Default figures: the report keys of the hil_bench contract (README.md, "hil_bench") that do
+# Default figures: the report keys of the hil_bench contract (docs/hil_bench.md) that do
 # not depend on the wall clock.
 DEFAULT_COLLECT = (
     "stable", "touchdown", "sensor1_peak_pu", "sensor1_peak_um", "settling_time_s",

@@ -27,8 +27,8 @@ if(AMB_SANITIZE)
   message(STATUS "Sanitizers: ${AMB_SANITIZE} (${amb_sanitize_flags})")
 
   # Two waivers for code that is not ours, each one check on the sources it concerns, applied once
-  # every directory has been read (scripts/sanitize.sh found both; README, "What the bench
-  # guarantees"):
+  # every directory has been read (scripts/sanitize.sh found both; docs/guarantees.md,
+  # "Sanitizers, in CI"):
   # - Verilator's tracing. Its FST writer (verilated_fst_c.cpp includes gtkwave's fstapi.c) is C
   #   with deliberate UB: uint32_t stores at unaligned addresses on x86 (FST_DO_MISALIGNED_OPS),
   #   left shifts of negative values (fstapi.c:1663): no UB checks on that file (ASan stays on).

@@ -216,7 +216,7 @@ class Actuator:
         self._force_factor = p.leakage_factor * math.cos(math.radians(p.pole_angle_deg)) * p.pole_area_m2 / MU0
         # knee field a of the Froehlich-Kennelly curve from the initial relative permeability
         self._knee_field = p.saturation_polarisation_t / (MU0 * (p.initial_relative_permeability - 1.0))
-        # 1 pu force: toward one magnet, centred rotor, maximum control current (DESIGN.md)
+        # 1 pu force: toward one magnet, centred rotor, maximum control current (docs/architecture.md, "Number formats")
         self.force_1pu_n = float(self.force(self.base_current_a, 0.0))
         k_i, k_x = self.stiffness(0.0, 0.0)
         self.current_stiffness = float(k_i)   # k_i, eq. (2) (N/A), nonlinear law at x = 0, i_c = 0

@@ -1,7 +1,7 @@
 """``python -m gen control``: the LQ controllers of section V, their analysis and ``controller.json``.
 
-controller.json (read by gen/emit, the HDL controller build and the bench; keys documented in the
-README):
+controller.json (read by gen/emit, the HDL controller build and the bench; keys documented in
+docs/architecture.md):
 
 * ``ts_s``, ``clock_hz``, ``clocks_per_sample``; ``format``: ``variable_bits`` 24,
   ``coefficient_bits`` 28, ``fraction_bits`` 22 (Table IV); ``variants``: the variant keys in order

@@ -11,7 +11,7 @@ writes::
 
 Formats (the HDL, the C++ golden model host/golden/interp_model.h and this module agree):
 
-- ports: position, force and current are 24-bit signed Q1.22 pu (DESIGN.md variables).
+- ports: position, force and current are 24-bit signed Q1.22 pu (docs/architecture.md, "Number formats").
 - axis: ``offset = (v - base) >> 7`` with ``base = lo - 2^6``, i.e. (v - lo) in 2^-15 pu rounded
   half up, clamped to ``[0, limit]``,
   flagged as clamped when ``< 0`` or ``> edge``; ``coordinate = (offset * scale) >> 10`` is the cell

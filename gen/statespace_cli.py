@@ -1,6 +1,6 @@
 """``python -m gen statespace``: the overall model, its ZOH equivalent and ``plant.json``.
 
-plant.json (read by the C++ plant and the HDL plant emulator; keys documented in README):
+plant.json (read by the C++ plant and the HDL plant emulator; keys documented in docs/architecture.md):
 
 * ``ts_s``, ``clock_hz``, ``clocks_per_sample``, ``speed_rpm``
 * ``bases``: per-unit bases ``position_m``, ``current_a``, ``force_n``, and ``state`` / ``input`` /

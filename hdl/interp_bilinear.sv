@@ -2,7 +2,7 @@
 // (section VI-A, method 1; Table III): the current at the four nearest breakpoints of a
 // (30 position x 50 force) table, each weighted by the area opposite to it, summed.
 //
-// Numbers (DESIGN.md; the golden model amb::golden::BilinearModel does the same integer steps):
+// Numbers (docs/architecture.md, "Number formats"; the golden model amb::golden::BilinearModel does the same integer steps):
 //   ports      position x/x0, force F/F_1pu, current i_c/i_c,max: 24-bit signed Q1.22 pu
 //   axes       interp_axis_clamp: offset = round((v - lo) / 2^7), clamped to the table range;
 //              s = (offset * scale) >> 10 = cell index (integer part) . 16-bit fraction

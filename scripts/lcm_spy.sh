@@ -5,7 +5,7 @@
 #
 #   scripts/lcm_spy.sh [URL] [lcm-spy options...]
 #
-# URL: default $LCM_DEFAULT_URL, else udpm://239.255.76.67:7667?ttl=0 (LCM's default, DESIGN.md).
+# URL: default $LCM_DEFAULT_URL, else udpm://239.255.76.67:7667?ttl=0 (LCM's default; docs/live_monitoring.md).
 # The types jar ($AMB_BUILD_DIR/lcm/amb_types.jar, default build/lcm/amb_types.jar, the same file
 # the CMake target amb_types_jar makes) is made only when it is missing or older than
 # host/lcm/types/*.lcm or the wheel's lcm.jar: lcm-gen --java, javac against lcm.jar, jar cf (no

@@ -1,6 +1,6 @@
 # host/bench: the lock-step scheduler, scenarios, reports (library amb_bench) and the hil_bench
 # command line. hil_bench is written to build/hil_bench (RUNTIME_OUTPUT_DIRECTORY below), so the
-# README's command is `build/hil_bench --scenario disturbance`. Headers: "bench/<name>.h".
+# The main job's command is `build/hil_bench --scenario disturbance`. Headers: "bench/<name>.h".
 # It needs the Verilated controller (verilator/amb_controller.cmake) and the float reference
 # (host/controller); until both are in the tree the bench is skipped rather than breaking the build.
 if(NOT EXISTS "${CMAKE_SOURCE_DIR}/verilator/amb_controller.cmake" OR

@@ -1,5 +1,5 @@
-// Faults the bench injects and watches (hil_bench --fault KIND, --on-overrun; README "What the
-// bench guarantees"). Everything here runs per sample or per DAC write, never per clock, so it
+// Faults the bench injects and watches (hil_bench --fault KIND, --on-overrun; docs/guarantees.md).
+// Everything here runs per sample or per DAC write, never per clock, so it
 // stays out of the scheduler's hot path.
 //
 //   sensor-stuck          sensor axis --fault-axis reads the ADC word it had at --fault-time

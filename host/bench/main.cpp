@@ -1,4 +1,4 @@
-// hil_bench: the HIL bench's command line (README.md, "hil_bench").
+// hil_bench: the HIL bench's command line (docs/hil_bench.md).
 //
 //   hil_bench --scenario disturbance [--controller VARIANT|float|float:VARIANT] [--compensation on|off]
 //             [--duration S] [--speed RPM] [--seed N] [--report FILE.json] [--csv FILE]
@@ -202,7 +202,7 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({1, 4}))
       ->capture_default_str();
 
-  // Faults and overruns (bench/faults.h; README "What the bench guarantees").
+  // Faults and overruns (bench/faults.h; docs/guarantees.md).
   app.add_option("--fault", rq.fault, "inject a fault: sensor-stuck|sensor-noise|current-limit|amplifier-saturation|blade-loss")
       ->check(CLI::IsMember(amb::bench::fault_names()));
   double fault_time = 0, fault_value = 0;

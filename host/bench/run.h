@@ -1,6 +1,6 @@
 // One bench job as hil_bench runs it: resolve the scenario and options against the model, run
-// the closed loop(s) with the scheduler, and build the report JSON (keys in README.md,
-// "hil_bench"). The report is filled as the job goes, so a failure leaves a report that says
+// the closed loop(s) with the scheduler, and build the report JSON (keys in
+// docs/hil_bench.md). The report is filled as the job goes, so a failure leaves a report that says
 // what was known and why it stopped (run_bench throws; the caller adds "error" and writes it).
 #pragma once
 
@@ -143,7 +143,7 @@ nlohmann::ordered_json run_json(const plant::PlantModel& model, const Scenario& 
 // Throws UsageError (no such design speed for the variant) or plant::ModelError (bad schedule.json).
 DesignChoice choose_design(const std::string& model_dir, const std::string& variant, double speed_rpm,
                            const std::string& design_speed);
-// The gain schedule's hysteresis around the midpoint between two design speeds (README, runup).
+// The gain schedule's hysteresis around the midpoint between two design speeds (docs/hil_bench.md, run-up).
 inline constexpr double kScheduleHysteresisRpm = 50.0;
 // The gain schedule of a speed-ramp run (run_once): the scheduler with the spec's start design and
 // the spec's on/off, and, when on, the designs loaded (float systems, HDL images for `lanes`), their

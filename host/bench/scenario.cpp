@@ -76,7 +76,7 @@ std::vector<Scenario> make() {
     // mode (193.6 Hz). hil_bench runs the design of config/controller.toml [schedule] nearest the
     // speed (--design-speed auto: the 6000 rpm design, gyroscopics in its model); the standstill
     // design (--design-speed 0) loses the 2nd bending mode's backward whirl here and touches down
-    // at 0.243 s (README, "Soak").
+    // at 0.243 s (docs/guarantees.md, "Soak benchmark").
     c.speed_rpm = 6000.0;
     c.duration_s = 0.2;          // 20 revolutions: the synchronous response has settled
     c.paper = "not in the paper (its tests run at standstill)";

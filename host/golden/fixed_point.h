@@ -1,4 +1,4 @@
-// Fixed-point arithmetic shared by the golden models and the HDL (DESIGN.md, "Time and numbers").
+// Fixed-point arithmetic shared by the golden models and the HDL (docs/architecture.md, "Time base" and "Number formats").
 // Variables are 24-bit signed, coefficients 28-bit signed, both with 22 fractional bits (Table IV).
 // Rounding on write-back is round-half-up: (acc + 2^(s-1)) >> s, arithmetic shift, the same as the
 // HDL's `>>>` after adding the half LSB; then saturation to the destination width.

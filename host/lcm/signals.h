@@ -21,7 +21,7 @@ namespace amb::lcm {
 
 inline constexpr const char* kSignalsChannel = "AMB_SIGNALS";
 inline constexpr const char* kCountersChannel = "AMB_COUNTERS";
-// Default LCM URL (DESIGN.md); $LCM_DEFAULT_URL overrides it (see Publisher::default_url()).
+// Default LCM URL (docs/live_monitoring.md); $LCM_DEFAULT_URL overrides it (see Publisher::default_url()).
 // udpm sends UDP multicast: never use it on this machine outside a private network namespace.
 inline constexpr const char* kDefaultUrl = "udpm://239.255.76.67:7667?ttl=0";
 // Simulated clock of the bench: 100 MHz, one scheduler turn per clock.

@@ -1,4 +1,4 @@
-// The nonlinear flexible-rotor plant: the physical half of the HIL bench (DESIGN.md, host/plant).
+// The nonlinear flexible-rotor plant: the physical half of the HIL bench (docs/architecture.md, "The parts").
 //
 //   DAC words (Q22 pu) -> DAC quantisation, amplifier limit -> modulation delay (whole steps) ->
 //   closed current loops (3), one per bearing axis -> coil currents i_m ->
@@ -29,7 +29,7 @@
 //   retainer within the step (radial displacement + 2 |velocity| h beyond the clearance minus
 //   0.1 %), the step is an RK4 step: the contact is stiff and switches on within a step, and
 //   holding it would lose what rk4 resolves. tests/host_plant measures the method against the
-//   exact ZOH (linear) and a fine RK4 reference (nonlinear); README "Speed" has its cost.
+//   exact ZOH (linear) and a fine RK4 reference (nonlinear); docs/speed.md has its cost.
 // The step must suit RK4 either way (omega h <= 0.5 for the fastest dynamics).
 // Modelling choices (the paper gives none of these): the modulation delay is a pure transport
 // delay of the current reference ahead of the closed loop (3), a whole number of steps; the

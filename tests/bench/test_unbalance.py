@@ -3,7 +3,7 @@
 short time, HDL and float controller in the loop, each with the design hil_bench picks for the
 speed (--design-speed auto: config/controller.toml [schedule]). Fails if the rotor touches a
 retainer bearing; prints the peak displacement against the retainer clearance. The standstill
-design in the same run touches down (the soak's finding, README "Soak"), so the gate can fail.
+design in the same run touches down (the soak's finding, docs/guarantees.md), so the gate can fail.
 """
 from __future__ import annotations
 
@@ -49,7 +49,7 @@ def test_unbalance_standstill_design_touches_down():
     """What the schedule fixes: the same run with the 0 rpm design (--design-speed 0)."""
     r = run_ok("unbalance_standstill_design", "--scenario", "unbalance", "--skip-idle", "--design-speed", "0",
                "--duration", DURATION_S)
-    gate("unbalance at 6000 rpm, flexible_balanced designed at 0 rpm", "touchdown (README, Soak)",
+    gate("unbalance at 6000 rpm, flexible_balanced designed at 0 rpm", "touchdown (docs/guarantees.md, Soak)",
          f"touchdown {r['touchdown']} at {r['touchdown_time_s']} s, peak bearing displacement "
          f"{r['max_bearing_displacement_pu']:.3f} pu", "-")
     assert r["controller_design_speed_rpm"] == 0.0

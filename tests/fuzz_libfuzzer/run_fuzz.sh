@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Builds the libFuzzer targets of tests/fuzz_libfuzzer with clang and runs each for a bounded
-# number of executions (the ctest entry fuzz.libfuzzer; README "Fuzzing" has the longer run).
+# number of executions (the ctest entry fuzz.libfuzzer; docs/guarantees.md has the longer run).
 #
 #   run_fuzz.sh --build DIR --model DIR [--cxx clang++] [--scale X] [--only TARGET]
 #

@@ -55,7 +55,7 @@ def test_defaults_load(act):
     assert s["integration"]["step_clocks"] * 1e-8 * 5 == pytest.approx(act.params.modulation_delay_s)
     assert s["touchdown"]["clearance_m"] == act.touchdown_clearance_m < act.base_position_m
     assert s["gravity"]["enabled"] is False  # the paper's simulated tests show no gravity
-    assert s["integration"]["method"] == "rk4"  # the default (README "Speed": transition is less accurate)
+    assert s["integration"]["method"] == "rk4"  # the default (docs/speed.md: transition is less accurate)
     assert {u["station"] for u in s["unbalance"]} <= {"sensor_a", "bearing_a", "bearing_b", "sensor_b"}
 
 
