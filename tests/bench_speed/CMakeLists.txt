@@ -26,5 +26,7 @@ target_compile_options(bench_speed_tests PRIVATE -Wall -Wextra)
 target_compile_definitions(bench_speed_tests PRIVATE AMB_MODEL_DIR="${AMB_MODEL_DIR}")
 add_dependencies(bench_speed_tests model)
 add_test(NAME bench_speed.equivalence COMMAND bench_speed_tests)
-set_tests_properties(bench_speed.equivalence PROPERTIES LABELS unit TIMEOUT 120
+# TIMEOUT catches a hang: ~30 s here, ~120 s in the sanitizer tree on an idle machine and more
+# beside other tests (it timed out at 120 s there in a CI run with ctest -j2).
+set_tests_properties(bench_speed.equivalence PROPERTIES LABELS unit TIMEOUT 900
   ENVIRONMENT "AMB_MODEL_DIR=${AMB_MODEL_DIR}")
