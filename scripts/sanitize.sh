@@ -2,8 +2,10 @@
 # The sanitizer build: configures a second build tree, build-asan/, with AddressSanitizer and
 # UndefinedBehaviorSanitizer on every C/C++ target (cmake/Sanitizers.cmake: -DAMB_SANITIZE=
 # address,undefined, -fno-omit-frame-pointer, -fno-sanitize-recover=undefined; optimised at
-# -O1 -g1: line tables for the stacks, and a third of the compile time of RelWithDebInfo's -O2 -g,
-# which matters because this runs in CI), builds the executables of the C++ unit tests (the
+# -O1 without debug information: a report's stack names each function (symbols and frame
+# pointers), and the build takes a quarter less CPU than with -g1's line tables (9.5 vs 7.3 s for
+# one Eigen-heavy file), which matters because this runs in CI; for file:line in the stacks run it
+# again with SANITIZE_OPT="-O1 -g1"), builds the executables of the C++ unit tests (the
 # Verilated models included) and hil_bench, and runs
 #   1. the C++ unit tests, ctest -L unit (bench_speed.equivalence among them runs every scenario
 #      for 12 ms through the bench library, with and without idle skipping);
@@ -26,6 +28,7 @@
 #   scripts/sanitize.sh [ctest options]     e.g. scripts/sanitize.sh -E hdl   (skip the HDL tests)
 #
 # Environment: BUILD_DIR (default build-asan), AMB_SANITIZE (default address,undefined),
+# SANITIZE_OPT (default -O1; e.g. "-O1 -g1" for line numbers in the reports),
 # JOBS (default 2: the machine's cores are shared). Prints the time each stage took.
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
@@ -33,6 +36,7 @@ cd "$root"
 build=${BUILD_DIR:-build-asan}
 sanitize=${AMB_SANITIZE:-address,undefined}
 jobs=${JOBS:-2}
+opt=${SANITIZE_OPT:--O1}
 py="$root/.venv/bin/python"
 if [ ! -x "$py" ]; then
   echo "error: $py does not exist: run scripts/setup.sh first" >&2
@@ -44,9 +48,9 @@ stage() { echo "sanitize.sh: $1 ($(( $(date +%s) - t0 )) s so far)"; }
 
 lcm_prefix=$("$py" -c 'import lcm,os;print(os.path.dirname(os.path.dirname(lcm.__file__)))')
 cmake -S . -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
-      -DCMAKE_C_FLAGS_RELWITHDEBINFO="-O1 -g1 -DNDEBUG" -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1 -DNDEBUG" \
+      -DCMAKE_C_FLAGS_RELWITHDEBINFO="$opt -DNDEBUG" -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="$opt -DNDEBUG" \
       -DAMB_SANITIZE="$sanitize" -DCMAKE_PREFIX_PATH="$lcm_prefix" -DAMB_PYTHON="$py" >/dev/null
-stage "configured $build (AMB_SANITIZE=$sanitize, -O1 -g1)"
+stage "configured $build (AMB_SANITIZE=$sanitize, $opt)"
 
 # The unit tests whose command is an executable of this build tree, and their targets (an
 # executable is named after its target). ctest lists the unit tests; their commands come from the
