@@ -15,6 +15,6 @@ build/hil_bench --scenario disturbance --report build/reports/disturbance.json \
   --csv build/reports/disturbance.csv "$@" || status=$?
 if [ -s build/reports/disturbance.csv ]; then
   .venv/bin/python scripts/plot_run.py build/reports/disturbance.csv --report build/reports/disturbance.json \
-    --out build/reports/plots || status=${status/#0/1}
+    --out build/reports/plots || { [ "$status" -ne 0 ] || status=1; }
 fi
 exit "$status"
