@@ -663,19 +663,33 @@ int Plant::flexible_mode_index(char plane, int n) const {
   return modes[static_cast<size_t>(n - 1)];
 }
 
-std::array<double, 4> Plant::modal_weighting_factors_m(char plane) const {
-  std::array<double, 4> out;
-  for (int n = 1; n <= 4; ++n) {
-    const int k = flexible_mode_index(plane, n);
-    out[static_cast<size_t>(n - 1)] = k < 0 ? std::numeric_limits<double>::quiet_NaN() : x_(off_p_ + k);
-  }
+Eigen::VectorXd Plant::bending_mode_weighting_m(char plane) const {
+  if (plane != 'x' && plane != 'y') return Eigen::VectorXd();
+  const std::vector<int>& modes = plane == 'y' ? flexible_y_ : flexible_x_;
+  Eigen::VectorXd out(static_cast<Eigen::Index>(modes.size()));
+  for (size_t i = 0; i < modes.size(); ++i) out(static_cast<Eigen::Index>(i)) = x_(off_p_ + modes[i]);
   return out;
 }
 
-std::array<double, 4> Plant::modal_weighting_factors_pu(char plane) const {
-  std::array<double, 4> out = modal_weighting_factors_m(plane);
-  for (double& w : out) w /= position_base_m_;
+Eigen::VectorXd Plant::bending_mode_weighting_pu(char plane) const {
+  return bending_mode_weighting_m(plane) / position_base_m_;
+}
+
+namespace {
+std::array<double, 4> first_four(const Eigen::VectorXd& all) {
+  std::array<double, 4> out;
+  for (Eigen::Index n = 0; n < 4; ++n)
+    out[static_cast<size_t>(n)] = n < all.size() ? all(n) : std::numeric_limits<double>::quiet_NaN();
   return out;
+}
+}  // namespace
+
+std::array<double, 4> Plant::modal_weighting_factors_m(char plane) const {
+  return first_four(bending_mode_weighting_m(plane));
+}
+
+std::array<double, 4> Plant::modal_weighting_factors_pu(char plane) const {
+  return first_four(bending_mode_weighting_pu(plane));
 }
 
 }  // namespace amb::plant

@@ -154,9 +154,13 @@ class Plant {
   Eigen::Map<const Eigen::VectorXd> modal_velocities() const {  // m/s
     return Eigen::Map<const Eigen::VectorXd>(x_.data() + off_dp_, nm_);
   }
-  // Modal weighting factors of the flexible modes 1-4 of a plane ('x' or 'y'), as in the paper's
-  // Figs. 5-7: the modal coordinate, i.e. the mode's largest deformation (shapes are scaled to
-  // max 1), in m and in pu of the air gap. NaN where the model has fewer flexible modes.
+  // Modal weighting factors of every flexible (bending) mode of a plane ('x' or 'y'), as in the
+  // paper's Figs. 5-7: the modal coordinate, i.e. the mode's largest deformation (shapes are scaled
+  // to max 1), in m and in pu of the air gap; element n-1 is bending mode n, one element per
+  // flexible mode the model has in that plane (empty for another plane).
+  Eigen::VectorXd bending_mode_weighting_m(char plane) const;
+  Eigen::VectorXd bending_mode_weighting_pu(char plane) const;
+  // Bending modes 1-4 of the above (the LCM message's fixed four); NaN where the model has fewer.
   std::array<double, 4> modal_weighting_factors_m(char plane = 'x') const;
   std::array<double, 4> modal_weighting_factors_pu(char plane = 'x') const;
   // Index into modal_coordinates() of flexible mode n (1-based) of a plane, -1 if absent.
