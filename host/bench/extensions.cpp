@@ -1,5 +1,6 @@
 #include "bench/extensions.h"
 
+#include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <cstring>
@@ -8,8 +9,12 @@
 #include "bench/gain_schedule.h"
 #include "bench/shadow.h"
 #include "lcm/sample_csv.h"
+#include "plant/plant.h"
 
 namespace amb::bench {
+namespace {
+constexpr std::array<char, 2> kPlanes{'x', 'y'};
+}  // namespace
 
 void SignalSink::open_csv(const std::string& path) {
   csv_ = std::fopen(path.c_str(), "w");
@@ -21,8 +26,17 @@ void SignalSink::open_csv(const std::string& path) {
   std::setvbuf(csv_, csv_buffer_.data(), _IOFBF, csv_buffer_.size());
   std::string header = lcm::signals_csv_header();
   if (schedule_) header += ",rotor_speed_rpm,controller_design_speed_rpm";
+  for (size_t p = 0; p < kPlanes.size(); ++p)
+    for (const char* unit : {"um", "pu"})
+      for (int n = 4; n < 4 + modes_beyond_4_[p]; ++n)
+        header += std::string(",modal_weighting_") + kPlanes[p] + "_" + unit + "[" + std::to_string(n) + "]";
   std::fputs(header.c_str(), csv_);
   std::fputc('\n', csv_);
+}
+
+void SignalSink::use_bending_modes_beyond_4(const plant::Plant& plant) {
+  for (size_t p = 0; p < kPlanes.size(); ++p)
+    modes_beyond_4_[p] = std::max(0, static_cast<int>(plant.bending_mode_weighting_m(kPlanes[p]).size()) - 4);
 }
 
 void SignalSink::add_publisher(const std::string& url, double rate_hz) {
@@ -47,6 +61,13 @@ void SignalSink::on_sample(const Scheduler& s, const SampleEvent&) {
     const std::string row = lcm::signals_csv_row(sample);
     std::fputs(row.c_str(), csv_);
     if (schedule_) std::fprintf(csv_, ",%.17g,%.17g", s.plant().speed_rpm(), schedule_->design_rpm_at(s.cycle()));
+    for (size_t p = 0; p < kPlanes.size(); ++p) {
+      if (modes_beyond_4_[p] == 0) continue;
+      const Eigen::VectorXd m = s.plant().bending_mode_weighting_m(kPlanes[p]);
+      const Eigen::VectorXd pu = s.plant().bending_mode_weighting_pu(kPlanes[p]);
+      for (int n = 4; n < 4 + modes_beyond_4_[p]; ++n) std::fprintf(csv_, ",%.17g", m(n) * 1e6);
+      for (int n = 4; n < 4 + modes_beyond_4_[p]; ++n) std::fprintf(csv_, ",%.17g", pu(n));
+    }
     std::fputc('\n', csv_);
   }
   if (!publishers_.empty()) {

@@ -2,6 +2,7 @@
 // comparisons), wall-clock pacing (--realtime) and the progress bar (stderr, terminals only).
 #pragma once
 
+#include <array>
 #include <atomic>
 #include <chrono>
 #include <cstdio>
@@ -51,6 +52,11 @@ class SignalSink final : public Extension {
   // rotor_speed_rpm (the plant's speed at the sample) and controller_design_speed_rpm (the design
   // the sample runs on). The LCM messages are unchanged.
   void use_gain_schedule(const GainScheduler* schedule) { schedule_ = schedule; }
+  // A run on the full plant (--plant full): the bending modes beyond the 4th that the LCM fields
+  // cannot hold, as more CSV columns after the others (call before open_csv), in the LCM fields'
+  // naming and order: modal_weighting_x_um[4..], modal_weighting_x_pu[4..], then the same for y
+  // (plant::Plant::bending_mode_weighting_m/_pu of `plant`). The LCM messages are unchanged.
+  void use_bending_modes_beyond_4(const plant::Plant& plant);
   unsigned events() const override { return kSample; }
   void on_start(const Scheduler& s) override;
   void on_sample(const Scheduler& s, const SampleEvent& e) override;
@@ -67,6 +73,7 @@ class SignalSink final : public Extension {
   bool keep_ = false;
   const FloatShadow* shadow_ = nullptr;
   const GainScheduler* schedule_ = nullptr;
+  std::array<int, 2> modes_beyond_4_{0, 0};  // bending modes beyond the 4th written, x and y
   Trajectory trajectory_;
   uint64_t rows_ = 0;
   std::chrono::steady_clock::time_point start_;

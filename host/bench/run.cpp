@@ -310,6 +310,7 @@ RunResult run_once(const plant::PlantModel& model, const std::string& model_dir,
   SignalSink sink;
   if (shadow) sink.use_shadow(shadow.get());
   if (gain) sink.use_gain_schedule(gain);
+  if (request.plant_model == "full") sink.use_bending_modes_beyond_4(plant);
   if (!spec.csv.empty()) sink.open_csv(spec.csv);
   for (const std::string& url : spec.lcm_urls) sink.add_publisher(url, request.lcm_rate_hz);
   if (spec.keep_trajectory) sink.keep_trajectory(cycles / kSampleClocks + 2);
