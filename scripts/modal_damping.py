@@ -2,14 +2,17 @@
 """Per-mode damping identified from a bench run (docs/modal_damping.md).
 
 Reads a run's CSV (``modal_weighting_{x,y}_um[0..3]``: the plant's modal coordinates of bending
-modes 1-4 of each plane) and its report JSON (event time, model folder), and identifies, for each
-mode, its closed-loop frequency and damping ratio from the free response after the event, by the
-matrix pencil method (a Prony-family fit of a sum of damped exponentials, SVD-truncated):
+modes 1-4 of each plane; with ``--plant full`` also ``[4..]``, every further bending mode of the
+full plant) and its report JSON (event time, model folder, plant), and identifies, for each mode
+the CSV carries, its closed-loop frequency and damping ratio from the free response after the
+event, by the matrix pencil method (a Prony-family fit of a sum of damped exponentials,
+SVD-truncated):
 
 1. the modal signal band-passed around the mode's open-loop frequency (a causal Butterworth from
    the event on: a filtered damped sinusoid keeps its pole, and the filter's own transient has
    died out ``settle_s`` later, where the window starts; a zero-phase filter would add a growing
-   transient at the window's end), decimated to about 4x the band's upper edge;
+   transient at the window's end; the upper edge stops at 0.45x the sample rate, which matters
+   for the full plant's highest modes), decimated to about 4x the band's upper edge;
 2. the matrix pencil of that window at a fixed model order gives the discrete poles z_k; the
    amplitudes by least squares; poles in the band are kept;
 3. the mode's pole is the in-band pole with the largest energy over the window (|a|^2 sum |z|^2n);
@@ -24,7 +27,9 @@ their beating makes the envelope non-exponential (a plateau, then a slow fall), 
 of such an envelope is not the damping of either pole. The pencil separates them.
 
 The prediction beside it: the closed-loop eigen-analysis of gen/control.py (flexible_mode_damping
-of the run's controller against the analysis plant), computed when asked (``predict``).
+of the run's controller against the analysis plant), computed when asked (``predict``). It covers
+the analysis plant's bending modes (plant.json); a mode it does not cover (the full plant's higher
+modes) has null prediction keys.
 
 Usage::
 
@@ -39,15 +44,21 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
 from pathlib import Path
 
-import numpy as np
-import scipy.signal
+# One BLAS thread: the pencil's matrices are small (a few hundred square), and OpenBLAS's threads
+# waiting for a busy second core made one mode's fit 50x slower (2.8 s of CPU instead of 0.05 s,
+# measured at load 8 on two cores). Only takes effect when numpy is not imported yet.
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+import numpy as np  # noqa: E402
+import scipy.signal  # noqa: E402
 
 REPO = Path(__file__).resolve().parent.parent
 PLANES = ("x", "y")
-N_MODES = 4
 SETTLE_S = 0.005           # skip the forced part right after the step
 BAND = (0.75, 1.3)         # band-pass edges, x the mode's open-loop frequency
 KEEP = (0.85, 1.15)        # poles kept as the mode's, x the open-loop frequency
@@ -62,8 +73,11 @@ N_TAU = 4.0                # window: at most this many time constants of the mod
 MIN_FIT_QUALITY = 0.95
 SPREAD_REL = 0.2
 SPREAD_ABS = 1e-4
-# A mode whose rms after the event is below this fraction of the run's largest modal rms is not
-# excited (the other plane of a noise-free run: numerical cross-coupling only): not identified.
+# A mode whose rms after the event is below this fraction of the same mode's rms in the other
+# plane is not excited (the other plane of a noise-free run: numerical cross-coupling only): not
+# identified. Per mode, not against the run's largest modal rms: a bending mode's amplitude falls
+# roughly as 1/f^2, and the full plant's modes 9-14 (4.4-9.1 kHz, ~0.006-0.012 um after the
+# disturbance step) sat below 1 % of mode 2's 2.7 um while their frequency was identified within 0.2 %.
 EXCITED_FRACTION = 0.01
 
 
@@ -71,8 +85,20 @@ class InputError(ValueError):
     """Bad input: the message names the problem and the fix."""
 
 
+# The open-loop model of each --plant choice (the report's plant_model) in the model folder.
+PLANT_FILES = {"reduced": "plant.json", "full": "plant_full.json"}
+
+
 def column(plane: str, mode: int) -> str:
     return f"modal_weighting_{plane}_um[{mode - 1}]"
+
+
+def csv_modes(csv: dict, plane: str) -> int:
+    """How many bending modes of ``plane`` the CSV carries (columns [0], [1], ... without a gap)."""
+    n = 0
+    while column(plane, n + 1) in csv:
+        n += 1
+    return n
 
 
 def read_csv(path: Path) -> dict:
@@ -87,11 +113,15 @@ def read_csv(path: Path) -> dict:
     return {name: data[:, i] for i, name in enumerate(header)}
 
 
-def open_loop_modes(model_dir: Path) -> dict:
-    """{(plane, n): (frequency_hz, damping_ratio)} of the bending modes in plant.json (Table II damping)."""
-    path = Path(model_dir) / "plant.json"
+def open_loop_modes(model_dir: Path, plant: str = "reduced") -> dict:
+    """{(plane, n): (frequency_hz, damping_ratio)} of the bending modes of the run's plant model
+    (plant.json, or plant_full.json for --plant full; Table II damping)."""
+    if plant not in PLANT_FILES:
+        raise InputError(f"plant_model {plant!r} in the report is not one of {', '.join(PLANT_FILES)} "
+                         "(pass the report hil_bench wrote for this CSV)")
+    path = Path(model_dir) / PLANT_FILES[plant]
     if not path.is_file():
-        raise InputError(f"{path}: no plant.json (pass --model, the gen build output folder)")
+        raise InputError(f"{path}: no {PLANT_FILES[plant]} (pass --model, the gen build output folder)")
     m = json.loads(path.read_text())["modal"]
     out, count = {}, {"x": 0, "y": 0}
     for plane, kind, f, z in zip(m["plane"], m["kind"], m["frequency_hz"], m["damping_ratio"]):
@@ -167,26 +197,33 @@ def identify(t: np.ndarray, y: np.ndarray, f0: float, t_start: float, t_end: flo
     return whole
 
 
-def identify_run(csv: dict, report: dict, model_dir: Path, settle_s: float = SETTLE_S) -> list[dict]:
-    """``modal_damping`` of a run: one entry per plane and bending mode 1-4 with a CSV column."""
+def identify_run(csv: dict, report: dict, model_dir: Path, settle_s: float = SETTLE_S,
+                 max_mode: int | None = None) -> list[dict]:
+    """``modal_damping`` of a run: one entry per plane and bending mode with a CSV column (1-4, and
+    5.. of the full plant), or only modes 1..``max_mode``; the open-loop frequencies (the bands)
+    from the run's plant model."""
     if "time_s" not in csv:
         raise InputError("the CSV has no time_s column (a hil_bench --csv file is needed)")
     t = csv["time_s"]
     event = report.get("event_time_s")
     event = 0.0 if event is None else float(event)
-    modes = open_loop_modes(model_dir)
+    plant = report.get("plant_model") or "reduced"
+    modes = open_loop_modes(model_dir, plant)
+    present = {p: csv_modes(csv, p) for p in PLANES}
+    for p in PLANES:
+        if present[p] > 0 and (p, present[p]) not in modes:
+            have = sum(1 for q, _ in modes if q == p)
+            raise InputError(f"the CSV has {present[p]} bending modes of plane {p}, {PLANT_FILES[plant]} only {have} "
+                             "(pass the report and --model of the run that wrote this CSV)")
     after = t >= event + settle_s
     rms = {(p, n): float(np.sqrt(np.mean(csv[column(p, n)][after] ** 2)))
-           for p in PLANES for n in range(1, N_MODES + 1) if column(p, n) in csv and np.any(after)}
-    floor = EXCITED_FRACTION * max(rms.values(), default=0.0)
+           for p in PLANES for n in range(1, present[p] + 1) if np.any(after)}
     out = []
     for plane in PLANES:
-        for n in range(1, N_MODES + 1):
+        for n in range(1, min(present[plane], max_mode or present[plane]) + 1):
             name = column(plane, n)
-            if name not in csv or (plane, n) not in modes:
-                continue
             f0, zeta_ol = modes[(plane, n)]
-            excited = rms.get((plane, n), 0.0) > floor
+            excited = rms.get((plane, n), 0.0) > EXCITED_FRACTION * max(rms.get((p, n), 0.0) for p in PLANES)
             r = identify(t, csv[name], f0, event + settle_s) if excited else None
             if r is not None and r["damping_ratio"] > 0.0:
                 # Refit over N_TAU time constants of the mode found: past them the mode is at the

@@ -8,7 +8,7 @@ over each other (e.g. compensated against uncompensated, Fig. 7).
 
 Reads the CSV that ``hil_bench --csv`` writes (one row per 50 us sample; columns of
 host/lcm/sample_csv.h: ``time_s``, ``sensor_position_um[0]``, ``modal_weighting_x_um[0..3]``, ...)
-and writes into DIR:
+and writes into DIR (a ``--plant full`` CSV's further modes, ``[4..]``, are not drawn):
 
 - ``response.png``: sensor one (x) on top, the four modal weighting factors below (the figures'
   layout), all in um;
@@ -33,7 +33,9 @@ import csv
 import sys
 from pathlib import Path
 
-import numpy as np
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import modal_damping  # noqa: E402  (before numpy: it sets the BLAS thread count the fits need)
+import numpy as np  # noqa: E402
 
 
 class PlotError(Exception):
@@ -82,14 +84,12 @@ def damping_marks(csv_path: Path, report_path: Path, plane: str) -> list[str]:
     """One mark per mode 1-4 of ``plane``: the identified frequency and damping ratio of the run."""
     import json
 
-    sys.path.insert(0, str(Path(__file__).resolve().parent))
-    import modal_damping
-
     if not Path(report_path).is_file():
         raise PlotError(f"{report_path}: no such report (write one with hil_bench --report FILE)")
     report = json.loads(Path(report_path).read_text())
     try:   # from this CSV (a report's modal_damping may belong to another of its runs)
-        entries = modal_damping.identify_run(modal_damping.read_csv(csv_path), report, Path(report.get("model") or ""))
+        entries = modal_damping.identify_run(modal_damping.read_csv(csv_path), report, Path(report.get("model") or ""),
+                                             max_mode=4)
     except modal_damping.InputError as e:
         raise PlotError(str(e)) from None
     marks = []
