@@ -4,6 +4,9 @@
 #                  (noise off, fine ADC, 0.1 pu) against gen/control's eigen-analysis; both flexible
 #                  variants above Table II's structural damping; flexible_attenuating below
 #                  flexible_balanced in modal rms (Fig. 6 test); the compensation run's modal_decay
+#   modal.full_plant  pytest -m unit: --plant full writes every bending mode beyond the 4th into the
+#                  CSV (the reduced plant's header stays the LCM fields) and modal_damping.py
+#                  identifies each near its open-loop frequency (a 50 ms run)
 if(NOT AMB_BENCH_AVAILABLE)
   message(STATUS "tests/modal: skipped (host/bench is not built)")
   return()
@@ -12,3 +15,8 @@ endif()
 amb_add_pytest(NAME modal.damping FILE tests/modal/test_modal_damping.py MARK accuracy LABELS accuracy)
 set_property(TEST modal.damping APPEND PROPERTY ENVIRONMENT "AMB_HIL_BENCH=$<TARGET_FILE:hil_bench>")
 set_tests_properties(modal.damping PROPERTIES TIMEOUT 900)
+
+amb_add_pytest(NAME modal.full_plant FILE tests/modal/test_modal_full_plant.py MARK unit LABELS unit)
+set_property(TEST modal.full_plant APPEND PROPERTY ENVIRONMENT "AMB_HIL_BENCH=$<TARGET_FILE:hil_bench>"
+  "AMB_LCM_PYTHON_DIR=${CMAKE_BINARY_DIR}/lcm/python")
+set_tests_properties(modal.full_plant PROPERTIES TIMEOUT 120)
