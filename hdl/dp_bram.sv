@@ -12,6 +12,11 @@
 // INIT_FILE: "" fills the RAM with zeros (so no simulator's idea of an initial value leaks in);
 // otherwise $readmemh(INIT_FILE) into words 0 .. INIT_WORDS-1, one word a line, INIT_WORDS lines
 // (gen/emit.py writes them so), and zeros above (a program RAM of two banks loads bank 0 only).
+// In synthesis (SYNTHESIS, which Yosys defines) the zero fill is left out: a block RAM without
+// initial data powers up as zeros on both targets (Virtex-II Pro RAMB16 INIT_xx, ECP5 DP16KD
+// INITVAL_xx default to 0), so the netlist's RAMs hold the same words; and Yosys unrolls a
+// DEPTH-long loop in an initial block word by word (8192 words: ~190 of the 217 CPU seconds of
+// amb_controller's xc2vp synthesis, against ~26 s without it).
 module dp_bram #(
   parameter int WIDTH = 24,
   parameter int DEPTH = 512,
@@ -35,6 +40,7 @@ module dp_bram #(
   logic [WIDTH-1:0] mem_q [DEPTH];
 
   initial begin
+`ifndef SYNTHESIS
     if (INIT_FILE == "") begin
       for (int i = 0; i < DEPTH; i++) begin
         mem_q[i] = '0;
@@ -45,6 +51,11 @@ module dp_bram #(
       end
       $readmemh(INIT_FILE, mem_q, 0, INIT_WORDS - 1);
     end
+`else
+    if (INIT_FILE != "") begin
+      $readmemh(INIT_FILE, mem_q, 0, INIT_WORDS - 1);
+    end
+`endif
   end
 
   always_ff @(posedge clk_i) begin
