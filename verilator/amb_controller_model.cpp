@@ -8,8 +8,11 @@
 #include <nlohmann/json.hpp>
 
 #include "Vamb_controller_quadratic.h"
+#include "Vamb_controller_quadratic___024root.h"
 #include "Vamb_controller_sum_of_areas.h"
+#include "Vamb_controller_sum_of_areas___024root.h"
 #include "Vamb_controller_sum_of_areas_lanes4.h"
+#include "Vamb_controller_sum_of_areas_lanes4___024root.h"
 #include "golden/fixed_point.h"
 #include "golden/mac_engine_model.h"
 #include "verilated.h"
@@ -230,7 +233,16 @@ class CoreImpl final : public AmbControllerModel::Core {
     if (trace_) trace_->dump(time_);
     observe();
     top_->clk_i = 0;
-    top_->eval();
+    if (trace_) {
+      top_->eval();   // the trace shows the falling edge
+    } else {
+      // Every flip-flop of amb_controller is clocked by posedge clk_i (or reset by negedge
+      // rst_ni), so an eval at the falling edge triggers nothing: it would only rerun the
+      // input-combinational logic, which the next eval runs again first, and leave clk_i = 0 as
+      // the previous value of the rising-edge trigger. That value is all it would change, so it
+      // is set here instead (Verilator 5.006's name for it; another version fails to compile).
+      top_->rootp->__Vtrigrprev__TOP__clk_i = 0;
+    }
     time_ += kHalfPeriod;
     context_->time(time_);
     if (trace_) trace_->dump(time_);
