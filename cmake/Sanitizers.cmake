@@ -1,4 +1,4 @@
-# AMB_SANITIZE: sanitizers for every C and C++ target of this build tree, as GCC's -fsanitize= list
+# AMB_SANITIZE: sanitizers for every C and C++ target of this build tree, as a -fsanitize= list
 # (e.g. "address,undefined"); empty (the default) for none. scripts/sanitize.sh configures a second
 # tree, build-asan/, with -DAMB_SANITIZE=address,undefined and RelWithDebInfo, and runs its C++
 # unit tests there. The flags apply to everything compiled, Verilator's runtime and the Verilated
@@ -39,8 +39,9 @@ if(AMB_SANITIZE)
   # - GCC 12's -fsanitize=vptr miscompiles a call through a pointer to member function of a member
   #   of a polymorphic object, `(s->handler->*s->method)(...)`: it segfaults in a 10-line program
   #   without LCM. LCM's C++ binding (lcm-cpp-impl.hpp) makes exactly that call in every
-  #   subscription callback, so targets that link LCM get -fno-sanitize=vptr (the rest of
-  #   -fsanitize=undefined and ASan stay on for them).
+  #   subscription callback, so with GCC targets that link LCM get -fno-sanitize=vptr (the rest
+  #   of -fsanitize=undefined and ASan stay on for them). Clang (scripts/sanitize.sh's default)
+  #   compiles that call correctly and keeps the vptr check everywhere.
   function(amb_sanitize_waivers dir)
     get_property(targets DIRECTORY "${dir}" PROPERTY BUILDSYSTEM_TARGETS)
     foreach(target IN LISTS targets)
@@ -59,7 +60,7 @@ if(AMB_SANITIZE)
         endif()
       endforeach()
       get_target_property(links ${target} LINK_LIBRARIES)
-      if(links AND ("lcm-static" IN_LIST links OR "lcm" IN_LIST links))
+      if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND links AND ("lcm-static" IN_LIST links OR "lcm" IN_LIST links))
         set_property(TARGET ${target} APPEND PROPERTY COMPILE_OPTIONS -fno-sanitize=vptr)
       endif()
     endforeach()

@@ -27,9 +27,16 @@
 #
 #   scripts/sanitize.sh [ctest options]     e.g. scripts/sanitize.sh -E hdl   (skip the HDL tests)
 #
+# The tree is compiled with clang (scripts/setup.sh installs it for the libFuzzer targets): its
+# ASan and UBSan find the same classes of bug as GCC's, and it compiles this code base's Eigen-heavy
+# files in two thirds of GCC 12's CPU time (host/plant/plant.cpp with these flags: 104 vs 161 CPU
+# seconds); this entry is CI's longest, and its build is most of it. SANITIZE_CC=gcc
+# SANITIZE_CXX=g++ for GCC's sanitizers.
+#
 # Environment: BUILD_DIR (default build-asan), AMB_SANITIZE (default address,undefined),
-# SANITIZE_OPT (default -O1; e.g. "-O1 -g1" for line numbers in the reports),
-# JOBS (default 2: the machine's cores are shared). Prints the time each stage took.
+# SANITIZE_OPT (default -O1; e.g. "-O1 -g1" for line numbers in the reports), SANITIZE_CC and
+# SANITIZE_CXX (default clang, clang++), JOBS (default 2: the machine's cores are shared). Prints
+# the time each stage took.
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 cd "$root"
@@ -37,6 +44,14 @@ build=${BUILD_DIR:-build-asan}
 sanitize=${AMB_SANITIZE:-address,undefined}
 jobs=${JOBS:-2}
 opt=${SANITIZE_OPT:--O1}
+cc=${SANITIZE_CC:-clang}
+cxx=${SANITIZE_CXX:-clang++}
+for c in "$cc" "$cxx"; do
+  if ! command -v "$c" >/dev/null; then
+    echo "error: compiler $c not found: run scripts/setup.sh (it installs clang), or set SANITIZE_CC/SANITIZE_CXX" >&2
+    exit 2
+  fi
+done
 py="$root/.venv/bin/python"
 if [ ! -x "$py" ]; then
   echo "error: $py does not exist: run scripts/setup.sh first" >&2
@@ -48,9 +63,10 @@ stage() { echo "sanitize.sh: $1 ($(( $(date +%s) - t0 )) s so far)"; }
 
 lcm_prefix=$("$py" -c 'import lcm,os;print(os.path.dirname(os.path.dirname(lcm.__file__)))')
 cmake -S . -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+      -DCMAKE_C_COMPILER="$cc" -DCMAKE_CXX_COMPILER="$cxx" \
       -DCMAKE_C_FLAGS_RELWITHDEBINFO="$opt -DNDEBUG" -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="$opt -DNDEBUG" \
       -DAMB_SANITIZE="$sanitize" -DCMAKE_PREFIX_PATH="$lcm_prefix" -DAMB_PYTHON="$py" >/dev/null
-stage "configured $build (AMB_SANITIZE=$sanitize, $opt)"
+stage "configured $build (AMB_SANITIZE=$sanitize, $opt, $cxx)"
 
 # The unit tests whose command is an executable of this build tree, and their targets (an
 # executable is named after its target). ctest lists the unit tests; their commands come from the
