@@ -58,8 +58,11 @@ LOAD_CLOCKS = 8             # input words written before the engine starts (x_m,
 INDEX_BITS = 7              # the controller's engine: 128 states, 64 inputs and outputs
 AXES = 4
 LANE_CHOICES = (1, 2, 4)
-# One batch of 4 interpolations plus the DAC write (hdl/interp_bilinear.sv, interp_quadratic.sv).
-INTERPOLATION_CYCLES = {"sum_of_areas": 9 + 3 * 2 + 1, "quadratic": 10 + 3 * 8 + 1}
+# One batch of 4 interpolations plus the DAC write (hdl/interp_bilinear.sv, interp_quadratic.sv),
+# behind amb_compensation's request stage (1 clock).
+REQUEST_STAGE_CLOCKS = 1
+INTERPOLATION_CYCLES = {"sum_of_areas": REQUEST_STAGE_CLOCKS + 9 + 3 * 2 + 1,
+                        "quadratic": REQUEST_STAGE_CLOCKS + 10 + 3 * 8 + 1}
 SYSTEM_KEYS = ("states", "inputs", "outputs", "A", "B", "C", "D", "ts_s")
 
 

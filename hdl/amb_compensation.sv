@@ -4,17 +4,22 @@
 // the force-field interpolator, whose current i_c[j] = i(F_r, x_b) (Fig. 4) is the axis' DAC word.
 //
 // The engine writes its output rows in the order the compiler chose (longest first), so the words
-// are collected as they come (one register each); axis j is requested as soon as both of its
-// words are in, the lowest such axis first, one request per clock at most (as the interpolator's
-// req_ready_o allows). Results come back in request order with their axis as the tag.
+// are collected as they come (one register each); axis j is selected as soon as both of its
+// words are in, the lowest such axis first, and its two words go into the request stage (one
+// register set: axis, F_r, x_b), which the interpolator takes when its req_ready_o allows; the
+// stage is refilled in the clock it is taken. The stage keeps the axis select and the 4-way word
+// mux out of the interpolator's input clamp: both start at registers (100 MHz on ECP5).
+// Results come back in request order with their axis as the tag.
 //
 // Timing (the golden model amb::golden::ControllerModel follows it edge by edge):
 //   edge e      the engine writes output row o (out_valid_i is high in the clock after e)
 //   edge e + 1  the word is registered here; the pair of its axis may now be complete
-//   edge a      a request is accepted (a >= e + 2 of the pair's later word, req_ready permitting)
+//   edge s      the pair goes into the request stage (s >= e + 2 of the pair's later word, the
+//               stage empty or taken at s)
+//   edge a      the interpolator accepts the stage (a >= s + 1, req_ready permitting)
 //   edge r      the interpolator registers the result (bilinear r = a + 8, quadratic r = a + 9)
 //   edge r + 1  the controller writes the DAC register (res_valid_o is high before this edge)
-// settled_o: no complete pair left to request and no request in flight apart from the result
+// settled_o: no complete pair left to request, the stage empty, no request in flight apart from the result
 // being delivered in this clock (and no output word arriving in it): the compensation of the
 // sample is over at this edge once the engine has finished.
 //
@@ -53,20 +58,27 @@ module amb_compensation #(
 
   // ---- the next request: the lowest axis with both words in and not yet requested -------------
   logic [Axes-1:0]    ready_axes;
-  logic [TagBits-1:0] req_axis;
-  logic               req_valid, req_ready, accept;
+  logic [TagBits-1:0] sel_axis;
+  logic               sel_valid, req_ready, load, accept;
 
   assign ready_axes = have_force_q & have_position_q & ~issued_q;
-  assign req_valid  = |ready_axes;
+  assign sel_valid  = |ready_axes;
   always_comb begin
-    req_axis = '0;
+    sel_axis = '0;
     for (int j = Axes - 1; j >= 0; j--) begin
       if (ready_axes[j]) begin
-        req_axis = TagBits'(j);
+        sel_axis = TagBits'(j);
       end
     end
   end
-  assign accept = req_valid && req_ready;
+
+  // ---- the request stage ---------------------------------------------------------------------
+  logic               stage_valid_q;
+  logic [TagBits-1:0] stage_axis_q;
+  logic [VarBits-1:0] stage_force_q, stage_position_q;
+
+  assign accept = stage_valid_q && req_ready;                  // the interpolator takes the stage
+  assign load   = sel_valid && (!stage_valid_q || req_ready);  // the stage is (re)filled
 
   // ---- the interpolator ----------------------------------------------------------------------
   logic        interp_busy, interp_batch_done;
@@ -80,11 +92,11 @@ module amb_compensation #(
     ) u_interp (
       .clk_i            (clk_i),
       .rst_ni           (rst_ni),
-      .req_valid_i      (req_valid),
+      .req_valid_i      (stage_valid_q),
       .req_ready_o      (req_ready),
-      .req_position_i   (position_q[req_axis]),
-      .req_force_i      (force_q[req_axis]),
-      .req_tag_i        (req_axis),
+      .req_position_i   (stage_position_q),
+      .req_force_i      (stage_force_q),
+      .req_tag_i        (stage_axis_q),
       .res_valid_o      (res_valid_o),
       .res_current_o    (res_current_o),
       .res_clamped_o    (res_clamped_o),
@@ -103,11 +115,11 @@ module amb_compensation #(
     ) u_interp (
       .clk_i            (clk_i),
       .rst_ni           (rst_ni),
-      .req_valid_i      (req_valid),
+      .req_valid_i      (stage_valid_q),
       .req_ready_o      (req_ready),
-      .req_position_i   (position_q[req_axis]),
-      .req_force_i      (force_q[req_axis]),
-      .req_tag_i        (req_axis),
+      .req_position_i   (stage_position_q),
+      .req_force_i      (stage_force_q),
+      .req_tag_i        (stage_axis_q),
       .res_valid_o      (res_valid_o),
       .res_current_o    (res_current_o),
       .res_clamped_o    (res_clamped_o),
@@ -140,12 +152,14 @@ module amb_compensation #(
       have_force_q    <= '0;
       have_position_q <= '0;
       issued_q        <= '0;
+      stage_valid_q   <= 1'b0;
       in_flight_q     <= '0;
     end else begin
       if (clear_i) begin
         have_force_q    <= '0;
         have_position_q <= '0;
         issued_q        <= '0;
+        stage_valid_q   <= 1'b0;
       end else begin
         if (is_force) begin
           have_force_q[out_axis] <= 1'b1;
@@ -153,8 +167,11 @@ module amb_compensation #(
         if (is_position) begin
           have_position_q[out_axis] <= 1'b1;
         end
-        if (accept) begin
-          issued_q[req_axis] <= 1'b1;
+        if (load) begin
+          issued_q[sel_axis] <= 1'b1;
+          stage_valid_q      <= 1'b1;
+        end else if (accept) begin
+          stage_valid_q      <= 1'b0;
         end
       end
       in_flight_q <= in_flight_q + 3'(accept) - 3'(res_valid_o);
@@ -168,9 +185,14 @@ module amb_compensation #(
     if (is_position) begin
       position_q[out_axis] <= out_word_i;
     end
+    if (load) begin
+      stage_axis_q     <= sel_axis;
+      stage_force_q    <= force_q[sel_axis];
+      stage_position_q <= position_q[sel_axis];
+    end
   end
 
-  assign settled_o = !req_valid && !out_valid_i && (in_flight_q == 3'(res_valid_o));
+  assign settled_o = !sel_valid && !stage_valid_q && !out_valid_i && (in_flight_q == 3'(res_valid_o));
   assign busy_o    = (in_flight_q != '0) || interp_busy;
 
 endmodule

@@ -96,6 +96,9 @@ void ControllerModel::compensate(const MacRunResult& run, ControllerSampleResult
 
   std::array<int64_t, kAxes> force{}, position{};
   unsigned have_force = 0, have_position = 0, issued = 0;
+  // the request stage (hdl/amb_compensation.sv): the selected axis' words, taken by the interpolator
+  bool stage_valid = false;
+  int stage_axis = 0;
   int in_flight = 0;
   std::vector<int> accepts;                               // edges of this sample's accepts
   std::map<int, std::pair<int, InterpolatedCurrent>> results;   // registered at edge -> (axis, value)
@@ -104,9 +107,9 @@ void ControllerModel::compensate(const MacRunResult& run, ControllerSampleResult
   for (int edge = kEngineStart + 1; edge < limit; ++edge) {
     // ---- combinational, before the edge
     const unsigned ready_axes = have_force & have_position & ~issued & ((1u << kAxes) - 1);
-    const bool req_valid = ready_axes != 0;
+    const bool sel_valid = ready_axes != 0;
     int axis = 0;
-    while (req_valid && !((ready_axes >> axis) & 1u)) ++axis;
+    while (sel_valid && !((ready_axes >> axis) & 1u)) ++axis;
     bool req_ready;
     if (method_ == ControllerInterpolator::kQuadratic) {
       req_ready = accepts.empty() || edge >= accepts.back() + kQuadraticInterval;
@@ -115,11 +118,12 @@ void ControllerModel::compensate(const MacRunResult& run, ControllerSampleResult
       for (const int ago : {1, 3, 5})
         req_ready = req_ready && std::find(accepts.begin(), accepts.end(), edge - ago) == accepts.end();
     }
-    const bool accept = req_valid && req_ready;
+    const bool accept = stage_valid && req_ready;
+    const bool load = sel_valid && (!stage_valid || req_ready);
     const auto result = results.find(edge - 1);          // res_valid_o high before this edge
     const bool res_valid = result != results.end();
     const bool out_valid = arrivals.count(edge) > 0;      // engine strobe high before this edge
-    const bool settled = !req_valid && !out_valid && in_flight == (res_valid ? 1 : 0);
+    const bool settled = !sel_valid && !stage_valid && !out_valid && in_flight == (res_valid ? 1 : 0);
     const bool finished = edge >= engine_seen;
 
     // ---- the edge
@@ -135,11 +139,15 @@ void ControllerModel::compensate(const MacRunResult& run, ControllerSampleResult
       out.compute_cycles = edge;
       return;
     }
-    if (accept) {
-      issued |= 1u << axis;
+    if (accept) {   // an axis' two words do not change once both are in: the stage holds them
       accepts.push_back(edge);
-      results[edge + latency] = {axis, interpolation_(position[axis], force[axis])};
+      results[edge + latency] = {stage_axis, interpolation_(position[stage_axis], force[stage_axis])};
     }
+    if (load) {
+      issued |= 1u << axis;
+      stage_axis = axis;
+    }
+    stage_valid = load || (stage_valid && !accept);
     in_flight += (accept ? 1 : 0) - (res_valid ? 1 : 0);
     const auto [first, last] = arrivals.equal_range(edge);
     for (auto it = first; it != last; ++it) {

@@ -7,9 +7,10 @@
 //   1 .. 8          the 8 input words written, the engine started at offset 8 (kEngineStart)
 //   8 + e + 1       compensation off: DAC o written for each output row o < 4 the engine writes
 //                   at its edge e
-//                   compensation on: word registered; axis j requested (lowest ready axis first,
-//                   as the interpolator accepts) once F_r[j] (output j) and x_b[j] (output 4 + j)
-//                   are both in; DAC j written one clock after the interpolator's result
+//                   compensation on: word registered; axis j selected (lowest ready axis first)
+//                   once F_r[j] (output j) and x_b[j] (output 4 + j) are both in, its words put in
+//                   the request stage (empty, or taken in that clock), the stage taken by the
+//                   interpolator as it accepts; DAC j written one clock after the result
 //   8 + c + 1       the engine's done seen (c = its run cycles)
 //   end             the later of that and the last DAC write; compute_cycles = end
 //
