@@ -57,17 +57,21 @@ module amb_compensation #(
   logic [2:0]         in_flight_q;
 
   // ---- the next request: the lowest axis with both words in and not yet requested -------------
-  logic [Axes-1:0]    ready_axes;
+  // The flags are set through one-hot masks, not by a variable bit index (issued_q[sel_axis]):
+  // Yosys builds an indexed bit write from 32-bit index arithmetic, a carry chain.
+  logic [Axes-1:0]    ready_axes, sel_onehot;
   logic [TagBits-1:0] sel_axis;
   logic               sel_valid, req_ready, load, accept;
 
   assign ready_axes = have_force_q & have_position_q & ~issued_q;
   assign sel_valid  = |ready_axes;
   always_comb begin
-    sel_axis = '0;
+    sel_axis   = '0;
+    sel_onehot = '0;
     for (int j = Axes - 1; j >= 0; j--) begin
       if (ready_axes[j]) begin
-        sel_axis = TagBits'(j);
+        sel_axis   = TagBits'(j);
+        sel_onehot = Axes'(1) << j;
       end
     end
   end
@@ -142,7 +146,14 @@ module amb_compensation #(
   // ---- word collection -----------------------------------------------------------------------
   logic is_force, is_position;
   logic [1:0] out_axis;
+  logic [Axes-1:0] out_onehot;
   assign out_axis    = out_index_i[1:0];
+  always_comb begin
+    out_onehot = '0;
+    for (int j = 0; j < Axes; j++) begin
+      out_onehot[j] = (out_axis == 2'(j));
+    end
+  end
   assign is_force    = out_valid_i && (out_index_i < OUT_INDEX_BITS'(Axes));
   assign is_position = out_valid_i && (out_index_i >= OUT_INDEX_BITS'(Axes))
                        && (out_index_i < OUT_INDEX_BITS'(2 * Axes));
@@ -162,13 +173,13 @@ module amb_compensation #(
         stage_valid_q   <= 1'b0;
       end else begin
         if (is_force) begin
-          have_force_q[out_axis] <= 1'b1;
+          have_force_q <= have_force_q | out_onehot;
         end
         if (is_position) begin
-          have_position_q[out_axis] <= 1'b1;
+          have_position_q <= have_position_q | out_onehot;
         end
         if (load) begin
-          issued_q[sel_axis] <= 1'b1;
+          issued_q           <= issued_q | sel_onehot;
           stage_valid_q      <= 1'b1;
         end else if (accept) begin
           stage_valid_q      <= 1'b0;
