@@ -54,26 +54,17 @@
 #include <limits>
 #include <vector>
 
+#include "plant/block_product.h"
+#include "plant/converter.h"
 #include "plant/force_field.h"
 #include "plant/model.h"
 #include "plant/noise.h"
+#include "plant/touchdown.h"
 
 namespace amb::plant {
 
 using Axes = std::array<double, kAxes>;
 using Words = std::array<int32_t, kAxes>;
-
-// Touchdown (retainer) bearings: index 0 = bearing A, 1 = bearing B.
-struct TouchdownState {
-  std::array<bool, 2> in_contact{};                // radial displacement beyond the clearance now
-  std::array<bool, 2> touched{};                   // ever since the start (the touchdown flag)
-  std::array<double, 2> first_contact_s{std::numeric_limits<double>::quiet_NaN(),
-                                        std::numeric_limits<double>::quiet_NaN()};  // end of the first step in contact
-  std::array<double, 2> penetration_m{};           // radial displacement beyond the clearance now
-  std::array<double, 2> max_penetration_m{};       // largest so far
-  std::array<double, 2> max_radial_displacement_m{};  // largest radial bearing displacement so far
-  bool any() const { return touched[0] || touched[1]; }
-};
 
 class Plant {
  public:
@@ -139,7 +130,7 @@ class Plant {
   const Axes& coil_current_a() const { ensure_currents(); return coil_current_a_; }
   const Axes& bearing_force_n() const { ensure_readouts(); return magnetic_force_n_; }
   const Axes& contact_force_n() const { ensure_readouts(); return contact_force_n_; }
-  const TouchdownState& touchdown() const { return touchdown_; }
+  const TouchdownState& touchdown() const { return touchdown_.state(); }
   // Transition method: steps taken by RK4 because a touchdown bearing could be in contact.
   uint64_t rk4_fallback_steps() const { return rk4_fallback_steps_; }
   // Transition method at the present speed: independent blocks of [Phi Gamma] and multiplications
@@ -190,6 +181,9 @@ class Plant {
   // The transition step; false (nothing done) when a touchdown bearing may touch within the step.
   bool transition_step();
   // The transition matrices of speed omega_ (from the cache, computed on a miss).
+  void init_rotor(const PlantModel& model);
+  void check_step(const PlantModel& model) const;
+  void init_transition();
   void select_transition();
   void update_outputs();
   void sample_adc();
@@ -214,30 +208,13 @@ class Plant {
   Eigen::VectorXd gravity_accel_;                            // modal acceleration of gravity
   std::vector<double> unbalance_u_, unbalance_cos_, unbalance_sin_;  // kg m, cos/sin of the phase per entry
   std::array<double, 3> stage_cos_{}, stage_sin_{};          // rotor angle at the step's start, middle, end
-  double clearance_squared_ = 0.0;
   ForceField field_;
   double current_stiffness_, position_stiffness_;
-  double adc_lsb_pu_, dac_lsb_pu_;
-  int64_t adc_code_max_, dac_code_max_;
+  Converter adc_, dac_;
   std::vector<int> flexible_x_, flexible_y_;  // mode indices of each plane's flexible modes, in order
 
   // A matrix product y = A z split into the independent blocks of A's exact zeros (rows that share
   // no column; at Omega = 0 the x and y planes), each a small dense product over gathered columns.
-  class BlockProduct {
-   public:
-    void assign(const Eigen::MatrixXd& a);
-    void apply(const Eigen::VectorXd& z, Eigen::VectorXd& y) const;
-    int blocks() const { return static_cast<int>(blocks_.size()); }
-    long entries() const;  // multiplications a product takes
-   private:
-    struct Block {
-      std::vector<int> rows, cols;
-      Eigen::MatrixXd a;
-      mutable Eigen::VectorXd in, out;
-    };
-    std::vector<Block> blocks_;
-  };
-  // transition method: z = [x; cos, sin of the rotor angle; reference (4); held force (4); 1]
   struct Transition {
     double omega = 0.0;
     BlockProduct step;  // n x nz: [Phi Gamma] over one step
@@ -271,7 +248,7 @@ class Plant {
   Axes sensor_m_{}, measured_m_{}, sensor_station_m_{}, bearing_m_{};
   mutable Axes coil_current_a_{}, magnetic_force_n_{}, contact_force_n_{};
   mutable bool readouts_valid_ = false, currents_valid_ = false;
-  TouchdownState touchdown_;
+  Touchdown touchdown_;
   mutable bool field_clamped_ = false;
 };
 
