@@ -18,16 +18,15 @@
 // Schedule: ONE MULT18X18, shared, and three adders (t1 and t2, acc, the result). The
 // multiplier's operands sit in fabric registers (ma_q, mb_q, loaded through an AND-OR of the
 // one-hot step: Yosys maps a case mux on this family to a MUXF tree fed by LUT1s, twice the
-// size) and its product in one (prod_q, loaded every clock); the block-RAM outputs are
-// registered in fabric. Edges after the accepting edge 0
-// (step_q[k] is high in the clock after edge k):
+// size) and its product in one (prod_q, loaded every clock); c0, c1, c2 and c4 are registered
+// again in fabric after their block RAMs (c3 is used in the clock after its read). Edges after
+// the accepting edge 0 (step_q[k] is high in the clock after edge k):
 //   0 operands offset_x, scale_x                  1 product: x coordinate; operands offset_F, scale_F
-//   2 product: F coordinate; RAM read of c3 at (ix, iy) (the F index straight from the
-//     multiplier, the x index from prod_q)
-//   3 c3 in a fabric register; v; RAM read of c0, c1, c2, c4 at (ix_q, iy from prod_q): the
-//     coefficients needed later are read a clock later from registers only, so the multiplier's
-//     output drives one block RAM's address, not five spread over the chip
-//   4 operands c3, v; c0, c1, c2, c4 in fabric registers
+//   2 product: F coordinate
+//   3 v; RAM read of c0..c4 at (ix_q, iy from prod_q): every address comes from registers, so
+//     no multiplier output reaches a block RAM in the same clock
+//   4 operands c3 (straight from its RAM's output register), v; c0, c1, c2, c4 in fabric
+//     registers
 //   5 product c3 v; operands c4, v             6 product c4 v; t1 = sat(c1 + c3 v) -> operands t1, u
 //   7 product u t1; t2 = sat(c2 + c4 v) -> operands t2, v
 //   8 product v t2; acc = c0 + u t1            9 result = limit(acc + v t2)
@@ -171,21 +170,18 @@ module interp_quadratic #(
   // ---------------------------------------------------------------- the tables
   logic [FracBits-1:0] u_q, v_q;
   logic [XBits-1:0] ix_q;
-  logic [AddrBits-1:0] addr_c3, addr_late;
-  assign addr_c3 = {prod_q[ScaleFrac + FracBits +: XBits], product[ScaleFrac + FracBits +: FBits]};
-  assign addr_late = {ix_q, prod_q[ScaleFrac + FracBits +: FBits]};
+  logic [AddrBits-1:0] addr;
+  assign addr = {ix_q, prod_q[ScaleFrac + FracBits +: FBits]};
 
   logic [CoeffBits-1:0] c0_ram, c1_ram, c2_ram, c3_ram, c4_ram;  // the RAMs' own registers
-  logic signed [CoeffBits-1:0] c0_q, c1_q, c2_q, c3_q, c4_q;    // ... again in fabric
+  logic signed [CoeffBits-1:0] c0_q, c1_q, c2_q, c4_q;          // ... again in fabric
   always_ff @(posedge clk_i) begin
-    if (step_q[1]) begin
-      c3_ram <= c3_rom[addr_c3];
-    end
     if (step_q[2]) begin
-      c0_ram <= c0_rom[addr_late];
-      c1_ram <= c1_rom[addr_late];
-      c2_ram <= c2_rom[addr_late];
-      c4_ram <= c4_rom[addr_late];
+      c0_ram <= c0_rom[addr];
+      c1_ram <= c1_rom[addr];
+      c2_ram <= c2_rom[addr];
+      c3_ram <= c3_rom[addr];
+      c4_ram <= c4_rom[addr];
     end
   end
 
@@ -222,11 +218,14 @@ module interp_quadratic #(
   // operands for the next clock's product (0 when no step multiplies)
   logic use_v;
   assign use_v = step_q[3] || step_q[4] || step_q[6];
-  assign ma_d = ({18{accept}} & {1'b0, x_offset})
-              | ({18{step_q[0]}} & {1'b0, f_offset_q})
-              | ({18{step_q[3]}} & c3_q)
-              | ({18{step_q[4]}} & c4_q)
-              | ({18{step_q[5] || step_q[6]}} & sum_q16);
+  // c3 comes straight from its block RAM's output (clock-to-out is most of the clock), so it
+  // enters in the last gate: one LUT between the RAM and ma_q
+  logic [17:0] ma_rest;
+  assign ma_rest = ({18{accept}} & {1'b0, x_offset})
+                 | ({18{step_q[0]}} & {1'b0, f_offset_q})
+                 | ({18{step_q[4]}} & c4_q)
+                 | ({18{step_q[5] || step_q[6]}} & sum_q16);
+  assign ma_d = step_q[3] ? c3_ram : ma_rest;
   assign mb_d = ({18{accept}} & {1'b0, x_scale})
               | ({18{step_q[0]}} & {1'b0, f_scale})
               | ({18{step_q[5]}} & {2'b0, u_q})
@@ -262,7 +261,6 @@ module interp_quadratic #(
     end
     if (step_q[2]) begin
       v_q <= prod_q[ScaleFrac +: FracBits];
-      c3_q <= c3_ram;
     end
     if (step_q[3]) begin
       clamped_late_q <= clamped_q;
@@ -313,12 +311,9 @@ module interp_quadratic #(
   );
 
   // Bits without information: the sum's bits below the 2^-22 of the result (rounded off); the
-  // carry-in trick's spare ends of t_wide; the product's bits outside the F index where the RAM
-  // address takes it; the geometry words' spare high bits.
+  // carry-in trick's spare ends of t_wide; the geometry words' spare high bits.
   logic unused_bits;
   assign unused_bits = ^{sum[9:0], t_wide[TBits+1], t_wide[0],
-                         product[ProductBits-1:ScaleFrac + FracBits + FBits],
-                         product[ScaleFrac + FracBits - 1:0],
                          geometry[1][VarBits-1:OffsetBits], geometry[2][VarBits-1:OffsetBits],
                          geometry[3][VarBits-1:OffsetBits], geometry[5][VarBits-1:OffsetBits],
                          geometry[6][VarBits-1:OffsetBits], geometry[7][VarBits-1:OffsetBits]};

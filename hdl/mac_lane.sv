@@ -275,11 +275,14 @@ module mac_lane #(
   end
 
   // Data path: no reset (qualified by the valid bits), and each stage loads only when it holds an
-  // instruction, so idle clocks cost neither toggles nor simulation time (all but operand4_q).
+  // instruction, so idle clocks cost neither toggles nor simulation time (all but instr2_q and
+  // operand4_q, whose RAMs hold their outputs when idle).
   always_ff @(posedge clk_i) begin
-    if (valid1_q) begin
-      instr2_q   <= instr;
-    end
+    // The program RAM's word is taken every clock, like operand4_q below and for the same reason:
+    // a clock enable on valid1_q gathers all 46 flip-flops around that one net, far from the RAMs
+    // the word comes from (with two banks of 4096 words it spans two dozen block RAMs). Only a
+    // word fetched in the clock before is used (valid2_q); the RAM holds its output otherwise.
+    instr2_q <= instr;
     if (valid2_q) begin
       coef3_q    <= instr_coef;
       dest3_q    <= instr_dest;

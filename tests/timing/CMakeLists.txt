@@ -5,11 +5,11 @@
 #  - timing.fpga.fmax: the gate, worst-seed Fmax >= 100 MHz for every expected top
 #  - timing.fpga.flow: the flow's failure reporting and critical-path sums
 #
-# The place-and-route gate is opt-in (-DAMB_TEST_FPGA_TIMING=ON) until two things hold: today the
-# 2nd-order 4-lane amb_controller top misses 100 MHz on its worst placer seed (a coefficient ROM
-# placed across the chip from the multiplier that addresses it, docs/fpga_timing.md), and a cold flow (13 synthesis and 21
-# place-and-route runs, 716 s wall as a serial test) does not fit the CI budget (34.7 min today,
-# ~38 allowed). The flow's own failure-reporting test runs by default.
+# The place-and-route gate is opt-in (-DAMB_TEST_FPGA_TIMING=ON) until two things hold: the
+# 2nd-order 4-lane amb_controller top misses 100 MHz (93.91 MHz worst seed: its c3 ROM and the one
+# multiplier end up far apart, docs/fpga_timing.md says what closing it would cost), and a cold
+# flow (13 synthesis and 21 place-and-route runs, ~590 CPU s) does not fit the CI budget (39 of
+# its 40 minutes are taken). The flow's own failure-reporting test runs by default.
 option(AMB_TEST_FPGA_TIMING "ctest places and routes every HDL top and gates Fmax >= 100 MHz" OFF)
 if(AMB_TEST_FPGA_TIMING)
   add_test(NAME timing.fpga.build COMMAND ${CMAKE_COMMAND} --build ${CMAKE_BINARY_DIR} --target fpga_timing)
