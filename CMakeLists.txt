@@ -15,6 +15,26 @@ if(NOT EXISTS "${AMB_PYTHON}")
   message(FATAL_ERROR "AMB_PYTHON=${AMB_PYTHON} does not exist: run scripts/setup.sh first")
 endif()
 
+# The hardware contract (config/hardware.toml, read by gen/contract.py): clock, sample, axes, word
+# formats, the MAC engine's depths and pipeline. Written here, at configure time, as the C++ header
+# build/contract/amb_contract.h (every target includes it as "amb_contract.h") and the CMake
+# variables AMB_CONTRACT_<NAME>; editing the file or gen/contract.py configures again, and a bad
+# value stops the configure with the generator's one-line error.
+set(AMB_CONTRACT_DIR "${CMAKE_BINARY_DIR}/contract")
+execute_process(
+  COMMAND ${CMAKE_COMMAND} -E env PYTHONDONTWRITEBYTECODE=1 MPLBACKEND=Agg
+          ${AMB_PYTHON} -m gen contract --out "${AMB_CONTRACT_DIR}"
+  WORKING_DIRECTORY "${CMAKE_SOURCE_DIR}"
+  RESULT_VARIABLE amb_contract_rc
+  ERROR_VARIABLE amb_contract_err)
+if(NOT amb_contract_rc EQUAL 0)
+  message(FATAL_ERROR "the hardware contract (config/hardware.toml): ${amb_contract_err}")
+endif()
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS
+  "${CMAKE_SOURCE_DIR}/config/hardware.toml" "${CMAKE_SOURCE_DIR}/gen/contract.py")
+include("${AMB_CONTRACT_DIR}/amb_contract.cmake")
+include_directories("${AMB_CONTRACT_DIR}")
+
 # Where the generator writes the model artefacts, and where reports go.
 set(AMB_MODEL_DIR "${CMAKE_BINARY_DIR}/model")
 set(AMB_REPORT_DIR "${CMAKE_BINARY_DIR}/reports")

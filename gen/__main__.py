@@ -10,7 +10,6 @@ import importlib
 import sys
 
 from gen.config import ConfigError
-from gen.fixedpoint import FormatError
 
 # subcommand -> (module, one-line help)
 SUBCOMMANDS = {
@@ -22,6 +21,8 @@ SUBCOMMANDS = {
     "sensitivity": ("gen.sensitivity", "input sensitivity S and open loop L per bearing axis, predicted and "
                     "against a sweep report"),
     "report": ("gen.report", "print the model report (the main job until the bench exists)"),
+    "contract": ("gen.contract", "the hardware contract (config/hardware.toml): print it, or write its C++ "
+                 "header and CMake variables (CMake runs this at configure time)"),
 }
 
 
@@ -29,11 +30,16 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m gen", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True, metavar="SUBCOMMAND")
     modules = {}
-    for name, (module_name, help_text) in SUBCOMMANDS.items():
-        p = sub.add_parser(name, help=help_text, description=help_text)
-        module = importlib.import_module(module_name)
-        module.add_arguments(p)
-        modules[name] = module
+    try:   # the modules read config/hardware.toml when imported (gen.contract)
+        from gen.fixedpoint import FormatError
+        for name, (module_name, help_text) in SUBCOMMANDS.items():
+            p = sub.add_parser(name, help=help_text, description=help_text)
+            module = importlib.import_module(module_name)
+            module.add_arguments(p)
+            modules[name] = module
+    except ConfigError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
     args = parser.parse_args(argv)
     try:
         return int(modules[args.command].run(args) or 0)

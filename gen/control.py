@@ -49,6 +49,7 @@ import scipy.signal
 
 from gen import controller_programs as cp
 from gen.config import ConfigError, Table, load_toml
+from gen.contract import CONTRACT
 from gen.fixedpoint import Q_COEFFICIENT, FormatError, quantise
 from gen.statespace import (BEARING_AXES, SENSOR_AXES, PlantConfig, StateSpace, load_plant_config,
                             overall_model)
@@ -151,7 +152,8 @@ def load_controller_config(path: Path | str) -> ControlConfig:
     lanes = budget.integer("lanes", lo=1, hi=4)
     if lanes not in (1, 2, 4):
         raise ConfigError(path, "budget.lanes", f"must be 1, 2 or 4 (the MAC engine's LANES), got {lanes}")
-    depth = budget.integer("program_depth", lo=16, hi=65536)
+    # optional: the hardware's depth (config/hardware.toml); another value makes images the bench refuses
+    depth = budget.integer("program_depth", CONTRACT.controller_program_depth, lo=16, hi=65536)
     if depth & (depth - 1):
         raise ConfigError(path, "budget.program_depth", f"must be a power of two (a block-RAM depth), got {depth}")
     dac_to_plant = 0.0
@@ -1049,8 +1051,8 @@ class Program:
     source: str           # the compiler that counted it: "gen.controller_programs"
 
 
-MAX_STATES = 128               # mac_engine INDEX_BITS = 7
-MAX_IO = 64
+MAX_STATES = 1 << CONTRACT.index_bits          # 128: mac_engine INDEX_BITS = 7
+MAX_IO = 1 << (CONTRACT.index_bits - 1)         # 64
 
 
 def compile_program(ctrl: Controller, q: StateSpace, lanes: int, program_depth: int,

@@ -11,8 +11,9 @@ writes::
     controller/programs.json                          every variant and lane count, one line each
 
 ``N`` is ``budget.lanes`` of config/controller.toml (the controller the HDL is built for) and, for
-the record, the other lane counts 1, 2 and 4 that fit. The program RAM depth is
-``budget.program_depth``.
+the record, the other lane counts 1, 2 and 4 that fit. The program RAM depth is the hardware
+contract's (config/hardware.toml ``mac_engine.controller_program_depth``), unless
+``budget.program_depth`` overrides it (images of another depth are refused by the bench).
 
 Budget (refused with a one-line ConfigError that names the budget): a lane's program must fit the
 program RAM, the system the engine's address map (128 states, 64 inputs / outputs), its
@@ -49,14 +50,16 @@ from pathlib import Path
 import numpy as np
 
 from gen.config import ConfigError, Table, load_toml
+from gen.contract import CONTRACT
 from gen.emit import EngineLayout, compile_state_space
 from gen.fixedpoint import FormatError
 
-CLOCK_HZ = 100e6            # the FPGA clock (section VI)
-SAMPLE_CLOCKS = 5000        # hdl/amb_controller.sv SAMPLE_CLOCKS: Ts = 50 us
-LOAD_CLOCKS = 8             # input words written before the engine starts (x_m, x_ref)
-INDEX_BITS = 7              # the controller's engine: 128 states, 64 inputs and outputs
-AXES = 4
+# config/hardware.toml (gen/contract.py)
+CLOCK_HZ = float(CONTRACT.clock_hz)       # the FPGA clock (section VI), 100 MHz
+SAMPLE_CLOCKS = CONTRACT.sample_clocks    # hdl/amb_controller.sv SAMPLE_CLOCKS: Ts = 50 us
+LOAD_CLOCKS = CONTRACT.load_clocks        # input words written before the engine starts (x_m, x_ref): 8
+INDEX_BITS = CONTRACT.index_bits          # the controller's engine: 128 states, 64 inputs and outputs
+AXES = CONTRACT.axes
 LANE_CHOICES = (1, 2, 4)
 # One batch of 4 interpolations plus the DAC write (hdl/interp_bilinear.sv, interp_quadratic.sv),
 # behind amb_compensation's request stage (1 clock).
@@ -73,7 +76,7 @@ def load_budget(config_dir: Path) -> tuple[int, int]:
     lanes = budget.integer("lanes", lo=1, hi=4)
     if lanes not in LANE_CHOICES:
         raise ConfigError(path, "budget.lanes", f"must be 1, 2 or 4 (the MAC engine's LANES), got {lanes}")
-    depth = budget.integer("program_depth", lo=16, hi=65536)
+    depth = budget.integer("program_depth", CONTRACT.controller_program_depth, lo=16, hi=65536)
     if depth & (depth - 1):
         raise ConfigError(path, "budget.program_depth", f"must be a power of two (a block-RAM depth), got {depth}")
     return lanes, depth

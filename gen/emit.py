@@ -39,19 +39,20 @@ from typing import Sequence
 import numpy as np
 
 from gen.config import ConfigError
+from gen.contract import CONTRACT
 from gen.fixedpoint import (Q_COEFFICIENT, Q_VARIABLE, FormatError, from_word, quantise,
                             read_memh, write_memh)
 
-# Fixed by the HDL (hdl/mac_engine.sv, hdl/mac_lane.sv).
+# Fixed by the HDL (hdl/mac_engine.sv, hdl/mac_lane.sv); the numbers are config/hardware.toml's.
 COEFFICIENT_BITS = Q_COEFFICIENT.bits       # 28
 VARIABLE_BITS = Q_VARIABLE.bits             # 24
 FRACTION_BITS = Q_VARIABLE.frac             # 22
 # The lane pipeline (hdl/mac_lane.sv): instruction n of a lane enters the accumulator at clock edge
 # n + ACCUMULATE_DELAY after start and, on row_end, is written back at edge n + WRITE_BACK_DELAY.
-ACCUMULATE_DELAY = 8
-WRITE_BACK_DELAY = 10
+ACCUMULATE_DELAY = CONTRACT.accumulate_delay      # 8
+WRITE_BACK_DELAY = CONTRACT.write_back_delay      # 10
 # Clocks of a run minus the length of its longest lane when that ends with a row_end.
-PIPELINE_OVERHEAD = WRITE_BACK_DELAY - 1
+PIPELINE_OVERHEAD = CONTRACT.pipeline_overhead    # WRITE_BACK_DELAY - 1 = 9
 PLANT_LANES = (1, 2, 4)
 
 
@@ -59,8 +60,8 @@ PLANT_LANES = (1, 2, 4)
 class EngineLayout:
     """The engine's parameters that a program depends on (PROG_DEPTH, INDEX_BITS of the HDL)."""
 
-    prog_depth: int = 1024
-    index_bits: int = 7
+    prog_depth: int = CONTRACT.plant_program_depth   # 1024: the plant emulator's
+    index_bits: int = CONTRACT.index_bits            # 7
 
     @property
     def address_bits(self) -> int:

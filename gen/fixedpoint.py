@@ -18,6 +18,8 @@ from pathlib import Path
 
 import numpy as np
 
+from gen.contract import CONTRACT
+
 
 class FormatError(ValueError):
     """A value, table or image that does not fit its fixed-point format or memory."""
@@ -50,8 +52,13 @@ class QFormat:
         return 2.0 ** -self.frac
 
 
-Q_VARIABLE = QFormat(24, 22, "variable Q1.22 (24-bit)")        # Table IV
-Q_COEFFICIENT = QFormat(28, 22, "coefficient Q5.22 (28-bit)")  # Table IV
+def _qformat(bits: int, frac: int, what: str) -> QFormat:
+    return QFormat(bits, frac, f"{what} Q{bits - frac - 1}.{frac} ({bits}-bit)")
+
+
+# Table IV, from config/hardware.toml: variable Q1.22 (24-bit), coefficient Q5.22 (28-bit)
+Q_VARIABLE = _qformat(CONTRACT.variable_bits, CONTRACT.fraction_bits, "variable")
+Q_COEFFICIENT = _qformat(CONTRACT.coefficient_bits, CONTRACT.fraction_bits, "coefficient")
 
 
 def quantise(values, fmt: QFormat, what: str) -> np.ndarray:

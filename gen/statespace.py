@@ -29,10 +29,14 @@ import scipy.linalg
 import scipy.signal
 
 from gen.config import ConfigError, Table, load_toml
+from gen.contract import CONTRACT, CONTRACT_PATH
 
 AXES = ("x", "y")
 BEARING_AXES = ("bearing_a.x", "bearing_a.y", "bearing_b.x", "bearing_b.y")
 SENSOR_AXES = ("sensor_a.x", "sensor_a.y", "sensor_b.x", "sensor_b.y")
+if len(BEARING_AXES) != CONTRACT.axes:
+    raise ConfigError(CONTRACT_PATH, "axes.axes", f"{CONTRACT.axes}, but the plant model has the {len(BEARING_AXES)} "
+                      f"bearing axes of two radial bearings ({', '.join(BEARING_AXES)})")
 DISTURBANCE_AXES = ("disturbance_a.x", "disturbance_a.y")  # force through bearing A (node 5)
 
 
@@ -125,14 +129,18 @@ class PlantConfig:
 
 
 def load_plant_config(path: Path | str) -> PlantConfig:
-    root = Table(load_toml(path), path).only_known(("sampling", "rotor", "sensor_filter", "per_unit"))
-    s = root.table("sampling").only_known(("ts_s", "clock_hz"))
+    """Read config/plant.toml; Ts and the clock are the hardware contract's (config/hardware.toml)."""
+    data = load_toml(path)
+    if "sampling" in data:
+        raise ConfigError(path, "sampling", "Ts and the clock are config/hardware.toml's (time_base): "
+                          "remove the table here")
+    root = Table(data, path).only_known(("rotor", "sensor_filter", "per_unit"))
     r = root.table("rotor").only_known(("flexible_modes_per_plane", "speed_rpm", "full_model_max_hz"))
     f = root.table("sensor_filter").only_known(("order", "cutoff_hz"))
     pu = root.table("per_unit").only_known(("rigid_velocity_reference_hz",))
     cfg = PlantConfig(
-        ts_s=s.number("ts_s", positive=True, hi=1e-2),
-        clock_hz=s.number("clock_hz", positive=True),
+        ts_s=CONTRACT.ts_s,
+        clock_hz=float(CONTRACT.clock_hz),
         flexible_modes_per_plane=r.integer("flexible_modes_per_plane", lo=0, hi=20),
         speed_rpm=r.number("speed_rpm", nonnegative=True, hi=1e6),
         filter_order=f.integer("order", lo=1, hi=8),
@@ -140,11 +148,6 @@ def load_plant_config(path: Path | str) -> PlantConfig:
         rigid_velocity_reference_hz=pu.number("rigid_velocity_reference_hz", positive=True),
         full_model_max_hz=r.number("full_model_max_hz", 10000.0, positive=True, hi=1e5),
         path=str(path))
-    ratio = cfg.ts_s * cfg.clock_hz
-    if ratio < 1.0:   # would pass the whole-number check below as 0 clocks per sample
-        raise ConfigError(path, "sampling.ts_s", f"Ts x clock = {ratio:g}: a sample must last at least one clock")
-    if abs(ratio - round(ratio)) > 1e-6:
-        raise ConfigError(path, "sampling.ts_s", f"Ts x clock = {ratio:g} is not a whole number of clocks")
     if cfg.filter_cutoff_hz >= 0.5 / cfg.ts_s:
         raise ConfigError(path, "sensor_filter.cutoff_hz",
                           f"{cfg.filter_cutoff_hz:g} Hz is above the Nyquist rate {0.5 / cfg.ts_s:g} Hz")

@@ -1,4 +1,5 @@
-# Verilated controller: amb_controller with one MAC lane, two 4096-word program banks and
+# Verilated controller: amb_controller with one MAC lane, two 4096-word program banks (PROG_DEPTH:
+# config/hardware.toml, mac_engine.controller_program_depth) and
 # either interpolator (classes Vamb_controller_sum_of_areas and Vamb_controller_quadratic), FST
 # tracing compiled in (off unless asked), and the thin wrapper
 # verilator/amb_controller_model.{h,cpp} (library amb_v_amb_controller).
@@ -27,7 +28,7 @@ foreach(method sum_of_areas quadratic)
     TOP_MODULE amb_controller
     PREFIX Vamb_controller_${method}
     TRACE_FST
-    VERILATOR_ARGS -Wall -GLANES=1 -GPROG_DEPTH=4096 -GINTERP_QUADRATIC=${quadratic}
+    VERILATOR_ARGS -Wall -GLANES=1 -GPROG_DEPTH=${AMB_CONTRACT_CONTROLLER_PROGRAM_DEPTH} -GINTERP_QUADRATIC=${quadratic}
                    "-GBILINEAR_TABLE_DIR=\"${AMB_CONTROLLER_TABLES}/bilinear\""
                    "-GQUADRATIC_TABLE_DIR=\"${AMB_CONTROLLER_TABLES}/quadratic\"")
 endforeach()
@@ -38,7 +39,7 @@ verilate(amb_v_amb_controller
   TOP_MODULE amb_controller
   PREFIX Vamb_controller_sum_of_areas_lanes4
   TRACE_FST
-  VERILATOR_ARGS -Wall -GLANES=4 -GPROG_DEPTH=4096 -GINTERP_QUADRATIC=0
+  VERILATOR_ARGS -Wall -GLANES=4 -GPROG_DEPTH=${AMB_CONTRACT_CONTROLLER_PROGRAM_DEPTH} -GINTERP_QUADRATIC=0
                  "-GBILINEAR_TABLE_DIR=\"${AMB_CONTROLLER_TABLES}/bilinear\""
                  "-GQUADRATIC_TABLE_DIR=\"${AMB_CONTROLLER_TABLES}/quadratic\"")
 target_include_directories(amb_v_amb_controller PUBLIC "${CMAKE_CURRENT_LIST_DIR}")

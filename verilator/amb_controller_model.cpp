@@ -22,7 +22,7 @@ namespace amb::verilated {
 
 namespace {
 constexpr int kVarBits = fx::kVariableBits;
-constexpr int kInstructionBits = 46;        // 28 + 2 * 8 + 2 (INDEX_BITS = 7)
+constexpr int kInstructionBits = contract::kInstructionBits;  // 28 + 2 * 8 + 2 (INDEX_BITS = 7)
 constexpr uint64_t kHalfPeriod = 5;         // ns: 100 MHz
 
 // A 24-bit field of a packed [3:0][23:0] port (Verilator: 32-bit words, lsb first).
@@ -370,7 +370,8 @@ ControllerProgramImage AmbControllerModel::read_program_image(const std::string&
   if (info.prog_depth != kProgDepth)
     throw std::runtime_error(json_path + ": program depth " + std::to_string(info.prog_depth) +
                              ", the model's PROG_DEPTH is " + std::to_string(kProgDepth) +
-                             " (budget.program_depth in config/controller.toml)");
+                             " (config/hardware.toml mac_engine.controller_program_depth; budget.program_depth in "
+                             "config/controller.toml overrides it for the images)");
   ControllerProgramImage image;
   for (int lane = 0; lane < info.lanes; ++lane)
     image.lanes.push_back(golden::read_memh(dir + "/prog_lane" + std::to_string(lane) + ".memh",

@@ -22,6 +22,8 @@
 #include <string>
 #include <vector>
 
+#include "amb_contract.h"
+
 namespace amb::verilated {
 
 enum class Interpolator { kSumOfAreas, kQuadratic };
@@ -81,15 +83,15 @@ struct ControllerProgramImage {
 
 class AmbControllerModel {
  public:
-  static constexpr double kLsb = 1.0 / (1 << 22);
-  static constexpr int kAxes = 4;
+  static constexpr double kLsb = 1.0 / (1 << contract::kFractionBits);
+  static constexpr int kAxes = contract::kAxes;
   static constexpr int kLanes = 1;           // LANES of the default Verilated builds
   // Lane counts with a Verilated build (Options::lanes): 1 for both interpolators; 4 for the sum of
   // areas only (the speed build: the busy part of a sample is ~4x shorter; a quadratic
   // 4-lane build would add another model compile for every build of the tree).
   static bool has_build(Interpolator interpolator, int lanes);
-  static constexpr int kProgDepth = 4096;    // PROG_DEPTH of the Verilated builds
-  static constexpr int kSampleClocks = 5000; // SAMPLE_CLOCKS
+  static constexpr int kProgDepth = contract::kControllerProgramDepth;  // PROG_DEPTH of the Verilated builds
+  static constexpr int kSampleClocks = static_cast<int>(contract::kSampleClocks);  // SAMPLE_CLOCKS
 
   struct Options {
     Interpolator interpolator = Interpolator::kSumOfAreas;

@@ -8,6 +8,8 @@
 #include <string>
 #include <vector>
 
+#include "amb_contract.h"
+
 namespace amb::verilated {
 
 // What gen/emit.py wrote into <image dir>/program.json.
@@ -30,9 +32,9 @@ struct PlantUpdate {
 
 class PlantEmulatorModel {
  public:
-  static constexpr double kLsb = 1.0 / (1 << 22);   // per-unit value of one variable LSB
-  static constexpr int kVariableBits = 24;
-  static constexpr int kProgramDepth = 1024;        // PROG_DEPTH of the Verilated builds
+  static constexpr double kLsb = 1.0 / (1 << contract::kFractionBits);  // per-unit value of one variable LSB
+  static constexpr int kVariableBits = contract::kVariableBits;
+  static constexpr int kProgramDepth = contract::kPlantProgramDepth;     // PROG_DEPTH of the Verilated builds
 
   // lanes: 1, 2 or 4 (a Verilated build each). fst_path non-empty: trace every clock to it.
   explicit PlantEmulatorModel(int lanes = 1, const std::string& fst_path = "");

@@ -44,13 +44,14 @@
 #include <string>
 #include <vector>
 
+#include "amb_contract.h"
 #include "plant/plant.h"
 
 namespace amb::bench {
 
-inline constexpr uint64_t kClockHz = 100'000'000;   // FPGA clock
-inline constexpr uint64_t kSampleClocks = 5000;     // Ts = 50 us
-inline constexpr int kAxes = 4;
+inline constexpr uint64_t kClockHz = contract::kClockHz;            // FPGA clock (100 MHz)
+inline constexpr uint64_t kSampleClocks = contract::kSampleClocks;  // Ts = 50 us
+inline constexpr int kAxes = contract::kAxes;
 
 inline double seconds_of_cycle(uint64_t cycle) { return static_cast<double>(cycle) / static_cast<double>(kClockHz); }
 // The first sample instant at or after time t (s >= 0).

@@ -24,6 +24,8 @@
 
 #include <Eigen/Dense>
 
+#include "amb_contract.h"
+
 namespace amb::controller {
 
 class ConfigError : public std::runtime_error {
@@ -75,7 +77,7 @@ class InverseTable {
 
 class FloatController {
  public:
-  static constexpr int kAxes = 4;
+  static constexpr int kAxes = contract::kAxes;
 
   FloatController(ControllerSystem system, std::optional<InverseTable> inverse = std::nullopt);
   // <model_dir>/controller.json (variant) and, for a compensated variant, <model_dir>/actuator.json.

@@ -25,6 +25,7 @@
 #include <string>
 #include <vector>
 
+#include "amb_contract.h"
 #include "golden/mac_engine_model.h"
 
 namespace amb::golden {
@@ -63,9 +64,9 @@ struct ControllerSampleResult {
 
 class ControllerModel {
  public:
-  static constexpr int kAxes = 4;
-  static constexpr int kInputs = 8;         // x_m (4), x_ref (4)
-  static constexpr int kEngineStart = 8;    // the engine starts at this edge after the tick
+  static constexpr int kAxes = contract::kAxes;
+  static constexpr int kInputs = 2 * kAxes;                    // x_m (4), x_ref (4)
+  static constexpr int kEngineStart = contract::kLoadClocks;  // the engine starts at this edge after the tick
   static constexpr int kBilinearLatency = 8;    // accept -> result registered (hdl/interp_bilinear.sv)
   static constexpr int kQuadraticLatency = 9;   // (hdl/interp_quadratic.sv)
 

@@ -6,11 +6,13 @@
 #include <cmath>
 #include <cstdint>
 
+#include "amb_contract.h"  // config/hardware.toml
+
 namespace amb::fx {
 
-constexpr int kVariableBits = 24;     // variables, Table IV
-constexpr int kCoefficientBits = 28;  // model coefficients, Table IV
-constexpr int kFractionBits = 22;     // fraction of both, Table IV
+constexpr int kVariableBits = contract::kVariableBits;        // variables, Table IV (24)
+constexpr int kCoefficientBits = contract::kCoefficientBits;  // model coefficients, Table IV (28)
+constexpr int kFractionBits = contract::kFractionBits;        // fraction of both, Table IV (22)
 
 constexpr int64_t max_of(int bits) { return (int64_t{1} << (bits - 1)) - 1; }
 constexpr int64_t min_of(int bits) { return -(int64_t{1} << (bits - 1)); }

@@ -14,6 +14,8 @@
 #include <string>
 #include <vector>
 
+#include "amb_contract.h"
+
 namespace amb::golden {
 
 // Parameters of one mac_engine instance (its HDL parameters LANES, PROG_DEPTH, PROG_BANKS,
@@ -64,11 +66,11 @@ class MacEngineModel {
  public:
   // Instruction n of a lane reads its operand at clock edge n + kOperandReadDelay after start,
   // enters the accumulator at n + kAccumulateDelay and is written back at n + kWriteBackDelay.
-  static constexpr int kOperandReadDelay = 3;
-  static constexpr int kAccumulateDelay = 8;
-  static constexpr int kWriteBackDelay = 10;
+  static constexpr int kOperandReadDelay = contract::kOperandReadDelay;
+  static constexpr int kAccumulateDelay = contract::kAccumulateDelay;
+  static constexpr int kWriteBackDelay = contract::kWriteBackDelay;
   // Clocks of a run minus the length of its longest lane when that ends with a row_end.
-  static constexpr int kPipelineOverhead = kWriteBackDelay - 1;
+  static constexpr int kPipelineOverhead = contract::kPipelineOverhead;
 
   explicit MacEngineModel(MacLayout layout);
 

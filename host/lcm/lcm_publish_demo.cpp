@@ -33,7 +33,7 @@
 
 namespace {
 
-constexpr int64_t kSampleClocks = 5000;  // Ts = 50 us
+constexpr int64_t kSampleClocks = static_cast<int64_t>(amb::contract::kSampleClocks);  // Ts = 50 us
 constexpr double kPi = 3.14159265358979323846;
 constexpr double kOmega = 2.0 * kPi * 50.0;  // rad/s
 constexpr double kAirGapUm = 500.0;

@@ -17,6 +17,8 @@
 #include <cstdint>
 #include <limits>
 
+#include "amb_contract.h"
+
 namespace amb::lcm {
 
 inline constexpr const char* kSignalsChannel = "AMB_SIGNALS";
@@ -25,11 +27,12 @@ inline constexpr const char* kCountersChannel = "AMB_COUNTERS";
 // udpm sends UDP multicast: never use it on this machine outside a private network namespace.
 inline constexpr const char* kDefaultUrl = "udpm://239.255.76.67:7667?ttl=0";
 // Simulated clock of the bench: 100 MHz, one scheduler turn per clock.
-inline constexpr double kClockHz = 100e6;
+inline constexpr double kClockHz = static_cast<double>(contract::kClockHz);
 
 // The two timestamps every message carries, both derived from the clock count (cycle >= 0), so
 // the LCM messages and the CSV mirror (host/lcm/sample_csv.h) agree bit for bit.
-inline int64_t utime_of_cycle(int64_t cycle) { return cycle / 100; }  // us: one clock is 10 ns
+static_assert(contract::kClockHz % 1'000'000 == 0, "utime_of_cycle counts whole clocks a microsecond");
+inline int64_t utime_of_cycle(int64_t cycle) { return cycle / static_cast<int64_t>(contract::kClockHz / 1'000'000); }  // us
 inline double time_s_of_cycle(int64_t cycle) { return static_cast<double>(cycle) / kClockHz; }
 
 namespace detail {

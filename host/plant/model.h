@@ -15,6 +15,8 @@
 #include <string>
 #include <vector>
 
+#include "amb_contract.h"
+
 namespace amb::plant {
 
 // A model file that is missing, malformed or inconsistent (one line: file, key, problem, fix).
@@ -23,7 +25,7 @@ class ModelError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
-constexpr int kAxes = 4;  // bearing axes (A.x, A.y, B.x, B.y) and sensor axes (A.x, A.y, B.x, B.y)
+constexpr int kAxes = contract::kAxes;  // bearing axes (A.x, A.y, B.x, B.y) and sensor axes (A.x, A.y, B.x, B.y)
 
 // Names in plant.json order: the DAC words, coil currents and bearing forces follow kBearingAxes;
 // the ADC words and sensor read-outs follow kSensorAxes.

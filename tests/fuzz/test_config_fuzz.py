@@ -345,9 +345,10 @@ def _parse_only(config: str):
             "bench_plant.toml": lambda p: load_bench_plant(p, parts.actuator, parts.cfg.clock_hz)}[config]
 
 
-# At least this many keys per config (the real configs have 138, 33, 12, 71, 33): a walk that
-# finds fewer has lost the document and would pass on nothing.
-MIN_KEYS = {"rotor.toml": 100, "actuator.toml": 25, "plant.toml": 10, "controller.toml": 50, "bench_plant.toml": 25}
+# At least this many keys per config (the real configs have 138, 33, 9, 70, 33; Ts and the clock left
+# plant.toml for config/hardware.toml): a walk that finds fewer has lost the document and would
+# pass on nothing.
+MIN_KEYS = {"rotor.toml": 100, "actuator.toml": 25, "plant.toml": 8, "controller.toml": 50, "bench_plant.toml": 25}
 
 
 @pytest.mark.unit

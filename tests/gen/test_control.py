@@ -245,7 +245,7 @@ def test_determinism(parts, config):
     ('regulator = "18"', 'regulator = "20"', "rigid.regulator"),
     ("[flexible_attenuating]", "[flexible_unknown]", "flexible_unknown"),
     ("lanes = 1", "lanes = 3", "budget.lanes"),
-    ("program_depth = 4096", "program_depth = 3000", "budget.program_depth"),
+    ("lanes = 1 ", "program_depth = 3000\nlanes = 1 ", "budget.program_depth"),
     ("max_control_pu = 1.0", "max_contrl_pu = 1.0", "rigid.max_contrl_pu"),
     ("prefilter_notch_hz = [193.7]", "prefilter_notch_hz = []", "rigid.prefilter_notch_hz"),
     ("flexible_modes_per_plane = 4", "flexible_modes_per_plane = 4.5", "flexible_balanced.flexible_modes_per_plane"),

@@ -147,9 +147,8 @@ def _bad_config(tmp_path: Path, old: str, new: str) -> Path:
 
 @pytest.mark.unit
 @pytest.mark.parametrize("old,new,field", [
-    ("ts_s = 5.0e-5", "ts_s = 5.0e-5 + 1", "<syntax>"),
-    ("ts_s = 5.0e-5", "ts_s = 5.05e-7", "sampling.ts_s"),
-    ("ts_s = 5.0e-5", "ts_s = -5.0e-5", "sampling.ts_s"),
+    ("cutoff_hz = 5000.0", "cutoff_hz = 5000.0 + 1", "<syntax>"),
+    ("[sensor_filter]", "[sampling]\nts_s = 5.0e-5\n\n[sensor_filter]", "sampling"),   # config/hardware.toml's
     ("cutoff_hz = 5000.0", "cutoff_hz = 20000.0", "sensor_filter.cutoff_hz"),
     ("speed_rpm = 0.0", "speed_rpm = -10.0", "rotor.speed_rpm"),
     ("flexible_modes_per_plane = 6", "flexible_modes_per_plane = 6.5", "rotor.flexible_modes_per_plane"),

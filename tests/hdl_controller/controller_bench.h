@@ -22,9 +22,9 @@
 
 namespace amb::test {
 
-constexpr double kLsb = 1.0 / (1 << 22);
-constexpr int kAxes = 4;
-constexpr int kSampleClocks = 5000;
+constexpr double kLsb = 1.0 / (1 << contract::kFractionBits);
+constexpr int kAxes = contract::kAxes;
+constexpr int kSampleClocks = static_cast<int>(contract::kSampleClocks);
 
 std::string model_dir();   // build/model
 std::string image_dir(const std::string& variant);

@@ -12,14 +12,18 @@ from __future__ import annotations
 
 import json
 import os
+import sys
 from pathlib import Path
 
 import pytest
 
+sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
+from gen.contract import CONTRACT  # noqa: E402
+
 REPORT = Path(os.environ.get("AMB_REPORT_DIR", Path(__file__).resolve().parents[2] / "build" / "reports"))
 MODEL = Path(os.environ.get("AMB_MODEL_DIR", Path(__file__).resolve().parents[2] / "build" / "model"))
-SAMPLE_CLOCKS = 5000          # Ts = 50 us at 100 MHz
-CLOCK_US = 0.01
+SAMPLE_CLOCKS = CONTRACT.sample_clocks      # Ts = 50 us at 100 MHz (config/hardware.toml)
+CLOCK_US = 1e6 / CONTRACT.clock_hz
 HDL_KEYS = ("compute_cycles", "adc_to_dac_cycles", "nonzero_coefficients", "hdl_vs_float_max_pu")
 
 

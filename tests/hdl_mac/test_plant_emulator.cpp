@@ -31,7 +31,7 @@ using amb::test::PlantSystem;
 using amb::verilated::PlantEmulatorModel;
 namespace fx = amb::fx;
 
-constexpr double kLsb = 1.0 / (1 << 22);
+constexpr double kLsb = 1.0 / (1 << amb::contract::kFractionBits);
 constexpr int kPaperUpdateClocks = 1007;   // Table IV: latency of one cycle, ZOH
 
 const PlantSystem& plant() {
@@ -126,7 +126,7 @@ TEST(PlantEmulatorBitExact, MatchesGoldenOnTheRealPlant) {
 
 TEST(PlantEmulatorLockStep, ClockByClockEqualsUpdate) {
   // The bench owns the clock: one start per 5000-clock sample (Ts = 50 us at 100 MHz), then ticks.
-  constexpr int kClocksPerSample = 5000;
+  constexpr int kClocksPerSample = static_cast<int>(amb::contract::kSampleClocks);
   PlantEmulatorModel whole(1), stepped(1);
   std::mt19937_64 rng(5);
   std::uniform_real_distribution<double> uni(-0.5, 0.5);

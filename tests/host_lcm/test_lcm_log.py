@@ -24,9 +24,12 @@ import pytest
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import lcm_log_check  # noqa: E402
 
+sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
+from gen.contract import CONTRACT  # noqa: E402
+
 ROOT = Path(__file__).resolve().parents[2]
-SAMPLE_CLOCKS = 5000          # Ts = 50 us at 100 MHz
-CLOCK_HZ = 100e6
+SAMPLE_CLOCKS = CONTRACT.sample_clocks   # Ts = 50 us at 100 MHz (config/hardware.toml)
+CLOCK_HZ = float(CONTRACT.clock_hz)
 OMEGA = 2.0 * math.pi * 50.0  # the demo's 50 Hz
 AIR_GAP_UM = 500.0
 UDPM_URL = "udpm://239.255.76.67:7667?ttl=0"

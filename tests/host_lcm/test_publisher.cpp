@@ -32,7 +32,7 @@ using amb::lcm::LcmError;
 using amb::lcm::Publisher;
 using amb::lcm::SignalSample;
 
-constexpr int64_t kSampleClocks = 5000;  // Ts = 50 us at 100 MHz
+constexpr int64_t kSampleClocks = static_cast<int64_t>(amb::contract::kSampleClocks);  // Ts = 50 us at 100 MHz
 
 // Collects what arrives on a memq:// instance shared with the publisher.
 struct Receiver {
