@@ -41,6 +41,7 @@ set(AMB_REPORT_DIR "${CMAKE_BINARY_DIR}/reports")
 file(MAKE_DIRECTORY "${AMB_MODEL_DIR}" "${AMB_REPORT_DIR}")
 
 include(cmake/Dependencies.cmake)
+include(cmake/HdlSources.cmake)
 include(cmake/AmbTesting.cmake)
 include(cmake/Sanitizers.cmake)
 

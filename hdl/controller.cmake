@@ -8,11 +8,7 @@
 #  - controller_gates_hdl: the per-variant figures measured on the Verilated controller
 #    (tests/hdl_controller/controller_gates_measure) and the resources
 #    -> build/reports/controller_gates.d/hdl.json (merged by `controller_gates`)
-set(AMB_CONTROLLER_HDL
-  "${AMB_HDL_DIR}/amb_controller.sv" "${AMB_HDL_DIR}/amb_sample_timer.sv" "${AMB_HDL_DIR}/amb_compensation.sv"
-  "${AMB_HDL_DIR}/mac_engine.sv" "${AMB_HDL_DIR}/mac_lane.sv" "${AMB_HDL_DIR}/dp_bram.sv"
-  "${AMB_HDL_DIR}/interp_bilinear.sv" "${AMB_HDL_DIR}/interp_quadratic.sv" "${AMB_HDL_DIR}/interp_axis_clamp.sv"
-  "${AMB_HDL_DIR}/interp_limit.sv" "${AMB_HDL_DIR}/interp_saturate.sv" "${AMB_HDL_DIR}/interp_batch_stats.sv")
+# Sources: AMB_HDL_AMB_CONTROLLER (cmake/HdlSources.cmake).
 set(AMB_CONTROLLER_CHECK "${CMAKE_SOURCE_DIR}/tests/hdl_controller/check_controller_hdl.py")
 
 add_custom_target(hdl_lint_controller
@@ -25,8 +21,8 @@ set(AMB_CONTROLLER_RESOURCES "${AMB_REPORT_DIR}/yosys/amb_controller.json")
 add_custom_command(
   OUTPUT "${AMB_CONTROLLER_RESOURCES}"
   COMMAND ${AMB_PYTHON} "${CMAKE_SOURCE_DIR}/scripts/yosys_resources.py" --top amb_controller
-          --out "${AMB_CONTROLLER_RESOURCES}" ${AMB_CONTROLLER_HDL}
-  DEPENDS ${AMB_CONTROLLER_HDL} "${CMAKE_SOURCE_DIR}/scripts/yosys_resources.py" "${AMB_MODEL_DIR}/manifest.json"
+          --out "${AMB_CONTROLLER_RESOURCES}" ${AMB_HDL_AMB_CONTROLLER}
+  DEPENDS ${AMB_HDL_AMB_CONTROLLER} "${CMAKE_SOURCE_DIR}/scripts/yosys_resources.py" "${AMB_MODEL_DIR}/manifest.json"
   WORKING_DIRECTORY "${AMB_MODEL_DIR}"
   COMMENT "yosys: amb_controller (synth_xilinx -family xc2vp)"
   VERBATIM)

@@ -4,8 +4,9 @@
 #  - fpga_timing: three placer seeds for the amb_controller tops, one for the others
 #  - fpga_timing_full: three seeds for every top
 #  -> build/reports/fpga_timing.json (ctest label timing: tests/timing)
-# The tops take their source lists from the other hdl/*.cmake parts, which are included after this
-# one (alphabetical order), so the tops file is written at the end of the hdl/ directory.
+# The tops take their source lists from cmake/HdlSources.cmake and their resource reports from the
+# other hdl/*.cmake parts, which are included after this one (alphabetical order), so the tops file is
+# written at the end of the hdl/ directory.
 set(AMB_FPGA_TIMING_TOPS "${CMAKE_BINARY_DIR}/fpga_timing_tops.json")
 set(AMB_FPGA_TIMING_REPORT "${AMB_REPORT_DIR}/fpga_timing.json")
 set(AMB_FPGA_TIMING_SCRIPT "${CMAKE_SOURCE_DIR}/scripts/fpga_timing.py")
@@ -68,7 +69,7 @@ function(amb_fpga_timing_define)
       amb_fpga_timing_top(amb_controller_${method}_lanes${lanes} amb_controller
         PARAMS LANES=${lanes} PROG_DEPTH=${AMB_CONTRACT_CONTROLLER_PROGRAM_DEPTH} INTERP_QUADRATIC=${quadratic}
                "BILINEAR_TABLE_DIR=\"interp/bilinear\"" "QUADRATIC_TABLE_DIR=\"interp/quadratic\""
-        FILES ${AMB_CONTROLLER_HDL}
+        FILES ${AMB_HDL_AMB_CONTROLLER}
         DATA "${AMB_MODEL_DIR}/interp/bilinear=interp/bilinear" "${AMB_MODEL_DIR}/interp/quadratic=interp/quadratic"
         CI_SEEDS 3 ${xc2vp})
     endforeach()
@@ -79,14 +80,14 @@ function(amb_fpga_timing_define)
     string(TOUPPER "${method}" upper)
     amb_fpga_timing_top(interp_${method} interp_${method}
       PARAMS "TABLE_DIR=\"interp/${method}\""
-      FILES ${AMB_INTERP_${upper}_HDL}
+      FILES ${AMB_HDL_INTERP_${upper}}
       DATA "${AMB_MODEL_DIR}/interp/${method}=interp/${method}"
       XC2VP "${yosys_dir}/interp_${method}.json")
   endforeach()
   # the plant emulator of Table IV, with the plant's program image
   amb_fpga_timing_top(plant_emulator plant_emulator
     PARAMS LANES=1 "IMAGE_DIR=\"model/plant_emulator/lanes1\""
-    FILES "${AMB_HDL_DIR}/plant_emulator.sv" ${AMB_MAC_HDL}
+    FILES ${AMB_HDL_PLANT_EMULATOR}
     DATA "${AMB_MODEL_DIR}/plant_emulator/lanes1=model/plant_emulator/lanes1"
     XC2VP "${yosys_dir}/plant_emulator.json")
   # the MAC engine as the plant emulator and the controller instantiate it
@@ -99,7 +100,7 @@ function(amb_fpga_timing_define)
         set(xc2vp XC2VP "${yosys_dir}/mac_engine_banks2.json")
       endif()
       amb_fpga_timing_top(mac_engine_lanes${lanes}_banks${banks} mac_engine
-        PARAMS LANES=${lanes} PROG_BANKS=${banks} FILES ${AMB_MAC_HDL} ${xc2vp})
+        PARAMS LANES=${lanes} PROG_BANKS=${banks} FILES ${AMB_HDL_MAC_ENGINE} ${xc2vp})
     endforeach()
   endforeach()
   get_property(entries GLOBAL PROPERTY AMB_FPGA_TIMING_ENTRIES)

@@ -5,11 +5,7 @@
 #    tables (run in build/model, where the tops' default TABLE_DIR points) -> build/reports/yosys/
 #  - hdl_gates_interp: those resources, the HDL latency counters and the Verilated force error
 #    over the dense operating grid -> build/reports/hdl_gates.d/interp.json (merged by hdl_gates)
-set(AMB_INTERP_COMMON_HDL
-    "${AMB_HDL_DIR}/interp_axis_clamp.sv" "${AMB_HDL_DIR}/interp_batch_stats.sv" "${AMB_HDL_DIR}/interp_limit.sv")
-set(AMB_INTERP_BILINEAR_HDL "${AMB_HDL_DIR}/interp_bilinear.sv" ${AMB_INTERP_COMMON_HDL})
-set(AMB_INTERP_QUADRATIC_HDL "${AMB_HDL_DIR}/interp_quadratic.sv" "${AMB_HDL_DIR}/interp_saturate.sv"
-    ${AMB_INTERP_COMMON_HDL})
+# Sources: AMB_HDL_INTERP_BILINEAR, AMB_HDL_INTERP_QUADRATIC (cmake/HdlSources.cmake).
 set(AMB_INTERP_CHECK "${CMAKE_SOURCE_DIR}/tests/hdl_interp/check_interp_hdl.py")
 
 add_custom_target(hdl_lint_interp
@@ -26,8 +22,8 @@ foreach(method bilinear quadratic)
   add_custom_command(
     OUTPUT "${out}"
     COMMAND ${AMB_PYTHON} "${CMAKE_SOURCE_DIR}/scripts/yosys_resources.py" --top interp_${method}
-            --out "${out}" ${AMB_INTERP_${upper}_HDL}
-    DEPENDS ${AMB_INTERP_${upper}_HDL} "${CMAKE_SOURCE_DIR}/scripts/yosys_resources.py"
+            --out "${out}" ${AMB_HDL_INTERP_${upper}}
+    DEPENDS ${AMB_HDL_INTERP_${upper}} "${CMAKE_SOURCE_DIR}/scripts/yosys_resources.py"
             "${AMB_MODEL_DIR}/manifest.json"
     WORKING_DIRECTORY "${AMB_MODEL_DIR}"
     COMMENT "yosys: interp_${method} (synth_xilinx -family xc2vp)"

@@ -5,7 +5,7 @@
 #    mac_engine_banks2 (1 lane, two banks: amb_controller's engine, reported) -> build/reports/yosys/*.json
 #  - hdl_gates_mac: those resources plus the plant update latency measured by the Verilated HDL
 #    (tests/hdl_mac/plant_latency) -> build/reports/hdl_gates.d/mac.json (merged by `hdl_gates`)
-set(AMB_MAC_HDL "${AMB_HDL_DIR}/mac_engine.sv" "${AMB_HDL_DIR}/mac_lane.sv" "${AMB_HDL_DIR}/dp_bram.sv")
+# Sources: AMB_HDL_MAC_ENGINE, AMB_HDL_PLANT_EMULATOR (cmake/HdlSources.cmake).
 set(AMB_MAC_CHECK "${CMAKE_SOURCE_DIR}/tests/hdl_mac/check_hdl.py")
 set(AMB_YOSYS_RESOURCES "${CMAKE_SOURCE_DIR}/scripts/yosys_resources.py")
 set(AMB_MAC_YOSYS_DIR "${AMB_REPORT_DIR}/yosys")
@@ -35,9 +35,9 @@ function(amb_mac_yosys name top)
   set(AMB_MAC_RESOURCE_ARGS ${AMB_MAC_RESOURCE_ARGS} --resources "${name}=${out}" PARENT_SCOPE)
 endfunction()
 
-amb_mac_yosys(mac_engine mac_engine PARAMS LANES=1 FILES ${AMB_MAC_HDL})
+amb_mac_yosys(mac_engine mac_engine PARAMS LANES=1 FILES ${AMB_HDL_MAC_ENGINE})
 # the controller's engine: two program banks (active + shadow), reported beside Table IV
-amb_mac_yosys(mac_engine_banks2 mac_engine PARAMS LANES=1 PROG_BANKS=2 FILES ${AMB_MAC_HDL})
+amb_mac_yosys(mac_engine_banks2 mac_engine PARAMS LANES=1 PROG_BANKS=2 FILES ${AMB_HDL_MAC_ENGINE})
 foreach(lanes 1 2 4)
   if(lanes EQUAL 1)
     set(name plant_emulator)   # the Table IV configuration
@@ -46,7 +46,7 @@ foreach(lanes 1 2 4)
   endif()
   amb_mac_yosys(${name} plant_emulator
     PARAMS LANES=${lanes} "IMAGE_DIR=\"${AMB_MODEL_DIR}/plant_emulator/lanes${lanes}\""
-    FILES "${AMB_HDL_DIR}/plant_emulator.sv" ${AMB_MAC_HDL}
+    FILES ${AMB_HDL_PLANT_EMULATOR}
     DEPENDS "${AMB_MODEL_DIR}/manifest.json")
 endforeach()
 add_custom_target(hdl_resources_mac DEPENDS ${AMB_MAC_RESOURCE_FILES})

@@ -7,13 +7,7 @@
 # time through the second port (into the shadow bank, then a swap), so swapping the variant needs
 # no rebuild. The interpolator tables
 # are read at construction from build/model/interp (or a folder given at run time).
-set(AMB_CONTROLLER_HDL_SOURCES
-  "${AMB_HDL_DIR}/amb_controller.sv" "${AMB_HDL_DIR}/amb_sample_timer.sv"
-  "${AMB_HDL_DIR}/amb_compensation.sv"
-  "${AMB_HDL_DIR}/mac_engine.sv" "${AMB_HDL_DIR}/mac_lane.sv" "${AMB_HDL_DIR}/dp_bram.sv"
-  "${AMB_HDL_DIR}/interp_bilinear.sv" "${AMB_HDL_DIR}/interp_quadratic.sv"
-  "${AMB_HDL_DIR}/interp_axis_clamp.sv" "${AMB_HDL_DIR}/interp_limit.sv"
-  "${AMB_HDL_DIR}/interp_saturate.sv" "${AMB_HDL_DIR}/interp_batch_stats.sv")
+# Sources: AMB_HDL_AMB_CONTROLLER (cmake/HdlSources.cmake).
 set(AMB_CONTROLLER_TABLES "${AMB_MODEL_DIR}/interp")
 
 add_library(amb_v_amb_controller STATIC "${CMAKE_CURRENT_LIST_DIR}/amb_controller_model.cpp")
@@ -24,7 +18,7 @@ foreach(method sum_of_areas quadratic)
     set(quadratic 0)
   endif()
   verilate(amb_v_amb_controller
-    SOURCES ${AMB_CONTROLLER_HDL_SOURCES}
+    SOURCES ${AMB_HDL_AMB_CONTROLLER}
     TOP_MODULE amb_controller
     PREFIX Vamb_controller_${method}
     TRACE_FST
@@ -35,7 +29,7 @@ endforeach()
 # The speed build: four MAC lanes, sum of areas (AmbControllerModel::Options::lanes = 4,
 # hil_bench --lanes 4). Same HDL, same ports; the programs come from .../lanes4.
 verilate(amb_v_amb_controller
-  SOURCES ${AMB_CONTROLLER_HDL_SOURCES}
+  SOURCES ${AMB_HDL_AMB_CONTROLLER}
   TOP_MODULE amb_controller
   PREFIX Vamb_controller_sum_of_areas_lanes4
   TRACE_FST

@@ -2,16 +2,12 @@
 # library of Verilated models with their thin wrapper (interp_models.{h,cpp}): amb_v_interp.
 # The tables are read at run time ($readmemh, folder given to the wrapper), so regenerating them
 # needs no re-verilation.
-set(AMB_INTERP_HDL_COMMON
-    "${AMB_HDL_DIR}/interp_axis_clamp.sv"
-    "${AMB_HDL_DIR}/interp_batch_stats.sv"
-    "${AMB_HDL_DIR}/interp_limit.sv")
 add_library(amb_v_interp STATIC "${CMAKE_CURRENT_LIST_DIR}/interp_models.cpp")
 target_include_directories(amb_v_interp PUBLIC "${CMAKE_CURRENT_LIST_DIR}")
 target_compile_features(amb_v_interp PUBLIC cxx_std_17)
 verilate(amb_v_interp TRACE_FST
   PREFIX Vinterp_bilinear TOP_MODULE interp_bilinear
-  SOURCES "${AMB_HDL_DIR}/interp_bilinear.sv" ${AMB_INTERP_HDL_COMMON})
+  SOURCES ${AMB_HDL_INTERP_BILINEAR})
 verilate(amb_v_interp TRACE_FST
   PREFIX Vinterp_quadratic TOP_MODULE interp_quadratic
-  SOURCES "${AMB_HDL_DIR}/interp_quadratic.sv" "${AMB_HDL_DIR}/interp_saturate.sv" ${AMB_INTERP_HDL_COMMON})
+  SOURCES ${AMB_HDL_INTERP_QUADRATIC})

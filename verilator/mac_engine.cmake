@@ -7,8 +7,7 @@
 #    program images of build/model/plant_emulator/lanes<N>/ read at construction ($readmemh), and
 #    the thin wrapper verilator/plant_emulator_model.{h,cpp} (FST tracing on request).
 # No --threads (70-300x slower here); the C++ is built with the project's Release flags.
-set(AMB_MAC_HDL_SOURCES
-  "${AMB_HDL_DIR}/mac_engine.sv" "${AMB_HDL_DIR}/mac_lane.sv" "${AMB_HDL_DIR}/dp_bram.sv")
+# Sources: AMB_HDL_MAC_ENGINE, AMB_HDL_PLANT_EMULATOR (cmake/HdlSources.cmake).
 # Default --x-initial unique without +verilator+rand+reset: every unreset register starts at 0,
 # deterministically (the RAMs are initialised explicitly anyway).
 set(AMB_MAC_VERILATOR_ARGS -Wall)
@@ -16,13 +15,13 @@ set(AMB_MAC_VERILATOR_ARGS -Wall)
 add_library(amb_v_mac_engine STATIC)
 foreach(lanes 1 2 4)
   verilate(amb_v_mac_engine
-    SOURCES ${AMB_MAC_HDL_SOURCES}
+    SOURCES ${AMB_HDL_MAC_ENGINE}
     TOP_MODULE mac_engine
     PREFIX Vmac_engine_l${lanes}
     VERILATOR_ARGS ${AMB_MAC_VERILATOR_ARGS} -GLANES=${lanes} -GPROG_BANKS=2)
 endforeach()
 verilate(amb_v_mac_engine
-  SOURCES ${AMB_MAC_HDL_SOURCES}
+  SOURCES ${AMB_HDL_MAC_ENGINE}
   TOP_MODULE mac_engine
   PREFIX Vmac_engine_l1_b1
   VERILATOR_ARGS ${AMB_MAC_VERILATOR_ARGS} -GLANES=1 -GPROG_BANKS=1)
@@ -32,7 +31,7 @@ set(AMB_PLANT_EMULATOR_IMAGES "${AMB_MODEL_DIR}/plant_emulator")
 add_library(amb_v_plant_emulator STATIC "${CMAKE_CURRENT_LIST_DIR}/plant_emulator_model.cpp")
 foreach(lanes 1 2 4)
   verilate(amb_v_plant_emulator
-    SOURCES "${AMB_HDL_DIR}/plant_emulator.sv" ${AMB_MAC_HDL_SOURCES}
+    SOURCES ${AMB_HDL_PLANT_EMULATOR}
     TOP_MODULE plant_emulator
     PREFIX Vplant_emulator_l${lanes}
     TRACE_FST
