@@ -4,7 +4,7 @@
 ports, a temporary working folder and an environment without PYTHONPATH: nothing of the project is
 importable on them, as on a cluster a user starts (tests/campaign/cluster.py starts it).
 
-campaigns/small.toml on that cluster, one worker SIGKILLed (nanny and worker) while points run:
+campaigns/small.toml (points ten times longer) on that cluster, one worker SIGKILLed (nanny and worker) while points run:
 every point ends done exactly once (one point file each, 6 this run), and the table equals a
 LocalCluster run of the same file, cell for cell (wall-clock column aside).
 
@@ -29,8 +29,21 @@ pytestmark = pytest.mark.scenario
 WALL_CLOCK_COLUMNS = {"elapsed_s"}
 
 
+def small_campaign_with_longer_points(tmp_path: Path) -> Path:
+    """campaigns/small.toml with 0.2 s instead of 0.02 s simulated a point.
+
+    On an idle machine a 20 ms point takes ~0.2 s and the six are done before the scheduler has
+    noticed a killed worker, so the kill tests nothing; at 0.2 s a point takes about a second
+    and the killed worker still holds points when it dies."""
+    text = (ROOT / "campaigns" / "small.toml").read_text()
+    assert "\nduration = 0.02 " in text, "campaigns/small.toml no longer sets duration = 0.02: update this test"
+    path = tmp_path / "small_longer.toml"
+    path.write_text(text.replace("\nduration = 0.02 ", "\nduration = 0.2 ", 1))
+    return path
+
+
 def test_real_cluster_kill_worker_mid_run_equals_local_cluster(tmp_path):
-    campaign = ROOT / "campaigns" / "small.toml"
+    campaign = small_campaign_with_longer_points(tmp_path)
     out = tmp_path / "cluster_out"
     with Cluster(tmp_path / "cluster", workers=2) as cl:
         t0 = time.monotonic()

@@ -17,7 +17,7 @@ if(NOT CMAKE_SOURCE_DIR STREQUAL CMAKE_CURRENT_SOURCE_DIR)
   endif()
   add_test(NAME fuzz.libfuzzer
            COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/run_fuzz.sh" --build "${CMAKE_BINARY_DIR}/fuzz_libfuzzer"
-                   --model "${AMB_MODEL_DIR}" --cxx "${AMB_CLANGXX}")
+                   --model "${AMB_MODEL_DIR}" --contract "${AMB_CONTRACT_DIR}" --cxx "${AMB_CLANGXX}")
   set_tests_properties(fuzz.libfuzzer PROPERTIES LABELS fuzz TIMEOUT 1200 COST 2000)
   return()
 endif()
@@ -35,7 +35,10 @@ file(GLOB AMB_FUZZ_GOLDEN "${AMB_ROOT}/host/golden/*.cpp")
 add_library(amb_fuzz_loaders STATIC
   "${AMB_ROOT}/host/plant/model.cpp"
   "${AMB_ROOT}/host/controller/float_controller.cpp" ${AMB_FUZZ_GOLDEN})
-target_include_directories(amb_fuzz_loaders PUBLIC "${AMB_ROOT}/host")
+if(NOT EXISTS "${AMB_CONTRACT_DIR}/amb_contract.h")
+  message(FATAL_ERROR "AMB_CONTRACT_DIR=${AMB_CONTRACT_DIR} has no amb_contract.h: pass the main build's contract folder (run_fuzz.sh --contract)")
+endif()
+target_include_directories(amb_fuzz_loaders PUBLIC "${AMB_ROOT}/host" "${AMB_CONTRACT_DIR}")
 target_link_libraries(amb_fuzz_loaders PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json)
 target_compile_options(amb_fuzz_loaders PUBLIC ${AMB_FUZZ_FLAGS} PRIVATE -fsanitize=fuzzer-no-link)
 target_link_options(amb_fuzz_loaders PUBLIC -fsanitize=address,undefined)

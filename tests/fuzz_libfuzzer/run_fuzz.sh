@@ -2,7 +2,10 @@
 # Builds the libFuzzer targets of tests/fuzz_libfuzzer with clang and runs each for a bounded
 # number of executions (the ctest entry fuzz.libfuzzer; docs/guarantees.md has the longer run).
 #
-#   run_fuzz.sh --build DIR --model DIR [--cxx clang++] [--scale X] [--only TARGET]
+#   run_fuzz.sh --build DIR --model DIR --contract DIR [--cxx clang++] [--scale X] [--only TARGET]
+#
+# --contract: the folder with the generated amb_contract.h (<main build>/contract, written when
+# the main build is configured from config/hardware.toml).
 #
 # Seeds: the target's file from the generated model (--model, copied at run time) and the inputs
 # kept in tests/fuzz_libfuzzer/corpus/<target>/ (small seeds and every crash found, as a
@@ -12,18 +15,22 @@
 # ran in total. --scale multiplies every budget (e.g. --scale 100 for a longer run).
 set -euo pipefail
 here=$(cd "$(dirname "$0")" && pwd)
-build="" model="" cxx=clang++ scale=1 only=""
+build="" model="" contract="" cxx=clang++ scale=1 only=""
 while [ $# -gt 0 ]; do
   case $1 in
     --build) build=$2; shift 2 ;;
     --model) model=$2; shift 2 ;;
+    --contract) contract=$2; shift 2 ;;
     --cxx) cxx=$2; shift 2 ;;
     --scale) scale=$2; shift 2 ;;
     --only) only=$2; shift 2 ;;
     *) echo "run_fuzz.sh: error: unknown argument $1 (see the header of $0)" >&2; exit 2 ;;
   esac
 done
-[ -n "$build" ] && [ -n "$model" ] || { echo "run_fuzz.sh: error: --build DIR and --model DIR are required" >&2; exit 2; }
+[ -n "$build" ] && [ -n "$model" ] && [ -n "$contract" ] ||
+  { echo "run_fuzz.sh: error: --build DIR, --model DIR and --contract DIR are required" >&2; exit 2; }
+[ -s "$contract/amb_contract.h" ] ||
+  { echo "run_fuzz.sh: error: $contract/amb_contract.h missing (configure the main build: scripts/configure.sh)" >&2; exit 2; }
 command -v "$cxx" >/dev/null || { echo "run_fuzz.sh: error: no $cxx (install Debian's clang: scripts/setup.sh)" >&2; exit 2; }
 
 # target  model file (seed)  budget: executions (runs) and a time cap (s). The JSON loaders read
@@ -46,7 +53,7 @@ for t in "${targets[@]}"; do
 done
 
 export AMB_MODEL_DIR=$model
-cmake -S "$here" -B "$build" -G Ninja -DCMAKE_CXX_COMPILER="$cxx" >"$build.configure.log" 2>&1 ||
+cmake -S "$here" -B "$build" -G Ninja -DCMAKE_CXX_COMPILER="$cxx" -DAMB_CONTRACT_DIR="$(cd "$contract" && pwd)" >"$build.configure.log" 2>&1 ||
   { tail -20 "$build.configure.log"; echo "run_fuzz.sh: error: configuring the clang build failed" >&2; exit 1; }
 cmake --build "$build" -j2 >"$build.build.log" 2>&1 ||
   { tail -30 "$build.build.log"; echo "run_fuzz.sh: error: building the fuzz targets failed" >&2; exit 1; }
