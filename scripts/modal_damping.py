@@ -26,7 +26,7 @@ two close poles (the plant mode and its observer image, e.g. 392 and 401 Hz for 
 their beating makes the envelope non-exponential (a plateau, then a slow fall), and the decrement
 of such an envelope is not the damping of either pole. The pencil separates them.
 
-The prediction beside it: the closed-loop eigen-analysis of gen/control.py (flexible_mode_damping
+The prediction beside it: the closed-loop eigen-analysis of gen/closed_loop.py (flexible_mode_damping
 of the run's controller against the analysis plant), computed when asked (``predict``). It covers
 the analysis plant's bending modes (plant.json); a mode it does not cover (the full plant's higher
 modes) has null prediction keys.

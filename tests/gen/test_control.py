@@ -70,7 +70,8 @@ def _edit(old: str, new: str) -> str:
 # ----------------------------------------------------------------------------------------------
 @pytest.mark.unit
 def test_doctests():
-    result = doctest.testmod(ctl, optionflags=doctest.NORMALIZE_WHITESPACE)
+    from gen import control_config  # bryson_weight's example
+    result = doctest.testmod(control_config, optionflags=doctest.NORMALIZE_WHITESPACE)
     assert result.attempted > 0 and result.failed == 0
 
 

@@ -6,7 +6,7 @@
 // Sample k of a loop: x_m[k] = C_p x_p[k] (+ noise), rounded to ADC words; the controller runs
 // the sample (5000 clocks); its DAC words i_c[k] drive the plant for [k, k+1):
 // x_p[k+1] = A_p x_p[k] + B_p [i_c[k]; w[k]] -- the timing the controller was designed for
-// (gen/control.py closed_loop: u[k] from x_m[k], held by the ZOH).
+// (gen/closed_loop.py closed_loop: u[k] from x_m[k], held by the ZOH).
 #pragma once
 #include <array>
 #include <cstdint>

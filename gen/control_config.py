@@ -1,0 +1,218 @@
+"""The controller configuration (config/controller.toml): its schema and reader, the variants'
+noise and weighting specs, Bryson's rule. Part of the controller design (gen/control.py has the
+whole flow).
+
+>>> import numpy as np
+>>> np.round(bryson_weight([0.5, 2.0]), 4).tolist()
+[4.0, 0.25]
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from gen.config import ConfigError, Table, load_toml
+from gen.contract import CONTRACT
+
+
+VARIANTS = ("rigid", "flexible_balanced", "flexible_attenuating", "flexible_compensated")
+REGULATORS = ("18", "19")
+PREFILTERS = ("none", "lowpass", "notch_lowpass")
+CONTROL_INPUTS = ("current", "force")
+
+@dataclass(frozen=True)
+class NoiseSpec:
+    """Covariances of the Kalman design, from rms accuracies (per-unit)."""
+
+    measurement_rms_pu: float      # position measurement
+    control_input_rms_pu: float    # control input (current or force) actually applied vs commanded
+    disturbance_rms_pu: float      # random-walk step of the bearing disturbance force, per sample
+    flexible_mode_rms_pu: float = 0.0  # per-sample uncertainty of the flexible modal velocities
+
+
+@dataclass(frozen=True)
+class VariantSpec:
+    name: str
+    flexible_modes_per_plane: int  # in the observer's design model
+    regulator: str                 # "18" or "19"
+    control_input: str             # "current" (i_c) or "force" (F_r: inverse nonlinearity compensation)
+    prefilter: str                 # "none", "lowpass" or "notch_lowpass" (digital, in front of the observer)
+    prefilter_order: int
+    prefilter_cutoff_hz: float
+    prefilter_notch_hz: tuple[float, ...]
+    prefilter_notch_depth_damping: float   # zeta of the notch's zeros (depth)
+    prefilter_notch_damping: float         # zeta of the notch's poles (width)
+    max_displacement_pu: float     # Bryson: maximum displacement at the sensors
+    max_control_pu: float          # Bryson: maximum control current (or force)
+    integral_time_s: float         # Bryson: maximum integral of the error = max displacement x this
+    max_rigid_velocity_pu: float   # Bryson: maximum rigid-body modal velocity
+    max_flexible_mode_pu: float    # Bryson: maximum flexible modal amplitude (0 = not weighted)
+    noise: NoiseSpec
+
+
+@dataclass(frozen=True)
+class ControlConfig:
+    variants: dict[str, VariantSpec]
+    lanes: int
+    program_depth: int             # instructions one lane's program RAM holds
+    path: str = ""
+    dac_to_plant_s: float = 0.0    # [input_delay]: the DAC word's wait for the plant (see input_delay_s)
+    # [schedule]: the design speeds (rpm, rising, the first 0: the standstill design of every
+    # variant) and, per variant, the speeds it is left out at (its reason in controller.toml).
+    schedule_speeds_rpm: tuple[float, ...] = (0.0,)
+    schedule_leave_out: dict[str, tuple[float, ...]] = field(default_factory=dict)
+    schedule_notch_follows_whirl: tuple[str, ...] = ()   # [schedule] notch_follows_whirl (spec_at_speed)
+
+    def scheduled(self, variant: str, speed_rpm: float) -> bool:
+        """Is ``variant`` designed at ``speed_rpm`` (a schedule speed, not left out)?"""
+        return speed_rpm in self.schedule_speeds_rpm and speed_rpm not in self.schedule_leave_out.get(variant, ())
+
+
+NOISE_KEYS = ("measurement_rms_pu", "control_input_rms_pu", "disturbance_rms_pu", "flexible_mode_rms_pu")
+VARIANT_KEYS = ("flexible_modes_per_plane", "regulator", "control_input", "prefilter", "prefilter_order",
+                "prefilter_cutoff_hz", "prefilter_notch_hz", "prefilter_notch_damping",
+                "prefilter_notch_depth_damping", "max_displacement_pu", "max_control_pu", "integral_time_s",
+                "max_rigid_velocity_pu", "max_flexible_mode_pu", "noise")
+
+
+def _only_known(t: Table, known) -> None:
+    for key in t.data:
+        if key not in known:
+            raise ConfigError(t.path, t.field(key), f"unknown key (known: {', '.join(known)})")
+
+
+def load_controller_config(path: Path | str) -> ControlConfig:
+    """Read config/controller.toml; ConfigError (one line, naming the field) on bad input."""
+    root = Table(load_toml(path), path)
+    known = set(VARIANTS) | {"noise", "budget", "input_delay", "schedule"}
+    for key in root.data:
+        if key not in known:
+            raise ConfigError(path, key, f"unknown variant or table {key!r} "
+                              f"(known variants: {', '.join(VARIANTS)}; tables: noise, budget, input_delay, schedule)")
+    noise = _noise(root.table("noise"))
+    budget = root.table("budget")
+    _only_known(budget, ("lanes", "program_depth"))
+    lanes = budget.integer("lanes", lo=1, hi=4)
+    if lanes not in (1, 2, 4):
+        raise ConfigError(path, "budget.lanes", f"must be 1, 2 or 4 (the MAC engine's LANES), got {lanes}")
+    # optional: the hardware's depth (config/hardware.toml); another value makes images the bench refuses
+    depth = budget.integer("program_depth", CONTRACT.controller_program_depth, lo=16, hi=65536)
+    if depth & (depth - 1):
+        raise ConfigError(path, "budget.program_depth", f"must be a power of two (a block-RAM depth), got {depth}")
+    dac_to_plant = 0.0
+    if root.has("input_delay"):
+        delay = root.table("input_delay")
+        _only_known(delay, ("dac_to_plant_s",))
+        dac_to_plant = delay.number("dac_to_plant_s", nonnegative=True, hi=1e-3)
+    variants = {}
+    for name in VARIANTS:
+        if root.has(name):
+            variants[name] = _variant(name, root.table(name), noise)
+    if not variants:
+        raise ConfigError(path, "<root>", f"no controller variant (add a table: {', '.join(VARIANTS)})")
+    speeds, leave_out, tracking = (0.0,), {}, ()
+    if root.has("schedule"):
+        speeds, leave_out, tracking = _schedule(root.table("schedule"), variants)
+    return ControlConfig(variants, lanes, depth, str(path), dac_to_plant, speeds, leave_out, tracking)
+
+
+MAX_DESIGN_SPEED_RPM = 30000.0    # hil_bench's --speed limit (host/bench/run.cpp kMaxSpeedRpm)
+
+
+def _strings(t: Table, key: str) -> list[str]:
+    value = t.data.get(key, [])
+    if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
+        raise ConfigError(t.path, t.field(key), f"must be a list of variant names, got {value!r}")
+    return list(value)
+
+
+def _schedule(t: Table, variants: dict) -> tuple[tuple[float, ...], dict[str, tuple[float, ...]], tuple[str, ...]]:
+    """[schedule]: ``speeds_rpm`` (whole rpm, rising, starting at 0), ``notch_follows_whirl``
+    (variants whose notches follow the forward whirl, :func:`spec_at_speed`; default none) and the
+    optional table ``leave_out`` (variant = [speeds it is not designed at])."""
+    _only_known(t, ("speeds_rpm", "notch_follows_whirl", "leave_out"))
+    tracking = _strings(t, "notch_follows_whirl")
+    for name in tracking:
+        if name not in variants:
+            raise ConfigError(t.path, t.field("notch_follows_whirl"),
+                              f"{name!r} is not a configured variant (known: {', '.join(variants)})")
+    tracking = tuple(tracking)
+    speeds = t.numbers("speeds_rpm")
+    field_ = t.field("speeds_rpm")
+    if not speeds or speeds[0] != 0.0:
+        raise ConfigError(t.path, field_, f"must start at 0 (the standstill design every gate uses), got {speeds}")
+    for v in speeds:
+        if not (0.0 <= v <= MAX_DESIGN_SPEED_RPM) or v != math.floor(v):
+            raise ConfigError(t.path, field_, f"speeds are whole rpm in [0, {MAX_DESIGN_SPEED_RPM:g}], got {v:g}")
+    if any(b <= a for a, b in zip(speeds, speeds[1:])):
+        raise ConfigError(t.path, field_, f"must rise strictly (each design speed once), got {speeds}")
+    leave_out: dict[str, tuple[float, ...]] = {}
+    if t.has("leave_out"):
+        lo = t.table("leave_out")
+        for name in lo.data:
+            if name not in variants:
+                raise ConfigError(t.path, lo.field(name), f"not a configured variant (known: {', '.join(variants)})")
+            out = lo.numbers(name)
+            for v in out:
+                if v == 0.0 or v not in speeds:
+                    raise ConfigError(t.path, lo.field(name), f"{v:g} rpm is not a non-zero speed of "
+                                      f"speeds_rpm {speeds} (the 0 rpm design cannot be left out)")
+            leave_out[name] = tuple(out)
+    return tuple(speeds), leave_out, tracking
+
+
+def _noise(t: Table, base: NoiseSpec | None = None) -> NoiseSpec:
+    _only_known(t, NOISE_KEYS)
+
+    def get(key):
+        if base is None:
+            return t.number(key, positive=True, hi=1.0)
+        return t.number(key, getattr(base, key), positive=True, hi=1.0)
+    def optional(key):
+        default = 0.0 if base is None else getattr(base, key)
+        return t.number(key, default, nonnegative=True, hi=1.0)
+    return NoiseSpec(get("measurement_rms_pu"), get("control_input_rms_pu"), get("disturbance_rms_pu"),
+                     optional("flexible_mode_rms_pu"))
+
+
+def _variant(name: str, t: Table, noise: NoiseSpec) -> VariantSpec:
+    _only_known(t, VARIANT_KEYS)
+    prefilter = t.string("prefilter", "none", choices=PREFILTERS)
+    order = t.integer("prefilter_order", 0, lo=0, hi=8)
+    cutoff = t.number("prefilter_cutoff_hz", 0.0, nonnegative=True, hi=9.9e3)   # below Nyquist (10 kHz)
+    notches = t.numbers("prefilter_notch_hz", [], positive=True)
+    if prefilter != "none":
+        if order < 1:
+            raise ConfigError(t.path, t.field("prefilter_order"), "a prefilter needs order >= 1")
+        rest = order - 2 * len(notches) if prefilter == "notch_lowpass" else order
+        if prefilter == "notch_lowpass" and (not notches or rest < 0):
+            raise ConfigError(t.path, t.field("prefilter_notch_hz"),
+                              f"notch_lowpass needs 1 to {order // 2} notches (2 orders each) for order {order}")
+        if any(f >= 9.9e3 for f in notches):
+            raise ConfigError(t.path, t.field("prefilter_notch_hz"), "notches must be below Nyquist (10 kHz)")
+        if rest > 0 and cutoff <= 0:
+            raise ConfigError(t.path, t.field("prefilter_cutoff_hz"), "the low-pass part needs a positive cut-off")
+    return VariantSpec(
+        name=name,
+        flexible_modes_per_plane=t.integer("flexible_modes_per_plane", lo=0, hi=12),
+        regulator=t.string("regulator", choices=REGULATORS),
+        control_input=t.string("control_input", "current", choices=CONTROL_INPUTS),
+        prefilter=prefilter, prefilter_order=order, prefilter_cutoff_hz=cutoff,
+        prefilter_notch_hz=tuple(notches),
+        prefilter_notch_depth_damping=t.number("prefilter_notch_depth_damping", 0.0, nonnegative=True, hi=1.0),
+        prefilter_notch_damping=t.number("prefilter_notch_damping", 0.5, positive=True, hi=0.99),
+        max_displacement_pu=t.number("max_displacement_pu", positive=True, hi=1.0),
+        max_control_pu=t.number("max_control_pu", positive=True, hi=1.0),
+        integral_time_s=t.number("integral_time_s", positive=True, hi=10.0),
+        max_rigid_velocity_pu=t.number("max_rigid_velocity_pu", positive=True, hi=1000.0),
+        max_flexible_mode_pu=t.number("max_flexible_mode_pu", 0.0, nonnegative=True, hi=100.0),
+        noise=_noise(t.table("noise"), noise) if t.has("noise") else noise)
+
+
+def bryson_weight(maximum) -> np.ndarray:
+    """Bryson's rule: the weight of a variable is 1 / (its maximum acceptable value)^2."""
+    m = np.asarray(maximum, dtype=float)
+    return 1.0 / m ** 2
