@@ -1,23 +1,18 @@
 #include "plant/converter.h"
 
 #include <cmath>
-#include <sstream>
-#include <stdexcept>
 
 #include "golden/fixed_point.h"
+#include "plant/option_error.h"
 
 namespace amb::plant {
 
 Converter::Converter(const std::string& name, int bits, double range_pu) {
-  auto bad = [&](const std::string& option, const std::string& problem) {
-    throw std::invalid_argument("PlantOptions." + name + option + ": " + problem);
-  };
-  std::ostringstream range;
-  range << range_pu;
-  if (bits < 2 || bits > 24) bad("_bits", "must be in [2, 24], got " + std::to_string(bits));
-  if (!(range_pu > 0.0 && range_pu < 2.0)) bad("_range_pu", "must be in (0, 2) pu, got " + range.str());
+  if (bits < 2 || bits > 24) bad_option(name + "_bits", "must be in [2, 24], got " + std::to_string(bits));
+  if (!(range_pu > 0.0 && range_pu < 2.0))
+    bad_option(name + "_range_pu", "must be in (0, 2) pu, got " + option_value(range_pu));
   if (2.0 * range_pu / std::ldexp(1.0, bits) < std::ldexp(1.0, -fx::kFractionBits))
-    bad("_bits", "the LSB is finer than the Q22 word; use fewer bits or a wider range");
+    bad_option(name + "_bits", "the LSB is finer than the Q22 word; use fewer bits or a wider range");
   lsb_pu_ = 2.0 * range_pu / std::ldexp(1.0, bits);
   code_max_ = (int64_t{1} << (bits - 1)) - 1;
 }

@@ -2,11 +2,11 @@
 
 #include <algorithm>
 #include <cmath>
-#include <sstream>
 #include <stdexcept>
 #include <string>
 
 #include "golden/fixed_point.h"
+#include "plant/option_error.h"
 #include "plant/sensor_filter.h"
 
 namespace amb::plant {
@@ -17,16 +17,6 @@ constexpr double kTwoPi = 2.0 * kPi;
 // RK4 is stable up to |lambda h| = 2.83 on the imaginary axis, but accurate only well below it:
 // its relative error per step is ~|lambda h|^5 / 120, 2.6e-4 at 0.5 (the default step has 0.16).
 constexpr double kRk4Limit = 0.5;
-
-[[noreturn]] void bad_option(const std::string& name, const std::string& problem) {
-  throw std::invalid_argument("PlantOptions." + name + ": " + problem);
-}
-
-std::string str(double x) {
-  std::ostringstream s;
-  s << x;
-  return s.str();
-}
 
 }  // namespace
 
@@ -45,9 +35,9 @@ Plant::Plant(const PlantModel& m, const PlantOptions& o)
   adc_ = Converter("adc", o.adc_bits, o.adc_range_pu);
   dac_ = Converter("dac", o.dac_bits, o.dac_range_pu);
   if (!(o.process_force_std_n >= 0.0) || !std::isfinite(o.process_force_std_n))
-    bad_option("process_force_std_n", "must be finite and >= 0, got " + str(o.process_force_std_n));
+    bad_option("process_force_std_n", "must be finite and >= 0, got " + option_value(o.process_force_std_n));
   if (!(o.measurement_std_m >= 0.0) || !std::isfinite(o.measurement_std_m))
-    bad_option("measurement_std_m", "must be finite and >= 0, got " + str(o.measurement_std_m));
+    bad_option("measurement_std_m", "must be finite and >= 0, got " + option_value(o.measurement_std_m));
   touchdown_ = Touchdown(o, m.air_gap_m);
   if (!(o.gravity_m_s2 >= 0.0) || !std::isfinite(o.gravity_m_s2)) bad_option("gravity_m_s2", "must be finite and >= 0");
   if (!std::isfinite(o.speed_rpm)) bad_option("speed_rpm", "must be finite");
@@ -81,7 +71,7 @@ Plant::Plant(const PlantModel& m, const PlantOptions& o)
   if (o.modulation_delay) {
     const double steps = m.modulation_delay_s / step_s_;
     if (std::abs(steps - std::round(steps)) > 1e-6)
-      bad_option("step_clocks", "the modulation delay " + str(m.modulation_delay_s * 1e6) + " us is " + str(steps) +
+      bad_option("step_clocks", "the modulation delay " + option_value(m.modulation_delay_s * 1e6) + " us is " + option_value(steps) +
                                     " steps, not a whole number; choose a step that divides it");
     delay_steps = static_cast<int>(std::round(steps));
   }
@@ -175,9 +165,9 @@ void Plant::check_step(const PlantModel& m) const {
   w_max = std::max(w_max, loop_a_.eigenvalues().cwiseAbs().maxCoeff());
   if (w_max * step_s_ > kRk4Limit) {
     const int most = static_cast<int>(std::floor(kRk4Limit / w_max * clock_hz_));
-    bad_option("step_clocks", std::to_string(options_.step_clocks) + " clocks (" + str(step_s_ * 1e6) +
+    bad_option("step_clocks", std::to_string(options_.step_clocks) + " clocks (" + option_value(step_s_ * 1e6) +
                                   " us) is too long for an accurate RK4 step with the fastest dynamics (" +
-                                  str(w_max / kTwoPi) + " Hz, omega h <= " + str(kRk4Limit) + "); use at most " + std::to_string(most) + " clocks");
+                                  option_value(w_max / kTwoPi) + " Hz, omega h <= " + option_value(kRk4Limit) + "); use at most " + std::to_string(most) + " clocks");
   }
 }
 
@@ -300,7 +290,7 @@ void Plant::update_outputs() {
     sensor_station_m_[static_cast<size_t>(a)] = xs(a);
     sensor_m_[static_cast<size_t>(a)] = filt_c_.dot(x_.segment(off_f_ + a * nf_, nf_));
   }
-  touchdown_.observe(xb, time_s());
+  touchdown_.observe(xb, [this] { return time_s(); });
   sample_adc();
 }
 

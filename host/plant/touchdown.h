@@ -1,6 +1,7 @@
 #pragma once
 
 #include <Eigen/Dense>
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <limits>
@@ -58,8 +59,25 @@ class Touchdown {
     return r + 2.0 * speed * h_s > reach;
   }
 
-  // Records the state at the bearing displacements xb (axis order A x, A y, B x, B y) at time t.
-  void observe(const Eigen::Matrix<double, kAxes, 1>& xb, double time_s);
+  // Records the state at the bearing displacements xb (axis order A x, A y, B x, B y); now_s()
+  // gives the time, asked only at a bearing's first contact (this runs every plant step).
+  template <class Now>
+  void observe(const Eigen::Matrix<double, kAxes, 1>& xb, Now now_s) {
+    for (size_t b = 0; b < 2; ++b) {
+      const double x = xb(static_cast<Eigen::Index>(2 * b)), y = xb(static_cast<Eigen::Index>(2 * b + 1));
+      const double r = std::sqrt(x * x + y * y);
+      state_.max_radial_displacement_m[b] = std::max(state_.max_radial_displacement_m[b], r);
+      const double penetration = enabled_ ? r - clearance_m_ : 0.0;
+      const bool contact = penetration > 0.0;
+      state_.in_contact[b] = contact;
+      state_.penetration_m[b] = contact ? penetration : 0.0;
+      if (contact) {
+        if (!state_.touched[b]) state_.first_contact_s[b] = now_s();
+        state_.touched[b] = true;
+        state_.max_penetration_m[b] = std::max(state_.max_penetration_m[b], penetration);
+      }
+    }
+  }
   const TouchdownState& state() const { return state_; }
   void reset() { state_ = TouchdownState{}; }
 
