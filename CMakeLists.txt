@@ -31,7 +31,16 @@ if(NOT amb_contract_rc EQUAL 0)
   message(FATAL_ERROR "the hardware contract (config/hardware.toml): ${amb_contract_err}")
 endif()
 set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS
-  "${CMAKE_SOURCE_DIR}/config/hardware.toml" "${CMAKE_SOURCE_DIR}/gen/contract.py")
+  "${CMAKE_SOURCE_DIR}/config/hardware.toml" "${CMAKE_SOURCE_DIR}/gen/contract.py"
+  "${CMAKE_SOURCE_DIR}/hdl/amb_pkg.sv")
+# The HDL's copy of the package (hdl/amb_pkg.sv, so that hdl/ stands alone for any HDL tool) must be
+# what the contract gives now.
+file(READ "${AMB_CONTRACT_DIR}/amb_pkg.sv" amb_pkg_now)
+file(READ "${CMAKE_SOURCE_DIR}/hdl/amb_pkg.sv" amb_pkg_hdl)
+if(NOT amb_pkg_now STREQUAL amb_pkg_hdl)
+  message(FATAL_ERROR "hdl/amb_pkg.sv is not what config/hardware.toml gives: run "
+                      "`.venv/bin/python -m gen contract --hdl hdl` (the file is generated, never edited)")
+endif()
 include("${AMB_CONTRACT_DIR}/amb_contract.cmake")
 include_directories("${AMB_CONTRACT_DIR}")
 

@@ -1,21 +1,30 @@
-# One source list per HDL top, in the order the tools read them. Every CMake user takes its top's
-# list from here: the Verilated builds (verilator/*.cmake), the Yosys resource runs (hdl/*.cmake)
-# and the FPGA flow's tops file (hdl/fpga_timing.cmake -> build/fpga_timing_tops.json, which
-# scripts/fpga_timing.py reads). Adding a file to a top is one edit here.
+# The HDL source list of each top, from hdl/sources.json (the one list; the Python tools read it
+# through gen/hdl_sources.py): AMB_HDL_<TOP> (e.g. AMB_HDL_MAC_ENGINE, AMB_HDL_AMB_CONTROLLER) is
+# the list of absolute paths, in the order the tools read them, the package hdl/amb_pkg.sv first.
+# Every CMake user takes its top's list from here: the Verilated builds (verilator/*.cmake), the
+# Yosys resource runs (hdl/*.cmake) and the FPGA flow's tops file (hdl/fpga_timing.cmake ->
+# build/fpga_timing_tops.json). Adding a file to a top is one edit of hdl/sources.json.
 set(AMB_HDL_DIR "${CMAKE_SOURCE_DIR}/hdl")
-# mac_engine (section VI-B, Table IV): the engine, its lanes and their block RAMs
-set(AMB_HDL_MAC_ENGINE "${AMB_HDL_DIR}/mac_engine.sv" "${AMB_HDL_DIR}/mac_lane.sv" "${AMB_HDL_DIR}/dp_bram.sv")
-# plant_emulator: the plant's state-space model on the MAC engine
-set(AMB_HDL_PLANT_EMULATOR "${AMB_HDL_DIR}/plant_emulator.sv" ${AMB_HDL_MAC_ENGINE})
-# the force-field interpolators (section VI-A, Table III)
-set(AMB_HDL_INTERP_COMMON
-    "${AMB_HDL_DIR}/interp_axis_clamp.sv" "${AMB_HDL_DIR}/interp_batch_stats.sv" "${AMB_HDL_DIR}/interp_limit.sv")
-set(AMB_HDL_INTERP_BILINEAR "${AMB_HDL_DIR}/interp_bilinear.sv" ${AMB_HDL_INTERP_COMMON})
-set(AMB_HDL_INTERP_QUADRATIC "${AMB_HDL_DIR}/interp_quadratic.sv" "${AMB_HDL_DIR}/interp_saturate.sv"
-    ${AMB_HDL_INTERP_COMMON})
-# amb_controller (sections V-VI): sample timer, compensation, the MAC engine and both interpolators
-set(AMB_HDL_AMB_CONTROLLER
-  "${AMB_HDL_DIR}/amb_controller.sv" "${AMB_HDL_DIR}/amb_sample_timer.sv" "${AMB_HDL_DIR}/amb_compensation.sv"
-  ${AMB_HDL_MAC_ENGINE}
-  "${AMB_HDL_DIR}/interp_bilinear.sv" "${AMB_HDL_DIR}/interp_quadratic.sv" "${AMB_HDL_DIR}/interp_axis_clamp.sv"
-  "${AMB_HDL_DIR}/interp_limit.sv" "${AMB_HDL_DIR}/interp_saturate.sv" "${AMB_HDL_DIR}/interp_batch_stats.sv")
+set(amb_hdl_sources_json "${AMB_HDL_DIR}/sources.json")
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS "${amb_hdl_sources_json}")
+file(READ "${amb_hdl_sources_json}" amb_hdl_sources)
+string(JSON amb_hdl_tops ERROR_VARIABLE amb_hdl_err LENGTH "${amb_hdl_sources}" tops)
+if(amb_hdl_err)
+  message(FATAL_ERROR "hdl/sources.json: tops: ${amb_hdl_err} (the file lists each top's HDL files)")
+endif()
+math(EXPR amb_hdl_last "${amb_hdl_tops} - 1")
+foreach(i RANGE ${amb_hdl_last})
+  string(JSON top MEMBER "${amb_hdl_sources}" tops ${i})
+  string(JSON n LENGTH "${amb_hdl_sources}" tops ${top})
+  string(TOUPPER "${top}" upper)
+  set(files "")
+  math(EXPR last "${n} - 1")
+  foreach(k RANGE ${last})
+    string(JSON f GET "${amb_hdl_sources}" tops ${top} ${k})
+    if(NOT EXISTS "${AMB_HDL_DIR}/${f}")
+      message(FATAL_ERROR "hdl/sources.json: tops.${top}: hdl/${f} does not exist (fix the list)")
+    endif()
+    list(APPEND files "${AMB_HDL_DIR}/${f}")
+  endforeach()
+  set(AMB_HDL_${upper} ${files})
+endforeach()

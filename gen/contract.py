@@ -5,9 +5,12 @@ imports ``CONTRACT``; ``python -m gen contract --out DIR`` (CMake runs it at con
 
     DIR/amb_contract.h       the C++ header (namespace amb::contract), included as "amb_contract.h"
     DIR/amb_contract.cmake   the CMake variables AMB_CONTRACT_<NAME>
+    DIR/amb_pkg.sv           the SystemVerilog package amb_pkg
 
-The HDL does not read it yet: its parameter defaults and widths are checked against it by
-tests/gen/test_contract.py.
+The HDL takes its parameter defaults and widths from ``amb_pkg``. Its copy in the repository,
+hdl/amb_pkg.sv, is this generator's output, kept there so that hdl/ stands alone for any HDL tool;
+configure fails when it is not what config/hardware.toml gives (``python -m gen contract --hdl hdl``
+writes it again).
 
 >>> CONTRACT.instruction_bits, CONTRACT.pipeline_overhead, CONTRACT.ts_s
 (46, 9, 5e-05)
@@ -147,6 +150,21 @@ def cpp_header(c: Contract = CONTRACT) -> str:
     return "\n".join(lines)
 
 
+# The HDL has no use for the clock in Hz (it counts clocks); every other fact goes into the package.
+SV_FACTS_LEFT_OUT = ("CLOCK_HZ",)
+
+
+def sv_package(c: Contract = CONTRACT) -> str:
+    """hdl/amb_pkg.sv: the contract as SystemVerilog constants (lowRISC style: UpperCamelCase)."""
+    lines = [f"// {HEADER}.", "// The hardware contract (docs/architecture.md): every HDL block takes these numbers from here.",
+             "package amb_pkg;", ""]
+    for name, value, what in facts(c):
+        if name not in SV_FACTS_LEFT_OUT:
+            lines.append(f"  localparam int {_camel(name)[1:]} = {value};  // {what}")
+    lines += ["", "endpackage", ""]
+    return "\n".join(lines)
+
+
 def cmake_variables(c: Contract = CONTRACT) -> str:
     lines = [f"# {HEADER}."]
     lines += [f"set(AMB_CONTRACT_{name} {value})  # {what}" for name, value, what in facts(c)]
@@ -154,7 +172,11 @@ def cmake_variables(c: Contract = CONTRACT) -> str:
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--out", type=Path, help="write amb_contract.h and amb_contract.cmake here (else print the contract)")
+    p.add_argument("--config", type=Path, default=CONTRACT_PATH,
+                   help="the contract to read (default: config/hardware.toml)")
+    p.add_argument("--out", type=Path, help="write amb_contract.h, amb_contract.cmake and amb_pkg.sv here")
+    p.add_argument("--hdl", type=Path, help="write the HDL's copy of the package, amb_pkg.sv, into this folder "
+                   "(the repository's is hdl/)")
 
 
 def _write_if_changed(path: Path, text: str) -> None:
@@ -163,11 +185,17 @@ def _write_if_changed(path: Path, text: str) -> None:
 
 
 def run(args) -> int:
+    c = load_contract(args.config)
     if args.out:
         args.out.mkdir(parents=True, exist_ok=True)
-        _write_if_changed(args.out / "amb_contract.h", cpp_header())     # unchanged: nothing recompiles
-        _write_if_changed(args.out / "amb_contract.cmake", cmake_variables())
-    else:
-        for name, value, what in facts():
+        _write_if_changed(args.out / "amb_contract.h", cpp_header(c))     # unchanged: nothing recompiles
+        _write_if_changed(args.out / "amb_contract.cmake", cmake_variables(c))
+        _write_if_changed(args.out / "amb_pkg.sv", sv_package(c))
+    if args.hdl:
+        if not args.hdl.is_dir():
+            raise ConfigError(args.hdl, "<folder>", "is not a folder (give the HDL folder, e.g. --hdl hdl)")
+        _write_if_changed(args.hdl / "amb_pkg.sv", sv_package(c))
+    if not (args.out or args.hdl):
+        for name, value, what in facts(c):
             print(f"{name:26s} {value:>10d}  {what}")
     return 0

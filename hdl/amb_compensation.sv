@@ -30,8 +30,8 @@ module amb_compensation #(
   parameter BILINEAR_TABLE_DIR = "interp/bilinear",
   parameter QUADRATIC_TABLE_DIR = "interp/quadratic",
   parameter int OUT_INDEX_BITS = 6,
-  localparam int Axes = 4,
-  localparam int VarBits = 24,
+  localparam int Axes = amb_pkg::Axes,
+  localparam int VarBits = amb_pkg::VariableBits,
   localparam int TagBits = 2
 ) (
   input  logic                      clk_i,

@@ -46,17 +46,17 @@
 // with skip_i (amb_sample_timer: an edge counts as 1 + min(skip_clocks_i, skippable_o) clocks).
 module amb_controller #(
   parameter int LANES = 1,
-  parameter int PROG_DEPTH = 4096,       // words of one program bank (two banks a lane)
-  parameter int INDEX_BITS = 7,
+  parameter int PROG_DEPTH = amb_pkg::ControllerProgramDepth,       // words of one program bank (two banks a lane)
+  parameter int INDEX_BITS = amb_pkg::IndexBits,
   parameter PROG_INIT_PREFIX = "",       // "" = empty program RAMs (load through prog_*); else bank 0
-  parameter int SAMPLE_CLOCKS = 5000,    // Ts = 50 us at 100 MHz
+  parameter int SAMPLE_CLOCKS = amb_pkg::SampleClocks,  // Ts = 50 us at 100 MHz
   parameter int INTERP_QUADRATIC = 0,    // 0: sum of areas (default), 1: 2nd-order surfaces
   parameter BILINEAR_TABLE_DIR = "interp/bilinear",
   parameter QUADRATIC_TABLE_DIR = "interp/quadratic",
-  localparam int Axes = 4,
-  localparam int VarBits = 24,
+  localparam int Axes = amb_pkg::Axes,
+  localparam int VarBits = amb_pkg::VariableBits,
   localparam int AddrBits = INDEX_BITS + 1,
-  localparam int InstrBits = 28 + 2 * AddrBits + 2,
+  localparam int InstrBits = amb_pkg::CoefficientBits + 2 * AddrBits + 2,
   localparam int PcBits = $clog2(PROG_DEPTH),
   localparam int LaneBits = (LANES > 1) ? $clog2(LANES) : 1,
   localparam int TimerBits = $clog2(SAMPLE_CLOCKS + 1),

@@ -12,7 +12,7 @@
 // largest jump the next edge is a tick. Everything else in the controller holds its value in
 // idle clocks, so a jump is exactly equivalent to the same number of single clocks.
 module amb_sample_timer #(
-  parameter int SAMPLE_CLOCKS = 5000,
+  parameter int SAMPLE_CLOCKS = amb_pkg::SampleClocks,
   localparam int TimerBits = $clog2(SAMPLE_CLOCKS + 1)
 ) (
   input  logic                 clk_i,

@@ -11,7 +11,7 @@
 // cell's end (so the index never leaves the table and the fraction stays < 1). Purely
 // combinational; the same arithmetic as amb::golden::map_axis (host/golden/interp_model.h).
 module interp_axis_clamp #(
-  parameter int VALUE_BITS = 24,  // Q1.22 per-unit port (docs/architecture.md, "Number formats")
+  parameter int VALUE_BITS = amb_pkg::VariableBits,  // Q1.22 per-unit port (docs/architecture.md, "Number formats")
   parameter int SHIFT = 7,        // 24-bit Q22 -> offset in 2^-15 pu
   parameter int OFFSET_BITS = 17  // unsigned offset: one MULT18X18 operand with a zero sign bit
 ) (

@@ -69,7 +69,7 @@ module interp_bilinear #(
   output logic [7:0]          batch_clamps_o
 );
 
-  localparam int VarBits = 24;
+  localparam int VarBits = amb_pkg::VariableBits;
   localparam int EntryBits = 18;                  // table entries, Q2.16
   localparam int FracBits = 16;                   // cell fractions
   localparam int OffsetBits = 17;

@@ -65,7 +65,7 @@ module interp_quadratic #(
   output logic [7:0]          batch_clamps_o
 );
 
-  localparam int VarBits = 24;
+  localparam int VarBits = amb_pkg::VariableBits;
   localparam int CoeffBits = 18;                  // Q2.16
   localparam int FracBits = 16;
   localparam int OffsetBits = 17;

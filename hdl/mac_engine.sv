@@ -72,14 +72,14 @@
 //                   needs the engine idle, and fetches read only the active bank.
 module mac_engine #(
   parameter int LANES = 1,
-  parameter int PROG_DEPTH = 1024,      // words of one program bank
+  parameter int PROG_DEPTH = amb_pkg::PlantProgramDepth,      // words of one program bank
   parameter int PROG_BANKS = 1,         // 1, or 2: active + shadow bank (see Host ports)
-  parameter int INDEX_BITS = 7,
+  parameter int INDEX_BITS = amb_pkg::IndexBits,
   // Program images: "" = all zero; else lane n loads {PROG_INIT_PREFIX, "<n>.memh"} (into bank 0,
   // the active bank after reset).
   parameter PROG_INIT_PREFIX = "",
-  localparam int CoefBits = 28,
-  localparam int VarBits = 24,
+  localparam int CoefBits = amb_pkg::CoefficientBits,
+  localparam int VarBits = amb_pkg::VariableBits,
   localparam int AddrBits = INDEX_BITS + 1,
   localparam int InstrBits = CoefBits + 2 * AddrBits + 2,
   localparam int PcBits = $clog2(PROG_DEPTH),

@@ -33,13 +33,13 @@
 // one, the shadow bank; the engine exchanges them between runs. PROG_BANKS = 1: one bank, which
 // the fetch and the host port share (prog_bank_i unused). PROG_INIT_FILE loads bank 0.
 module mac_lane #(
-  parameter int PROG_DEPTH = 1024,
+  parameter int PROG_DEPTH = amb_pkg::PlantProgramDepth,
   parameter int PROG_BANKS = 1,
-  parameter int INDEX_BITS = 7,
+  parameter int INDEX_BITS = amb_pkg::IndexBits,
   parameter PROG_INIT_FILE = "",
-  localparam int CoefBits = 28,          // model coefficients, Table IV
-  localparam int VarBits = 24,           // variables, Table IV
-  localparam int FracBits = 22,          // fraction of both, Table IV
+  localparam int CoefBits = amb_pkg::CoefficientBits,  // model coefficients, Table IV
+  localparam int VarBits = amb_pkg::VariableBits,     // variables, Table IV
+  localparam int FracBits = amb_pkg::FractionBits,    // fraction of both, Table IV
   localparam int AddrBits = INDEX_BITS + 1,
   localparam int InstrBits = CoefBits + 2 * AddrBits + 2,
   localparam int PcBits = $clog2(PROG_DEPTH),

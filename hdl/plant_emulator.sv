@@ -8,10 +8,10 @@
 // the logical variable addresses of var_addr_i (state i = i, input i = 0x80 + i, output i = 0xC0 + i).
 module plant_emulator #(
   parameter int LANES = 1,
-  parameter int PROG_DEPTH = 1024,
+  parameter int PROG_DEPTH = amb_pkg::PlantProgramDepth,
   parameter IMAGE_DIR = ".",
-  localparam int AddrBits = 8,
-  localparam int InstrBits = 46,
+  localparam int AddrBits = amb_pkg::AddressBits,
+  localparam int InstrBits = amb_pkg::InstructionBits,
   localparam int PcBits = $clog2(PROG_DEPTH),
   localparam int LaneBits = (LANES > 1) ? $clog2(LANES) : 1
 ) (

@@ -41,7 +41,6 @@ model="$build/model"
 reports="$build/reports"
 work="$reports/bench_speed.d"
 mkdir -p "$work"
-hdl="$root/hdl"
 
 echo "load before: $(uptime | sed 's/.*load average: //') (2 cores; benchmark when it is low)"
 "$speed" --model "$model" --duration "$duration" --runs "$runs" --json "$work/verilator.json"
@@ -49,12 +48,11 @@ echo "load before: $(uptime | sed 's/.*load average: //') (2 cores; benchmark wh
 # ---- Icarus peer
 "$speed" --model "$model" --record "$work" --samples "$samples"
 variant=flexible_balanced
+controller_sources_text=$(cd "$root" && .venv/bin/python -m gen.hdl_sources amb_controller)  # hdl/sources.json
+mapfile -t controller_sources <<< "$controller_sources_text"
 iverilog -g2012 -o "$work/replay.vvp" -s amb_controller_replay_tb \
   -Pamb_controller_replay_tb.PROG_PREFIX="\"$model/controller/$variant/lanes1/prog_lane\"" \
-  "$root/tests/bench_speed/amb_controller_replay_tb.sv" \
-  "$hdl/amb_controller.sv" "$hdl/amb_sample_timer.sv" "$hdl/amb_compensation.sv" "$hdl/mac_engine.sv" \
-  "$hdl/mac_lane.sv" "$hdl/dp_bram.sv" "$hdl/interp_bilinear.sv" "$hdl/interp_quadratic.sv" \
-  "$hdl/interp_axis_clamp.sv" "$hdl/interp_limit.sv" "$hdl/interp_saturate.sv" "$hdl/interp_batch_stats.sv"
+  "${controller_sources[@]}" "$root/tests/bench_speed/amb_controller_replay_tb.sv"
 replay() {  # $1 samples, $2 output -> wall seconds on stdout
   local t0 t1
   t0=$(date +%s.%N)

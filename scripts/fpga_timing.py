@@ -4,7 +4,7 @@
     fpga_timing.py --tops TOPS.json --out build/reports/fpga_timing.json --work build/fpga_timing
                    [--full] [--only NAME ...] [--hdl DIR] [--cached-only] [--jobs 2] [--cache DIR]
 
-TOPS.json (written by hdl/fpga_timing.cmake from the source lists of hdl/*.cmake):
+TOPS.json (written by hdl/fpga_timing.cmake from the source lists of hdl/sources.json):
     {"tops": [{"name", "top", "files": [HDL...], "params": ["NAME=VALUE", ...],
                "data": [{"src": DIR, "dest": RELDIR}], "ci_seeds": 1|3, "xc2vp_report": FILE}]}
 For each top the HDL files and the memory-init files (*.memh of every data folder) are copied into
@@ -128,7 +128,7 @@ def stage(top: dict, folder: Path) -> tuple[list[str], str]:
     hdl = []
     for f in map(Path, top["files"]):
         if not f.is_file():
-            raise ToolError(f"{f}: no such HDL file (hdl/*.cmake lists it)")
+            raise ToolError(f"{f}: no such HDL file (hdl/sources.json lists it)")
         if (folder / f.name).exists():
             raise ToolError(f"two HDL files named {f.name}")
         shutil.copy2(f, folder / f.name)

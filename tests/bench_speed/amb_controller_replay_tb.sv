@@ -13,9 +13,9 @@ module amb_controller_replay_tb #(
   parameter PROG_PREFIX = "prog_lane",
   parameter int MAX_SAMPLES = 4096
 );
-  localparam int SampleClocks = 5000;
-  localparam int Axes = 4;
-  localparam int VarBits = 24;
+  localparam int SampleClocks = amb_pkg::SampleClocks;
+  localparam int Axes = amb_pkg::Axes;
+  localparam int VarBits = amb_pkg::VariableBits;
 
   logic clk = 1'b0;
   logic rst_n = 1'b0;
@@ -38,7 +38,7 @@ module amb_controller_replay_tb #(
 
   amb_controller #(
     .LANES            (1),
-    .PROG_DEPTH       (4096),
+    .PROG_DEPTH       (amb_pkg::ControllerProgramDepth),
     .PROG_INIT_PREFIX (PROG_PREFIX),
     .INTERP_QUADRATIC (0)
   ) u_dut (
@@ -76,7 +76,7 @@ module amb_controller_replay_tb #(
     .prog_we_i                 (1'b0),
     .prog_lane_i               (1'd0),
     .prog_addr_i               (12'd0),
-    .prog_wdata_i              (46'd0),
+    .prog_wdata_i              ('0),
     .prog_rdata_o              (prog_rdata),
     .prog_swap_i               (1'b0),       // the image is bank 0, active after reset
     .prog_bank_o               (),

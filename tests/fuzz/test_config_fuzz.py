@@ -52,7 +52,7 @@ from gen.config import CONFIG_DIR, ConfigError
 from gen.fixedpoint import FormatError
 
 ROOT = Path(__file__).resolve().parents[2]
-CONFIGS = ("rotor.toml", "actuator.toml", "plant.toml", "controller.toml", "bench_plant.toml")
+CONFIGS = ("rotor.toml", "actuator.toml", "plant.toml", "controller.toml", "bench_plant.toml", "hardware.toml")
 FAMILIES = ("delete", "rename", "retype", "nonfinite", "magnitude", "negative", "text")
 # Examples per (config, family): 25 x 35 = 875 inputs in about 35 s on this machine (the rotor's
 # calibration, ~0.3 s, and the controller design, ~0.3 s, run for every input that loads).
@@ -195,8 +195,23 @@ def valid_bench_plant(path: Path, work: Path):
     assert d["adc"]["bits"] >= 2 and d["dac"]["bits"] >= 2
 
 
+def valid_hardware(path: Path, work: Path):
+    """The contract loads to numbers the HDL can be built with: positive, block-RAM depths powers of
+    two, an integer bit left in a variable, the lane's pipeline in order, instructions in 64 bits."""
+    from gen.contract import load_contract
+    c = load_contract(path)
+    assert all(isinstance(v, int) and v >= 0 for v in vars(c).values()), c
+    assert c.clock_hz >= 1 and c.sample_clocks >= 1 and c.axes >= 1
+    for depth in (c.controller_program_depth, c.plant_program_depth):
+        assert depth >= 1 and depth & (depth - 1) == 0, depth
+    assert 0 <= c.fraction_bits < c.variable_bits
+    assert c.operand_read_delay < c.accumulate_delay < c.write_back_delay
+    assert c.instruction_bits <= 64
+
+
 VALIDATORS = {"rotor.toml": valid_rotor, "actuator.toml": valid_actuator, "plant.toml": valid_plant,
-              "controller.toml": valid_controller, "bench_plant.toml": valid_bench_plant}
+              "controller.toml": valid_controller, "bench_plant.toml": valid_bench_plant,
+              "hardware.toml": valid_hardware}
 
 
 # ------------------------------------------------------------------------------------ the property
@@ -338,17 +353,20 @@ def _parse_only(config: str):
     from gen.rotor import parse_rotor_config
     from gen.statespace import load_plant_config
     from gen.config import load_toml
+    from gen.contract import load_contract
     parts = real_parts()
     return {"rotor.toml": lambda p: parse_rotor_config(load_toml(p), p),
             "actuator.toml": load_actuator, "plant.toml": load_plant_config,
             "controller.toml": load_controller_config,
-            "bench_plant.toml": lambda p: load_bench_plant(p, parts.actuator, parts.cfg.clock_hz)}[config]
+            "bench_plant.toml": lambda p: load_bench_plant(p, parts.actuator, parts.cfg.clock_hz),
+            "hardware.toml": load_contract}[config]
 
 
-# At least this many keys per config (the real configs have 138, 33, 9, 70, 33; Ts and the clock left
+# At least this many keys per config (the real configs have 138, 33, 9, 70, 33, 12; Ts and the clock left
 # plant.toml for config/hardware.toml): a walk that finds fewer has lost the document and would
 # pass on nothing.
-MIN_KEYS = {"rotor.toml": 100, "actuator.toml": 25, "plant.toml": 8, "controller.toml": 50, "bench_plant.toml": 25}
+MIN_KEYS = {"rotor.toml": 100, "actuator.toml": 25, "plant.toml": 8, "controller.toml": 50, "bench_plant.toml": 25,
+            "hardware.toml": 12}
 
 
 @pytest.mark.unit
@@ -420,14 +438,16 @@ def _cli(config: str, folder: Path, out: Path) -> list[str]:
             "actuator.toml": gen + ["actuator", "--config", str(folder / config)],
             "plant.toml": gen + ["statespace", "--config-dir", str(folder)],
             "controller.toml": gen + ["control", "--config-dir", str(folder)],
-            "bench_plant.toml": gen + ["build", "--config-dir", str(folder), "--out", str(out)]}[config]
+            "bench_plant.toml": gen + ["build", "--config-dir", str(folder), "--out", str(out)],
+            "hardware.toml": gen + ["contract", "--config", str(folder / config)]}[config]
 
 
 def _cli_samples(config: str) -> list[tuple[str, bytes]]:
     """Three bad inputs per config: a required key deleted, a NaN, the file cut in half."""
     doc = _document(config)
     nodes = list(tm.walk(doc))
-    first_number = next(p for p, v in nodes if tm.is_number(v) and not isinstance(v, int))
+    numbers = [p for p, v in nodes if tm.is_number(v)]
+    first_number = next((p for p, v in nodes if tm.is_number(v) and not isinstance(v, int)), numbers[0])
     deep_key = next(p for p, v in nodes if len(p) == 2 and isinstance(p[-1], str) and tm.is_number(v))
     text = (CONFIG_DIR / config).read_bytes()
     return [(f"delete {tm.field_name(deep_key, doc)}", tm.dumps(tm.deleted(doc, deep_key)).encode()),

@@ -11,23 +11,22 @@ import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 import hdl_lint  # noqa: E402  (tests/hdl_lint.py: the shared checker)
+from gen.hdl_sources import hdl_files  # noqa: E402  (hdl/sources.json: each top's files)
 
-ENGINE = ["mac_engine.sv", "mac_lane.sv", "dp_bram.sv"]
-INTERP = ["interp_bilinear.sv", "interp_quadratic.sv", "interp_axis_clamp.sv", "interp_limit.sv",
-          "interp_saturate.sv", "interp_batch_stats.sv"]
-CONTROLLER = ["amb_controller.sv", "amb_sample_timer.sv", "amb_compensation.sv"] + ENGINE + INTERP
-# (top, files, parameters)
-TOPS = [
-    ("amb_sample_timer", ["amb_sample_timer.sv"], {}),
-    ("amb_sample_timer", ["amb_sample_timer.sv"], {"SAMPLE_CLOCKS": "1024"}),
-    ("amb_compensation", ["amb_compensation.sv"] + INTERP, {"INTERP_QUADRATIC": "0"}),
-    ("amb_compensation", ["amb_compensation.sv"] + INTERP, {"INTERP_QUADRATIC": "1"}),
-    ("amb_controller", CONTROLLER, {}),
-    ("amb_controller", CONTROLLER, {"INTERP_QUADRATIC": "1"}),
-    ("amb_controller", CONTROLLER, {"LANES": "2"}),
-    ("amb_controller", CONTROLLER, {"LANES": "4", "PROG_DEPTH": "1024", "SAMPLE_CLOCKS": "2000"}),
+# (top, parameters); each top's files are hdl/sources.json's
+PARAMETER_SETS = [
+    ("amb_sample_timer", {}),
+    ("amb_sample_timer", {"SAMPLE_CLOCKS": "1024"}),
+    ("amb_compensation", {"INTERP_QUADRATIC": "0"}),
+    ("amb_compensation", {"INTERP_QUADRATIC": "1"}),
+    ("amb_controller", {}),
+    ("amb_controller", {"INTERP_QUADRATIC": "1"}),
+    ("amb_controller", {"LANES": "2"}),
+    ("amb_controller", {"LANES": "4", "PROG_DEPTH": "1024", "SAMPLE_CLOCKS": "2000"}),
 ]
+TOPS = [(top, hdl_files(top), params) for top, params in PARAMETER_SETS]
 
 
 if __name__ == "__main__":

@@ -36,11 +36,10 @@ from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parents[1]
+sys.path.insert(0, str(ROOT))
+from gen.hdl_sources import hdl_files  # noqa: E402  (hdl/sources.json: each top's files)
 TB = HERE / "tb_amb_controller.sv"
-ENGINE = ["mac_engine.sv", "mac_lane.sv", "dp_bram.sv"]
-INTERP = ["interp_bilinear.sv", "interp_quadratic.sv", "interp_axis_clamp.sv", "interp_limit.sv",
-          "interp_saturate.sv", "interp_batch_stats.sv"]
-FILES = ["amb_controller.sv", "amb_sample_timer.sv", "amb_compensation.sv"] + ENGINE + INTERP
+FILES = hdl_files("amb_controller")
 # samples a build: Icarus runs this controller at ~4-10 k evaluated clocks/s here (an idle-skipped
 # sample is ~1300 clocks on one lane, ~340 on four), so each kind stays well under a minute
 SAMPLES_BY_KIND = {"lanes1": 80, "quadratic": 100, "lanes4": 100}
@@ -86,7 +85,7 @@ def compile_tb(hdl: Path, lanes: int, quadratic: int, prefix: Path, stim: Path, 
               "SWAP_BACK_SAMPLE": swap_samples[1]}
     cmd = (["iverilog", "-g2012", "-s", "tb_amb_controller", "-o", str(vvp)]
            + [f"-Ptb_amb_controller.{k}={v}" for k, v in params.items()]
-           + [str(TB)] + [str(hdl / f) for f in FILES])
+           + [str(hdl / f) for f in FILES] + [str(TB)])
     r = subprocess.run(cmd, capture_output=True, text=True)
     if r.returncode != 0:
         fail(f"iverilog failed:\n{r.stdout}{r.stderr}")

@@ -29,10 +29,10 @@ module tb_amb_controller #(
   parameter int SWAP_BACK_SAMPLE = -1,
   parameter int SWAP_OFFSET = 3
 );
-  localparam int ProgDepth = 4096;
-  localparam int Axes = 4;
-  localparam int VarBits = 24;
-  localparam int SampleClocks = 5000;
+  localparam int ProgDepth = amb_pkg::ControllerProgramDepth;
+  localparam int Axes = amb_pkg::Axes;
+  localparam int VarBits = amb_pkg::VariableBits;
+  localparam int SampleClocks = amb_pkg::SampleClocks;
   localparam int TimerBits = $clog2(SampleClocks + 1);
   localparam int LaneBits = (LANES > 1) ? $clog2(LANES) : 1;
 

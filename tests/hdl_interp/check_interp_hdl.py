@@ -10,13 +10,11 @@ import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 import hdl_lint  # noqa: E402  (tests/hdl_lint.py: the shared checker)
+from gen.hdl_sources import hdl_files  # noqa: E402  (hdl/sources.json: each top's files)
 
-COMMON = ["interp_axis_clamp.sv", "interp_batch_stats.sv", "interp_limit.sv"]
-TOPS = [
-    ("interp_bilinear", ["interp_bilinear.sv"] + COMMON, {}),
-    ("interp_quadratic", ["interp_quadratic.sv", "interp_saturate.sv"] + COMMON, {}),
-]
+TOPS = [(top, hdl_files(top), {}) for top in ("interp_bilinear", "interp_quadratic")]
 
 
 if __name__ == "__main__":

@@ -21,12 +21,13 @@ from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parents[1]
+sys.path.insert(0, str(ROOT))
+from gen.hdl_sources import hdl_files  # noqa: E402  (hdl/sources.json: each top's files)
 TB = HERE / "tb_interp.sv"
-COMMON = ["interp_axis_clamp.sv", "interp_batch_stats.sv", "interp_limit.sv"]
 TOPS = {
     # method: (HDL files, random requests, corner stride, seed)
-    "bilinear": (["interp_bilinear.sv"] + COMMON, 2000, 4, 1),
-    "quadratic": (["interp_quadratic.sv", "interp_saturate.sv"] + COMMON, 2000, 12, 2),
+    "bilinear": (hdl_files("interp_bilinear"), 2000, 4, 1),
+    "quadratic": (hdl_files("interp_quadratic"), 2000, 12, 2),
 }
 
 
@@ -61,7 +62,7 @@ def run_method(method: str, tool: Path, tables: Path, hdl: Path, work: Path) -> 
               "RESULTS": f'"{out}/results.txt"', "N_REQUESTS": n}
     cmd = (["iverilog", "-g2012", "-s", "tb_interp", "-o", str(vvp)]
            + [f"-Ptb_interp.{k}={v}" for k, v in params.items()]
-           + [str(TB)] + [str(hdl / f) for f in files])
+           + [str(hdl / f) for f in files] + [str(TB)])
     r = subprocess.run(cmd, capture_output=True, text=True)
     if r.returncode != 0:
         fail(f"{method}: iverilog failed:\n{r.stdout}{r.stderr}")

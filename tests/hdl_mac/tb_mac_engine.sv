@@ -52,7 +52,7 @@ module tb_mac_engine #(
     .prog_we_i          (1'b0),
     .prog_lane_i        ({LaneBits{1'b0}}),
     .prog_addr_i        (10'd0),
-    .prog_wdata_i       (46'd0),
+    .prog_wdata_i       ('0),
     .prog_rdata_o       (prog_rdata)
   );
 

@@ -11,6 +11,7 @@ import pytest
 
 from gen.emit import compile_state_space
 from gen.fixedpoint import write_memh
+from gen.hdl_sources import hdl_sources
 
 ROOT = Path(__file__).resolve().parents[2]
 HDL = ROOT / "hdl"
@@ -27,7 +28,7 @@ def run_icarus(tmp: Path, prog, x0: list[int], us: list[list[int]]) -> list[str]
     vvp = tmp / "tb.vvp"
     cmd = (["iverilog", "-g2012", "-s", "tb_mac_engine", "-o", str(vvp)]
            + [f"-Ptb_mac_engine.{k}={v}" for k, v in params.items()]
-           + [str(TB), str(HDL / "mac_engine.sv"), str(HDL / "mac_lane.sv"), str(HDL / "dp_bram.sv")])
+           + [str(f) for f in hdl_sources("mac_engine")] + [str(TB)])
     subprocess.run(cmd, check=True, capture_output=True, text=True)
     out = subprocess.run(["vvp", "-n", str(vvp)], check=True, capture_output=True, text=True).stdout
     return [line for line in out.splitlines() if line[:2] in ("y ", "x ", "c ")]
