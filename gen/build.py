@@ -56,12 +56,7 @@ def run(args) -> int:
     out.mkdir(parents=True, exist_ok=True)
     written: list[str] = []
     for name in WRITERS:
-        try:
-            module = importlib.import_module(name)
-        except ModuleNotFoundError as exc:
-            if exc.name != name:
-                raise
-            continue
+        module = importlib.import_module(name)
         for path in module.write_artefacts(out, args.config_dir):
             written.append(str(Path(path).relative_to(out)))
     manifest = out / "manifest.json"

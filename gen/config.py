@@ -8,6 +8,15 @@ from typing import Any
 
 CONFIG_DIR = Path(__file__).resolve().parent.parent / "config"
 
+
+def artefact_path(path: Path | str) -> str:
+    """A config's path as an artefact records it: relative to the repository when inside it, so
+    that the same configs give the same bytes in any checkout."""
+    try:
+        return str(Path(path).resolve().relative_to(CONFIG_DIR.parent))
+    except ValueError:
+        return str(path)
+
 # Every number of the configs is a physical quantity in the units its key names (SI, mm, GPa, pu):
 # all of them lie within 1e-9..1e10. A non-zero magnitude outside 1e-30..1e30 is a typo in the
 # exponent, and 1e300 or 5e-324 make the models overflow into inf/NaN (tests/fuzz found it).

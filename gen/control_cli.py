@@ -28,7 +28,6 @@ docs/architecture.md):
 from __future__ import annotations
 
 import json
-import time
 from pathlib import Path
 
 import numpy as np
@@ -80,7 +79,6 @@ def build_controllers(config_dir: Path = CONFIG_DIR, only: str | None = None, sp
     if scheduled:
         doc["design_speed_rpm"] = float(speed_rpm)
     for name, spec in variants.items():
-        t0 = time.perf_counter()
         try:
             ctrl = ctl.design_controller(name, spec, parts)
         except (ValueError, ArithmeticError) as exc:   # LinAlgError is a ValueError
@@ -111,7 +109,6 @@ def build_controllers(config_dir: Path = CONFIG_DIR, only: str | None = None, sp
                         "program_depth": cc.program_depth},
             "design": _design_json(ctrl, cfg.ts_s),
             "analysis": analysis,
-            "design_time_s": time.perf_counter() - t0,
         })
         doc[name] = entry
     return doc
@@ -357,9 +354,6 @@ def run(args) -> int:
 def write_artefacts(out_dir: Path, config_dir: Path) -> list[Path]:
     """controller.json (the standstill design) and the scheduled designs:
     controller_schedule/<rpm>/controller.json and controller_schedule/schedule.json."""
-    import importlib.util
-    if importlib.util.find_spec("gen.rotor") is None or importlib.util.find_spec("gen.actuator") is None:
-        return []  # the rotor and actuator models are not in this tree yet
     from gen import control as ctl
 
     out_dir = Path(out_dir)

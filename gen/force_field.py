@@ -30,7 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
-from gen.config import ConfigError, Table, load_toml
+from gen.config import ConfigError, Table, artefact_path, load_toml
 
 VECTOR_SEED = 20240605         # seed of the off-grid test vectors (fixed: same file every build)
 VECTORS_PER_SET = 2000         # points over the whole grid, and as many in the operating range
@@ -132,7 +132,7 @@ def load_bench_plant(path: Path | str, act, clock_hz: float) -> dict:
                           f"{step_s * 1e6:g} us, not a whole number (choose a step that divides it)")
 
     return {
-        "source": str(path),
+        "source": artefact_path(path),
         "integration": {"step_clocks": step_clocks, "method": method},
         "noise": {"seed": seed,
                   "process_force_std_pu": noise.number("process_force_std_pu", nonnegative=True, hi=1.0),
@@ -201,9 +201,6 @@ def _write(path: Path, data: dict) -> Path:
 
 
 def write_artefacts(out_dir: Path, config_dir: Path) -> list[Path]:
-    import importlib.util
-    if importlib.util.find_spec("gen.actuator") is None:
-        return []  # the actuator model is not in this tree yet
     from gen.actuator import load_actuator
 
     from gen.statespace import load_plant_config

@@ -16,12 +16,7 @@ def add_arguments(p):
 
 def run(args) -> int:
     for name in PARTS:
-        try:
-            module = importlib.import_module(name)
-        except ModuleNotFoundError as exc:
-            if exc.name != name:
-                raise
-            continue
+        module = importlib.import_module(name)
         module.print_report(args.config_dir)
         print()
     return 0
