@@ -6,7 +6,7 @@ block-RAM images that ``hdl/interp_bilinear.sv`` and ``hdl/interp_quadratic.sv``
 writes::
 
     interp/bilinear/geometry.memh  rows_even.memh  rows_odd.memh
-    interp/quadratic/geometry.memh c0.memh ... c4.memh
+    interp/quadratic/geometry.memh c0.memh ... c4.memh f_bucket.memh
     interp/interp_tables.json      formats, ranges, scale factors, file names (keys below)
 
 Formats (the HDL, the C++ golden model host/golden/interp_model.h and this module agree):
@@ -24,7 +24,9 @@ Formats (the HDL, the C++ golden model host/golden/interp_model.h and this modul
 - sum of areas: rows of even position index in ``rows_even``, odd in ``rows_odd``, each row padded to
   2^ceil(log2(force breakpoints)) words (64): address = row // 2 * 64 + column; the two RAMs read
   the four corners of a cell in one clock through their two ports.
-- surfaces: one RAM per coefficient, address = ix * 2^ceil(log2(force pieces)) + iy (ix * 32 + iy).
+- surfaces: one RAM per coefficient, address = ix * 2^ceil(log2(force pieces)) + iy (ix * 32 + iy);
+  f_bucket.memh: 64 words of 5 bits, the first force piece of each bucket of 2^11 force offsets
+  (``force_buckets``).
 
 Anything that does not fit (a table of another size than the HDL is built for, a value outside
 Q2.16, a scale outside 17 bits, a surface whose partial sums leave Q2.16) raises FormatError with
@@ -50,7 +52,6 @@ pieces), ``depth``, ``axes`` {``position``, ``force``: {``lo_pu``, ``hi_pu``, ``
 """
 from __future__ import annotations
 
-import importlib.util
 import json
 from dataclasses import dataclass
 from pathlib import Path
@@ -72,6 +73,10 @@ GEOMETRY_WORDS = 8
 # change the HDL parameters and these together.
 BILINEAR_BREAKS = (30, 50)
 QUADRATIC_PIECES = (30, 30)
+# interp_quadratic reads c3 before the force index is known: the offset's bits above this one pick a
+# force bucket (2^6 of them), f_bucket.memh gives the first piece iy0 a bucket touches, and the HDL
+# reads c3 at iy0 and iy0 + 1 and keeps the one the force product names (interp_quadratic FBucketShift).
+F_BUCKET_SHIFT = 11
 
 
 @dataclass(frozen=True)
@@ -236,7 +241,7 @@ def quadratic_image(table: dict) -> dict:
                               f"v = 1, outside {Q_ENTRY.name}; refit with more pieces (a steep piece)")
     x_bits, f_bits = _bits_for(shape[0]), _bits_for(shape[1])
     depth = 1 << (x_bits + f_bits)
-    images = {}
+    images = {"f_bucket": force_buckets(f_axis)}
     for k in range(5):
         words = np.zeros(depth, np.int64)
         for ix in range(shape[0]):
@@ -244,6 +249,29 @@ def quadratic_image(table: dict) -> dict:
         images[f"c{k}"] = words
     return {"method": "quadratic", "shape": shape, "depth": depth, "f_bits": f_bits,
             "axes": {"position": x_axis, "force": f_axis}, "coeffs": c, **images}
+
+
+def force_buckets(g: AxisGeometry) -> np.ndarray:
+    """iy0 of each force bucket (offsets b 2^F_BUCKET_SHIFT ...): the first piece an offset of the
+    bucket can fall in. FormatError when a bucket spans more than two pieces (the HDL reads two).
+
+    >>> force_buckets(axis_geometry(np.linspace(-1, 1, 31), "force"))[:6].tolist()
+    [0, 0, 1, 2, 3, 4]
+    """
+    buckets = 1 << (OFFSET_BITS - F_BUCKET_SHIFT)
+    lo = np.minimum(np.arange(buckets) << F_BUCKET_SHIFT, g.limit)    # offsets are clamped to [0, limit]
+    hi = np.minimum(((np.arange(buckets) + 1) << F_BUCKET_SHIFT) - 1, g.limit)
+    first = (lo * g.scale) >> (SCALE_FRAC + COORD_FRAC)
+    last = (hi * g.scale) >> (SCALE_FRAC + COORD_FRAC)
+    wide = np.flatnonzero(last - first > 1)
+    if wide.size:
+        b = int(wide[0])
+        raise FormatError(f"{g.what}: force offsets {int(lo[b])}..{int(hi[b])} span pieces {int(first[b])}.."
+                          f"{int(last[b])}, but interp_quadratic reads c3 of two pieces a bucket of "
+                          f"2^{F_BUCKET_SHIFT} offsets: a force range of at least "
+                          f"{g.cells * (1 << F_BUCKET_SHIFT) / (1 << (22 - OFFSET_SHIFT)):g} pu for "
+                          f"{g.cells} pieces")
+    return first
 
 
 def _saturate(value, fmt: QFormat):
@@ -281,13 +309,17 @@ def write_image(folder: Path, image: dict) -> list[Path]:
     for name in names:
         paths.append(write_memh(folder / f"{name}.memh", image[name], Q_ENTRY.bits, image["depth"],
                                 f"{method} {name}"))
+    if method == "quadratic":
+        buckets = image["f_bucket"]
+        paths.append(write_memh(folder / "f_bucket.memh", buckets, image["f_bits"], buckets.size,
+                                "quadratic force buckets"))
     return paths
 
 
 def describe(image: dict, folder: str) -> dict:
     """The JSON description of one image."""
     names = ["geometry"] + (["rows_even", "rows_odd"] if image["method"] == "bilinear"
-                            else [f"c{k}" for k in range(5)])
+                            else [f"c{k}" for k in range(5)] + ["f_bucket"])
     values = image["entries"] if image["method"] == "bilinear" else image["coeffs"][..., 0]
     return {
         "dir": folder,
@@ -308,8 +340,6 @@ def formats() -> dict:
 
 def write_artefacts(out_dir: Path, config_dir: Path) -> list[Path]:
     """Writes interp/{bilinear,quadratic}/*.memh and interp/interp_tables.json into ``out_dir``."""
-    if importlib.util.find_spec("gen.actuator_tables") is None:
-        return []  # the actuator's float tables are not in this tree yet
     from gen.actuator import load_actuator
     from gen.actuator_tables import quadratic_surface_table, sum_of_areas_table
 

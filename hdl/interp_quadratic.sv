@@ -7,7 +7,11 @@
 // Numbers (the golden model amb::golden::QuadraticModel does the same integer steps):
 //   ports      position, force, current: 24-bit signed Q1.22 pu
 //   axes       as interp_bilinear (interp_axis_clamp, offset x scale >> 10 = index . 16-bit u/v)
-//   table      c0..c4: 18-bit signed Q2.16, one single-clock block RAM each, address ix * 32 + iy
+//   table      c0..c4: 18-bit signed Q2.16, one single-clock block RAM each, address ix * 32 + iy;
+//              c3's is read at two addresses at once (two ports, or a copy)
+//   buckets    f_bucket: iy0, the first piece of each bucket of 2^11 force offsets (offset >> 11);
+//              gen refuses a force axis on which a bucket spans more than two pieces, so the
+//              piece of an offset is iy0 or iy0 + 1 of its bucket
 //   t1 = sat18((c1 2^16 + c3 v + 2^15) >> 16)    Q2.16, round half up
 //   t2 = sat18((c2 2^16 + c4 v + 2^15) >> 16)
 //   acc = c0 2^16 + 2^9 + u t1                    Q2.32 (+ the result's rounding half)
@@ -18,15 +22,19 @@
 // Schedule: ONE MULT18X18, shared, and three adders (t1 and t2, acc, the result). The
 // multiplier's operands sit in fabric registers (ma_q, mb_q, loaded through an AND-OR of the
 // one-hot step: Yosys maps a case mux on this family to a MUXF tree fed by LUT1s, twice the
-// size) and its product in one (prod_q, loaded every clock); c0, c1, c2 and c4 are registered
-// again in fabric after their block RAMs (c3 is used in the clock after its read). Edges after
-// the accepting edge 0 (step_q[k] is high in the clock after edge k):
-//   0 operands offset_x, scale_x                  1 product: x coordinate; operands offset_F, scale_F
-//   2 product: F coordinate
-//   3 v; RAM read of c0..c4 at (ix_q, iy from prod_q): every address comes from registers, so
-//     no multiplier output reaches a block RAM in the same clock
-//   4 operands c3 (straight from its RAM's output register), v; c0, c1, c2, c4 in fabric
-//     registers
+// size) and its product in one (prod_q, loaded every clock); every coefficient is registered
+// again in fabric after its block RAM, so no RAM output reaches the multiplier's operands in the
+// clock of its read (a block RAM's clock-to-out is over half the clock). c3 is needed first, one
+// clock after the force index is known: it is read a clock early, at both pieces its force bucket
+// can hold, and the force product picks one. Edges after the accepting edge 0 (step_q[k] is high
+// in the clock after edge k):
+//   0 operands offset_x, scale_x                  1 product: x coordinate; operands offset_F, scale_F;
+//                                                   iy0 of the force bucket
+//   2 product: F coordinate; RAM read of c3 at (ix from prod_q, iy0) and (ix, iy0 + 1)
+//   3 v; c3 of the piece the F coordinate names; RAM read of c0, c1, c2, c4 at (ix_q, iy from
+//     prod_q): every address comes from registers, so no multiplier output reaches a block RAM in
+//     the same clock
+//   4 operands c3, v; c0, c1, c2, c4 in fabric registers
 //   5 product c3 v; operands c4, v             6 product c4 v; t1 = sat(c1 + c3 v) -> operands t1, u
 //   7 product u t1; t2 = sat(c2 + c4 v) -> operands t2, v
 //   8 product v t2; acc = c0 + u t1            9 result = limit(acc + v t2)
@@ -35,7 +43,7 @@
 // after the previous one at the earliest (5 requests: 10 + 4 * 8 = 42 clocks; the paper's VHDL
 // took 10 and 50). amb::golden::ControllerModel models this handshake (kQuadraticLatency = 9).
 //
-// Tables: $readmemh of TABLE_DIR/{geometry,c0,c1,c2,c3,c4}.memh (gen/interp_tables.py); in
+// Tables: $readmemh of TABLE_DIR/{geometry,c0,c1,c2,c3,c4,f_bucket}.memh (gen/interp_tables.py); in
 // simulation +interp_quadratic_dir=DIR overrides TABLE_DIR.
 module interp_quadratic #(
   parameter TABLE_DIR = "interp/quadratic",
@@ -76,6 +84,8 @@ module interp_quadratic #(
   localparam int AddrBits = XBits + FBits;
   localparam int Depth = 1 << AddrBits;
   localparam int SumBits = 36;                    // |c0 2^16| + |u t1| + |v t2| < 2^35
+  localparam int FBucketShift = 11;               // gen.interp_tables.F_BUCKET_SHIFT
+  localparam int FBuckets = 1 << (OffsetBits - FBucketShift);
 
   // ---------------------------------------------------------------- tables
   logic [VarBits-1:0] geometry [8];
@@ -84,6 +94,7 @@ module interp_quadratic #(
   logic [CoeffBits-1:0] c2_rom [Depth];
   logic [CoeffBits-1:0] c3_rom [Depth];
   logic [CoeffBits-1:0] c4_rom [Depth];
+  logic [FBits-1:0] f_bucket_rom [FBuckets];
 
   initial begin : load_tables
 `ifndef SYNTHESIS
@@ -97,6 +108,7 @@ module interp_quadratic #(
     $readmemh({dir, "/c2.memh"}, c2_rom);
     $readmemh({dir, "/c3.memh"}, c3_rom);
     $readmemh({dir, "/c4.memh"}, c4_rom);
+    $readmemh({dir, "/f_bucket.memh"}, f_bucket_rom);
 `else
     $readmemh({TABLE_DIR, "/geometry.memh"}, geometry);
     $readmemh({TABLE_DIR, "/c0.memh"}, c0_rom);
@@ -104,6 +116,7 @@ module interp_quadratic #(
     $readmemh({TABLE_DIR, "/c2.memh"}, c2_rom);
     $readmemh({TABLE_DIR, "/c3.memh"}, c3_rom);
     $readmemh({TABLE_DIR, "/c4.memh"}, c4_rom);
+    $readmemh({TABLE_DIR, "/f_bucket.memh"}, f_bucket_rom);
 `endif
   end
 
@@ -170,17 +183,24 @@ module interp_quadratic #(
   // ---------------------------------------------------------------- the tables
   logic [FracBits-1:0] u_q, v_q;
   logic [XBits-1:0] ix_q;
-  logic [AddrBits-1:0] addr;
+  logic [FBits-1:0] iy0_q, iy0_next;
+  logic [AddrBits-1:0] addr, c3_addr_a, c3_addr_b;
   assign addr = {ix_q, prod_q[ScaleFrac + FracBits +: FBits]};
+  assign iy0_next = iy0_q + 1'b1;  // iy0 <= F_PIECES - 1: no wrap
+  assign c3_addr_a = {prod_q[ScaleFrac + FracBits +: XBits], iy0_q};
+  assign c3_addr_b = {prod_q[ScaleFrac + FracBits +: XBits], iy0_next};
 
-  logic [CoeffBits-1:0] c0_ram, c1_ram, c2_ram, c3_ram, c4_ram;  // the RAMs' own registers
-  logic signed [CoeffBits-1:0] c0_q, c1_q, c2_q, c4_q;          // ... again in fabric
+  logic [CoeffBits-1:0] c0_ram, c1_ram, c2_ram, c3a_ram, c3b_ram, c4_ram;  // the RAMs' own registers
+  logic signed [CoeffBits-1:0] c0_q, c1_q, c2_q, c3_q, c4_q;              // ... again in fabric
   always_ff @(posedge clk_i) begin
+    if (step_q[1]) begin
+      c3a_ram <= c3_rom[c3_addr_a];
+      c3b_ram <= c3_rom[c3_addr_b];
+    end
     if (step_q[2]) begin
       c0_ram <= c0_rom[addr];
       c1_ram <= c1_rom[addr];
       c2_ram <= c2_rom[addr];
-      c3_ram <= c3_rom[addr];
       c4_ram <= c4_rom[addr];
     end
   end
@@ -218,14 +238,11 @@ module interp_quadratic #(
   // operands for the next clock's product (0 when no step multiplies)
   logic use_v;
   assign use_v = step_q[3] || step_q[4] || step_q[6];
-  // c3 comes straight from its block RAM's output (clock-to-out is most of the clock), so it
-  // enters in the last gate: one LUT between the RAM and ma_q
-  logic [17:0] ma_rest;
-  assign ma_rest = ({18{accept}} & {1'b0, x_offset})
-                 | ({18{step_q[0]}} & {1'b0, f_offset_q})
-                 | ({18{step_q[4]}} & c4_q)
-                 | ({18{step_q[5] || step_q[6]}} & sum_q16);
-  assign ma_d = step_q[3] ? c3_ram : ma_rest;
+  assign ma_d = ({18{accept}} & {1'b0, x_offset})
+              | ({18{step_q[0]}} & {1'b0, f_offset_q})
+              | ({18{step_q[3]}} & c3_q)
+              | ({18{step_q[4]}} & c4_q)
+              | ({18{step_q[5] || step_q[6]}} & sum_q16);
   assign mb_d = ({18{accept}} & {1'b0, x_scale})
               | ({18{step_q[0]}} & {1'b0, f_scale})
               | ({18{step_q[5]}} & {2'b0, u_q})
@@ -255,12 +272,16 @@ module interp_quadratic #(
       clamped_q <= x_clamped || f_clamped;
       tag_q <= req_tag_i;
     end
+    if (step_q[0]) begin
+      iy0_q <= f_bucket_rom[f_offset_q[OffsetBits-1:FBucketShift]];
+    end
     if (step_q[1]) begin  // x coordinate: offset * scale >> 10 (< cells * 2^16 by the limit)
       u_q <= prod_q[ScaleFrac +: FracBits];
       ix_q <= prod_q[ScaleFrac + FracBits +: XBits];
     end
     if (step_q[2]) begin
       v_q <= prod_q[ScaleFrac +: FracBits];
+      c3_q <= (prod_q[ScaleFrac + FracBits +: FBits] == iy0_q) ? c3a_ram : c3b_ram;
     end
     if (step_q[3]) begin
       clamped_late_q <= clamped_q;

@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import doctest
 import json
+import re
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -19,6 +21,8 @@ from gen.actuator_tables import (eval_quadratic_surface, eval_sum_of_areas, quad
                                  sum_of_areas_table)
 from gen.config import CONFIG_DIR, ConfigError
 from gen.fixedpoint import FormatError, read_memh
+
+ROOT = Path(__file__).resolve().parents[2]
 
 Q22 = 1 << 22
 
@@ -193,7 +197,8 @@ def test_write_artefacts(tmp_path):
     names = sorted(p.relative_to(tmp_path).as_posix() for p in paths)
     assert names == sorted(["interp/bilinear/geometry.memh", "interp/bilinear/rows_even.memh",
                             "interp/bilinear/rows_odd.memh", "interp/quadratic/geometry.memh"]
-                           + [f"interp/quadratic/c{k}.memh" for k in range(5)] + ["interp/interp_tables.json"])
+                           + [f"interp/quadratic/c{k}.memh" for k in range(5)]
+                           + ["interp/quadratic/f_bucket.memh", "interp/interp_tables.json"])
     doc = json.loads((tmp_path / "interp/interp_tables.json").read_text())
     assert doc["formats"]["entry"] == {"bits": 18, "frac": 16}
     assert doc["bilinear"]["shape"] == [30, 50] and doc["quadratic"]["shape"] == [30, 30]
@@ -205,7 +210,10 @@ def test_write_artefacts(tmp_path):
         assert geometry == [axes[a][k] for a in ("position", "force")
                             for k in ("base_word", "scale_word", "limit_word", "edge_word")]
         for name in d["files"][1:]:
-            assert len(read_memh(tmp_path / "interp" / method / name, 18, d["depth"])) == 1024
+            if name == "f_bucket.memh":   # 5-bit piece indices, one a force bucket
+                assert len(read_memh(tmp_path / "interp" / method / name, 5, 64)) == 64
+            else:
+                assert len(read_memh(tmp_path / "interp" / method / name, 18, d["depth"])) == 1024
         assert axes["position"]["lo_pu"] == -0.5 and axes["force"]["hi_pu"] == 1.0
 
 
@@ -220,3 +228,31 @@ def test_a_config_the_hdl_cannot_take_is_one_config_error(tmp_path):
     message = str(err.value)
     assert "\n" not in message and "actuator.toml: tables:" in message and "X_BREAKS" in message
     assert not (tmp_path / "out" / "interp").exists()
+
+
+# --------------------------------------------------------------------------- force buckets
+@pytest.mark.unit
+def test_force_buckets_hold_the_piece_of_every_offset():
+    """interp_quadratic reads c3 at iy0 and iy0 + 1 of the offset's bucket: for every offset of the
+    real axis the piece the multiplier finds is one of the two."""
+    img = it.quadratic_image(quadratic_surface_table(load_actuator(CONFIG_DIR / "actuator.toml")))
+    g = img["axes"]["force"]
+    offsets = np.arange(g.limit + 1)
+    iy = (offsets * g.scale) >> (it.SCALE_FRAC + it.COORD_FRAC)
+    iy0 = img["f_bucket"][offsets >> it.F_BUCKET_SHIFT]
+    assert np.all((iy == iy0) | (iy == iy0 + 1))
+    assert np.any(iy == iy0 + 1) and np.any(iy == iy0)    # both candidates are used
+
+
+@pytest.mark.unit
+def test_force_buckets_refuse_a_narrow_force_range():
+    with pytest.raises(FormatError, match="reads c3 of two pieces"):
+        it.force_buckets(it.axis_geometry(np.linspace(-0.4, 0.4, 31), "force"))
+
+
+@pytest.mark.unit
+def test_the_hdl_bucket_shift_is_the_generators():
+    text = (ROOT / "hdl/interp_quadratic.sv").read_text()
+    m = re.search(r"localparam int FBucketShift = (\d+);", text)
+    assert m and int(m.group(1)) == it.F_BUCKET_SHIFT, \
+        "hdl/interp_quadratic.sv FBucketShift and gen.interp_tables.F_BUCKET_SHIFT must be equal"

@@ -106,8 +106,12 @@ class ScratchTables {
     fs::remove_all(dir_, ec);
   }
   std::string dir() const { return dir_.string(); }
+  // the axes: geometry.memh, and for the surfaces the force buckets that follow from it
   void copy_geometry(InterpMethod m) const {
-    fs::copy_file(table_dir(m) + "/geometry.memh", dir_ / "geometry.memh", fs::copy_options::overwrite_existing);
+    for (const char* name : {"geometry.memh", "f_bucket.memh"}) {
+      if (m == InterpMethod::kBilinear && std::string(name) == "f_bucket.memh") continue;
+      fs::copy_file(table_dir(m) + "/" + name, dir_ / name, fs::copy_options::overwrite_existing);
+    }
   }
   void write(const std::string& name, const std::vector<int64_t>& words) const {
     amb::golden::write_memh((dir_ / name).string(), words, amb::golden::kInterpEntryBits);
