@@ -302,6 +302,13 @@ class Actuator:
         i0 = self.bias_current_a
         return np.maximum(i0 + i_c, 0.0), np.maximum(i0 - i_c, 0.0)
 
+    def _magnets(self, i_c, x):
+        """Coil currents, air gaps (m) and gap flux densities (T) of the "+" and the "-" magnet."""
+        i_plus, i_minus = self._coil_currents(i_c)
+        gap_plus, gap_minus = self.base_position_m - x, self.base_position_m + x
+        return (i_plus, i_minus, gap_plus, gap_minus,
+                self.gap_flux_density(i_plus, gap_plus), self.gap_flux_density(i_minus, gap_minus))
+
     def _check_position(self, x):
         if np.any(~np.isfinite(x)) or np.any(np.abs(x) >= self.base_position_m):
             bad = x[~(np.abs(x) < self.base_position_m)].ravel()[0]
@@ -312,20 +319,14 @@ class Actuator:
         """Bearing force (N) toward the "+" magnet for control current ``i_c`` (A) at position ``x`` (m)."""
         i_c, x = np.broadcast_arrays(np.asarray(i_c, float), np.asarray(x, float))
         self._check_position(x)
-        i_plus, i_minus = self._coil_currents(i_c)
-        x0 = self.base_position_m
-        b_plus = self.gap_flux_density(i_plus, x0 - x)
-        b_minus = self.gap_flux_density(i_minus, x0 + x)
+        *_, b_plus, b_minus = self._magnets(i_c, x)
         return self._force_factor * (b_plus ** 2 - b_minus ** 2)
 
     def _force_and_slope(self, i_c, x):
         """(F, dF/di_c) for the inverse's Newton steps."""
-        i_plus, i_minus = self._coil_currents(i_c)
-        x0 = self.base_position_m
-        b_plus = self.gap_flux_density(i_plus, x0 - x)
-        b_minus = self.gap_flux_density(i_minus, x0 + x)
-        dbp_di, _ = self._flux_derivatives(b_plus, x0 - x)
-        dbm_di, _ = self._flux_derivatives(b_minus, x0 + x)
+        i_plus, i_minus, gap_plus, gap_minus, b_plus, b_minus = self._magnets(i_c, x)
+        dbp_di, _ = self._flux_derivatives(b_plus, gap_plus)
+        dbm_di, _ = self._flux_derivatives(b_minus, gap_minus)
         slope = 2.0 * self._force_factor * (b_plus * dbp_di * (i_plus > 0) + b_minus * dbm_di * (i_minus > 0))
         return self._force_factor * (b_plus ** 2 - b_minus ** 2), slope
 
@@ -333,12 +334,9 @@ class Actuator:
         """Local (dF/di_c in N/A, dF/dx in N/m) of the nonlinear law, vectorised."""
         i_c, x = np.broadcast_arrays(np.asarray(i_c, float), np.asarray(x, float))
         self._check_position(x)
-        i_plus, i_minus = self._coil_currents(i_c)
-        x0 = self.base_position_m
-        b_plus = self.gap_flux_density(i_plus, x0 - x)
-        b_minus = self.gap_flux_density(i_minus, x0 + x)
-        dbp_di, dbp_ds = self._flux_derivatives(b_plus, x0 - x)
-        dbm_di, dbm_ds = self._flux_derivatives(b_minus, x0 + x)
+        i_plus, i_minus, gap_plus, gap_minus, b_plus, b_minus = self._magnets(i_c, x)
+        dbp_di, dbp_ds = self._flux_derivatives(b_plus, gap_plus)
+        dbm_di, dbm_ds = self._flux_derivatives(b_minus, gap_minus)
         c = 2.0 * self._force_factor
         k_i = c * (b_plus * dbp_di * (i_plus > 0) + b_minus * dbm_di * (i_minus > 0))
         k_x = -c * (b_plus * dbp_ds + b_minus * dbm_ds)   # ds+/dx = -1, ds-/dx = +1
