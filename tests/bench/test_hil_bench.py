@@ -22,25 +22,18 @@ import pytest
 ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT / "tests" / "host_lcm"))
 import lcm_log_check  # noqa: E402
+sys.path.insert(0, str(ROOT / "tests"))
+from bench_paths import hil_bench  # noqa: E402  (tests/bench_paths.py)
 
 WALL_CLOCK_KEYS = {"wall_s", "real_time_factor", "clocks_per_s", "peak_rss_kb_start", "peak_rss_kb_end"}
 
 
-def bench_path() -> Path:
-    path = Path(os.environ.get("AMB_HIL_BENCH", ROOT / "build" / "hil_bench"))
-    if not path.is_file():
-        pytest.fail(f"no hil_bench at {path}: cmake --build build --target hil_bench")
-    return path
-
-
 def report_dir() -> Path:
-    d = Path(os.environ.get("AMB_REPORT_DIR", ROOT / "build" / "reports")) / "bench"
-    d.mkdir(parents=True, exist_ok=True)
-    return d
+    return bench_paths.report_dir("bench")
 
 
 def run(*args: str, timeout: float = 240) -> subprocess.CompletedProcess:
-    return subprocess.run([str(bench_path()), *args], capture_output=True, text=True, timeout=timeout)
+    return subprocess.run([str(hil_bench()), *args], capture_output=True, text=True, timeout=timeout)
 
 
 def run_ok(name: str, *args: str, csv_out: bool = True) -> dict:
@@ -438,7 +431,7 @@ def test_default_lcm_url_comes_from_the_environment(tmp_path):
     # --lcm without a URL: $LCM_DEFAULT_URL (a file:// log here; never udpm on this machine).
     log = tmp_path / "default.lcm"
     env = dict(os.environ, LCM_DEFAULT_URL=f"file://{log}?mode=w")
-    result = subprocess.run([str(bench_path()), "--duration", "0.01", "--lcm"], capture_output=True, text=True,
+    result = subprocess.run([str(hil_bench()), "--duration", "0.01", "--lcm"], capture_output=True, text=True,
                             timeout=60, env=env)
     assert result.returncode == 0, result.stderr
     amb = lcm_log_check.import_types()
@@ -462,7 +455,7 @@ def test_trace_realtime_and_progress(tmp_path):
     # On a terminal: a progress bar on stderr.
     import pty
     master, slave = pty.openpty()
-    proc = subprocess.Popen([str(bench_path()), "--duration", "0.01"], stdout=subprocess.DEVNULL, stderr=slave)
+    proc = subprocess.Popen([str(hil_bench()), "--duration", "0.01"], stdout=subprocess.DEVNULL, stderr=slave)
     os.close(slave)
     chunks = []
     while True:
@@ -485,7 +478,7 @@ def test_sigint_completes_the_report(tmp_path):
     import signal
     import time
     report, table = tmp_path / "r.json", tmp_path / "r.csv"
-    proc = subprocess.Popen([str(bench_path()), "--duration", "30", "--realtime", "--report", str(report),
+    proc = subprocess.Popen([str(hil_bench()), "--duration", "30", "--realtime", "--report", str(report),
                              "--csv", str(table)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     time.sleep(1.0)
     assert json.loads(report.read_text())["status"] == "running"

@@ -18,9 +18,9 @@ import sys
 import time
 from pathlib import Path
 
-import pytest
-
 ROOT = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(ROOT / "tests"))
+from bench_paths import hil_bench, model_dir  # noqa: E402  (tests/bench_paths.py)
 DASK = Path(sys.executable).parent / "dask"
 
 
@@ -134,20 +134,6 @@ class Cluster:
 
 
 # The campaign runner as a user starts it (python -m campaign in the checkout), against such a cluster.
-
-def hil_bench() -> Path:
-    path = Path(os.environ.get("AMB_HIL_BENCH", ROOT / "build" / "hil_bench"))
-    if not path.is_file():
-        pytest.fail(f"no hil_bench at {path}: cmake --build build --target hil_bench")
-    return path
-
-
-def model_dir() -> Path:
-    path = Path(os.environ.get("AMB_MODEL_DIR", ROOT / "build" / "model"))
-    if not (path / "plant.json").is_file():
-        pytest.fail(f"no model at {path}: cmake --build build --target model")
-    return path
-
 
 def runner(campaign: Path, out: Path, *extra: str) -> list[str]:
     return [sys.executable, "-m", "campaign", "run", str(campaign), "--out", str(out), "--no-plots",

@@ -33,24 +33,12 @@ sys.path.insert(0, str(ROOT))
 
 from campaign.plan import make_points  # noqa: E402
 from campaign.spec import load_campaign  # noqa: E402
+sys.path.insert(0, str(ROOT / "tests"))
+from bench_paths import hil_bench, model_dir  # noqa: E402  (tests/bench_paths.py)
 
 pytestmark = pytest.mark.scenario
 WALL_CLOCK_KEYS = {"wall_s", "real_time_factor", "clocks_per_s",
                    "peak_rss_kb_start", "peak_rss_kb_end"}  # machine-dependent: wall clock, memory
-
-
-def hil_bench() -> Path:
-    path = Path(os.environ.get("AMB_HIL_BENCH", ROOT / "build" / "hil_bench"))
-    if not path.is_file():
-        pytest.fail(f"no hil_bench at {path}: cmake --build build --target hil_bench")
-    return path
-
-
-def model_dir() -> Path:
-    path = Path(os.environ.get("AMB_MODEL_DIR", ROOT / "build" / "model"))
-    if not (path / "plant.json").is_file():
-        pytest.fail(f"no model at {path}: cmake --build build --target model")
-    return path
 
 
 def campaign_cmd(campaign: Path, out: Path, *extra: str) -> list[str]:

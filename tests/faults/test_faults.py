@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import signal
 import subprocess
 import sys
@@ -21,17 +20,12 @@ import pytest
 ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT / "tests" / "host_lcm"))
 import lcm_log_check  # noqa: E402
-
-
-def bench_path() -> Path:
-    path = Path(os.environ.get("AMB_HIL_BENCH", ROOT / "build" / "hil_bench"))
-    if not path.is_file():
-        pytest.fail(f"no hil_bench at {path}: cmake --build build --target hil_bench")
-    return path
+sys.path.insert(0, str(ROOT / "tests"))
+from bench_paths import hil_bench  # noqa: E402  (tests/bench_paths.py)
 
 
 def run(*args: str, timeout: float = 120) -> subprocess.CompletedProcess:
-    return subprocess.run([str(bench_path()), *args], capture_output=True, text=True, timeout=timeout)
+    return subprocess.run([str(hil_bench()), *args], capture_output=True, text=True, timeout=timeout)
 
 
 def run_report(tmp_path: Path, *args: str) -> dict:
@@ -137,7 +131,7 @@ def test_on_overrun_option_and_no_overrun_in_the_bench(tmp_path):
 @pytest.mark.unit
 def test_sigint_flushes_csv_lcm_log_and_a_partial_report(tmp_path):
     report, table, log = tmp_path / "r.json", tmp_path / "r.csv", tmp_path / "r.lcm"
-    proc = subprocess.Popen([str(bench_path()), "--scenario", "unbalance", "--duration", "30", "--realtime",
+    proc = subprocess.Popen([str(hil_bench()), "--scenario", "unbalance", "--duration", "30", "--realtime",
                              "--report", str(report), "--csv", str(table), "--lcm-log", str(log),
                              "--lcm-rate", "20000"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)

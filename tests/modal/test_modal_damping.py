@@ -28,7 +28,6 @@ Tolerance of the linear-regime gate, |zeta_id - zeta_pred| <= 10 % of zeta_pred 
 from __future__ import annotations
 
 import json
-import os
 import sys
 from pathlib import Path
 
@@ -38,6 +37,9 @@ import pytest
 ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT / "scripts"))
 import modal_damping as md  # noqa: E402
+sys.path.insert(0, str(ROOT / "tests"))
+import bench_paths  # noqa: E402  (tests/bench_paths.py)
+from bench_paths import hil_bench, model_dir  # noqa: E402
 
 LINEAR_FORCE_PU = 0.1
 LINEAR_ADC_BITS = 20
@@ -51,24 +53,8 @@ def gate(name: str, paper: str, ours: str, margin: str) -> None:
     print(f"GATE {name}: paper {paper} | ours {ours} | margin {margin}")
 
 
-def bench() -> Path:
-    path = Path(os.environ.get("AMB_HIL_BENCH", ROOT / "build" / "hil_bench"))
-    if not path.is_file():
-        pytest.fail(f"{path}: no hil_bench (build it: cmake --build build --target hil_bench)")
-    return path
-
-
-def model_dir() -> Path:
-    path = Path(os.environ.get("AMB_MODEL_DIR", ROOT / "build" / "model"))
-    if not (path / "plant.json").is_file():
-        pytest.fail(f"{path}: no model (build it: cmake --build build --target model)")
-    return path
-
-
 def report_dir() -> Path:
-    d = Path(os.environ.get("AMB_REPORT_DIR", ROOT / "build" / "reports")) / "modal"
-    d.mkdir(parents=True, exist_ok=True)
-    return d
+    return bench_paths.report_dir("modal")
 
 
 def linear_model() -> Path:
@@ -98,7 +84,7 @@ def run(name: str, *args: str, model: Path | None = None) -> tuple[dict, dict]:
     if name in _runs:
         return _runs[name]
     report, csv = report_dir() / f"{name}.json", report_dir() / f"{name}.csv"
-    cmd = [str(bench()), "--model", str(model or model_dir()), *args, "--report", str(report), "--csv", str(csv)]
+    cmd = [str(hil_bench()), "--model", str(model or model_dir()), *args, "--report", str(report), "--csv", str(csv)]
     r = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
     if r.returncode != 0:
         pytest.fail(f"{' '.join(cmd)} failed ({r.returncode}): {r.stderr.strip()}")

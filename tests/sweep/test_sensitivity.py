@@ -30,8 +30,9 @@ from gen import sensitivity as sens  # noqa: E402
 from gen.control import return_difference, load_parts  # noqa: E402
 from gen.config import CONFIG_DIR  # noqa: E402
 import sweep_gate  # noqa: E402
+sys.path.insert(0, str(ROOT / "tests"))
+import bench_paths  # noqa: E402  (tests/bench_paths.py)
 
-MODEL_DIR = Path(os.environ.get("AMB_MODEL_DIR", ROOT / "build" / "model"))
 PY = sys.executable
 
 
@@ -41,9 +42,7 @@ def parts():
 
 
 def model_dir() -> Path:
-    if not (MODEL_DIR / "controller.json").is_file():
-        pytest.fail(f"{MODEL_DIR}: no controller.json (build the model: cmake --build build --target model)")
-    return MODEL_DIR
+    return bench_paths.model_dir("controller.json")
 
 
 def multisine(n: int, bins: np.ndarray, rms: float) -> np.ndarray:
