@@ -37,7 +37,7 @@ import modal_damping as md  # noqa: E402  (first: it limits BLAS to one thread b
 import lcm_log_check  # noqa: E402
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
-from test_modal_damping import bench, gate, model_dir, report_dir  # noqa: E402
+from test_modal_damping import gate, hil_bench, model_dir, report_dir  # noqa: E402
 
 DURATION_S = 0.05
 FREQUENCY_TOL = 0.02
@@ -53,7 +53,7 @@ def run(name: str, *args: str) -> tuple[Path, Path]:
     report, csv = report_dir() / f"{name}.json", report_dir() / f"{name}.csv"
     for f in (report, csv):
         f.unlink(missing_ok=True)
-    cmd = [str(bench()), "--model", str(model_dir()), *args, "--report", str(report), "--csv", str(csv)]
+    cmd = [str(hil_bench()), "--model", str(model_dir()), *args, "--report", str(report), "--csv", str(csv)]
     r = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
     if r.returncode != 0:
         pytest.fail(f"{' '.join(cmd)} failed ({r.returncode}): {r.stderr.strip()}")
