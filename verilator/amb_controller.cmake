@@ -3,9 +3,9 @@
 # either interpolator (classes Vamb_controller_sum_of_areas and Vamb_controller_quadratic), FST
 # tracing compiled in (off unless asked), and the thin wrapper
 # verilator/amb_controller_model.{h,cpp} (library amb_v_amb_controller).
-# The program RAM starts empty: the wrapper loads build/model/controller/<variant>/lanes1 at run
-# time through the second port (into the shadow bank, then a swap), so swapping the variant needs
-# no rebuild. The interpolator tables
+# The program RAM starts empty: the wrapper loads a program image in memory (model::ControllerProgram,
+# host/model reads build/model/controller/<variant>/lanes1) at run time through the second port
+# (into the shadow bank, then a swap), so swapping the variant needs no rebuild. The interpolator tables
 # are read at construction from build/model/interp (or a folder given at run time).
 # Sources: AMB_HDL_AMB_CONTROLLER (cmake/HdlSources.cmake).
 set(AMB_CONTROLLER_TABLES "${AMB_MODEL_DIR}/interp")
@@ -37,9 +37,8 @@ verilate(amb_v_amb_controller
                  "-GBILINEAR_TABLE_DIR=\"${AMB_CONTROLLER_TABLES}/bilinear\""
                  "-GQUADRATIC_TABLE_DIR=\"${AMB_CONTROLLER_TABLES}/quadratic\"")
 target_include_directories(amb_v_amb_controller PUBLIC "${CMAKE_CURRENT_LIST_DIR}")
-target_compile_definitions(amb_v_amb_controller PRIVATE AMB_MODEL_DIR="${AMB_MODEL_DIR}")
-target_link_libraries(amb_v_amb_controller PUBLIC amb_golden PRIVATE nlohmann_json::nlohmann_json)
+target_link_libraries(amb_v_amb_controller PUBLIC amb_golden amb_model)
 set_target_properties(amb_v_amb_controller PROPERTIES POSITION_INDEPENDENT_CODE ON)
-# The tables are read when a model is constructed and the programs when one is loaded; both come
-# from `gen build` (target model), so the library waits for it.
+# The tables are read when a model is constructed; they come from `gen build` (target model), so
+# the library waits for it.
 add_dependencies(amb_v_amb_controller model)

@@ -1,11 +1,7 @@
 #include "amb_controller_model.h"
 
 #include <cmath>
-#include <fstream>
-#include <sstream>
 #include <stdexcept>
-
-#include <nlohmann/json.hpp>
 
 #include "Vamb_controller_quadratic.h"
 #include "Vamb_controller_quadratic___024root.h"
@@ -328,12 +324,6 @@ bool AmbControllerModel::has_build(Interpolator interpolator, int lanes) {
 
 AmbControllerModel::~AmbControllerModel() = default;
 
-std::string AmbControllerModel::image_dir(const std::string& variant) {
-  return std::string(AMB_MODEL_DIR) + "/controller/" + variant + "/lanes" + std::to_string(kLanes);
-}
-
-std::string AmbControllerModel::default_table_dir() { return std::string(AMB_MODEL_DIR) + "/interp"; }
-
 void AmbControllerModel::reset() { core_->reset(); }
 
 void AmbControllerModel::require_idle(const char* what) const {
@@ -342,66 +332,31 @@ void AmbControllerModel::require_idle(const char* what) const {
                            " needs the controller idle (no sample in progress); call finish_sample() first");
 }
 
-ControllerProgramImage AmbControllerModel::read_program_image(const std::string& dir, int lanes) {
-  const std::string json_path = dir + "/program.json";
-  std::ifstream in(json_path);
-  if (!in) throw std::runtime_error(json_path + ": cannot open (run python -m gen build)");
-  nlohmann::json j;
-  try {
-    in >> j;
-  } catch (const std::exception& e) {
-    throw std::runtime_error(json_path + ": not valid JSON (" + e.what() + ")");
-  }
-  ControllerProgramInfo info;
-  try {
-    info.variant = j.value("variant", j.at("name").get<std::string>());
-    info.states = j.at("states").get<std::vector<std::string>>();
-    info.inputs = j.at("inputs").get<std::vector<std::string>>();
-    info.outputs = j.at("outputs").get<std::vector<std::string>>();
-    info.lanes = j.at("lanes").get<int>();
-    info.prog_depth = j.at("prog_depth").get<int>();
-    info.compensated = j.value("compensated", false);
-  } catch (const nlohmann::json::exception& e) {
-    throw std::runtime_error(json_path + ": " + e.what());
-  }
-  if (info.lanes != lanes)
-    throw std::runtime_error(json_path + ": a program for " + std::to_string(info.lanes) +
-                             " lanes, the model has " + std::to_string(lanes));
-  if (info.prog_depth != kProgDepth)
-    throw std::runtime_error(json_path + ": program depth " + std::to_string(info.prog_depth) +
-                             ", the model's PROG_DEPTH is " + std::to_string(kProgDepth) +
-                             " (config/hardware.toml mac_engine.controller_program_depth; budget.program_depth in "
-                             "config/controller.toml overrides it for the images)");
-  ControllerProgramImage image;
-  for (int lane = 0; lane < info.lanes; ++lane)
-    image.lanes.push_back(golden::read_memh(dir + "/prog_lane" + std::to_string(lane) + ".memh",
-                                      kInstructionBits, kProgDepth));
-  image.info = std::move(info);
-  return image;
-}
-
-ControllerProgramInfo AmbControllerModel::load_image(const std::string& dir, bool swap_with_last_word) {
-  ControllerProgramImage image = read_program_image(dir, options_.lanes);
-  const ControllerProgramInfo& info = image.info;
-  const auto& lanes = image.lanes;
-  // everything is read and checked before the first word goes into the shadow
-  for (int lane = 0; lane < info.lanes; ++lane) {
+void AmbControllerModel::load_image(const model::ControllerProgram& program, bool swap_with_last_word) {
+  // everything is checked before the first word goes into the shadow
+  const std::string what = "amb_controller: the program of " + program.variant + " (" + program.dir + ")";
+  if (program.lanes() != options_.lanes)
+    throw std::invalid_argument(what + " is for " + std::to_string(program.lanes()) + " lanes, the model has " +
+                                std::to_string(options_.lanes));
+  for (const auto& lane : program.lane_words)
+    if (static_cast<int>(lane.size()) != kProgDepth)
+      throw std::invalid_argument(what + " has " + std::to_string(lane.size()) + " words a lane, the model's PROG_DEPTH is " +
+                                  std::to_string(kProgDepth));
+  for (int lane = 0; lane < program.lanes(); ++lane) {
     for (int a = 0; a < kProgDepth; ++a) {
-      if (swap_with_last_word && lane == info.lanes - 1 && a == kProgDepth - 1) core_->request_swap();
-      core_->write_program(lane, a, lanes[lane][a]);
+      if (swap_with_last_word && lane == program.lanes() - 1 && a == kProgDepth - 1) core_->request_swap();
+      core_->write_program(lane, a, program.lane_words[lane][a]);
     }
   }
-  return image.info;
 }
 
-void AmbControllerModel::load_program(const std::string& dir, bool clear) {
-  info_ = load_image(dir, true);
+void AmbControllerModel::load_program(const model::ControllerProgram& program, bool clear) {
+  load_image(program, true);
+  program_ = program;
   if (clear) clear_states();
 }
 
-ControllerProgramInfo AmbControllerModel::load_program_shadow(const std::string& dir) {
-  return load_image(dir, false);
-}
+void AmbControllerModel::load_program_shadow(const model::ControllerProgram& program) { load_image(program, false); }
 
 void AmbControllerModel::write_shadow_word(int lane, int address, uint64_t word) {
   if (lane < 0 || lane >= options_.lanes || address < 0 || address >= kProgDepth)
@@ -409,7 +364,8 @@ void AmbControllerModel::write_shadow_word(int lane, int address, uint64_t word)
                             std::to_string(address) + " outside the program bank (lanes " +
                             std::to_string(options_.lanes) + ", " + std::to_string(kProgDepth) + " words)");
   if (word >> kInstructionBits)
-    throw std::out_of_range("write_shadow_word: the word is wider than the 46-bit instruction");
+    throw std::out_of_range("write_shadow_word: the word is wider than the " + std::to_string(kInstructionBits) +
+                            "-bit instruction");
   core_->write_program(lane, address, word);
 }
 
@@ -496,11 +452,6 @@ void AmbControllerModel::on_sample_done(std::function<void(const ControllerSampl
   core_->sample_listener = std::move(listener);
 }
 
-int64_t AmbControllerModel::to_word(double pu) {
-  const double scaled = std::round(pu / kLsb);
-  if (!(scaled >= static_cast<double>(fx::min_of(kVarBits)) && scaled <= static_cast<double>(fx::max_of(kVarBits))))
-    throw std::out_of_range("amb_controller: " + std::to_string(pu) + " pu is outside the 24-bit Q1.22 range [-2, 2)");
-  return static_cast<int64_t>(scaled);
-}
+int64_t AmbControllerModel::to_word(double pu) { return fx::word_of_pu(pu, "amb_controller"); }
 
 }  // namespace amb::verilated

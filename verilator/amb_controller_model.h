@@ -13,7 +13,11 @@
 // with the clock of the edge (clocks since construction) and of the sample's tick edge.
 //
 // Per-unit values are 24-bit Q1.22 words (kLsb = 2^-22 pu); setters that take doubles round to
-// the nearest word and throw std::out_of_range outside [-2, 2) (never silently clipped).
+// the nearest word and throw std::out_of_range outside [-2, 2) (never silently clipped; the
+// conversion is golden/fixed_point.h's).
+//
+// Programs come in memory (model::ControllerProgram, read by host/model from gen's image
+// folders): the wrapper knows nothing of gen's file formats.
 #pragma once
 #include <array>
 #include <cstdint>
@@ -23,6 +27,8 @@
 #include <vector>
 
 #include "amb_contract.h"
+#include "golden/fixed_point.h"
+#include "model/program_image.h"
 
 namespace amb::verilated {
 
@@ -66,24 +72,9 @@ struct ControllerCounters {
   bool swap_pending = false; // a swap request waits for a sample boundary
 };
 
-// What gen/controller_programs.py wrote into <image dir>/program.json (the keys the wrapper uses).
-struct ControllerProgramInfo {
-  std::string variant;
-  std::vector<std::string> states, inputs, outputs;
-  int lanes = 0;
-  int prog_depth = 0;
-  bool compensated = false;  // outputs are F_r (4) + x_b (4)
-};
-
-// A program image as read from disk: program.json's keys and every lane's kProgDepth words.
-struct ControllerProgramImage {
-  ControllerProgramInfo info;
-  std::vector<std::vector<uint64_t>> lanes;
-};
-
 class AmbControllerModel {
  public:
-  static constexpr double kLsb = 1.0 / (1 << contract::kFractionBits);
+  static constexpr double kLsb = fx::kLsbPu;
   static constexpr int kAxes = contract::kAxes;
   static constexpr int kLanes = 1;           // LANES of the default Verilated builds
   // Lane counts with a Verilated build (Options::lanes): 1 for both interpolators; 4 for the sum of
@@ -97,7 +88,7 @@ class AmbControllerModel {
     Interpolator interpolator = Interpolator::kSumOfAreas;
     std::string fst_path;   // non-empty: trace every clock to this FST file
     std::string table_dir;  // non-empty: read the interpolator tables from <table_dir>/{bilinear,quadratic}
-    int lanes = kLanes;     // MAC lanes of the Verilated build (has_build); programs from .../lanes<N>
+    int lanes = kLanes;     // MAC lanes of the Verilated build (has_build); programs for as many lanes
   };
 
   AmbControllerModel();
@@ -106,10 +97,6 @@ class AmbControllerModel {
   AmbControllerModel(const AmbControllerModel&) = delete;
   AmbControllerModel& operator=(const AmbControllerModel&) = delete;
 
-  // build/model/controller/<variant>/lanes<kLanes> (what python -m gen build writes).
-  static std::string image_dir(const std::string& variant);
-  // build/model/interp (the tables built into the model by default).
-  static std::string default_table_dir();
   Interpolator interpolator() const { return options_.interpolator; }
   int lanes() const { return options_.lanes; }
 
@@ -123,7 +110,7 @@ class AmbControllerModel {
   // Every lane's program RAM holds an ACTIVE bank, which the controller runs from, and a SHADOW
   // bank, which the host port (the BRAM's second port) reads and writes; kProgDepth words each.
   // To change the coefficient set at run time (variant swap, gain scheduling over speed):
-  //   1. write the new set into the shadow: load_program_shadow(dir) or write_shadow_word(...),
+  //   1. write the new set into the shadow: load_program_shadow(program) or write_shadow_word(...),
   //      one word a clock, at any time, also while samples run (they keep using the active bank);
   //   2. request_swap(): the banks exchange at the next sample boundary, i.e. at once when no
   //      sample is in progress, else at the end edge of the running sample. A request that rides
@@ -135,20 +122,16 @@ class AmbControllerModel {
   // active_bank() and the counters show the bank; on_sample_done reports the bank each sample ran
   // on (ControllerSampleReport::program_bank).
   //
-  // load_program(dir): the start-up load, callers unchanged: reads <dir>/program.json and
-  // prog_lane<n>.memh, writes every word into the shadow (kProgDepth clocks a lane) and requests
-  // the swap with the last word, so while disabled the image is active when it returns (no extra
-  // clock); while enabled it becomes active at the next sample boundary, as above. Then clears
-  // the states (clear_states = true; needs the controller idle). Both loaders throw
-  // std::runtime_error naming the file and the problem (wrong depth or lane count, missing file).
-  void load_program(const std::string& image_dir, bool clear_states = true);
-  const ControllerProgramInfo& program() const { return info_; }
-  // Reads <dir>/program.json and prog_lane<n>.memh without touching a model (a host that streams
-  // the words itself, e.g. the bench's gain schedule): the same checks and errors as
-  // load_program for a build of `lanes` lanes.
-  static ControllerProgramImage read_program_image(const std::string& image_dir, int lanes);  // of the last load_program
-  // The shadow only (no swap); returns what <dir>/program.json says.
-  ControllerProgramInfo load_program_shadow(const std::string& image_dir);
+  // load_program(program): the start-up load: writes every word into the shadow (kProgDepth
+  // clocks a lane) and requests the swap with the last word, so while disabled the image is active
+  // when it returns (no extra clock); while enabled it becomes active at the next sample boundary,
+  // as above. Then clears the states (clear_states = true; needs the controller idle). Both loaders
+  // throw std::invalid_argument for an image of another build (lane count, depth), before the
+  // first word is written.
+  void load_program(const model::ControllerProgram& program, bool clear_states = true);
+  const model::ControllerProgram& program() const { return program_; }  // of the last load_program
+  // The shadow only (no swap).
+  void load_program_shadow(const model::ControllerProgram& program);
   void write_shadow_word(int lane, int address, uint64_t word);  // one clock
   uint64_t read_shadow_word(int lane, int address);              // one clock (registered read)
   // A one-clock prog_swap_i pulse on the next rising edge, whichever call clocks it (step,
@@ -199,11 +182,11 @@ class AmbControllerModel {
 
  private:
   void require_idle(const char* what) const;
-  ControllerProgramInfo load_image(const std::string& image_dir, bool swap_with_last_word);
+  void load_image(const model::ControllerProgram& program, bool swap_with_last_word);
 
   Options options_;
   std::unique_ptr<Core> core_;
-  ControllerProgramInfo info_;
+  model::ControllerProgram program_;
 };
 
 }  // namespace amb::verilated

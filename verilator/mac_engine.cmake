@@ -41,7 +41,7 @@ endforeach()
 target_include_directories(amb_v_plant_emulator PUBLIC "${CMAKE_CURRENT_LIST_DIR}")
 target_compile_definitions(amb_v_plant_emulator PRIVATE
   AMB_PLANT_EMULATOR_IMAGES="${AMB_PLANT_EMULATOR_IMAGES}")
-target_link_libraries(amb_v_plant_emulator PUBLIC amb_golden PRIVATE nlohmann_json::nlohmann_json)
+target_link_libraries(amb_v_plant_emulator PUBLIC amb_golden amb_model)
 # The images are read when a model is constructed; the model is rebuilt (and gen re-run) whenever
 # a config or generator file changes, so a stale build never pairs with new images.
 add_dependencies(amb_v_plant_emulator model)

@@ -1,10 +1,7 @@
 #include "plant_emulator_model.h"
 
 #include <cmath>
-#include <fstream>
 #include <stdexcept>
-
-#include <nlohmann/json.hpp>
 
 #include "Vplant_emulator_l1.h"
 #include "Vplant_emulator_l2.h"
@@ -193,36 +190,6 @@ class CoreImpl final : public PlantEmulatorModel::Core {
   PlantUpdate last_;
 };
 
-std::vector<std::string> names(const nlohmann::json& j, const char* key, const std::string& path) {
-  if (!j.contains(key) || !j[key].is_array()) throw std::runtime_error(path + ": no list '" + key + "'");
-  return j[key].get<std::vector<std::string>>();
-}
-
-PlantProgramInfo load_info(const std::string& dir) {
-  const std::string path = dir + "/program.json";
-  std::ifstream in(path);
-  if (!in)
-    throw std::runtime_error(path + ": missing; build the model first (cmake --build build --target model; "
-                             "it needs build/model/plant.json from gen statespace)");
-  nlohmann::json j;
-  try {
-    in >> j;
-  } catch (const nlohmann::json::exception& e) {
-    throw std::runtime_error(path + ": not valid JSON (" + e.what() + ")");
-  }
-  PlantProgramInfo info;
-  info.states = names(j, "states", path);
-  info.inputs = names(j, "inputs", path);
-  info.outputs = names(j, "outputs", path);
-  info.lane_lengths = j.at("lane_lengths").get<std::vector<int>>();
-  info.nonzero_coefficients = j.at("nonzero_coefficients").get<int>();
-  info.pipeline_overhead = j.at("pipeline_overhead").get<int>();
-  info.cycles_predicted = j.at("cycles_predicted").get<int>();
-  info.outputs_ready_cycle = j.at("outputs_ready_cycle").get<int>();
-  info.padding = j.at("padding").get<int>();
-  return info;
-}
-
 int find(const std::vector<std::string>& list, const std::string& name, const char* what) {
   for (std::size_t i = 0; i < list.size(); ++i)
     if (list[i] == name) return static_cast<int>(i);
@@ -237,13 +204,11 @@ void check_index(int i, std::size_t n, const char* what) {
 
 }  // namespace
 
-PlantEmulatorModel::PlantEmulatorModel(int lanes, const std::string& fst_path) {
+PlantEmulatorModel::PlantEmulatorModel(const model::PlantProgram& program, const std::string& fst_path)
+    : info_(program) {
+  const int lanes = info_.lanes();
   if (lanes != 1 && lanes != 2 && lanes != 4)
     throw std::invalid_argument("PlantEmulatorModel: lanes must be 1, 2 or 4, got " + std::to_string(lanes));
-  info_ = load_info(image_dir(lanes));   // before the model reads the images
-  if (static_cast<int>(info_.lane_lengths.size()) != lanes)
-    throw std::runtime_error(image_dir(lanes) + "/program.json: compiled for " +
-                             std::to_string(info_.lane_lengths.size()) + " lanes, not " + std::to_string(lanes));
   switch (lanes) {
     case 1: core_ = std::make_unique<CoreImpl<Vplant_emulator_l1>>(fst_path); break;
     case 2: core_ = std::make_unique<CoreImpl<Vplant_emulator_l2>>(fst_path); break;
@@ -259,7 +224,7 @@ std::string PlantEmulatorModel::image_dir(int lanes) {
 }
 
 int PlantEmulatorModel::lanes() const { return static_cast<int>(info_.lane_lengths.size()); }
-const PlantProgramInfo& PlantEmulatorModel::program() const { return info_; }
+const model::PlantProgram& PlantEmulatorModel::program() const { return info_; }
 int PlantEmulatorModel::input_index(const std::string& name) const { return find(info_.inputs, name, "input"); }
 int PlantEmulatorModel::output_index(const std::string& name) const { return find(info_.outputs, name, "output"); }
 
@@ -268,13 +233,7 @@ void PlantEmulatorModel::reset() {
   std::fill(outputs_.begin(), outputs_.end(), 0);
 }
 
-int64_t PlantEmulatorModel::to_word(double pu) {
-  const double scaled = std::round(std::ldexp(pu, 22));
-  if (!(scaled >= -8388608.0 && scaled <= 8388607.0))
-    throw std::out_of_range("plant_emulator: " + std::to_string(pu) +
-                            " pu is outside the 24-bit Q22 range [-2, 2)");
-  return static_cast<int64_t>(scaled);
-}
+int64_t PlantEmulatorModel::to_word(double pu) { return fx::word_of_pu(pu, "plant_emulator"); }
 
 void PlantEmulatorModel::set_input_word(int i, int64_t word) {
   check_index(i, info_.inputs.size(), "input");

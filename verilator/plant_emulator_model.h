@@ -1,5 +1,6 @@
 // Thin C++ wrapper of the Verilated plant_emulator (hdl/plant_emulator.sv): per-unit inputs,
-// states and outputs by index (names from program.json), one call per ZOH update; it owns the
+// states and outputs by index (names from the program, model::PlantProgram: host/model reads
+// gen's program.json, the Verilated build its .memh images), one call per ZOH update; it owns the
 // clock (one tick = one 10 ns clock, rising then falling edge), the VerilatedContext (unique_ptr,
 // final() always called) and, when asked, an FST trace.
 #pragma once
@@ -9,19 +10,10 @@
 #include <vector>
 
 #include "amb_contract.h"
+#include "golden/fixed_point.h"
+#include "model/program_image.h"
 
 namespace amb::verilated {
-
-// What gen/emit.py wrote into <image dir>/program.json.
-struct PlantProgramInfo {
-  std::vector<std::string> states, inputs, outputs;
-  std::vector<int> lane_lengths;
-  int nonzero_coefficients = 0;
-  int pipeline_overhead = 0;
-  int cycles_predicted = 0;
-  int outputs_ready_cycle = 0;
-  int padding = 0;
-};
 
 struct PlantUpdate {
   int cycles = 0;               // update_cycles_o: clocks from the update pulse to the last write
@@ -32,12 +24,14 @@ struct PlantUpdate {
 
 class PlantEmulatorModel {
  public:
-  static constexpr double kLsb = 1.0 / (1 << contract::kFractionBits);  // per-unit value of one variable LSB
+  static constexpr double kLsb = fx::kLsbPu;  // per-unit value of one variable LSB
   static constexpr int kVariableBits = contract::kVariableBits;
   static constexpr int kProgramDepth = contract::kPlantProgramDepth;     // PROG_DEPTH of the Verilated builds
 
-  // lanes: 1, 2 or 4 (a Verilated build each). fst_path non-empty: trace every clock to it.
-  explicit PlantEmulatorModel(int lanes = 1, const std::string& fst_path = "");
+  // program: the images' program.json (model::read_plant_program(image_dir(lanes), lanes)) of
+  // 1, 2 or 4 lanes (a Verilated build each, which reads the words of image_dir(lanes) itself).
+  // fst_path non-empty: trace every clock to it.
+  explicit PlantEmulatorModel(const model::PlantProgram& program, const std::string& fst_path = "");
   ~PlantEmulatorModel();
   PlantEmulatorModel(const PlantEmulatorModel&) = delete;
   PlantEmulatorModel& operator=(const PlantEmulatorModel&) = delete;
@@ -45,7 +39,7 @@ class PlantEmulatorModel {
   // Folder of the images the build of `lanes` lanes reads (build/model/plant_emulator/lanes<N>).
   static std::string image_dir(int lanes);
   int lanes() const;
-  const PlantProgramInfo& program() const;
+  const model::PlantProgram& program() const;
   int n_states() const { return static_cast<int>(program().states.size()); }
   int n_inputs() const { return static_cast<int>(program().inputs.size()); }
   int n_outputs() const { return static_cast<int>(program().outputs.size()); }
@@ -95,7 +89,7 @@ class PlantEmulatorModel {
 
  private:
   std::unique_ptr<Core> core_;
-  PlantProgramInfo info_;
+  model::PlantProgram info_;
   std::vector<int64_t> outputs_;
 };
 

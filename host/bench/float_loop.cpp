@@ -5,15 +5,16 @@
 #include <stdexcept>
 
 #include "bench/hdl_loop.h"
+#include "golden/fixed_point.h"
 
 namespace amb::bench {
 
-std::array<int, kAxes> measure_hdl_dac_offsets(const std::string& model_dir, const std::string& variant,
+std::array<int, kAxes> measure_hdl_dac_offsets(const model::ModelBundle& bundle, const std::string& variant,
                                                bool compensation, verilated::Interpolator interpolator,
                                                const std::string& controller_dir) {
   HdlLoopOptions o;
-  o.model_dir = model_dir;
-  o.controller_dir = controller_dir;
+  o.program = bundle.controller_program(variant, o.lanes, controller_dir);
+  o.table_dir = bundle.interp_dir();
   o.variant = variant;
   o.compensation = compensation;
   o.interpolator = interpolator;
@@ -67,12 +68,12 @@ void FloatLoop::schedule_design(const DesignSwap& swap) {
 
 void FloatLoop::set_adc_words(const plant::Words& words) {
   for (int j = 0; j < kAxes; ++j)
-    adc_pu_[j] = static_cast<double>(words[static_cast<size_t>(j)]) * verilated::AmbControllerModel::kLsb;
+    adc_pu_[j] = fx::pu_of_word(words[static_cast<size_t>(j)]);
 }
 
 void FloatLoop::set_reference_pu(int axis, double pu) {
   // The HDL holds the reference as a Q22 word: give the float controller the same input.
-  ref_pu_[axis] = static_cast<double>(verilated::AmbControllerModel::to_word(pu)) * verilated::AmbControllerModel::kLsb;
+  ref_pu_[axis] = fx::pu_of_word(fx::word_of_pu(pu, "amb_controller"));
 }
 
 void FloatLoop::run(uint64_t clocks, std::vector<DacWrite>& writes) {
@@ -89,8 +90,9 @@ void FloatLoop::run(uint64_t clocks, std::vector<DacWrite>& writes) {
         w.tick_cycle = pending_tick_;
         w.channel = j;
         w.pu = pending_pu_[jj];
-        const double scaled = std::round(w.pu / verilated::AmbControllerModel::kLsb);
-        w.word = static_cast<int64_t>(std::clamp(scaled, -8388608.0, 8388607.0));
+        const double scaled = std::round(w.pu / fx::kLsbPu);
+        w.word = static_cast<int64_t>(std::clamp(scaled, static_cast<double>(fx::min_of(fx::kVariableBits)),
+                                                 static_cast<double>(fx::max_of(fx::kVariableBits))));
         writes.push_back(w);
         pending_[jj] = false;
       }

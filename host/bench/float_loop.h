@@ -3,7 +3,7 @@
 //
 // It runs the same controller.json variant as the HDL, one step() per sample, with the same
 // inputs the HDL latches at its tick (the ADC words, the references rounded to Q22 words as the
-// HDL's x_ref_i port holds them). Its outputs reach the plant at the same latency the HDL
+// HDL's x_ref_i port holds them: golden/fixed_point.h). Its outputs reach the plant at the same latency the HDL
 // measured: DAC channel j is written at tick + dac_offsets[j] clocks, where the offsets are the
 // DAC-write clocks of a probe run of the Verilated controller of the same variant, compensation
 // and interpolator (measure_hdl_dac_offsets; they do not depend on the data). The values go to the
@@ -21,14 +21,15 @@
 #include "bench/gain_schedule.h"
 #include "bench/scheduler.h"
 #include "controller/float_controller.h"
+#include "model/bundle.h"
 
 namespace amb::bench {
 
 // Clocks from the tick to each DAC channel's write, as the Verilated controller does them
 // (a probe of two samples with zero inputs). Throws std::runtime_error when a channel is never
 // written.
-// `controller_dir`: the design's folder (its controller/<variant>/lanes1 image), "" = model_dir.
-std::array<int, kAxes> measure_hdl_dac_offsets(const std::string& model_dir, const std::string& variant,
+// `controller_dir`: the design's folder (its controller/<variant>/lanes1 image), "" = the bundle's.
+std::array<int, kAxes> measure_hdl_dac_offsets(const model::ModelBundle& bundle, const std::string& variant,
                                                bool compensation, verilated::Interpolator interpolator,
                                                const std::string& controller_dir = "");
 

@@ -2,108 +2,39 @@
 
 #include <algorithm>
 #include <cmath>
-#include <filesystem>
-#include <fstream>
 #include <stdexcept>
 
-#include <nlohmann/json.hpp>
-
-#include "amb_controller_model.h"
 #include "bench/format.h"
-#include "plant/model.h"
+#include "model/model_error.h"
 
 namespace amb::bench {
-
-namespace {
-
-std::string one_line(std::string what) {
-  std::replace(what.begin(), what.end(), '\n', ' ');
-  return what;
-}
-
-}  // namespace
-
-std::vector<DesignChoice> scheduled_designs(const std::string& model_dir, const std::string& variant) {
-  std::vector<DesignChoice> designs;
-  const std::string index = model_dir + "/controller_schedule/schedule.json";
-  if (std::filesystem::exists(index)) {
-    std::ifstream in(index);
-    try {
-      const nlohmann::json j = nlohmann::json::parse(in);
-      for (const auto& d : j.at("designs")) {
-        const auto& vs = d.at("variants");
-        if (std::find(vs.begin(), vs.end(), variant) == vs.end()) continue;
-        const std::string dir = d.at("dir").get<std::string>();
-        designs.push_back({d.at("speed_rpm").get<double>(), dir == "." ? model_dir : model_dir + "/" + dir});
-      }
-    } catch (const nlohmann::json::exception& e) {
-      throw plant::ModelError(index + ": not a controller schedule (" + one_line(e.what()) + "; run python -m gen build)");
-    }
-  }
-  if (designs.empty()) designs.push_back({0.0, model_dir});  // no schedule: controller.json, designed at 0 rpm
-  std::stable_sort(designs.begin(), designs.end(),
-                   [](const DesignChoice& a, const DesignChoice& b) { return a.speed_rpm < b.speed_rpm; });
-  return designs;
-}
-
-uint64_t ProgramImage::words() const {
-  uint64_t n = 0;
-  for (const auto& l : lanes) n += l.size();
-  return n;
-}
-
-uint64_t ProgramImage::word(uint64_t n) const {
-  const auto d = static_cast<uint64_t>(depth());
-  return lanes[static_cast<size_t>(n / d)][static_cast<size_t>(n % d)];
-}
-
-ProgramImage read_program_image(const std::string& dir, int lanes) {
-  verilated::ControllerProgramImage read = verilated::AmbControllerModel::read_program_image(dir, lanes);
-  ProgramImage image;
-  image.dir = dir;
-  image.states = std::move(read.info.states);
-  image.lanes = std::move(read.lanes);
-  return image;
-}
-
-std::vector<double> state_scale_of(const std::string& controller_json, const std::string& variant) {
-  std::ifstream in(controller_json);
-  if (!in) throw plant::ModelError(controller_json + ": cannot open (run python -m gen build)");
-  try {
-    const nlohmann::json j = nlohmann::json::parse(in);
-    const auto& bases = j.at(variant).at("bases");
-    if (!bases.contains("state_scale")) return {};
-    return bases.at("state_scale").get<std::vector<double>>();
-  } catch (const nlohmann::json::exception& e) {
-    throw plant::ModelError(controller_json + ": " + variant + ".bases: " + one_line(e.what()) +
-                            " (run python -m gen build)");
-  }
-}
 
 void check_same_state_layout(const std::string& variant, const std::vector<DesignChoice>& designs,
                              const std::vector<std::vector<std::string>>& states,
                              const std::vector<std::vector<double>>& scales) {
   if (designs.empty() || states.size() != designs.size())
     throw std::logic_error("check_same_state_layout: one state list per design");
-  const std::string fix = ": the controller states cannot carry over a swap (every design of a variant must have "
-                          "the same states: rebuild with python -m gen build, or run with --schedule off)";
-  auto where = [&](size_t d) { return "gain schedule: " + variant + " designed at " + fmt(designs[d].speed_rpm) + " rpm"; };
+  const std::string problem = "the controller states cannot carry over a swap";
+  const std::string fix = "every design of a variant must have the same states: rebuild with python -m gen build, "
+                          "or run with --schedule off";
+  const std::string file = "gain schedule";
+  auto where = [&](size_t d) { return variant + " designed at " + fmt(designs[d].speed_rpm) + " rpm"; };
   const std::string ref = fmt(designs[0].speed_rpm) + " rpm design";
   for (size_t d = 1; d < designs.size(); ++d) {
     const auto& a = states[0];
     const auto& b = states[d];
     if (a.size() != b.size())
-      throw plant::ModelError(where(d) + " has " + std::to_string(b.size()) + " states, the " + ref + " " +
-                              std::to_string(a.size()) + fix);
+      throw model::ModelError(file, where(d), std::to_string(b.size()) + " states, the " + ref + " " +
+                              std::to_string(a.size()) + ": " + problem, fix);
     for (size_t i = 0; i < a.size(); ++i)
       if (a[i] != b[i])
-        throw plant::ModelError(where(d) + ": state " + std::to_string(i) + " is " + b[i] + ", in the " + ref + " " +
-                                a[i] + fix);
+        throw model::ModelError(file, where(d), "state " + std::to_string(i) + " is " + b[i] + ", in the " + ref +
+                                " " + a[i] + ": " + problem, fix);
     if (!scales.empty() && scales[d] != scales[0]) {
       size_t i = 0;
       while (i < std::min(scales[0].size(), scales[d].size()) && scales[0][i] == scales[d][i]) ++i;
-      throw plant::ModelError(where(d) + ": state " + std::to_string(i) +
-                              " has another Q1.22 scale (bases.state_scale) than in the " + ref + fix);
+      throw model::ModelError(file, where(d), "state " + std::to_string(i) +
+                              " has another Q1.22 scale (bases.state_scale) than in the " + ref + ": " + problem, fix);
     }
   }
 }

@@ -30,41 +30,27 @@
 #include <vector>
 
 #include "bench/scheduler.h"
+#include "model/controller_model.h"
+#include "model/program_image.h"
 
 namespace amb::bench {
 
-// One controller design of the speed schedule.
-struct DesignChoice {
-  double speed_rpm = 0.0;
-  std::string dir;                 // model_dir, or model_dir/controller_schedule/<rpm>
-};
-// Every design of `variant`, ascending in speed: model_dir/controller_schedule/schedule.json
-// (written by gen), or without it the one design of model_dir/controller.json at 0 rpm. Throws
-// plant::ModelError for a bad schedule.json.
-std::vector<DesignChoice> scheduled_designs(const std::string& model_dir, const std::string& variant);
+// One controller design of the speed schedule; ModelBundle::designs(variant) lists them, ascending
+// in speed (controller_schedule/schedule.json, or without it the one design of controller.json at
+// 0 rpm).
+using DesignChoice = model::ScheduledDesign;
 
-// The host's copy of one design's HDL program image (<dir>/controller/<variant>/lanes<N>):
-// what it streams into the shadow bank, lane by lane, kProgDepth words each.
-struct ProgramImage {
-  std::string dir;
-  std::vector<std::string> states;
-  std::vector<std::vector<uint64_t>> lanes;
-  uint64_t words() const;
-  uint64_t word(uint64_t n) const;  // n-th word of the stream: lane n / depth, address n % depth
-  int depth() const { return lanes.empty() ? 0 : static_cast<int>(lanes.front().size()); }
-};
-// Throws std::runtime_error naming the file (missing, wrong lane count, bad .memh).
-ProgramImage read_program_image(const std::string& image_dir, int lanes);
+// The host's copy of one design's HDL program image (<dir>/controller/<variant>/lanes<N>, from the
+// bundle): what it streams into the shadow bank, lane by lane, kProgDepth words each.
+using ProgramImage = model::ControllerProgram;
 
 // The controller states of every design must be the same, name for name and in the same Q1.22
-// scale, for the states to carry over a swap: `states[i]` (from program.json or controller.json) and
+// scale, for the states to carry over a swap: `states[i]` (of the program image or controller.json) and
 // `scales[i]` (controller.json bases.state_scale, empty if not compared) of design i against design 0.
-// Throws plant::ModelError naming the design, the first differing state and the fix.
+// Throws model::ModelError naming the design, the first differing state and the fix.
 void check_same_state_layout(const std::string& variant, const std::vector<DesignChoice>& designs,
                              const std::vector<std::vector<std::string>>& states,
                              const std::vector<std::vector<double>>& scales);
-// controller.json's bases.state_scale of `variant` (empty when the file has none).
-std::vector<double> state_scale_of(const std::string& controller_json, const std::string& variant);
 
 struct GainScheduleRule {
   std::vector<double> speeds_rpm;  // ascending

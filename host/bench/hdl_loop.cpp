@@ -4,14 +4,13 @@
 #include <filesystem>
 #include <stdexcept>
 
+#include "golden/fixed_point.h"
+
 namespace amb::bench {
 
-std::string HdlLoop::image_dir(const std::string& model_dir, const std::string& variant, int lanes) {
-  return model_dir + "/controller/" + variant + "/lanes" + std::to_string(lanes);
-}
-
 HdlLoop::HdlLoop(const HdlLoopOptions& options) : options_(options) {
-  const std::string tables = options_.model_dir + "/interp";
+  if (!options_.program) throw std::invalid_argument("HdlLoop: no program image");
+  const std::string& tables = options_.table_dir;
   if (!std::filesystem::is_directory(tables))
     throw std::runtime_error(tables + ": no interpolator tables (run `cmake --build build --target model`)");
   verilated::AmbControllerModel::Options o;
@@ -20,8 +19,7 @@ HdlLoop::HdlLoop(const HdlLoopOptions& options) : options_(options) {
   o.table_dir = tables;
   o.lanes = options_.lanes;
   model_ = std::make_unique<verilated::AmbControllerModel>(o);
-  const std::string& designs = options_.controller_dir.empty() ? options_.model_dir : options_.controller_dir;
-  model_->load_program(image_dir(designs, options_.variant, options_.lanes), true);
+  model_->load_program(*options_.program, true);
   if (options_.compensation && !model_->program().compensated)
     throw std::runtime_error("controller " + options_.variant +
                              " outputs currents, not force references: the compensation needs a compensated variant");
@@ -33,7 +31,7 @@ HdlLoop::HdlLoop(const HdlLoopOptions& options) : options_(options) {
     d.tick_cycle = w.tick_clock - base_;
     d.channel = w.channel;
     d.word = w.word;
-    d.pu = static_cast<double>(w.word) * verilated::AmbControllerModel::kLsb;
+    d.pu = fx::pu_of_word(w.word);
     sink_->push_back(d);
   });
   model_->on_sample_done([this](const verilated::ControllerSampleReport& r) {
@@ -113,7 +111,7 @@ void HdlLoop::run(uint64_t clocks, std::vector<DacWrite>& writes) {
 
 void HdlLoop::set_design_images(std::vector<std::shared_ptr<const ProgramImage>> images) {
   for (const auto& i : images)
-    if (!i || i->lanes.size() != static_cast<size_t>(options_.lanes) ||
+    if (!i || i->lanes() != options_.lanes ||
         i->depth() != verilated::AmbControllerModel::kProgDepth)
       throw std::invalid_argument("HdlLoop::set_design_images: an image for another build (lanes, depth)");
   images_ = std::move(images);

@@ -16,8 +16,8 @@
 namespace amb::bench {
 
 struct HdlLoopOptions {
-  std::string model_dir;           // build/model: controller/<variant>/lanes1, interp/
-  std::string controller_dir;      // the design's folder (controller/<variant>/lanes<N>); "" = model_dir
+  std::shared_ptr<const model::ControllerProgram> program;  // the design's image for `lanes` (ModelBundle)
+  std::string table_dir;           // the interpolator tables (ModelBundle::interp_dir(): build/model/interp)
   std::string variant;             // controller.json variant
   bool compensation = false;       // inverse nonlinearity (compensated variants only)
   verilated::Interpolator interpolator = verilated::Interpolator::kSumOfAreas;
@@ -28,8 +28,8 @@ struct HdlLoopOptions {
 
 class HdlLoop final : public LoopController, public DesignFollower {
  public:
-  // Loads the program image; throws std::runtime_error (one line, naming the file) when it is
-  // missing or does not fit the Verilated model.
+  // Loads the program image; throws std::runtime_error (one line) when the table folder is
+  // missing, std::invalid_argument when the image does not fit the Verilated model.
   explicit HdlLoop(const HdlLoopOptions& options);
 
   std::string implementation() const override { return "hdl"; }
@@ -42,8 +42,6 @@ class HdlLoop final : public LoopController, public DesignFollower {
   void run(uint64_t clocks, std::vector<DacWrite>& writes) override;
   LoopCounters counters() const override;
 
-  static std::string image_dir(const std::string& model_dir, const std::string& variant,
-                               int lanes = verilated::AmbControllerModel::kLanes);
   verilated::AmbControllerModel& model() { return *model_; }
 
   // ---- gain scheduling (bench/gain_schedule.h) ------------------------------------------------

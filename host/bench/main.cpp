@@ -22,9 +22,8 @@
 #include "bench/extensions.h"
 #include "bench/run.h"
 #include "bench/scenario.h"
-#include "controller/float_controller.h"
 #include "lcm/publisher.h"
-#include "plant/model.h"
+#include "model/model_error.h"
 
 #ifndef AMB_DEFAULT_MODEL_DIR
 #define AMB_DEFAULT_MODEL_DIR "build/model"
@@ -300,10 +299,7 @@ int main(int argc, char** argv) {
   } catch (const amb::bench::UsageError& e) {
     code = 2;
     error = e.what();
-  } catch (const amb::plant::ModelError& e) {
-    code = 2;
-    error = e.what();
-  } catch (const amb::controller::ConfigError& e) {
+  } catch (const amb::model::ModelError& e) {  // a model file: missing, malformed, inconsistent
     code = 2;
     error = e.what();
   } catch (const amb::lcm::LcmError& e) {

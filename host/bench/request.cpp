@@ -6,7 +6,6 @@
 
 #include "amb_controller_model.h"
 #include "bench/format.h"
-#include "controller/float_controller.h"
 
 namespace amb::bench {
 
@@ -16,10 +15,6 @@ using ojson = nlohmann::ordered_json;
 
 constexpr double kMaxDurationS = 60.0;       // 6e9 clocks: several minutes; beyond it use several runs
 constexpr double kMaxSpeedRpm = 30000.0;     // 500 Hz: past the 3rd bending mode; the model's validity ends
-
-bool is_compensated(const std::string& controller_json, const std::string& variant) {
-  return controller::load_system(controller_json, variant).compensated();
-}
 
 }  // namespace
 
@@ -77,9 +72,9 @@ SweepOptions sweep_options(const BenchRequest& rq) {
   return o;
 }
 
-DesignChoice choose_design(const std::string& model_dir, const std::string& variant, double speed_rpm,
+DesignChoice choose_design(const model::ModelBundle& bundle, const std::string& variant, double speed_rpm,
                            const std::string& design_speed) {
-  const std::vector<DesignChoice> designs = scheduled_designs(model_dir, variant);
+  const std::vector<DesignChoice>& designs = bundle.designs(variant);
   std::string speeds;
   for (const DesignChoice& d : designs) speeds += (speeds.empty() ? "" : ", ") + fmt(d.speed_rpm);
   if (design_speed == "auto") {
@@ -205,15 +200,12 @@ Job resolve_request(const BenchRequest& rq, ojson& report) {
 
   // ---- the model
   const std::string& md = rq.model_dir;
-  if (!std::filesystem::is_directory(md))
-    throw plant::ModelError(md + ": no such model folder (build it: cmake --build build --target model, or give --model DIR)");
-  const std::filesystem::path mdp(md);
-  job.model = rq.plant_model == "full"
-                  ? plant::load_plant_model(mdp / "plant_full.json", mdp / "force_field.json", mdp / "bench_plant.json")
-                  : plant::load_plant_model(md);
-  const plant::PlantModel& model = job.model;
-  const std::string controller_json = md + "/controller.json";
-  const std::vector<std::string> variants = controller::variant_names(controller_json);
+  job.model = model::ModelBundle::load(md, rq.plant_model == "full" ? "plant_full.json" : "plant.json");
+  const model::ModelBundle& bundle = *job.model;
+  const plant::PlantModel& model = bundle.plant();
+  const std::string controller_json = bundle.controller_file().path();
+  const std::vector<std::string>& variants = bundle.variants();
+  auto is_compensated = [&](const std::string& v) { return bundle.compensated(v); };
   auto known = [&](const std::string& v) { return std::find(variants.begin(), variants.end(), v) != variants.end(); };
   std::string variant_list;
   for (const auto& v : variants) variant_list += (variant_list.empty() ? "" : ", ") + v;
@@ -239,9 +231,11 @@ Job resolve_request(const BenchRequest& rq, ojson& report) {
   std::vector<RunSpec>& runs = job.runs;
   auto make_run = [&](const std::string& label, const std::string& variant, bool comp) {
     if (!known(variant))
-      throw plant::ModelError(controller_json + ": no controller variant " + variant + " for scenario " + sc->name +
-                              " (has " + variant_list + "; run python -m gen build)");
-    const bool compensated = is_compensated(controller_json, variant);
+      throw model::ModelError(controller_json, "variants",
+                              "no controller variant " + variant + " for scenario " + sc->name + " (has " +
+                                  variant_list + ")",
+                              model::kRunGen);
+    const bool compensated = is_compensated(variant);
     if (comp && !compensated)
       throw UsageError("--compensation on: controller " + variant +
                        " outputs currents; the compensation needs a force-reference variant (e.g. flexible_compensated)");
@@ -253,7 +247,7 @@ Job resolve_request(const BenchRequest& rq, ojson& report) {
     r.implementation = implementation;
     r.variant = variant;
     r.compensation = comp;
-    const DesignChoice design = choose_design(md, variant, start_speed, rq.design_speed);
+    const DesignChoice design = choose_design(bundle, variant, start_speed, rq.design_speed);
     r.controller_dir = design.dir;
     r.design_speed_rpm = design.speed_rpm;
     r.gain_schedule = sc->speed_ramp && gain_schedule;
@@ -267,29 +261,30 @@ Job resolve_request(const BenchRequest& rq, ojson& report) {
   };
   auto first_compensated = [&](bool want) {
     for (const auto& v : variants)
-      if (is_compensated(controller_json, v) == want && v != "rigid") return v;
-    throw plant::ModelError(controller_json + ": no " + std::string(want ? "compensated" : "current-input") +
-                            " flexible controller variant");
+      if (is_compensated(v) == want && v != "rigid") return v;
+    throw model::ModelError(controller_json, "variants",
+                            "no " + std::string(want ? "compensated" : "current-input") + " flexible controller variant",
+                            model::kRunGen);
   };
 
   if (!sc->uncompensated_variant.empty() && rq.compensation.empty()) {
     // The paired scenario: --controller VARIANT replaces the half of its kind.
     std::string comp_v = sc->variant, plain_v = sc->uncompensated_variant;
-    if (!chosen.empty()) (is_compensated(controller_json, chosen) ? comp_v : plain_v) = chosen;
+    if (!chosen.empty()) (is_compensated(chosen) ? comp_v : plain_v) = chosen;
     make_run("compensated", comp_v, true);
     make_run("uncompensated", plain_v, false);
   } else {
     std::string v = chosen;
     bool comp;
     if (!v.empty()) {
-      comp = on_off("--compensation", rq.compensation, is_compensated(controller_json, v));
+      comp = on_off("--compensation", rq.compensation, is_compensated(v));
     } else if (!sc->uncompensated_variant.empty()) {  // paired scenario, one half
       comp = on_off("--compensation", rq.compensation, true);
       v = comp ? sc->variant : sc->uncompensated_variant;
     } else {
       v = sc->variant;
       comp = on_off("--compensation", rq.compensation, sc->compensation);
-      if (comp != is_compensated(controller_json, v)) v = first_compensated(comp);
+      if (comp != is_compensated(v)) v = first_compensated(comp);
     }
     make_run("", v, comp);
   }

@@ -16,6 +16,7 @@
 #include "bench/gain_schedule.h"
 #include "bench/scenario.h"
 #include "bench/sweep.h"
+#include "model/bundle.h"
 #include "plant/model.h"
 
 namespace amb::bench {
@@ -81,23 +82,23 @@ struct RunSpec {
 // The job of a command line.
 struct Job {
   Scenario scenario;               // with the command line's overrides (step force, reference, sweep length)
-  plant::PlantModel model;
+  std::shared_ptr<const model::ModelBundle> model;  // the model folder, loaded once for every run
   std::vector<RunSpec> runs;       // one, or the paired scenario's two
 };
 
-// Checks `request`, loads the model and lists the runs; writes the job's keys into `report`.
-// Throws UsageError, plant::ModelError or controller::ConfigError.
+// Checks `request`, loads the model bundle and lists the runs; writes the job's keys into `report`.
+// Throws UsageError or model::ModelError.
 Job resolve_request(const BenchRequest& request, nlohmann::ordered_json& report);
 
 // The sweep's options from the command line (defaults of SweepOptions for what it leaves out).
 // Throws UsageError for a value that does not work.
 SweepOptions sweep_options(const BenchRequest& request);
 
-// The controller designs of the speed schedule: scheduled_designs (bench/gain_schedule.h).
+// The controller designs of the speed schedule: ModelBundle::designs (model/bundle.h).
 // The design of `variant` for a rotor at `speed_rpm`: `design_speed` "auto" takes the variant's
 // design speed nearest to it (the lower one on a tie), a number the design at exactly that speed.
-// Throws UsageError (no such design speed for the variant) or plant::ModelError (bad schedule.json).
-DesignChoice choose_design(const std::string& model_dir, const std::string& variant, double speed_rpm,
+// Throws UsageError (no such design speed for the variant) or model::ModelError (bad schedule.json).
+DesignChoice choose_design(const model::ModelBundle& bundle, const std::string& variant, double speed_rpm,
                            const std::string& design_speed);
 // --interpolator NAME (UsageError for another name).
 verilated::Interpolator interpolator_of(const std::string& name);

@@ -28,20 +28,21 @@ controller::InverseMethod inverse_of(verilated::Interpolator i) {
                                                    : controller::InverseMethod::kSumOfAreas;
 }
 
-// The float controller of the run's design (its controller.json; the inverse tables of model_dir).
-controller::FloatController float_controller(const std::string& model_dir, const RunSpec& spec,
+// The float controller of the run's design (its controller.json; the inverse tables of the model folder).
+controller::FloatController float_controller(const model::ModelBundle& bundle, const RunSpec& spec,
                                              verilated::Interpolator interp) {
-  const std::string dir = spec.controller_dir.empty() ? model_dir : spec.controller_dir;
-  return controller::FloatController::load_files(dir + "/controller.json", model_dir + "/actuator.json", spec.variant,
-                                                 inverse_of(interp));
+  const controller::ControllerSystem& system = bundle.system(spec.variant, spec.controller_dir);
+  std::optional<controller::InverseTable> inverse;
+  if (system.compensated()) inverse.emplace(bundle.inverse_table(inverse_of(interp)));
+  return controller::FloatController(system, std::move(inverse));
 }
 
 }  // namespace
 
-GainScheduleSetup make_gain_schedule(const std::string& model_dir, const RunSpec& spec, int lanes,
+GainScheduleSetup make_gain_schedule(const model::ModelBundle& bundle, const RunSpec& spec, int lanes,
                                      verilated::Interpolator interp, HdlLoop* hdl_loop, FloatLoop* float_loop) {
   GainScheduleSetup out;
-  const std::vector<DesignChoice> designs = scheduled_designs(model_dir, spec.variant);
+  const std::vector<DesignChoice>& designs = bundle.designs(spec.variant);
   GainScheduleRule rule;
   rule.hysteresis_rpm = kScheduleHysteresisRpm;
   size_t initial = designs.size();
@@ -60,10 +61,10 @@ GainScheduleSetup make_gain_schedule(const std::string& model_dir, const RunSpec
   for (const DesignChoice& d : designs) {
     RunSpec ds = spec;
     ds.controller_dir = d.dir;
-    auto fc = std::make_shared<controller::FloatController>(float_controller(model_dir, ds, interp));
+    auto fc = std::make_shared<controller::FloatController>(float_controller(bundle, ds, interp));
     fc->set_compensation(spec.compensation);
     states.push_back(fc->system().states);
-    scales.push_back(state_scale_of(d.dir + "/controller.json", spec.variant));
+    scales.push_back(bundle.state_scale(spec.variant, d.dir));
     out.float_designs.push_back(fc);
   }
   check_same_state_layout(spec.variant, designs, states, scales);
@@ -71,8 +72,7 @@ GainScheduleSetup make_gain_schedule(const std::string& model_dir, const RunSpec
     std::vector<std::shared_ptr<const ProgramImage>> images;
     std::vector<std::vector<std::string>> image_states;
     for (const DesignChoice& d : designs) {
-      images.push_back(std::make_shared<const ProgramImage>(
-          read_program_image(HdlLoop::image_dir(d.dir, spec.variant, lanes), lanes)));
+      images.push_back(bundle.controller_program(spec.variant, lanes, d.dir));
       image_states.push_back(images.back()->states);
     }
     check_same_state_layout(spec.variant, designs, image_states, {});
@@ -83,7 +83,7 @@ GainScheduleSetup make_gain_schedule(const std::string& model_dir, const RunSpec
     std::vector<FloatDesign> fds;
     for (size_t i = 0; i < designs.size(); ++i)
       fds.push_back({out.float_designs[i],
-                     measure_hdl_dac_offsets(model_dir, spec.variant, spec.compensation, interp, designs[i].dir)});
+                     measure_hdl_dac_offsets(bundle, spec.variant, spec.compensation, interp, designs[i].dir)});
     float_loop->set_designs(std::move(fds));
     out.scheduler->add_follower(*float_loop);
   }
@@ -104,8 +104,9 @@ std::vector<uint64_t> check_hdl_swaps(const GainScheduler& gain, const HdlLoop& 
   return planned;
 }
 
-RunResult run_once(const plant::PlantModel& model, const std::string& model_dir, const Scenario& scenario,
-                   const BenchRequest& request, const RunSpec& spec) {
+RunResult run_once(const model::ModelBundle& bundle, const Scenario& scenario, const BenchRequest& request,
+                   const RunSpec& spec) {
+  const plant::PlantModel& model = bundle.plant();
   RunResult result;
   result.spec = spec;
 
@@ -136,8 +137,8 @@ RunResult run_once(const plant::PlantModel& model, const std::string& model_dir,
   FloatLoop* float_loop = nullptr;
   if (spec.implementation == "hdl") {
     HdlLoopOptions o;
-    o.model_dir = model_dir;
-    o.controller_dir = spec.controller_dir;
+    o.program = bundle.controller_program(spec.variant, request.lanes, spec.controller_dir);
+    o.table_dir = bundle.interp_dir();
     o.variant = spec.variant;
     o.compensation = spec.compensation;
     o.interpolator = interp;
@@ -148,8 +149,8 @@ RunResult run_once(const plant::PlantModel& model, const std::string& model_dir,
     hdl_loop = h.get();
     loop = std::move(h);
   } else {
-    result.dac_offsets = measure_hdl_dac_offsets(model_dir, spec.variant, spec.compensation, interp, spec.controller_dir);
-    controller::FloatController fc = float_controller(model_dir, spec, interp);
+    result.dac_offsets = measure_hdl_dac_offsets(bundle, spec.variant, spec.compensation, interp, spec.controller_dir);
+    controller::FloatController fc = float_controller(bundle, spec, interp);
     fc.set_compensation(spec.compensation);
     auto f = std::make_unique<FloatLoop>(std::move(fc), spec.variant, result.dac_offsets);
     float_loop = f.get();
@@ -159,7 +160,7 @@ RunResult run_once(const plant::PlantModel& model, const std::string& model_dir,
   // Gain scheduling over speed (bench/gain_schedule.h): a speed-ramp scenario always has the
   // scheduler (its report section and CSV columns); with the schedule off it keeps the start design.
   GainScheduleSetup gs;
-  if (scenario.speed_ramp) gs = make_gain_schedule(model_dir, spec, request.lanes, interp, hdl_loop, float_loop);
+  if (scenario.speed_ramp) gs = make_gain_schedule(bundle, spec, request.lanes, interp, hdl_loop, float_loop);
   GainScheduler* gain = gs.scheduler.get();
   const std::vector<std::shared_ptr<const controller::FloatController>>& float_designs = gs.float_designs;
 
@@ -220,7 +221,7 @@ RunResult run_once(const plant::PlantModel& model, const std::string& model_dir,
 
   std::unique_ptr<FloatShadow> shadow;
   if (spec.shadow_float) {
-    controller::FloatController fc = float_controller(model_dir, spec, interp);
+    controller::FloatController fc = float_controller(bundle, spec, interp);
     fc.set_compensation(spec.compensation);
     shadow = std::make_unique<FloatShadow>(std::move(fc));
     if (gain && spec.gain_schedule) {
@@ -339,14 +340,14 @@ HdlFloatDifference compare_trajectories(const Trajectory& hdl, const Trajectory&
 int run_bench(const BenchRequest& rq, ojson& report) {
   const Job job = resolve_request(rq, report);
   const Scenario* sc = &job.scenario;
-  const plant::PlantModel& model = job.model;
-  const std::string& md = rq.model_dir;
+  const model::ModelBundle& bundle = *job.model;
+  const plant::PlantModel& model = bundle.plant();
   const std::vector<RunSpec>& runs = job.runs;
 
   // ---- run (each result goes into the report as soon as it is there)
   bool first = true;
   for (const RunSpec& spec : runs) {
-    RunResult r = run_once(model, md, *sc, rq, spec);
+    RunResult r = run_once(bundle, *sc, rq, spec);
     ojson j = run_json(model, *sc, r);
     if (rq.compare_float) {
       RunSpec fs = spec;
@@ -356,7 +357,7 @@ int run_bench(const BenchRequest& rq, ojson& report) {
       fs.lcm_urls.clear();
       fs.label = spec.label.empty() ? "float" : spec.label + ", float";
       fs.shadow_float = false;
-      RunResult f = run_once(model, md, *sc, rq, fs);
+      RunResult f = run_once(bundle, *sc, rq, fs);
       const HdlFloatDifference d = compare_trajectories(r.trajectory, f.trajectory);
       j["hdl_vs_float_rms_pu"] = d.rms_pu;
       j["hdl_vs_float_max_pu"] = d.max_pu;

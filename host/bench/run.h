@@ -23,6 +23,7 @@
 #include "bench/scenario.h"
 #include "bench/sweep.h"
 #include "controller/float_controller.h"
+#include "model/bundle.h"
 #include "plant/model.h"
 
 namespace amb::bench {
@@ -86,20 +87,20 @@ struct HdlFloatDifference {
 };
 
 // Runs the job described by `request`, filling `report` as it goes. Throws UsageError (bad option
-// value or combination), plant::ModelError / controller::ConfigError (model files), lcm::LcmError
+// value or combination), model::ModelError (model files), lcm::LcmError
 // (an LCM URL that cannot be opened), OutputError (a file that cannot be written) or
 // std::runtime_error. Returns the process exit code for a completed job (0).
 int run_bench(const BenchRequest& request, nlohmann::ordered_json& report);
 
 // The pieces, for tests.
-RunResult run_once(const plant::PlantModel& model, const std::string& model_dir, const Scenario& scenario,
-                   const BenchRequest& request, const RunSpec& spec);
+RunResult run_once(const model::ModelBundle& bundle, const Scenario& scenario, const BenchRequest& request,
+                   const RunSpec& spec);
 HdlFloatDifference compare_trajectories(const Trajectory& hdl, const Trajectory& flt);
 // The gain schedule's hysteresis around the midpoint between two design speeds (docs/hil_bench.md, run-up).
 inline constexpr double kScheduleHysteresisRpm = 50.0;
 // The gain schedule of a speed-ramp run (run_once): the scheduler with the spec's start design and
 // the spec's on/off, and, when on, the designs loaded (float systems, HDL images for `lanes`), their
-// state layouts checked (plant::ModelError) and `hdl_loop` / `float_loop` (either may be null)
+// state layouts checked (model::ModelError) and `hdl_loop` / `float_loop` (either may be null)
 // added as followers. Add the scheduler to the Scheduler before the float shadow, and make the
 // shadow follow it with float_designs.
 class HdlLoop;
@@ -108,7 +109,7 @@ struct GainScheduleSetup {
   std::unique_ptr<GainScheduler> scheduler;
   std::vector<std::shared_ptr<const controller::FloatController>> float_designs;
 };
-GainScheduleSetup make_gain_schedule(const std::string& model_dir, const RunSpec& spec, int lanes,
+GainScheduleSetup make_gain_schedule(const model::ModelBundle& bundle, const RunSpec& spec, int lanes,
                                      verilated::Interpolator interpolator, HdlLoop* hdl_loop, FloatLoop* float_loop);
 // After the run: the ticks at which the HDL's samples changed bank must be the planned effect ticks
 // up to `last_tick` (returned); throws std::runtime_error naming both lists otherwise.

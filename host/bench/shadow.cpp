@@ -4,8 +4,8 @@
 #include <cmath>
 #include <stdexcept>
 
-#include "amb_controller_model.h"
 #include "bench/float_loop.h"
+#include "golden/fixed_point.h"
 
 namespace amb::bench {
 
@@ -15,7 +15,6 @@ void FloatShadow::schedule_design(const DesignSwap& swap) {
 }
 
 void FloatShadow::on_sample(const Scheduler& s, const SampleEvent& e) {
-  constexpr double kLsb = verilated::AmbControllerModel::kLsb;
   if (samples_ > 0) {  // the HDL's words of the previous sample against the shadow's
     for (size_t j = 0; j < kAxes; ++j) {
       const double d = s.dac_pu()[j] - previous_pu_[j];
@@ -29,8 +28,8 @@ void FloatShadow::on_sample(const Scheduler& s, const SampleEvent& e) {
   // The inputs the HDL latches at this tick: the plant's ADC words now, the references as words.
   Eigen::Vector4d x_m, x_ref;
   for (int j = 0; j < kAxes; ++j) {
-    x_m[j] = static_cast<double>(s.plant().adc_words()[static_cast<size_t>(j)]) * kLsb;
-    x_ref[j] = static_cast<double>(verilated::AmbControllerModel::to_word(s.reference_pu()[static_cast<size_t>(j)])) * kLsb;
+    x_m[j] = fx::pu_of_word(s.plant().adc_words()[static_cast<size_t>(j)]);
+    x_ref[j] = fx::pu_of_word(fx::word_of_pu(s.reference_pu()[static_cast<size_t>(j)], "amb_controller"));
   }
   const Eigen::Vector4d out = controller_.step(x_m, x_ref);
   for (int j = 0; j < kAxes; ++j) {

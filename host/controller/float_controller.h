@@ -15,7 +15,8 @@
 // limited to +-1 pu). With the compensation off the controller's first 4 outputs go to the DAC
 // unchanged, as in the HDL.
 //
-// Bad input files give ConfigError with one line "FILE: KEY: problem (fix)".
+// The files are read by host/model (model/controller_model.h); bad input files give
+// model::ModelError (ConfigError here) with one line "FILE: KEY: problem (fix)".
 #pragma once
 #include <optional>
 #include <stdexcept>
@@ -25,34 +26,26 @@
 #include <Eigen/Dense>
 
 #include "amb_contract.h"
+#include "model/controller_model.h"
 
 namespace amb::controller {
 
-class ConfigError : public std::runtime_error {
- public:
-  ConfigError(const std::string& path, const std::string& key, const std::string& problem)
-      : std::runtime_error(path + ": " + key + ": " + problem) {}
-};
+using ConfigError = model::ModelError;
+using ControllerSystem = model::ControllerSystem;  // one discrete per-unit system of controller.json
+using InverseMethod = model::InverseMethod;
 
-// One discrete per-unit controller system of controller.json.
-struct ControllerSystem {
-  std::string variant;
-  std::vector<std::string> states, inputs, outputs;
-  Eigen::MatrixXd A, B, C, D;
-  double ts_s = 0.0;
-  bool compensated() const;  // outputs F_r (4) then x_b (4)
-};
-
-// The variant names of controller.json: its "variants" list (else every object with A, B, C, D).
+// One-file shorthands of model::ControllerFile: the variant names of controller.json (its
+// "variants" list, else every object with A, B, C, D), and one variant's system.
 std::vector<std::string> variant_names(const std::string& controller_json);
 ControllerSystem load_system(const std::string& controller_json, const std::string& variant);
-
-enum class InverseMethod { kSumOfAreas, kQuadratic };
 
 // The float inverse nonlinearity i_c(F, x) in per-unit.
 class InverseTable {
  public:
-  static InverseTable load(const std::string& actuator_json, InverseMethod method);
+  explicit InverseTable(const model::InverseTableData& table);
+  static InverseTable load(const std::string& actuator_json, InverseMethod method) {
+    return InverseTable(model::read_inverse_table(actuator_json, method));
+  }
   InverseMethod method() const { return method_; }
   // Current (pu, limited to +-output_limit) for a force reference and a position (pu).
   double current(double force_pu, double position_pu) const;

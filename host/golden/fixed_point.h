@@ -5,6 +5,8 @@
 #pragma once
 #include <cmath>
 #include <cstdint>
+#include <stdexcept>
+#include <string>
 
 #include "amb_contract.h"  // config/hardware.toml
 
@@ -56,6 +58,25 @@ inline int64_t from_double(double x, int bits, int frac = kFractionBits, bool* s
   if (scaled >= static_cast<double>(max_of(bits))) { if (saturated) *saturated = scaled > max_of(bits); return max_of(bits); }
   if (scaled <= static_cast<double>(min_of(bits))) { if (saturated) *saturated = scaled < min_of(bits); return min_of(bits); }
   if (saturated) *saturated = false;
+  return static_cast<int64_t>(scaled);
+}
+
+// ---- per-unit values and Q1.22 variable words (ADC words, references, DAC words, states)
+// One LSB of a variable word in per-unit: 2^-22 pu.
+inline constexpr double kLsbPu = 1.0 / static_cast<double>(int64_t{1} << kFractionBits);
+
+// The per-unit value of a variable word.
+inline double pu_of_word(int64_t word) { return static_cast<double>(word) * kLsbPu; }
+
+// The nearest variable word of a per-unit value (ties away from zero). Outside the word's range
+// [-2, 2) it throws std::out_of_range "<who>: <pu> pu is outside the 24-bit Q1.22 range [-2, 2)":
+// a value is never silently clipped.
+inline int64_t word_of_pu(double pu, const char* who) {
+  const double scaled = std::round(pu / kLsbPu);
+  if (!(scaled >= static_cast<double>(min_of(kVariableBits)) && scaled <= static_cast<double>(max_of(kVariableBits))))
+    throw std::out_of_range(std::string(who) + ": " + std::to_string(pu) + " pu is outside the " +
+                            std::to_string(kVariableBits) + "-bit Q1." + std::to_string(kFractionBits) +
+                            " range [-2, 2)");
   return static_cast<int64_t>(scaled);
 }
 

@@ -1,8 +1,8 @@
 // The plant model as the generator wrote it: build/model/plant.json (modal rotor (8), actuator,
 // sensor filter, per-unit bases), force_field.json (the nonlinear force law F(i_c, x) on a grid)
 // and bench_plant.json (config/bench_plant.toml validated: the plant's default options).
-//
-// A missing or malformed key, a NaN, or a matrix of the wrong size throws ModelError, whose
+// The types only: host/model (model/plant_model.h, load_plant_model) reads the files, and a
+// missing or malformed key, a NaN, or a matrix of the wrong size throws model::ModelError, whose
 // what() is one line: "<file>: <key>: <problem> (<fix>)".
 #pragma once
 
@@ -16,14 +16,12 @@
 #include <vector>
 
 #include "amb_contract.h"
+#include "model/model_error.h"
 
 namespace amb::plant {
 
 // A model file that is missing, malformed or inconsistent (one line: file, key, problem, fix).
-class ModelError : public std::runtime_error {
- public:
-  using std::runtime_error::runtime_error;
-};
+using ModelError = model::ModelError;
 
 constexpr int kAxes = contract::kAxes;  // bearing axes (A.x, A.y, B.x, B.y) and sensor axes (A.x, A.y, B.x, B.y)
 
@@ -115,10 +113,5 @@ struct PlantModel {
 
   std::string plant_file, force_field_file, bench_file;  // where it came from (for messages)
 };
-
-// Reads plant.json, force_field.json and bench_plant.json from the model folder (build/model).
-PlantModel load_plant_model(const std::filesystem::path& model_dir);
-PlantModel load_plant_model(const std::filesystem::path& plant_json, const std::filesystem::path& force_field_json,
-                            const std::filesystem::path& bench_plant_json);
 
 }  // namespace amb::plant

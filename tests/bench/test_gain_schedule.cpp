@@ -55,17 +55,17 @@ TEST(GainScheduleLayout, DifferentStatesAreRefusedNamingTheDesignAndTheState) {
   try {
     check_same_state_layout("v", designs, {{"x.0", "x.1"}, {"x.0", "y.1"}}, {});
     FAIL() << "no error";
-  } catch (const amb::plant::ModelError& e) {
+  } catch (const amb::model::ModelError& e) {
     const std::string m = e.what();
     EXPECT_NE(m.find("v designed at 1000 rpm: state 1 is y.1, in the 0 rpm design x.1"), std::string::npos) << m;
     EXPECT_NE(m.find("--schedule off"), std::string::npos) << m;
     EXPECT_EQ(m.find('\n'), std::string::npos);
   }
-  EXPECT_THROW(check_same_state_layout("v", designs, {{"x.0", "x.1"}, {"x.0"}}, {}), amb::plant::ModelError);
+  EXPECT_THROW(check_same_state_layout("v", designs, {{"x.0", "x.1"}, {"x.0"}}, {}), amb::model::ModelError);
   try {
     check_same_state_layout("v", designs, {{"x.0", "x.1"}, {"x.0", "x.1"}}, {{1, 0.5}, {1, 0.25}});
     FAIL() << "no error";
-  } catch (const amb::plant::ModelError& e) {
+  } catch (const amb::model::ModelError& e) {
     EXPECT_NE(std::string(e.what()).find("state 1 has another Q1.22 scale"), std::string::npos) << e.what();
   }
 }

@@ -18,6 +18,7 @@
 #include "bench/hdl_loop.h"
 #include "bench/scenario.h"
 #include "golden/controller_model.h"
+#include "model/bundle.h"
 #include "plant/model.h"
 #include "speed_common.h"
 
@@ -43,7 +44,7 @@ Replay replay(const speed::SpeedRun& run, const std::vector<DesignChoice>& desig
   layout.prog_depth = amb::verilated::AmbControllerModel::kProgDepth;
   layout.prog_banks = 2;
   amb::golden::ControllerModel g(layout, amb::golden::ControllerInterpolator::kSumOfAreas, {});
-  g.load_program_dir(HdlLoop::image_dir(designs[0].dir, variant, 1));
+  g.load_program_dir(amb::model::controller_program_dir(designs[0].dir, variant, 1));
   g.clear_states();
   // the HDL's DAC words of each sample (by its tick)
   std::map<uint64_t, std::array<int64_t, 4>> hdl;
@@ -54,7 +55,7 @@ Replay replay(const speed::SpeedRun& run, const std::vector<DesignChoice>& desig
     const uint64_t tick = k * kSampleClocks;
     if (next < run.design_swaps.size() && run.design_swaps[next] + shift_samples * kSampleClocks == tick) {
       // at the sample boundary: the image into the shadow, the swap at once (sample-atomic model)
-      g.load_program_shadow_dir(HdlLoop::image_dir(designs[next + 1].dir, variant, 1));
+      g.load_program_shadow_dir(amb::model::controller_program_dir(designs[next + 1].dir, variant, 1));
       g.request_swap();
       ++next;
     }
@@ -74,7 +75,7 @@ Replay replay(const speed::SpeedRun& run, const std::vector<DesignChoice>& desig
 TEST(RunupGolden, EverySampleRunsOnThePlannedDesignBitForBit) {
   const Scenario* sc = find_scenario("runup");
   ASSERT_NE(sc, nullptr);
-  const amb::plant::PlantModel model = amb::plant::load_plant_model(model_dir());
+  const auto bundle = amb::model::ModelBundle::load(model_dir());
   speed::SpeedOptions o;
   o.model_dir = model_dir();
   o.scenario = "runup";
@@ -82,8 +83,8 @@ TEST(RunupGolden, EverySampleRunsOnThePlannedDesignBitForBit) {
   o.skip_idle = true;
   o.record = true;
   o.timing = false;
-  const speed::SpeedRun run = speed::run_scenario(model, o);  // checks the HDL's banks against the plan
-  const std::vector<DesignChoice> designs = scheduled_designs(model_dir(), run.variant);
+  const speed::SpeedRun run = speed::run_scenario(*bundle, o);  // checks the HDL's banks against the plan
+  const std::vector<DesignChoice> designs = bundle->designs(run.variant);
   ASSERT_EQ(designs.size(), 7u);
   ASSERT_EQ(run.design_swaps.size(), designs.size() - 1);  // 0 -> 1000 -> ... -> 6000 rpm
   EXPECT_EQ(run.bank_swap_count, 1 + run.design_swaps.size());

@@ -18,6 +18,7 @@
 #include "bench/run.h"
 #include "bench/scenario.h"
 #include "bench/scheduler.h"
+#include "model/bundle.h"
 #include "plant/model.h"
 #include "plant/plant.h"
 
@@ -29,10 +30,12 @@ std::string model_dir() {
   return env && *env ? env : AMB_MODEL_DIR;
 }
 
-const plant::PlantModel& model() {
-  static const plant::PlantModel m = plant::load_plant_model(model_dir());
-  return m;
+const model::ModelBundle& bundle() {
+  static const std::shared_ptr<const model::ModelBundle> b = model::ModelBundle::load(model_dir());
+  return *b;
 }
+
+const plant::PlantModel& model() { return bundle().plant(); }
 
 // A controller that latches the ADC words at every tick (multiples of 5000 edges) and writes
 // DAC channel 0 at tick + offset with a value that encodes the tick: 0.01 pu x (k mod 50).
@@ -227,7 +230,8 @@ TEST(Scheduler, RejectsAPlantStepThatDoesNotDivideTheSample) {
 
 HdlLoopOptions hdl_options(const std::string& variant, bool skip_idle = false) {
   HdlLoopOptions o;
-  o.model_dir = model_dir();
+  o.program = bundle().controller_program(variant, o.lanes);
+  o.table_dir = bundle().interp_dir();
   o.variant = variant;
   o.skip_idle = skip_idle;
   return o;
@@ -282,7 +286,7 @@ TEST(HdlLoop, SkipIdleGivesTheSameBits) {
 }
 
 TEST(FloatLoop, WritesAtTheOffsetsTheHdlMeasured) {
-  const auto offsets = measure_hdl_dac_offsets(model_dir(), "flexible_balanced", false,
+  const auto offsets = measure_hdl_dac_offsets(bundle(), "flexible_balanced", false,
                                                verilated::Interpolator::kSumOfAreas);
   plant::Plant plant(model());
   FloatLoop loop(controller::FloatController::load(model_dir(), "flexible_balanced"), "flexible_balanced", offsets);
@@ -313,10 +317,10 @@ TEST(Run, SameSeedSameTrajectoryOtherSeedNot) {
   spec.variant = "flexible_balanced";
   spec.keep_trajectory = true;
   rq.seed = 7;
-  const RunResult a = run_once(model(), model_dir(), sc, rq, spec);
-  const RunResult b = run_once(model(), model_dir(), sc, rq, spec);
+  const RunResult a = run_once(bundle(), sc, rq, spec);
+  const RunResult b = run_once(bundle(), sc, rq, spec);
   rq.seed = 8;
-  const RunResult c = run_once(model(), model_dir(), sc, rq, spec);
+  const RunResult c = run_once(bundle(), sc, rq, spec);
   ASSERT_EQ(a.trajectory.sensor_pu.size(), 201u);
   EXPECT_EQ(a.trajectory.sensor_pu, b.trajectory.sensor_pu);
   EXPECT_NE(a.trajectory.sensor_pu, c.trajectory.sensor_pu) << "the seed reaches the noise";

@@ -23,6 +23,7 @@
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
+#include "model/bundle.h"
 #include "plant/model.h"
 #include "speed_common.h"
 
@@ -59,13 +60,13 @@ Config parse_config(const std::string& name) {
 
 // DIR/adc.memh: one line a sample, {ch3, ch2, ch1, ch0} as 24 hex digits (the testbench's
 // $readmemh); DIR/dac_verilator.txt: "cycle channel word" for every DAC write before the end.
-int record(const amb::plant::PlantModel& model, const std::string& model_dir, const std::string& dir, int samples) {
+int record(const amb::model::ModelBundle& bundle, const std::string& model_dir, const std::string& dir, int samples) {
   SpeedOptions o;
   o.model_dir = model_dir;
   o.duration_s = samples * 5e-5;
   o.skip_idle = false;
   o.record = true;
-  const SpeedRun r = run_scenario(model, o);
+  const SpeedRun r = run_scenario(bundle, o);
   std::filesystem::create_directories(dir);
   std::ofstream adc(dir + "/adc.memh"), dac(dir + "/dac_verilator.txt");
   if (!adc || !dac) throw std::runtime_error(dir + ": cannot write the recording (check the folder)");
@@ -108,8 +109,8 @@ int main(int argc, char** argv) {
   CLI11_PARSE(app, argc, argv);
 
   try {
-    const amb::plant::PlantModel model = amb::plant::load_plant_model(model_dir);
-    if (!record_dir.empty()) return record(model, model_dir, record_dir, samples);
+    const auto bundle = amb::model::ModelBundle::load(model_dir);
+    if (!record_dir.empty()) return record(*bundle, model_dir, record_dir, samples);
 
     std::vector<Config> list;
     std::stringstream ss(configs);
@@ -131,7 +132,7 @@ int main(int argc, char** argv) {
         o.lanes = list[c].lanes;
         o.plant_step_clocks = plant_step;
         o.plant_method = list[c].plant_method;
-        const SpeedRun r = run_scenario(model, o);
+        const SpeedRun r = run_scenario(*bundle, o);
         const SchedulerTiming& t = r.timing;
         Samples& s = got[c];
         s.cps.push_back(static_cast<double>(r.cycles) / t.total_s);
@@ -150,9 +151,9 @@ int main(int argc, char** argv) {
     out["scenario"] = "disturbance";
     out["duration_s"] = duration;
     out["runs"] = runs;
-    out["plant_step_clocks"] = plant_step > 0 ? plant_step : model.defaults.step_clocks;
+    out["plant_step_clocks"] = plant_step > 0 ? plant_step : bundle->plant().defaults.step_clocks;
     std::printf("disturbance, HDL in the loop, %.3f s simulated, plant step %d clocks, median of %d runs\n", duration,
-                plant_step > 0 ? plant_step : model.defaults.step_clocks, runs);
+                plant_step > 0 ? plant_step : bundle->plant().defaults.step_clocks, runs);
     std::printf("%-23s %12s %8s %10s %9s %7s %7s %7s\n", "config", "clocks/s", "RTF", "evals/clk", "plant us",
                 "model", "plant", "rest");
     for (size_t c = 0; c < list.size(); ++c) {

@@ -34,7 +34,8 @@ class Recorder final : public Extension {
 
 }  // namespace
 
-SpeedRun run_scenario(const plant::PlantModel& model, const SpeedOptions& opt) {
+SpeedRun run_scenario(const model::ModelBundle& bundle, const SpeedOptions& opt) {
+  const plant::PlantModel& model = bundle.plant();
   const Scenario* sc = find_scenario(opt.scenario);
   if (!sc) throw std::invalid_argument("no scenario " + opt.scenario + " (choose one of " + scenario_names() + ")");
   SpeedRun run;
@@ -57,15 +58,15 @@ SpeedRun run_scenario(const plant::PlantModel& model, const SpeedOptions& opt) {
   spec.variant = run.variant;
   spec.compensation = run.compensation;
   if (sc->speed_ramp) {
-    const DesignChoice start = choose_design(opt.model_dir, run.variant, 0.0, "auto");
+    const DesignChoice start = choose_design(bundle, run.variant, 0.0, "auto");
     spec.controller_dir = start.dir;
     spec.design_speed_rpm = start.speed_rpm;
     spec.gain_schedule = sc->gain_schedule;
   }
 
   HdlLoopOptions o;
-  o.model_dir = opt.model_dir;
-  o.controller_dir = spec.controller_dir;
+  o.program = bundle.controller_program(run.variant, opt.lanes, spec.controller_dir);
+  o.table_dir = bundle.interp_dir();
   o.variant = run.variant;
   o.compensation = run.compensation;
   o.skip_idle = opt.skip_idle;
@@ -74,7 +75,7 @@ SpeedRun run_scenario(const plant::PlantModel& model, const SpeedOptions& opt) {
 
   GainScheduleSetup gain;
   if (sc->speed_ramp)
-    gain = make_gain_schedule(opt.model_dir, spec, opt.lanes, verilated::Interpolator::kSumOfAreas, &loop, nullptr);
+    gain = make_gain_schedule(bundle, spec, opt.lanes, verilated::Interpolator::kSumOfAreas, &loop, nullptr);
 
   Scheduler scheduler(model, plant, loop);
   scheduler.enable_timing(opt.timing);

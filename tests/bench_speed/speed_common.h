@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "bench/scheduler.h"
+#include "model/bundle.h"
 #include "plant/model.h"
 
 namespace amb::bench::speed {
@@ -43,6 +44,7 @@ struct SpeedRun {
   uint32_t bank_swap_count = 0;        // a run-up: the HDL's swap counter at the end
 };
 
-SpeedRun run_scenario(const plant::PlantModel& model, const SpeedOptions& options);
+// `bundle`: the model folder options.model_dir, loaded (model::ModelBundle::load).
+SpeedRun run_scenario(const model::ModelBundle& bundle, const SpeedOptions& options);
 
 }  // namespace amb::bench::speed

@@ -18,6 +18,7 @@
 #include "bench/report.h"
 #include "bench/run.h"
 #include "bench/scenario.h"
+#include "model/bundle.h"
 #include "plant/model.h"
 #include "speed_common.h"
 
@@ -33,9 +34,9 @@ std::string model_dir() {
   return env ? env : AMB_MODEL_DIR;
 }
 
-const amb::plant::PlantModel& plant_model() {
-  static const amb::plant::PlantModel m = amb::plant::load_plant_model(model_dir());
-  return m;
+const amb::model::ModelBundle& bundle() {
+  static const std::shared_ptr<const amb::model::ModelBundle> b = amb::model::ModelBundle::load(model_dir());
+  return *b;
 }
 
 SpeedRun run(const std::string& scenario, bool compensation_run, bool skip, int lanes = 1,
@@ -50,7 +51,7 @@ SpeedRun run(const std::string& scenario, bool compensation_run, bool skip, int 
   o.compensation_run = compensation_run;
   o.record = true;
   o.timing = false;
-  return run_scenario(plant_model(), o);
+  return run_scenario(bundle(), o);
 }
 
 void expect_same_counters(const LoopCounters& a, const LoopCounters& b) {

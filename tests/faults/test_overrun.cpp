@@ -12,6 +12,7 @@
 
 #include "bench/faults.h"
 #include "bench/scheduler.h"
+#include "model/plant_model.h"
 #include "plant/model.h"
 #include "plant/plant.h"
 
@@ -21,7 +22,7 @@ namespace {
 const plant::PlantModel& model() {
   static const plant::PlantModel m = [] {
     const char* env = std::getenv("AMB_MODEL_DIR");
-    return plant::load_plant_model(env && *env ? env : AMB_MODEL_DIR);
+    return model::load_plant_model(env && *env ? env : AMB_MODEL_DIR);
   }();
   return m;
 }

@@ -1,6 +1,6 @@
 // Bad input to the C++ loaders, randomized with a fixed seed (docs/guarantees.md).
 //
-// The real build/model/plant.json, force_field.json, bench_plant.json (amb::plant::load_plant_model,
+// The real build/model/plant.json, force_field.json, bench_plant.json (amb::model::load_plant_model,
 // ModelError), controller.json and actuator.json (amb::controller::FloatController::load, ConfigError)
 // and the .memh images (amb::golden: read_memh, MacEngineModel::load_program_memh,
 // BilinearModel/QuadraticModel::load, std::runtime_error) are corrupted one way at a time:
@@ -39,6 +39,7 @@
 #include "controller/float_controller.h"
 #include "golden/interp_model.h"
 #include "golden/mac_engine_model.h"
+#include "model/plant_model.h"
 #include "plant/model.h"
 
 namespace {
@@ -445,12 +446,12 @@ const Target kActuator{"actuator.json",
                        {}};
 
 Outcome load_plant(const ScratchModel& s) {
-  return run_loader<amb::plant::ModelError>([&] { amb::plant::load_plant_model(s.dir()); });
+  return run_loader<amb::model::ModelError>([&] { amb::model::load_plant_model(s.dir()); });
 }
 
 // Every variant of controller.json's list, the compensated ones with both inverse tables.
 Outcome load_controllers(const ScratchModel& s) {
-  return run_loader<amb::controller::ConfigError>([&] {
+  return run_loader<amb::model::ModelError>([&] {
     const std::string dir = s.dir().string();
     const auto names = amb::controller::variant_names(dir + "/controller.json");
     if (names.empty()) throw std::logic_error("no variant loaded");

@@ -1,6 +1,7 @@
 # Coverage-guided fuzzing (libFuzzer, clang -fsanitize=fuzzer,address,undefined) of the C++
-# loaders of model artefacts: plant.json, force_field.json, bench_plant.json (plant::load_plant_model, host/plant/model.cpp),
-# controller.json and actuator.json's inverse tables (controller::FloatController, InverseTable),
+# loaders of model artefacts (host/model): plant.json, force_field.json, bench_plant.json
+# (model::load_plant_model), controller.json and actuator.json's inverse tables
+# (controller::FloatController, InverseTable, on model::ControllerFile and read_inverse_table),
 # the MAC program image and the interpolators' table images (golden models' .memh readers).
 #
 # Two roles of this file:
@@ -32,8 +33,9 @@ find_package(nlohmann_json REQUIRED)
 
 set(AMB_FUZZ_FLAGS -g -O1 -fno-omit-frame-pointer -fsanitize=address,undefined -fno-sanitize-recover=undefined)
 file(GLOB AMB_FUZZ_GOLDEN "${AMB_ROOT}/host/golden/*.cpp")
+file(GLOB AMB_FUZZ_MODEL "${AMB_ROOT}/host/model/*.cpp")
 add_library(amb_fuzz_loaders STATIC
-  "${AMB_ROOT}/host/plant/model.cpp"
+  ${AMB_FUZZ_MODEL}
   "${AMB_ROOT}/host/controller/float_controller.cpp" ${AMB_FUZZ_GOLDEN})
 if(NOT EXISTS "${AMB_CONTRACT_DIR}/amb_contract.h")
   message(FATAL_ERROR "AMB_CONTRACT_DIR=${AMB_CONTRACT_DIR} has no amb_contract.h: pass the main build's contract folder (run_fuzz.sh --contract)")

@@ -8,7 +8,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   const auto& dir = amb::fuzz::scratch({"actuator.json"});
   const auto path = dir / "actuator.json";
   amb::fuzz::write_file(path, data, size);
-  amb::fuzz::expect_accept_or_refuse<c::ConfigError>(path, [&] {
+  amb::fuzz::expect_accept_or_refuse<amb::model::ModelError>(path, [&] {
     c::InverseTable::load(path.string(), c::InverseMethod::kSumOfAreas);
     c::InverseTable::load(path.string(), c::InverseMethod::kQuadratic);
   });

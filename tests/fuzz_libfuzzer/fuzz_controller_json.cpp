@@ -8,7 +8,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   const auto& dir = amb::fuzz::scratch({"controller.json", "actuator.json"});
   const auto path = dir / "controller.json";
   amb::fuzz::write_file(path, data, size);
-  amb::fuzz::expect_accept_or_refuse<c::ConfigError>(path, [&] {
+  amb::fuzz::expect_accept_or_refuse<amb::model::ModelError>(path, [&] {
     for (const std::string& v : c::variant_names(path.string())) {
       c::FloatController::load(dir.string(), v, c::InverseMethod::kSumOfAreas);
       c::FloatController::load(dir.string(), v, c::InverseMethod::kQuadratic);

@@ -124,7 +124,10 @@ PropagatedBound propagated_bound(const controller::ControllerSystem& sys, const 
 }  // namespace
 
 std::string model_dir() { return AMB_MODEL_DIR; }
-std::string image_dir(const std::string& variant) { return verilated::AmbControllerModel::image_dir(variant); }
+std::string image_dir(const std::string& variant) { return model::controller_program_dir(model_dir(), variant, 1); }
+model::ControllerProgram controller_program(const std::string& variant) {
+  return model::read_controller_program(image_dir(variant), 1);
+}
 
 int64_t adc_word(double value) {
   const double w = std::round(value / kLsb);
@@ -253,7 +256,7 @@ AccuracyResult measure_accuracy(const std::string& variant, int samples, uint64_
   verilated::AmbControllerModel::Options options;
   options.interpolator = method;
   AmbControllerModel hdl(options);
-  hdl.load_program(image_dir(variant));
+  hdl.load_program(controller_program(variant));
   controller::FloatController shadow = controller::FloatController::load(model_dir(), variant, float_method(method));
   controller::FloatController reference = controller::FloatController::load(model_dir(), variant, float_method(method));
   const controller::ControllerSystem& sys = shadow.system();

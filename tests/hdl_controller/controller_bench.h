@@ -19,6 +19,7 @@
 #include "amb_controller_model.h"
 #include "controller/float_controller.h"
 #include "golden/controller_model.h"
+#include "model/program_image.h"
 
 namespace amb::test {
 
@@ -27,7 +28,9 @@ constexpr int kAxes = contract::kAxes;
 constexpr int kSampleClocks = static_cast<int>(contract::kSampleClocks);
 
 std::string model_dir();   // build/model
-std::string image_dir(const std::string& variant);
+std::string image_dir(const std::string& variant);  // build/model/controller/<variant>/lanes1
+// The program image of image_dir(variant), read (host/model), as the wrapper takes it.
+model::ControllerProgram controller_program(const std::string& variant);
 
 // The ADC: nearest 24-bit word, clipped at the converter's range.
 int64_t adc_word(double pu);

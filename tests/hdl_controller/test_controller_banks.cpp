@@ -196,7 +196,7 @@ TEST(ControllerBanks, BitExactWithRandomShadowWritesAndSwaps) {
   const int length = t::read_program(va).nonzero_coefficients + 16;
 
   AmbControllerModel hdl;
-  hdl.load_program(t::image_dir(va));
+  hdl.load_program(t::controller_program(va));
   ControllerModel golden = t::golden_controller(va);
   ASSERT_EQ(hdl.active_bank(), golden.active_bank());
   ASSERT_EQ(hdl.bank_swap_count(), golden.bank_swap_count());
@@ -319,7 +319,7 @@ TEST(ControllerBanks, NoSampleMixesTwoCoefficientSets) {
   std::string va, vb;
   ASSERT_TRUE(pick_pair(&va, &vb)) << "need two uncompensated variants in controller.json; " << t::variants_problem();
   AmbControllerModel hdl;
-  hdl.load_program(t::image_dir(va));
+  hdl.load_program(t::controller_program(va));
   const int bank0 = hdl.active_bank();
   Loop loop(hdl, 777);
   std::mt19937_64 rng(0x611c4ull);
@@ -343,7 +343,7 @@ TEST(ControllerBanks, NoSampleMixesTwoCoefficientSets) {
       if (loop.prepared() == ks) loop.prepare_next();
       ++streams_across_tick;
     }
-    hdl.load_program_shadow(t::image_dir(next_is_b ? vb : va));
+    hdl.load_program_shadow(t::controller_program(next_is_b ? vb : va));
     // 2. the request: at a tick edge, next to it, in the engine run, at the end edge, or between
     const int kr = loop.sample_at(hdl.clocks() + 1) + 1;   // the next tick after the stream
     uint64_t at;
@@ -419,7 +419,7 @@ TEST(ControllerBanks, SwapOnASkippedEdgeAsCycleByCycle) {
   std::vector<uint64_t> evaluations(2);
   for (int fast = 0; fast < 2; ++fast) {
     AmbControllerModel hdl;
-    hdl.load_program(t::image_dir(va));
+    hdl.load_program(t::controller_program(va));
     hdl.on_dac_write([&logs, fast](const ControllerDacWrite& w) { logs[fast].push_back(w); });
     auto run = [&](uint64_t n) { fast ? hdl.advance_fast(n) : hdl.advance(n); };
     for (int j = 0; j < 4; ++j) hdl.set_adc_word(j, 50000 * (j + 1));
@@ -427,7 +427,7 @@ TEST(ControllerBanks, SwapOnASkippedEdgeAsCycleByCycle) {
     hdl.set_enable(true);
     run(2 * kTs + 3000);                     // two samples, then idle in the third period
     ASSERT_TRUE(hdl.quiescent());
-    hdl.load_program_shadow(t::image_dir(vb));   // 4096 clocks: across the next tick
+    hdl.load_program_shadow(t::controller_program(vb));   // 4096 clocks: across the next tick
     run(t0 + 3 * kTs + 2500 - 1 - hdl.clocks());  // idle again, 2500 clocks after the 4th tick
     ASSERT_TRUE(hdl.quiescent());
     ASSERT_EQ(hdl.bank_swap_count(), 1u);

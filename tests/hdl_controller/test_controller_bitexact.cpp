@@ -76,7 +76,7 @@ void run_variant(const std::string& variant, Interpolator method, int closed_loo
   AmbControllerModel::Options options;
   options.interpolator = method;
   AmbControllerModel hdl(options);
-  hdl.load_program(t::image_dir(variant));
+  hdl.load_program(t::controller_program(variant));
   ControllerModel golden(t::controller_layout(), t::golden_method(method),
                          amb::golden::make_interpolation(t::golden_method(method), t::model_dir() + "/interp"));
   golden.load_program_dir(t::image_dir(variant));

@@ -30,7 +30,7 @@ struct Timing {
 
 Timing run_timing(const std::string& variant, int samples) {
   AmbControllerModel hdl;
-  hdl.load_program(t::image_dir(variant));
+  hdl.load_program(t::controller_program(variant));
   hdl.set_compensation(t::read_program(variant).compensated);
   HdlSample record;
   t::attach(hdl, record);
@@ -94,7 +94,7 @@ TEST(ControllerOverrun, LateTickIsCountedAndSkipped) {
   ASSERT_FALSE(t::variants().empty()) << t::variants_problem();
   const std::string variant = t::variants().front();
   AmbControllerModel hdl;
-  hdl.load_program(t::image_dir(variant));
+  hdl.load_program(t::controller_program(variant));
   hdl.set_compensation(t::read_program(variant).compensated);
   ControllerModel golden = t::golden_controller(variant);
   HdlSample record;
@@ -150,7 +150,7 @@ TEST(ControllerClocking, StepAdvanceAndFastPathAgree) {
   std::vector<uint64_t> evaluations(3);
   for (int mode = 0; mode < 3; ++mode) {
     AmbControllerModel hdl;
-    hdl.load_program(t::image_dir(variant));
+    hdl.load_program(t::controller_program(variant));
     hdl.set_compensation(compensated);
     hdl.on_dac_write([&logs, mode](const ControllerDacWrite& w) { logs[mode].push_back(w); });
     const uint64_t start = hdl.clocks();
@@ -198,7 +198,7 @@ TEST(ControllerProgramSwap, VariantSwapThroughSecondPort) {
   for (const std::string& variant : {vs[0], vs[1], vs[0]}) {
     hdl.set_enable(false);
     hdl.finish_sample();
-    hdl.load_program(t::image_dir(variant));   // also clears the states
+    hdl.load_program(t::controller_program(variant));   // also clears the states
     const bool compensated = t::read_program(variant).compensated;
     hdl.set_compensation(compensated);
     ControllerModel golden = t::golden_controller(variant);
@@ -232,7 +232,7 @@ TEST(ControllerProgramSwap, ProgramPortReadsBackTheShadow) {
   const std::string variant = t::variants().front();
   AmbControllerModel hdl;
   EXPECT_EQ(hdl.active_bank(), 0);
-  hdl.load_program_shadow(t::image_dir(variant));
+  hdl.load_program_shadow(t::controller_program(variant));
   EXPECT_EQ(hdl.active_bank(), 0);
   EXPECT_EQ(hdl.bank_swap_count(), 0u);
   const auto words = amb::golden::read_memh(t::image_dir(variant) + "/prog_lane0.memh", 46,
@@ -257,16 +257,25 @@ TEST(ControllerProgramSwap, ProgramPortReadsBackTheShadow) {
 
 TEST(ControllerHost, ClearErrors) {
   AmbControllerModel hdl;
-  try {
-    hdl.load_program("/nonexistent/controller/dir");
+  try {  // the image is read by host/model, which names the file and the fix
+    hdl.load_program(amb::model::read_controller_program("/nonexistent/controller/dir", 1));
     FAIL() << "no error for a missing program";
-  } catch (const std::runtime_error& e) {
+  } catch (const amb::model::ModelError& e) {
     EXPECT_NE(std::string(e.what()).find("/nonexistent/controller/dir/program.json"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("python -m gen build"), std::string::npos) << e.what();
   }
+  // an image for another build is refused before a word is written
+  ASSERT_FALSE(t::variants().empty()) << t::variants_problem();
+  amb::model::ControllerProgram four = t::controller_program(t::variants().front());
+  four.lane_words.resize(4, four.lane_words.front());
+  EXPECT_THROW(hdl.load_program(four), std::invalid_argument);
+  amb::model::ControllerProgram short_image = t::controller_program(t::variants().front());
+  short_image.lane_words.front().pop_back();
+  EXPECT_THROW(hdl.load_program(short_image), std::invalid_argument);
   EXPECT_THROW(hdl.set_adc(0, 2.5), std::out_of_range);
   EXPECT_THROW(hdl.set_adc_word(4, 0), std::out_of_range);
   ASSERT_FALSE(t::variants().empty()) << t::variants_problem();
-  hdl.load_program(t::image_dir(t::variants().front()));
+  hdl.load_program(t::controller_program(t::variants().front()));
   hdl.set_enable(true);
   hdl.advance(3);                           // a sample is in progress
   EXPECT_FALSE(hdl.quiescent());
@@ -285,7 +294,7 @@ TEST(ControllerHost, FstTraceOnRequest) {
     AmbControllerModel::Options o;
     o.fst_path = path.string();
     AmbControllerModel hdl(o);
-    hdl.load_program(t::image_dir(t::variants().front()));
+    hdl.load_program(t::controller_program(t::variants().front()));
     hdl.set_enable(true);
     hdl.advance(2 * t::kSampleClocks);
     EXPECT_EQ(hdl.counters().samples, 2u);

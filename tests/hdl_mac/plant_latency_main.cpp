@@ -19,7 +19,8 @@ int main(int argc, char** argv) {
     nlohmann::json cycles, predicted, outputs_ready, lane_lengths, padding;
     int nonzeros = -1, overhead = -1;
     for (int lanes : {1, 2, 4}) {
-      amb::verilated::PlantEmulatorModel emu(lanes);
+      amb::verilated::PlantEmulatorModel emu(
+          amb::model::read_plant_program(amb::verilated::PlantEmulatorModel::image_dir(lanes), lanes));
       for (int i = 0; i < emu.n_states(); ++i) emu.set_state(i, 0.01 * (i % 5 - 2));
       for (int i = 0; i < emu.n_inputs(); ++i) emu.set_input(i, 0.1);
       const auto u = emu.update();

@@ -31,12 +31,17 @@ using amb::test::PlantSystem;
 using amb::verilated::PlantEmulatorModel;
 namespace fx = amb::fx;
 
-constexpr double kLsb = 1.0 / (1 << amb::contract::kFractionBits);
+constexpr double kLsb = fx::kLsbPu;
 constexpr int kPaperUpdateClocks = 1007;   // Table IV: latency of one cycle, ZOH
 
 const PlantSystem& plant() {
   static const PlantSystem p = amb::test::load_plant_system(AMB_PLANT_JSON);
   return p;
+}
+
+// The program of the build of `lanes` lanes (host/model reads its program.json).
+amb::model::PlantProgram emulator_program(int lanes) {
+  return amb::model::read_plant_program(PlantEmulatorModel::image_dir(lanes), lanes);
 }
 
 ImageSystem images(int lanes) {
@@ -55,7 +60,7 @@ TEST(PlantEmulatorImages, HoldThePlantQuantisedToQ22) {
     EXPECT_LE((s.B - p.B).cwiseAbs().maxCoeff(), 0.5 * kLsb) << lanes << " lanes";
     EXPECT_LE((s.C - p.C).cwiseAbs().maxCoeff(), 0.5 * kLsb) << lanes << " lanes";
     if (p.D.size()) EXPECT_LE((s.D - p.D).cwiseAbs().maxCoeff(), 0.5 * kLsb) << lanes << " lanes";
-    PlantEmulatorModel emu(lanes);
+    PlantEmulatorModel emu(emulator_program(lanes));
     EXPECT_EQ(s.nonzero_coefficients, emu.program().nonzero_coefficients) << lanes << " lanes";
     EXPECT_EQ(emu.n_states(), static_cast<int>(p.states.size()));
     EXPECT_EQ(emu.program().inputs, p.inputs);
@@ -67,7 +72,7 @@ TEST(PlantEmulatorTrace, WritesAnFstOnlyWhenAsked) {
   const std::filesystem::path fst = std::filesystem::path(::testing::TempDir()) / "plant_emulator_trace.fst";
   std::filesystem::remove(fst);
   {
-    PlantEmulatorModel emu(1, fst.string());
+    PlantEmulatorModel emu(emulator_program(1), fst.string());
     emu.set_input(0, 0.5);
     emu.update();
   }   // the destructor calls final() and closes the trace
@@ -76,7 +81,7 @@ TEST(PlantEmulatorTrace, WritesAnFstOnlyWhenAsked) {
   std::ifstream in(fst, std::ios::binary);
   EXPECT_EQ(in.get(), 0) << "an FST file starts with its header block (type 0)";
   std::filesystem::remove(fst);
-  { PlantEmulatorModel emu(1); emu.update(); }
+  { PlantEmulatorModel emu(emulator_program(1)); emu.update(); }
   EXPECT_FALSE(std::filesystem::exists(fst));
 }
 
@@ -87,7 +92,7 @@ TEST(PlantEmulatorBitExact, MatchesGoldenOnTheRealPlant) {
   const int n = static_cast<int>(p.states.size()), m = static_cast<int>(p.inputs.size()),
             q = static_cast<int>(p.outputs.size());
   for (int lanes : {1, 2, 4}) {
-    PlantEmulatorModel emu(lanes);
+    PlantEmulatorModel emu(emulator_program(lanes));
     amb::golden::MacLayout lay;
     lay.lanes = lanes;
     MacEngineModel golden(lay);
@@ -127,7 +132,7 @@ TEST(PlantEmulatorBitExact, MatchesGoldenOnTheRealPlant) {
 TEST(PlantEmulatorLockStep, ClockByClockEqualsUpdate) {
   // The bench owns the clock: one start per 5000-clock sample (Ts = 50 us at 100 MHz), then ticks.
   constexpr int kClocksPerSample = static_cast<int>(amb::contract::kSampleClocks);
-  PlantEmulatorModel whole(1), stepped(1);
+  PlantEmulatorModel whole(emulator_program(1)), stepped(emulator_program(1));
   std::mt19937_64 rng(5);
   std::uniform_real_distribution<double> uni(-0.5, 0.5);
   for (int i = 0; i < whole.n_states(); ++i) {
@@ -162,7 +167,7 @@ TEST(PlantEmulatorLockStep, ClockByClockEqualsUpdate) {
 TEST(PlantEmulatorLatency, OneZohUpdate) {
   int nonzeros = 0;
   for (int lanes : {1, 2, 4}) {
-    PlantEmulatorModel emu(lanes);
+    PlantEmulatorModel emu(emulator_program(lanes));
     for (int i = 0; i < emu.n_states(); ++i) emu.set_state(i, 0.01 * (i % 7 - 3));
     for (int i = 0; i < emu.n_inputs(); ++i) emu.set_input(i, 0.1);
     const auto u = emu.update();
@@ -265,7 +270,7 @@ TEST(PlantEmulatorAccuracy, ClosedLoopAgainstDoublePrecision) {
   const Eigen::MatrixXd dC = (q.C - p.C).cwiseAbs(), dD = (q.D - p.D).cwiseAbs();
   const Eigen::VectorXd b_row = p.B.cwiseAbs().rowwise().sum(), d_row = p.D.cwiseAbs().rowwise().sum();
 
-  PlantEmulatorModel emu(1);
+  PlantEmulatorModel emu(emulator_program(1));
   const auto t0 = std::chrono::steady_clock::now();
   std::mt19937_64 rng(2024);
   std::uniform_real_distribution<double> force(-0.5, 0.5);

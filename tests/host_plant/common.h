@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <string>
 
+#include "model/plant_model.h"
 #include "plant/model.h"
 #include "plant/plant.h"
 
@@ -17,7 +18,7 @@ inline std::filesystem::path model_dir() {
 
 // The generated model, loaded once.
 inline const amb::plant::PlantModel& model() {
-  static const amb::plant::PlantModel m = amb::plant::load_plant_model(model_dir());
+  static const amb::plant::PlantModel m = amb::model::load_plant_model(model_dir());
   return m;
 }
 

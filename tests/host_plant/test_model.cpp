@@ -10,7 +10,7 @@
 
 namespace {
 
-using amb::plant::ModelError;
+using amb::model::ModelError;
 using nlohmann::json;
 namespace fs = std::filesystem;
 
@@ -39,7 +39,7 @@ class BadModel : public ::testing::Test {
   // The ModelError message of loading the scratch folder (fails the test if it loads).
   std::string load_error() {
     try {
-      amb::plant::load_plant_model(dir_);
+      amb::model::load_plant_model(dir_);
     } catch (const ModelError& err) {
       const std::string what = err.what();
       std::cout << "    ModelError: " << what << "\n";
