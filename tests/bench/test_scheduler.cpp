@@ -226,6 +226,50 @@ TEST(Scheduler, RejectsAPlantStepThatDoesNotDivideTheSample) {
   EXPECT_THROW(Scheduler(model(), plant, loop), std::invalid_argument);
 }
 
+// ---- the model bundle (host/model) ------------------------------------------------------------
+
+TEST(ModelBundle, ReadsEachArtefactOnce) {
+  const model::ModelBundle& b = bundle();
+  const auto first = b.controller_program("flexible_balanced", 1);
+  EXPECT_EQ(first.get(), b.controller_program("flexible_balanced", 1).get()) << "the image is read once";
+  EXPECT_NE(first.get(), b.controller_program("flexible_balanced", 4).get()) << "another lane count, another image";
+  EXPECT_EQ(first->lanes(), 1);
+  EXPECT_EQ(first->depth(), verilated::AmbControllerModel::kProgDepth);
+  EXPECT_EQ(first->words(), static_cast<uint64_t>(verilated::AmbControllerModel::kProgDepth));
+  EXPECT_EQ(&b.system("flexible_balanced"), &b.system("flexible_balanced", b.dir())) << "\"\" is the bundle's folder";
+  EXPECT_EQ(&b.controller_file(), &b.controller_file(b.dir()));
+  EXPECT_FALSE(b.designs("flexible_balanced").empty());
+}
+
+TEST(ModelBundle, ErrorsNameTheFileTheKeyTheProblemAndTheFix) {
+  try {
+    model::ModelBundle::load("/nonexistent/model");
+    FAIL() << "no error for a missing model folder";
+  } catch (const model::ModelError& e) {
+    EXPECT_EQ(e.file(), "/nonexistent/model");
+    EXPECT_EQ(e.key(), "<folder>");
+    EXPECT_EQ(std::string(e.what()), "/nonexistent/model: <folder>: no such model folder (build it: cmake --build "
+                                     "build --target model, or give --model DIR)");
+  }
+  try {
+    bundle().system("no_such_variant");
+    FAIL() << "no error for a missing variant";
+  } catch (const model::ModelError& e) {
+    EXPECT_EQ(e.file(), bundle().dir() + "/controller.json");
+    EXPECT_EQ(e.key(), "no_such_variant");
+    EXPECT_EQ(e.problem(), "missing");
+    EXPECT_FALSE(e.fix().empty());
+    EXPECT_EQ(std::string(e.what()).find('\n'), std::string::npos);
+  }
+  try {
+    bundle().controller_program("no_such_variant", 1);
+    FAIL() << "no error for a missing program image";
+  } catch (const model::ModelError& e) {
+    EXPECT_EQ(e.file(), bundle().dir() + "/controller/no_such_variant/lanes1/program.json");
+    EXPECT_EQ(e.key(), "<file>");
+  }
+}
+
 // ---- the Verilated controller --------------------------------------------------------------
 
 HdlLoopOptions hdl_options(const std::string& variant, bool skip_idle = false) {
