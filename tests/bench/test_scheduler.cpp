@@ -18,6 +18,7 @@
 #include "bench/run.h"
 #include "bench/scenario.h"
 #include "bench/scheduler.h"
+#include "model/bundle.h"
 #include "plant/model.h"
 #include "plant/plant.h"
 
@@ -29,10 +30,12 @@ std::string model_dir() {
   return env && *env ? env : AMB_MODEL_DIR;
 }
 
-const plant::PlantModel& model() {
-  static const plant::PlantModel m = plant::load_plant_model(model_dir());
-  return m;
+const model::ModelBundle& bundle() {
+  static const std::shared_ptr<const model::ModelBundle> b = model::ModelBundle::load(model_dir());
+  return *b;
 }
+
+const plant::PlantModel& model() { return bundle().plant(); }
 
 // A controller that latches the ADC words at every tick (multiples of 5000 edges) and writes
 // DAC channel 0 at tick + offset with a value that encodes the tick: 0.01 pu x (k mod 50).
@@ -223,11 +226,56 @@ TEST(Scheduler, RejectsAPlantStepThatDoesNotDivideTheSample) {
   EXPECT_THROW(Scheduler(model(), plant, loop), std::invalid_argument);
 }
 
+// ---- the model bundle (host/model) ------------------------------------------------------------
+
+TEST(ModelBundle, ReadsEachArtefactOnce) {
+  const model::ModelBundle& b = bundle();
+  const auto first = b.controller_program("flexible_balanced", 1);
+  EXPECT_EQ(first.get(), b.controller_program("flexible_balanced", 1).get()) << "the image is read once";
+  EXPECT_NE(first.get(), b.controller_program("flexible_balanced", 4).get()) << "another lane count, another image";
+  EXPECT_EQ(first->lanes(), 1);
+  EXPECT_EQ(first->depth(), verilated::AmbControllerModel::kProgDepth);
+  EXPECT_EQ(first->words(), static_cast<uint64_t>(verilated::AmbControllerModel::kProgDepth));
+  EXPECT_EQ(&b.system("flexible_balanced"), &b.system("flexible_balanced", b.dir())) << "\"\" is the bundle's folder";
+  EXPECT_EQ(&b.controller_file(), &b.controller_file(b.dir()));
+  EXPECT_FALSE(b.designs("flexible_balanced").empty());
+}
+
+TEST(ModelBundle, ErrorsNameTheFileTheKeyTheProblemAndTheFix) {
+  try {
+    model::ModelBundle::load("/nonexistent/model");
+    FAIL() << "no error for a missing model folder";
+  } catch (const model::ModelError& e) {
+    EXPECT_EQ(e.file(), "/nonexistent/model");
+    EXPECT_EQ(e.key(), "<folder>");
+    EXPECT_EQ(std::string(e.what()), "/nonexistent/model: <folder>: no such model folder (build it: cmake --build "
+                                     "build --target model, or give --model DIR)");
+  }
+  try {
+    bundle().system("no_such_variant");
+    FAIL() << "no error for a missing variant";
+  } catch (const model::ModelError& e) {
+    EXPECT_EQ(e.file(), bundle().dir() + "/controller.json");
+    EXPECT_EQ(e.key(), "no_such_variant");
+    EXPECT_EQ(e.problem(), "missing");
+    EXPECT_FALSE(e.fix().empty());
+    EXPECT_EQ(std::string(e.what()).find('\n'), std::string::npos);
+  }
+  try {
+    bundle().controller_program("no_such_variant", 1);
+    FAIL() << "no error for a missing program image";
+  } catch (const model::ModelError& e) {
+    EXPECT_EQ(e.file(), bundle().dir() + "/controller/no_such_variant/lanes1/program.json");
+    EXPECT_EQ(e.key(), "<file>");
+  }
+}
+
 // ---- the Verilated controller --------------------------------------------------------------
 
 HdlLoopOptions hdl_options(const std::string& variant, bool skip_idle = false) {
   HdlLoopOptions o;
-  o.model_dir = model_dir();
+  o.program = bundle().controller_program(variant, o.lanes);
+  o.table_dir = bundle().interp_dir();
   o.variant = variant;
   o.skip_idle = skip_idle;
   return o;
@@ -282,7 +330,7 @@ TEST(HdlLoop, SkipIdleGivesTheSameBits) {
 }
 
 TEST(FloatLoop, WritesAtTheOffsetsTheHdlMeasured) {
-  const auto offsets = measure_hdl_dac_offsets(model_dir(), "flexible_balanced", false,
+  const auto offsets = measure_hdl_dac_offsets(bundle(), "flexible_balanced", false,
                                                verilated::Interpolator::kSumOfAreas);
   plant::Plant plant(model());
   FloatLoop loop(controller::FloatController::load(model_dir(), "flexible_balanced"), "flexible_balanced", offsets);
@@ -313,10 +361,10 @@ TEST(Run, SameSeedSameTrajectoryOtherSeedNot) {
   spec.variant = "flexible_balanced";
   spec.keep_trajectory = true;
   rq.seed = 7;
-  const RunResult a = run_once(model(), model_dir(), sc, rq, spec);
-  const RunResult b = run_once(model(), model_dir(), sc, rq, spec);
+  const RunResult a = run_once(bundle(), sc, rq, spec);
+  const RunResult b = run_once(bundle(), sc, rq, spec);
   rq.seed = 8;
-  const RunResult c = run_once(model(), model_dir(), sc, rq, spec);
+  const RunResult c = run_once(bundle(), sc, rq, spec);
   ASSERT_EQ(a.trajectory.sensor_pu.size(), 201u);
   EXPECT_EQ(a.trajectory.sensor_pu, b.trajectory.sensor_pu);
   EXPECT_NE(a.trajectory.sensor_pu, c.trajectory.sensor_pu) << "the seed reaches the noise";
