@@ -5,9 +5,14 @@
 // Both reads are registered, one clock of latency, and hold their value while the enable is low.
 // Port B is read-first: a read and a write of the same address in one clock return the old word.
 // A port-A read of the word port B writes in the same clock also returns the old word here; on
-// the real RAMB16 that cross-port collision is undefined, so the users of this RAM never rely on
-// it (the engine never reads the state bank it writes; a host rewriting a coefficient while that
-// very instruction is fetched gets the old or the new word, both well-formed).
+// the real RAMB16 and DP16KD that cross-port collision is undefined, so the users of this RAM
+// never rely on it (the engine never reads the state bank it writes; a host rewriting a
+// coefficient while that very instruction is fetched gets the old or the new word, both
+// well-formed). The memory says so to synthesis (no_rw_check): without it Yosys would build the
+// old-word behaviour in fabric: a bypass register and a multiplexer for every bit of every read
+// port that shares the RAM with a write port (on ECP5 a 24-bit variable RAM's port A got 25
+// flip-flops and 24 LUTs, and its output had to pass a LUT before its register). Port B's own
+// read-first stays the RAM's native mode (DP16KD WRITEMODE READBEFOREWRITE).
 //
 // INIT_FILE: "" fills the RAM with zeros (so no simulator's idea of an initial value leaks in);
 // otherwise $readmemh(INIT_FILE) into words 0 .. INIT_WORDS-1, one word a line, INIT_WORDS lines
@@ -37,6 +42,7 @@ module dp_bram #(
   output logic [WIDTH-1:0]    b_rdata_o
 );
 
+  (* no_rw_check *)
   logic [WIDTH-1:0] mem_q [DEPTH];
 
   initial begin

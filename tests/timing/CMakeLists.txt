@@ -5,12 +5,12 @@
 #  - timing.fpga.fmax: the gate, worst-seed Fmax >= 100 MHz for every expected top
 #  - timing.fpga.flow: the flow's failure reporting and critical-path sums
 #
-# The place-and-route gate is opt-in (-DAMB_TEST_FPGA_TIMING=ON) until two things hold: the
-# 2nd-order 4-lane amb_controller top misses 100 MHz (93.91 MHz worst seed: its c3 ROM and the one
-# multiplier end up far apart, docs/fpga_timing.md says what closing it would cost), and a cold
-# flow (13 synthesis and 21 place-and-route runs, ~590 CPU s) does not fit the CI budget (39 of
-# its 40 minutes are taken). The flow's own failure-reporting test runs by default.
-option(AMB_TEST_FPGA_TIMING "ctest places and routes every HDL top and gates Fmax >= 100 MHz" OFF)
+# The place-and-route gate runs by default. A cold flow (13 syntheses and 21 place-and-routes) takes
+# ~600 CPU s, ~5 minutes on the two cores when idle; its results are cached by design hash under
+# ~/.cache/amb-hil/fpga-timing ($AMB_FPGA_TIMING_CACHE), so a tree whose HDL and tables did not
+# change is not placed again (CI on this machine). -DAMB_TEST_FPGA_TIMING=OFF leaves it out; the
+# flow's own failure-reporting test runs either way.
+option(AMB_TEST_FPGA_TIMING "ctest places and routes every HDL top and gates Fmax >= 100 MHz" ON)
 if(AMB_TEST_FPGA_TIMING)
   add_test(NAME timing.fpga.build COMMAND ${CMAKE_COMMAND} --build ${CMAKE_BINARY_DIR} --target fpga_timing)
   # the flow runs two tools at once: nothing else beside it on the two cores; a cold cache takes
