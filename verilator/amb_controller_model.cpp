@@ -18,6 +18,22 @@
 #include "verilated.h"
 #include "verilated_fst_c.h"
 
+// Verilator 5.006's NBA region of each build: generated with external linkage, not declared in the
+// model's headers. CoreImpl calls it directly for a rising edge whose inputs did not change (see
+// CoreImpl::clock); another Verilator version fails to compile here, as with the trigger below.
+#define AMB_CONTROLLER_BUILD(P)                                              \
+  void P##___024root___eval_nba(P##___024root* vlSelf);                      \
+  template <>                                                                \
+  struct NbaRegion<P> {                                                      \
+    static void run(P##___024root* root) { P##___024root___eval_nba(root); } \
+  };
+template <class V>
+struct NbaRegion;
+AMB_CONTROLLER_BUILD(Vamb_controller_sum_of_areas)
+AMB_CONTROLLER_BUILD(Vamb_controller_sum_of_areas_lanes4)
+AMB_CONTROLLER_BUILD(Vamb_controller_quadratic)
+#undef AMB_CONTROLLER_BUILD
+
 namespace amb::verilated {
 
 namespace {
@@ -117,27 +133,30 @@ class CoreImpl final : public AmbControllerModel::Core {
     const bool bank = top_->prog_bank_o;
     swap_request_ = false;
     top_->rst_ni = 0;
-    top_->eval();
-    clock(0);
+    settle();
+    clock(0);                 // rst_ni low: a full eval
     top_->rst_ni = 1;
+    inputs_changed_ = true;
     swap_request_ = bank;   // keep the active bank (the reset selected bank 0; idle: swaps at once)
     clock(0);
     samples_seen_ = top_->sample_count_o;
   }
 
   void advance(uint64_t clocks, bool fast) override {
-    top_->eval();  // inputs the caller set since the last edge reach the combinational outputs
+    if (inputs_changed_) settle();  // inputs the caller set since the last edge reach the outputs
     while (clocks > 0) {
       uint64_t jump = 0;
       if (fast && clocks > 1 && top_->quiescent_o && top_->skippable_o > 0) {
         jump = std::min<uint64_t>(top_->skippable_o, clocks - 1);
         top_->skip_i = 1;
         top_->skip_clocks_i = static_cast<uint32_t>(jump);
+        inputs_changed_ = true;
       }
       clock(jump);
       if (jump) {
         top_->skip_i = 0;
         top_->skip_clocks_i = 0;
+        inputs_changed_ = true;
       }
       clocks -= 1 + jump;
     }
@@ -150,17 +169,21 @@ class CoreImpl final : public AmbControllerModel::Core {
     top_->var_we_i = 1;
     top_->var_addr_i = address;
     top_->var_wdata_i = static_cast<uint32_t>(fx::to_word(word, kVarBits));
+    inputs_changed_ = true;
     clock(0);
     top_->var_en_i = 0;
     top_->var_we_i = 0;
+    inputs_changed_ = true;
   }
 
   int64_t read_variable(unsigned address) override {
     top_->var_en_i = 1;
     top_->var_we_i = 0;
     top_->var_addr_i = address;
+    inputs_changed_ = true;
     clock(0);
     top_->var_en_i = 0;
+    inputs_changed_ = true;
     return fx::sign_extend(top_->var_rdata_o, kVarBits);
   }
 
@@ -170,9 +193,11 @@ class CoreImpl final : public AmbControllerModel::Core {
     top_->prog_lane_i = static_cast<uint8_t>(lane);
     top_->prog_addr_i = static_cast<uint16_t>(address);
     top_->prog_wdata_i = word;
+    inputs_changed_ = true;
     clock(0);
     top_->prog_en_i = 0;
     top_->prog_we_i = 0;
+    inputs_changed_ = true;
   }
 
   uint64_t read_program(int lane, int address) override {
@@ -180,20 +205,20 @@ class CoreImpl final : public AmbControllerModel::Core {
     top_->prog_we_i = 0;
     top_->prog_lane_i = static_cast<uint8_t>(lane);
     top_->prog_addr_i = static_cast<uint16_t>(address);
+    inputs_changed_ = true;
     clock(0);
     top_->prog_en_i = 0;
+    inputs_changed_ = true;
     return top_->prog_rdata_o;
   }
 
   void request_swap() override { swap_request_ = true; }
   bool swap_requested() const override { return swap_request_; }
 
-  void set_enable(bool on) override { top_->enable_i = on; }
-  void set_compensation(bool on) override { top_->compensation_i = on; }
-  void set_adc(int channel, int64_t word) override { put_field(top_->adc_i.data(), channel, word); }
-  void set_reference(int channel, int64_t word) override {
-    put_field(top_->x_ref_i.data(), channel, word);
-  }
+  void set_enable(bool on) override { set_input(top_->enable_i, on); }
+  void set_compensation(bool on) override { set_input(top_->compensation_i, on); }
+  void set_adc(int channel, int64_t word) override { set_field(top_->adc_i.data(), channel, word); }
+  void set_reference(int channel, int64_t word) override { set_field(top_->x_ref_i.data(), channel, word); }
   int64_t dac(int channel) const override { return get_field(top_->dac_o.data(), channel); }
 
   ControllerCounters counters() const override {
@@ -219,13 +244,55 @@ class CoreImpl final : public AmbControllerModel::Core {
   uint64_t evaluations() const override { return evaluations_; }
 
  private:
+  template <class T>
+  void set_input(T& port, bool on) {
+    if (port != static_cast<T>(on)) {
+      port = on;
+      inputs_changed_ = true;
+    }
+  }
+  void set_field(uint32_t* words, int index, int64_t word) {
+    if (get_field(words, index) != word) {
+      put_field(words, index, word);
+      inputs_changed_ = true;
+    }
+  }
+
+  // A full eval: the input-combinational logic from the inputs, then whatever they trigger.
+  void settle() {
+    top_->eval();
+    inputs_changed_ = false;
+  }
+
   // One rising edge (counting as 1 + jump clocks) and the falling edge after it.
+  //
+  // Rising edge without a full eval: Verilator evaluates the logic that reads an input twice, in
+  // the input-combinational region that starts every eval (ico) and after the flip-flops in the
+  // NBA region, so after an eval every signal agrees with the inputs then set. When no input but
+  // the clock changed since, the ico region would recompute the same values, and the edge's only
+  // trigger is posedge clk_i (rst_ni stays high). So the wrapper marks the NBA region's two
+  // triggers (posedge clk_i or negedge rst_ni; posedge clk_i) and runs it: what eval runs after
+  // its ico region, without its scheduling loops. Any input write sets inputs_changed_, and
+  // that edge (and the trace, which needs eval's activity flags) takes the full eval.
   void clock(uint64_t jump) {
-    top_->prog_swap_i = swap_request_;   // a requested swap rides on this edge
+    if (top_->prog_swap_i != static_cast<uint8_t>(swap_request_)) {
+      top_->prog_swap_i = swap_request_;   // a requested swap rides on this edge
+      inputs_changed_ = true;
+    }
     swap_request_ = false;
     top_->clk_i = 1;
-    top_->eval();
-    top_->prog_swap_i = 0;
+    if (inputs_changed_ || trace_ || !top_->rst_ni) {
+      settle();
+    } else {
+      auto* const root = top_->rootp;
+      root->__VnbaTriggered.at(0) = true;
+      root->__VnbaTriggered.at(1) = true;
+      NbaRegion<V>::run(root);
+    }
+    if (top_->prog_swap_i) {
+      top_->prog_swap_i = 0;
+      inputs_changed_ = true;
+    }
     clocks_ += 1 + jump;
     ++evaluations_;
     time_ += 2 * kHalfPeriod * jump + kHalfPeriod;
@@ -238,9 +305,10 @@ class CoreImpl final : public AmbControllerModel::Core {
     } else {
       // Every flip-flop of amb_controller is clocked by posedge clk_i (or reset by negedge
       // rst_ni), so an eval at the falling edge triggers nothing: it would only rerun the
-      // input-combinational logic, which the next eval runs again first, and leave clk_i = 0 as
-      // the previous value of the rising-edge trigger. That value is all it would change, so it
-      // is set here instead (Verilator 5.006's name for it; another version fails to compile).
+      // input-combinational logic (needed only after an input write, and then run by the next
+      // full eval) and leave clk_i = 0 as the previous value of the rising-edge trigger. That
+      // value is all it would change, so it is set here instead (Verilator 5.006's name for it;
+      // another version fails to compile).
       top_->rootp->__Vtrigrprev__TOP__clk_i = 0;
     }
     time_ += kHalfPeriod;
@@ -299,6 +367,7 @@ class CoreImpl final : public AmbControllerModel::Core {
   int last_tick_bank_ = 0;    // program bank active after those ticks
   int prior_tick_bank_ = 0;
   bool swap_request_ = false; // prog_swap_i for the next rising edge
+  bool inputs_changed_ = true; // an input other than clk_i was written since the last full eval
 };
 
 }  // namespace
