@@ -23,7 +23,8 @@ ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT / "tests" / "host_lcm"))
 import lcm_log_check  # noqa: E402
 sys.path.insert(0, str(ROOT / "tests"))
-from bench_paths import hil_bench  # noqa: E402  (tests/bench_paths.py)
+import bench_paths  # noqa: E402  (tests/bench_paths.py)
+from bench_paths import hil_bench  # noqa: E402
 
 WALL_CLOCK_KEYS = {"wall_s", "real_time_factor", "clocks_per_s", "peak_rss_kb_start", "peak_rss_kb_end"}
 

@@ -8,7 +8,6 @@ and a non-zero exit. Every test prints what it tried and what it saw.
 from __future__ import annotations
 
 import json
-import math
 import signal
 import subprocess
 import sys
