@@ -91,7 +91,7 @@ def quantised_system(sys: StateSpace, what: str, path: str = "controller.toml") 
 @dataclass
 class Program:
     instructions: int     # MAC instructions (non-zero coefficients; an all-zero row still writes)
-    cycles: int           # clocks of one update (longest lane + pipeline)
+    clocks: int           # clocks of one update (longest lane + pipeline)
     lanes: int
     source: str           # the compiler that counted it: "gen.controller_programs"
 
@@ -131,7 +131,7 @@ def check_budget(ctrl: Controller, program: Program, program_depth: int, clocks_
                           f"{name}: program of {program.instructions} instructions ({per_lane} a lane, "
                           f"{program.lanes} lane(s)) exceeds the program RAM of {program_depth} a lane "
                           f"(reduce the observer model, or raise budget.lanes / budget.program_depth)")
-    if program.cycles > clocks_per_sample:
+    if program.clocks > clocks_per_sample:
         raise BudgetError(path, "budget.lanes",
-                          f"{name}: one update takes {program.cycles} clocks, more than the sample period "
+                          f"{name}: one update takes {program.clocks} clocks, more than the sample period "
                           f"of {clocks_per_sample} clocks (reduce the observer model or add lanes)")

@@ -104,7 +104,7 @@ def build_controllers(config_dir: Path = CONFIG_DIR, only: str | None = None, sp
                       "output": ctrl.output_base.tolist(),
                       "state_scale": ctrl.state_scale.tolist()},
             "compensation": ctrl.compensation,
-            "program": {"instructions": program.instructions, "cycles": program.cycles,
+            "program": {"instructions": program.instructions, "cycles": program.clocks,
                         "lanes": program.lanes, "source": program.source,
                         "program_depth": cc.program_depth},
             "design": _design_json(ctrl, cfg.ts_s),

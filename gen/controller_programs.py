@@ -64,7 +64,7 @@ LANE_CHOICES = (1, 2, 4)
 # One batch of 4 interpolations plus the DAC write (hdl/interp_bilinear.sv, interp_quadratic.sv),
 # behind amb_compensation's request stage (1 clock).
 REQUEST_STAGE_CLOCKS = 1
-INTERPOLATION_CYCLES = {"sum_of_areas": REQUEST_STAGE_CLOCKS + 9 + 3 * 2 + 1,
+INTERPOLATION_CLOCKS = {"sum_of_areas": REQUEST_STAGE_CLOCKS + 9 + 3 * 2 + 1,
                         "quadratic": REQUEST_STAGE_CLOCKS + 10 + 3 * 8 + 1}
 SYSTEM_KEYS = ("states", "inputs", "outputs", "A", "B", "C", "D", "ts_s")
 
@@ -156,11 +156,11 @@ def compile_variant(variant: str, system: dict, lanes: int, prog_depth: int, pat
     except FormatError as exc:
         raise ConfigError(path, variant, f"{str(exc).removeprefix(variant + ': ')} (budget: {lanes} lane(s), budget.program_depth = "
                           f"{prog_depth} in config/controller.toml)") from None
-    interp = max(INTERPOLATION_CYCLES.values()) if compensated else 0
-    predicted = LOAD_CLOCKS + program.cycles_predicted + 1 + interp
+    interp = max(INTERPOLATION_CLOCKS.values()) if compensated else 0
+    predicted = LOAD_CLOCKS + program.clocks_predicted + 1 + interp
     if predicted > SAMPLE_CLOCKS:
         raise ConfigError(path, variant, f"{program.nonzero_coefficients} MACs on {lanes} lane(s) need "
-                          f"{predicted} clocks a sample (load {LOAD_CLOCKS} + MAC {program.cycles_predicted} "
+                          f"{predicted} clocks a sample (load {LOAD_CLOCKS} + MAC {program.clocks_predicted} "
                           f"+ 1 + interpolation {interp}), over the sample period budget of {SAMPLE_CLOCKS} "
                           f"clocks (Ts = 50 us at 100 MHz); use more lanes (budget.lanes) or a smaller controller")
     extra = {
@@ -171,7 +171,7 @@ def compile_variant(variant: str, system: dict, lanes: int, prog_depth: int, pat
         "load_clocks": LOAD_CLOCKS,
         "interpolation_cycles": interp,
         "predicted_compute_cycles": predicted,
-        "predicted_adc_to_dac_cycles": (LOAD_CLOCKS + program.outputs_ready_cycle + 1) if not compensated else None,
+        "predicted_adc_to_dac_cycles": (LOAD_CLOCKS + program.outputs_ready_clock + 1) if not compensated else None,
         "budget_margin_cycles": SAMPLE_CLOCKS - predicted,
     }
     return program, extra

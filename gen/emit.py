@@ -5,7 +5,7 @@ sparse program a lane: coefficients quantised to 28-bit Q22 (FormatError when on
 only the non-zero ones run, output rows first (y is ready early), the rows balanced over the lanes,
 and no two lanes writing back in the same clock. ``Program.write(dir)`` writes the block-RAM images
 ``prog_lane<n>.memh`` (one 46-bit instruction word a line, the full RAM depth) and
-``program.json`` (rows, lanes, non-zeros, cycles predicted, address map).
+``program.json`` (rows, lanes, non-zeros, clocks predicted, address map).
 
 The instruction word and variable map are those documented in hdl/mac_engine.sv::
 
@@ -19,7 +19,7 @@ and the Verilated engine must agree with it.
 >>> import numpy as np
 >>> p = compile_state_space(np.array([[0.5]]), np.array([[1.0]]), np.array([[2.0]]),
 ...                         np.zeros((1, 1)), lanes=1, name="demo")
->>> p.nonzero_coefficients, p.lane_lengths, p.cycles_predicted
+>>> p.nonzero_coefficients, p.lane_lengths, p.clocks_predicted
 (3, [3], 12)
 >>> x1, y, sat = p.step([quantise_variable(0.25)], [quantise_variable(0.125)])
 >>> [v / 2**22 for v in x1], [v / 2**22 for v in y], sat
@@ -205,8 +205,8 @@ class Program:
         return sorted(edges, key=lambda e: (e[0], e[1]))
 
     @property
-    def cycles_predicted(self) -> int:
-        """Clocks of one run as the engine's cycle counter reports them (start to last write)."""
+    def clocks_predicted(self) -> int:
+        """Clocks of one run as the engine's clock counter reports them (start to last write)."""
         ends = []
         for ins in self.instructions:
             # the lane is busy up to the accumulate edge of its last instruction and the write-back
@@ -217,7 +217,7 @@ class Program:
         return max(ends)
 
     @property
-    def outputs_ready_cycle(self) -> int:
+    def outputs_ready_clock(self) -> int:
         """Clock edge (after start) of the last output write, 0 without outputs."""
         out_edges = [e for e, _, i in self._write_edges() if self._is_output(i.destination)]
         return max(out_edges, default=0)
@@ -289,8 +289,8 @@ class Program:
             "padding": self.padding,
             "lane_lengths": self.lane_lengths,
             "pipeline_overhead": PIPELINE_OVERHEAD,
-            "cycles_predicted": self.cycles_predicted,
-            "outputs_ready_cycle": self.outputs_ready_cycle,
+            "cycles_predicted": self.clocks_predicted,
+            "outputs_ready_cycle": self.outputs_ready_clock,
             "lane_files": [f"prog_lane{n}.memh" for n in range(self.lanes)],
         }
 

@@ -57,7 +57,7 @@ add_custom_command(
   OUTPUT "${AMB_MAC_LATENCY}"
   COMMAND $<TARGET_FILE:plant_latency> --out "${AMB_MAC_LATENCY}"
   DEPENDS plant_latency "${AMB_MODEL_DIR}/manifest.json"
-  COMMENT "plant emulator: one ZOH update per lane count, HDL cycle counter"
+  COMMENT "plant emulator: one ZOH update per lane count, HDL clock counter"
   VERBATIM)
 set(AMB_MAC_GATES "${AMB_REPORT_DIR}/hdl_gates.d/mac.json")
 add_custom_command(

@@ -2,14 +2,14 @@
 # The benchmark of the bench (docs/speed.md). Not a test: it times things.
 #   scripts/bench_speed.sh [--duration S] [--runs N] [--samples K] [--callgrind] [--build DIR]
 # 1. build/hil_bench_speed: the disturbance scenario, HDL in the loop, S simulated seconds, N runs
-#    of each configuration (cycle by cycle, idle skipped, idle skipped + 4 MAC lanes, and that with
+#    of each configuration (clock by clock, idle skipped, idle skipped + 4 MAC lanes, and that with
 #    the plant's transition step instead of RK4), medians of clocks/s, real-time factor, plant cost
 #    per step and the wall-time shares; RK4 and transition side by side.
-# 2. The Icarus peer: the ADC words of the first K samples of a bench run (cycle by cycle) are
+# 2. The Icarus peer: the ADC words of the first K samples of a bench run (clock by clock) are
 #    replayed into the same controller HDL under iverilog -g2012 / vvp; the DAC writes of both
 #    simulators must be the same (same clocks, same words); the Icarus rate is timed (the run
 #    of K samples minus a run of 1 sample: start-up and table loading left out) and divided
-#    into the Verilator cycle-by-cycle rate measured in step 1.
+#    into the Verilator clock-by-clock rate measured in step 1.
 # 3. --callgrind: instructions per simulated clock (valgrind --tool=callgrind; the difference of
 #    a 10 ms and a 5 ms run, so start-up cancels), per configuration. Does not drift with load.
 # Output: the tables on stdout and DIR/reports/bench_speed.json.
@@ -99,15 +99,15 @@ t_one, t_all, samples = float(sys.argv[2]), float(sys.argv[3]), int(sys.argv[4])
 same, writes = sys.argv[5] == "true", int(sys.argv[6])
 clocks = (samples - 1) * 5000
 icarus = clocks / max(t_all - t_one, 1e-9)
-cycle = ver["configs"]["cycle"]["clocks_per_s"]
+clock = ver["configs"]["cycle"]["clocks_per_s"]
 print(f"Icarus (vvp): {icarus:.4g} clocks/s over {samples} recorded samples; "
       f"DAC writes {'identical' if same else 'DIFFERENT'} ({writes} writes)")
-print(f"Verilator cycle by cycle / Icarus: {cycle / icarus:.0f}x")
+print(f"Verilator clock by clock / Icarus: {clock / icarus:.0f}x")
 for name, c in ver["configs"].items():
     print(f"  {name:12s} / Icarus: {c['clocks_per_s'] / icarus:.0f}x")
 out = dict(ver)
 out["icarus"] = {"clocks_per_s": icarus, "samples": samples, "dac_writes": writes, "dac_identical": same,
-                 "verilator_cycle_over_icarus": cycle / icarus}
+                 "verilator_cycle_over_icarus": clock / icarus}
 out["callgrind_instructions_per_clock"] = json.loads(sys.argv[7])
 out["load_after"] = sys.argv[9]
 json.dump(out, open(sys.argv[8], "w"), indent=2)

@@ -4,7 +4,7 @@
 // simulated time), the VerilatedContext (unique_ptr; final() is always called) and hides eval().
 //
 // Clocking: step() advances ONE clock, so a bench can run the controller in lock-step with a
-// plant; advance(n) runs n clocks cycle by cycle; advance_fast(n) runs n clocks too, but jumps
+// plant; advance(n) runs n clocks, evaluating every one; advance_fast(n) runs n clocks too, but jumps
 // over the controller's idle clocks (quiescent_o, the HDL's skip input): bit for bit the same
 // DAC words at the same clocks, far fewer evaluations. Inputs set between calls are seen from
 // the next rising edge on.
@@ -49,9 +49,9 @@ struct ControllerSampleReport {
   uint64_t tick_clock = 0;   // rising edge of the sample's tick
   uint64_t end_clock = 0;    // rising edge at which its work ended
   uint32_t sample = 0;       // samples started up to and including this one
-  int compute_cycles = 0;    // end - tick: input load + MAC program + interpolation
-  int adc_to_dac_cycles = 0; // last DAC write - tick
-  int mac_cycles = 0;        // the engine's run
+  int compute_clocks = 0;    // end - tick: input load + MAC program + interpolation
+  int adc_to_dac_clocks = 0; // last DAC write - tick
+  int mac_clocks = 0;        // the engine's run
   int program_bank = 0;      // the program bank the sample ran on (active at its tick edge)
 };
 
@@ -64,9 +64,9 @@ struct ControllerCounters {
   uint32_t interp_clamps = 0;
   uint32_t dac_missing = 0;
   bool conflict = false;
-  int compute_cycles = 0;    // of the last finished sample
-  int adc_to_dac_cycles = 0;
-  int mac_cycles = 0;
+  int compute_clocks = 0;    // of the last finished sample
+  int adc_to_dac_clocks = 0;
+  int mac_clocks = 0;
   uint32_t bank_swaps = 0;   // program bank swaps since reset
   int active_bank = 0;       // the program bank the controller runs from
   bool swap_pending = false; // a swap request waits for a sample boundary

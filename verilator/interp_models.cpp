@@ -128,10 +128,10 @@ class VerilatedInterp final : public InterpModel {
       }
     }
     model_->req_valid_i = 0;
-    batch.cycles = model_->batch_clocks_o;
+    batch.clocks = model_->batch_clocks_o;
     batch.requests = model_->batch_requests_o;
     batch.clamps = model_->batch_clamps_o;
-    batch.observed_cycles = static_cast<unsigned>(last_result - first_accept + 1);
+    batch.observed_clocks = static_cast<unsigned>(last_result - first_accept + 1);
     if (batch.results.size() != requests.size() || batch.requests != requests.size() || next != requests.size()) {
       throw std::runtime_error(std::string("interp_") + to_string(method_) + ": " + std::to_string(requests.size()) +
                                " requests gave " + std::to_string(batch.results.size()) + " results (HDL counted " +

@@ -38,10 +38,10 @@ struct InterpResult {
 
 struct InterpBatch {
   std::vector<InterpResult> results;  // in request order
-  unsigned cycles = 0;    // HDL counter: clocks from the first accept to the last result, inclusive
+  unsigned clocks = 0;    // HDL counter: clocks from the first accept to the last result, inclusive
   unsigned requests = 0;  // HDL counter
   unsigned clamps = 0;    // HDL counter: clamped requests in the batch
-  unsigned observed_cycles = 0;  // the same span as `cycles`, counted by this wrapper at the ports
+  unsigned observed_clocks = 0;  // the same span as `clocks`, counted by this wrapper at the ports
 };
 
 class InterpModel {

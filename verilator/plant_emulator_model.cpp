@@ -123,10 +123,10 @@ class CoreImpl final : public PlantEmulatorModel::Core {
       if (top_->output_valid_o) {
         const unsigned index = top_->output_index_o;
         if (index < outputs.size()) outputs[index] = fx::sign_extend(top_->output_word_o, fx::kVariableBits);
-        last_.outputs_ready_cycle = edge_;
+        last_.outputs_ready_clock = edge_;
       }
       if (top_->done_o) {
-        last_.cycles = top_->update_clocks_o;
+        last_.clocks = top_->update_clocks_o;
         last_.saturations = static_cast<int>(top_->saturation_count_o - saturations_at_start_);
         last_.conflict = top_->conflict_o;
         in_update_ = false;

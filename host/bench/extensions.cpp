@@ -48,7 +48,7 @@ void SignalSink::add_publisher(const std::string& url, double rate_hz) {
 
 void SignalSink::keep_trajectory(uint64_t expected_samples) {
   keep_ = true;
-  trajectory_.cycle.reserve(expected_samples);
+  trajectory_.clock.reserve(expected_samples);
   trajectory_.sensor_pu.reserve(expected_samples);
 }
 
@@ -63,7 +63,7 @@ void SignalSink::on_sample(const Scheduler& s, const SampleEvent&) {
   if (csv_) {
     const std::string row = lcm::signals_csv_row(sample);
     std::fputs(row.c_str(), csv_);
-    if (schedule_) std::fprintf(csv_, ",%.17g,%.17g", s.plant().speed_rpm(), schedule_->design_rpm_at(s.cycle()));
+    if (schedule_) std::fprintf(csv_, ",%.17g,%.17g", s.plant().speed_rpm(), schedule_->design_rpm_at(s.clock()));
     for (size_t p = 0; p < kPlanes.size(); ++p) {
       if (modes_beyond_4_[p] == 0) continue;
       const Eigen::VectorXd m = s.plant().bending_mode_weighting_m(kPlanes[p]);
@@ -86,7 +86,7 @@ void SignalSink::on_sample(const Scheduler& s, const SampleEvent&) {
     }
   }
   if (keep_) {
-    trajectory_.cycle.push_back(s.cycle());
+    trajectory_.clock.push_back(s.clock());
     trajectory_.sensor_pu.push_back(sample.sensor_position_pu);
   }
   ++rows_;
@@ -160,13 +160,13 @@ void ProgressBar::on_sample(const Scheduler& s, const SampleEvent& e) {
   const auto now = std::chrono::steady_clock::now();
   if (now - last_draw_ < std::chrono::milliseconds(100)) return;
   last_draw_ = now;
-  const double planned = static_cast<double>(s.planned_cycles());
-  draw(s, planned > 0 ? static_cast<double>(s.cycle()) / planned : 1.0);
+  const double planned = static_cast<double>(s.planned_clocks());
+  draw(s, planned > 0 ? static_cast<double>(s.clock()) / planned : 1.0);
 }
 
 void ProgressBar::on_finish(const Scheduler& s) {
-  const double planned = static_cast<double>(s.planned_cycles());
-  draw(s, planned > 0 ? static_cast<double>(s.cycle()) / planned : 1.0);
+  const double planned = static_cast<double>(s.planned_clocks());
+  draw(s, planned > 0 ? static_cast<double>(s.clock()) / planned : 1.0);
   std::fputc('\n', stderr);
 }
 
@@ -179,7 +179,7 @@ void ProgressBar::draw(const Scheduler& s, double fraction) {
   for (int i = 0; i < kWidth; ++i) bar[i] = i < filled ? '#' : '.';
   bar[kWidth] = '\0';
   std::fprintf(stderr, "\r%s [%s] %3d%%  %.4f / %.4f s simulated  %.1f s wall", label_.c_str(), bar,
-               static_cast<int>(std::lround(fraction * 100.0)), s.time_s(), seconds_of_cycle(s.planned_cycles()), wall);
+               static_cast<int>(std::lround(fraction * 100.0)), s.time_s(), seconds_of_clock(s.planned_clocks()), wall);
   std::fflush(stderr);
 }
 

@@ -30,7 +30,7 @@ class OutputError : public std::runtime_error {
 
 // Sensor positions (pu, axis order) at every sample instant: what --compare-float compares.
 struct Trajectory {
-  std::vector<uint64_t> cycle;
+  std::vector<uint64_t> clock;
   std::vector<std::array<double, kAxes>> sensor_pu;
 };
 

@@ -65,7 +65,7 @@ double default_fault_value(FaultKind kind) {
 // ---- FaultyController -------------------------------------------------------------------------
 
 FaultyController::FaultyController(LoopController& inner, const FaultSpec& fault, uint64_t seed)
-    : inner_(inner), fault_(fault), onset_cycle_(sample_cycle_at_or_after(fault.time_s)),
+    : inner_(inner), fault_(fault), onset_clock_(sample_clock_at_or_after(fault.time_s)),
       rng_(seed ^ 0xfa017fa017fa017ULL) {}
 
 double FaultyController::normal() {
@@ -87,10 +87,10 @@ double FaultyController::normal() {
 }
 
 void FaultyController::set_adc_words(const plant::Words& words) {
-  const uint64_t cycle = next_sample_cycle_;
-  next_sample_cycle_ += kSampleClocks;
+  const uint64_t clock = next_sample_clock_;
+  next_sample_clock_ += kSampleClocks;
   plant::Words w = words;
-  if (cycle >= onset_cycle_) {
+  if (clock >= onset_clock_) {
     const auto j = static_cast<size_t>(fault_.axis);
     if (fault_.kind == FaultKind::kSensorStuck) {
       if (!stuck_latched_) {
@@ -115,7 +115,7 @@ void FaultyController::run(uint64_t clocks, std::vector<DacWrite>& writes) {
     DacWrite& d = writes[i];
     const auto j = static_cast<size_t>(d.channel);
     int64_t word = d.word;
-    if (d.cycle >= onset_cycle_) {
+    if (d.clock >= onset_clock_) {
       if (fault_.kind == FaultKind::kCurrentLimit) {
         const auto limit = static_cast<int64_t>(std::llround(fault_.value * kWordsPerPu));
         word = std::min(limit, std::max(-limit, word));
@@ -136,14 +136,14 @@ void FaultyController::run(uint64_t clocks, std::vector<DacWrite>& writes) {
 // ---- BladeLoss --------------------------------------------------------------------------------
 
 BladeLoss::BladeLoss(plant::Plant& plant, const FaultSpec& fault, double force_base_n)
-    : plant_(plant), onset_cycle_(sample_cycle_at_or_after(fault.time_s)), force_n_(fault.value * force_base_n) {}
+    : plant_(plant), onset_clock_(sample_clock_at_or_after(fault.time_s)), force_n_(fault.value * force_base_n) {}
 
 void BladeLoss::on_sample(const Scheduler& s, const SampleEvent& e) {
-  if (e.cycle < onset_cycle_) return;
+  if (e.clock < onset_clock_) return;
   // The blade leaves at angle 0 at the onset; the force turns with the rotor from there.
-  if (started_) angle_rad_ += plant_.speed_rpm() * (2.0 * M_PI / 60.0) * seconds_of_cycle(e.cycle - last_cycle_);
+  if (started_) angle_rad_ += plant_.speed_rpm() * (2.0 * M_PI / 60.0) * seconds_of_clock(e.clock - last_clock_);
   started_ = true;
-  last_cycle_ = e.cycle;
+  last_clock_ = e.clock;
   plant_.set_disturbance_n(s.disturbance_x_n() + force_n_ * std::cos(angle_rad_),
                            s.disturbance_y_n() + force_n_ * std::sin(angle_rad_));
 }
@@ -151,7 +151,7 @@ void BladeLoss::on_sample(const Scheduler& s, const SampleEvent& e) {
 // ---- FaultMonitor -----------------------------------------------------------------------------
 
 void FaultMonitor::on_plant_step(const Scheduler& s) {
-  if (touched_ || s.cycle() < onset_cycle_) return;
+  if (touched_ || s.clock() < onset_clock_) return;
   const plant::TouchdownState& t = s.plant().touchdown();
   if (t.in_contact[0] || t.in_contact[1]) {
     touched_ = true;
@@ -160,7 +160,7 @@ void FaultMonitor::on_plant_step(const Scheduler& s) {
 }
 
 void FaultMonitor::on_sample(const Scheduler& s, const SampleEvent& e) {
-  if (e.cycle < onset_cycle_) return;
+  if (e.clock < onset_clock_) return;
   const plant::Axes& x = s.plant().sensor_displacement_m();
   const double base = s.model().position_base_m;
   double dev = 0.0;
@@ -177,7 +177,7 @@ void FaultMonitor::on_sample(const Scheduler& s, const SampleEvent& e) {
 
 FaultOutcome FaultMonitor::outcome() const {
   FaultOutcome o;
-  o.onset_s = seconds_of_cycle(onset_cycle_);
+  o.onset_s = seconds_of_clock(onset_clock_);
   o.max_deviation_pu = max_dev_;
   if (touched_) {
     o.outcome = "touchdown";

@@ -70,8 +70,8 @@ class FaultyController final : public LoopController {
 
   LoopController& inner_;
   FaultSpec fault_;
-  uint64_t onset_cycle_ = 0;
-  uint64_t next_sample_cycle_ = 0;  // set_adc_words is called once per sample instant, in order
+  uint64_t onset_clock_ = 0;
+  uint64_t next_sample_clock_ = 0;  // set_adc_words is called once per sample instant, in order
   uint64_t rng_;
   bool have_spare_ = false;
   double spare_ = 0.0;
@@ -90,10 +90,10 @@ class BladeLoss final : public Extension {
 
  private:
   plant::Plant& plant_;
-  uint64_t onset_cycle_;
+  uint64_t onset_clock_;
   double force_n_;
   double angle_rad_ = 0.0;
-  uint64_t last_cycle_ = 0;
+  uint64_t last_clock_ = 0;
   bool started_ = false;
 };
 
@@ -107,14 +107,14 @@ struct FaultOutcome {
 
 class FaultMonitor final : public Extension {
  public:
-  FaultMonitor(double onset_s, double band_pu) : onset_cycle_(sample_cycle_at_or_after(onset_s)), band_pu_(band_pu) {}
+  FaultMonitor(double onset_s, double band_pu) : onset_clock_(sample_clock_at_or_after(onset_s)), band_pu_(band_pu) {}
   unsigned events() const override { return kPlantStep | kSample; }
   void on_plant_step(const Scheduler& s) override;
   void on_sample(const Scheduler& s, const SampleEvent& e) override;
   FaultOutcome outcome() const;
 
  private:
-  uint64_t onset_cycle_;
+  uint64_t onset_clock_;
   double band_pu_;
   bool touched_ = false, outside_ = false, sampled_ = false;
   double touch_s_ = 0.0, back_in_s_ = 0.0, max_dev_ = 0.0;

@@ -26,7 +26,7 @@ std::array<int, kAxes> measure_hdl_dac_offsets(const model::ModelBundle& bundle,
   probe.run(2 * kSampleClocks, writes);
   std::array<int, kAxes> offsets{-1, -1, -1, -1};
   for (const DacWrite& w : writes) {
-    const int offset = static_cast<int>(w.cycle - w.tick_cycle);
+    const int offset = static_cast<int>(w.clock - w.tick_clock);
     int& slot = offsets[static_cast<size_t>(w.channel)];
     if (slot < 0) slot = offset;
     else if (slot != offset)
@@ -86,8 +86,8 @@ void FloatLoop::run(uint64_t clocks, std::vector<DacWrite>& writes) {
       const uint64_t at = pending_tick_ + static_cast<uint64_t>(offsets_[jj]);
       if (pending_[jj] && at <= upto) {
         DacWrite w;
-        w.cycle = at;
-        w.tick_cycle = pending_tick_;
+        w.clock = at;
+        w.tick_clock = pending_tick_;
         w.channel = j;
         w.pu = pending_pu_[jj];
         const double scaled = std::round(w.pu / fx::kLsbPu);
@@ -104,7 +104,7 @@ void FloatLoop::run(uint64_t clocks, std::vector<DacWrite>& writes) {
     emit(tick - 1);
     for (bool p : pending_)
       if (p) ++overruns_;  // cannot happen: every offset < Ts
-    while (next_switch_ < switches_.size() && switches_[next_switch_].effect_cycle <= tick) {
+    while (next_switch_ < switches_.size() && switches_[next_switch_].effect_clock <= tick) {
       const FloatDesign& d = designs_[switches_[next_switch_++].to];
       carry_state_over(controller_, *d.controller);
       offsets_ = d.dac_offsets;
@@ -128,10 +128,10 @@ LoopCounters FloatLoop::counters() const {
   LoopCounters c;
   c.samples = samples_;
   c.overruns = overruns_;
-  c.compute_cycles_last = c.compute_cycles_max = 0;  // no hardware: nothing computes in clocks
-  c.adc_to_dac_cycles_last = latency_max_;
-  c.adc_to_dac_cycles_max = latency_max_;
-  c.adc_to_dac_cycles_min = latency_min_;
+  c.compute_clocks_last = c.compute_clocks_max = 0;  // no hardware: nothing computes in clocks
+  c.adc_to_dac_clocks_last = latency_max_;
+  c.adc_to_dac_clocks_max = latency_max_;
+  c.adc_to_dac_clocks_min = latency_min_;
   return c;
 }
 

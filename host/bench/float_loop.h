@@ -61,7 +61,7 @@ class FloatLoop final : public LoopController, public DesignFollower {
   const std::array<int, kAxes>& dac_offsets() const { return offsets_; }
 
   // Gain scheduling: the designs, indexed as the GainScheduler's; schedule_design switches the
-  // system and the DAC offsets at the tick swap.effect_cycle (the HDL's first sample on it).
+  // system and the DAC offsets at the tick swap.effect_clock (the HDL's first sample on it).
   void set_designs(std::vector<FloatDesign> designs) { designs_ = std::move(designs); }
   void schedule_design(const DesignSwap& swap) override;
 

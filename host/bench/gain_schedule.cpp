@@ -58,30 +58,30 @@ GainScheduler::GainScheduler(GainScheduleRule rule, size_t initial, bool enabled
 
 void GainScheduler::on_sample(const Scheduler& s, const SampleEvent& e) {
   if (!enabled_) return;
-  if (!swaps_.empty() && swaps_.back().effect_cycle > e.cycle) return;  // one change at a time
+  if (!swaps_.empty() && swaps_.back().effect_clock > e.clock) return;  // one change at a time
   const double speed = s.plant().speed_rpm();
   const size_t to = rule_.target(target_, speed);
   if (to == target_) return;
   DesignSwap w;
-  w.decision_cycle = e.cycle;
+  w.decision_clock = e.clock;
   w.speed_rpm = speed;
   w.from = target_;
   w.to = to;
   w.from_rpm = rule_.speeds_rpm[target_];
   w.to_rpm = rule_.speeds_rpm[to];
-  w.first_cycle = s.edges();
+  w.first_clock = s.edges();
   w.words = words_;
-  w.request_cycle = w.first_cycle + words_ - 1;
-  w.effect_cycle = (w.request_cycle + kSampleClocks - 1) / kSampleClocks * kSampleClocks;
+  w.request_clock = w.first_clock + words_ - 1;
+  w.effect_clock = (w.request_clock + kSampleClocks - 1) / kSampleClocks * kSampleClocks;
   target_ = to;
   swaps_.push_back(w);
   for (DesignFollower* f : followers_) f->schedule_design(w);
 }
 
-size_t GainScheduler::design_at(uint64_t cycle) const {
+size_t GainScheduler::design_at(uint64_t clock) const {
   size_t d = initial_;
   for (const DesignSwap& w : swaps_)
-    if (w.effect_cycle <= cycle) d = w.to;
+    if (w.effect_clock <= clock) d = w.to;
   return d;
 }
 

@@ -14,7 +14,7 @@
 // took effect.
 //
 // Timing (the same for every follower, so the HDL and the float controller change design at the
-// same sample): decided at sample instant k (cycle c = 5000 k), the stream's first word is written
+// same sample): decided at sample instant k (clock c = 5000 k), the stream's first word is written
 // at the controller's next edge, `first` (= Scheduler::edges(), c - plant step + 1), and word n at
 // edge first + n; the swap request rides on the last word's edge, `request` = first + words - 1.
 // The HDL swaps at its next sample boundary, so the first sample on the new design is the one whose
@@ -60,13 +60,13 @@ struct GainScheduleRule {
 
 // One change of design, as planned at the decision (every follower gets the same).
 struct DesignSwap {
-  uint64_t decision_cycle = 0;     // the sample instant of the decision
+  uint64_t decision_clock = 0;     // the sample instant of the decision
   double speed_rpm = 0.0;          // the rotor speed there
   size_t from = 0, to = 0;         // design indices
   double from_rpm = 0.0, to_rpm = 0.0;
-  uint64_t first_cycle = 0;        // edge of the stream's first word
-  uint64_t request_cycle = 0;      // edge of its last word, with the swap request
-  uint64_t effect_cycle = 0;       // tick of the first sample on the new design
+  uint64_t first_clock = 0;        // edge of the stream's first word
+  uint64_t request_clock = 0;      // edge of its last word, with the swap request
+  uint64_t effect_clock = 0;       // tick of the first sample on the new design
   uint64_t words = 0;              // words streamed
 };
 
@@ -93,9 +93,9 @@ class GainScheduler final : public Extension {
   size_t initial() const { return initial_; }
   uint64_t words_per_stream() const { return words_; }
   const std::vector<DesignSwap>& swaps() const { return swaps_; }
-  // The design the sample at `cycle` runs on (the latest swap with effect_cycle <= cycle).
-  size_t design_at(uint64_t cycle) const;
-  double design_rpm_at(uint64_t cycle) const { return rule_.speeds_rpm[design_at(cycle)]; }
+  // The design the sample at `clock` runs on (the latest swap with effect_clock <= clock).
+  size_t design_at(uint64_t clock) const;
+  double design_rpm_at(uint64_t clock) const { return rule_.speeds_rpm[design_at(clock)]; }
 
  private:
   GainScheduleRule rule_;

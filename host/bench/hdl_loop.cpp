@@ -27,19 +27,19 @@ HdlLoop::HdlLoop(const HdlLoopOptions& options) : options_(options) {
   model_->on_dac_write([this](const verilated::ControllerDacWrite& w) {
     if (!sink_) return;
     DacWrite d;
-    d.cycle = w.clock - base_;
-    d.tick_cycle = w.tick_clock - base_;
+    d.clock = w.clock - base_;
+    d.tick_clock = w.tick_clock - base_;
     d.channel = w.channel;
     d.word = w.word;
     d.pu = fx::pu_of_word(w.word);
     sink_->push_back(d);
   });
   model_->on_sample_done([this](const verilated::ControllerSampleReport& r) {
-    compute_last_ = r.compute_cycles;
-    latency_last_ = r.adc_to_dac_cycles;
-    compute_max_ = std::max(compute_max_, r.compute_cycles);
-    latency_max_ = std::max(latency_max_, r.adc_to_dac_cycles);
-    latency_min_ = have_sample_ ? std::min(latency_min_, r.adc_to_dac_cycles) : r.adc_to_dac_cycles;
+    compute_last_ = r.compute_clocks;
+    latency_last_ = r.adc_to_dac_clocks;
+    compute_max_ = std::max(compute_max_, r.compute_clocks);
+    latency_max_ = std::max(latency_max_, r.adc_to_dac_clocks);
+    latency_min_ = have_sample_ ? std::min(latency_min_, r.adc_to_dac_clocks) : r.adc_to_dac_clocks;
     have_sample_ = true;
   });
 }
@@ -53,7 +53,7 @@ void HdlLoop::set_reference_pu(int axis, double pu) { model_->set_reference(axis
 void HdlLoop::enable() {
   if (enabled_) return;
   enabled_ = true;
-  // The next edge (wrapper count clocks() + 1) is the first tick: bench cycle 0.
+  // The next edge (wrapper count clocks() + 1) is the first tick: bench clock 0.
   base_ = model_->clocks() + 1;
   evaluations_base_ = model_->evaluations();
   model_->set_enable(true);
@@ -123,7 +123,7 @@ void HdlLoop::schedule_design(const DesignSwap& swap) {
   if (swap.words != images_[swap.to]->words())
     throw std::logic_error("HdlLoop::schedule_design: the swap's word count is not the image's");
   stream_ = images_[swap.to];
-  stream_first_ = swap.first_cycle;
+  stream_first_ = swap.first_clock;
   stream_pos_ = 0;
 }
 
@@ -136,11 +136,11 @@ LoopCounters HdlLoop::counters() const {
   out.interp_saturations = c.interp_saturations;
   out.interp_clamps = c.interp_clamps;
   out.dac_missing = c.dac_missing;
-  out.compute_cycles_last = compute_last_;
-  out.compute_cycles_max = compute_max_;
-  out.adc_to_dac_cycles_last = latency_last_;
-  out.adc_to_dac_cycles_max = latency_max_;
-  out.adc_to_dac_cycles_min = latency_min_;
+  out.compute_clocks_last = compute_last_;
+  out.compute_clocks_max = compute_max_;
+  out.adc_to_dac_clocks_last = latency_last_;
+  out.adc_to_dac_clocks_max = latency_max_;
+  out.adc_to_dac_clocks_min = latency_min_;
   out.evaluations = model_->evaluations() - evaluations_base_;
   return out;
 }

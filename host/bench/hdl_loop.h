@@ -1,9 +1,9 @@
 // The Verilated controller HDL (hdl/amb_controller.sv through verilator/amb_controller_model.h) as
 // the controller in the loop. Only the scheduler drives it.
 //
-// Bench cycles: the wrapper counts rising edges since its construction (reset and program loading
+// Bench clocks: the wrapper counts rising edges since its construction (reset and program loading
 // included); enable() records that count, so that the edge after it, the first tick, is bench
-// cycle 0 and every DAC write is reported at its bench cycle.
+// clock 0 and every DAC write is reported at its bench clock.
 #pragma once
 
 #include <memory>
@@ -46,25 +46,25 @@ class HdlLoop final : public LoopController, public DesignFollower {
 
   // ---- gain scheduling (bench/gain_schedule.h) ------------------------------------------------
   // The designs' program images, indexed as the GainScheduler's designs (their states were checked).
-  // schedule_design: from bench edge swap.first_cycle on, run() writes one word of design swap.to a
+  // schedule_design: from bench edge swap.first_clock on, run() writes one word of design swap.to a
   // clock into the shadow bank (write_shadow_word, the controller running meanwhile) and requests
   // the swap with the last word. Every run() call must then end at a tick edge when it spans one
   // (the scheduler's batches do).
   void set_design_images(std::vector<std::shared_ptr<const ProgramImage>> images);
   void schedule_design(const DesignSwap& swap) override;
-  // Ticks (bench cycles) of the samples that ran on another bank than the sample before them, as
+  // Ticks (bench clocks) of the samples that ran on another bank than the sample before them, as
   // the HDL's prog_bank_o showed it after their tick edge; and the HDL's swap counter.
   const std::vector<uint64_t>& bank_change_ticks() const { return bank_change_ticks_; }
   uint32_t bank_swap_count() const { return model_->bank_swap_count(); }
   uint64_t streamed_words() const { return streamed_words_; }
 
  private:
-  uint64_t next_edge() const { return model_->clocks() + 1 - base_; }  // bench cycle of the next edge (enabled)
+  uint64_t next_edge() const { return model_->clocks() + 1 - base_; }  // bench clock of the next edge (enabled)
   void advance(uint64_t clocks);
   HdlLoopOptions options_;
   std::unique_ptr<verilated::AmbControllerModel> model_;
   std::vector<DacWrite>* sink_ = nullptr;
-  uint64_t base_ = 0;             // wrapper clock count of the edge of bench cycle 0
+  uint64_t base_ = 0;             // wrapper clock count of the edge of bench clock 0
   uint64_t evaluations_base_ = 0;
   bool enabled_ = false;
   int compute_max_ = 0, latency_max_ = 0, latency_min_ = 0, compute_last_ = 0, latency_last_ = 0;

@@ -23,7 +23,7 @@ std::string vibration_zone(double displacement_over_clearance) {
 }
 
 void BearingVibration::on_plant_step(const Scheduler& s) {
-  if (s.cycle() < from_cycle_) return;
+  if (s.clock() < from_clock_) return;
   measured_ = true;
   const plant::Axes& b = s.plant().bearing_displacement_m();  // A x, A y, B x, B y
   for (size_t k = 0; k < 2; ++k) {

@@ -23,20 +23,20 @@ inline constexpr std::array<double, 3> kVibrationZoneLimits = {0.3, 0.4, 0.5};
 std::string vibration_zone(double displacement_over_clearance);
 
 // The largest radial displacement |(x, y)| of the rotor at each bearing (A, B), at every plant
-// step from `from_cycle` on.
+// step from `from_clock` on.
 class BearingVibration final : public Extension {
  public:
-  explicit BearingVibration(uint64_t from_cycle) : from_cycle_(from_cycle) {}
+  explicit BearingVibration(uint64_t from_clock) : from_clock_(from_clock) {}
   unsigned events() const override { return kPlantStep; }
   void on_plant_step(const Scheduler& s) override;
-  uint64_t from_cycle() const { return from_cycle_; }
+  uint64_t from_clock() const { return from_clock_; }
   // metres; NaN before the first step in the window
   double peak_m(int bearing) const { return peak_m_[static_cast<size_t>(bearing)]; }
   double peak_time_s(int bearing) const { return peak_time_s_[static_cast<size_t>(bearing)]; }
   bool measured() const { return measured_; }
 
  private:
-  uint64_t from_cycle_;
+  uint64_t from_clock_;
   bool measured_ = false;
   std::array<double, 2> peak_m_{0.0, 0.0}, peak_time_s_{0.0, 0.0};
 };

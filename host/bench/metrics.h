@@ -40,12 +40,12 @@ inline constexpr double kSettlingBandPu = 0.01;
 inline constexpr double kStableBandPu = 0.05;
 
 struct MetricsOptions {
-  uint64_t event_cycle = 0;        // sample instant of the scenario's step (0: none / at start)
+  uint64_t event_clock = 0;        // sample instant of the scenario's step (0: none / at start)
   double reference_step_pu = 0.0;  // signed size of a reference step at sensor one (0: none)
   double settling_band_pu = 0.01;
   double stable_band_pu = 0.05;
-  uint64_t final_window_cycles = 0;  // the last cycles of the run for the steady-state figures
-  uint64_t run_cycles = 0;           // planned length of the run
+  uint64_t final_window_clocks = 0;  // the last clocks of the run for the steady-state figures
+  uint64_t run_clocks = 0;           // planned length of the run
 };
 
 struct Metrics {

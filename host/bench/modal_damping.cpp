@@ -44,12 +44,12 @@ void ModalDecayTracker::init(const plant::Plant& p) {
   ready_ = true;
 }
 
-void ModalDecayTracker::on_sample(const plant::Plant& p, uint64_t cycle, uint64_t final_start, uint64_t length,
+void ModalDecayTracker::on_sample(const plant::Plant& p, uint64_t clock, uint64_t final_start, uint64_t length,
                                   uint64_t event) {
   if (!ready_) init(p);
-  if (length == 0 || cycle <= event) return;
-  const bool in_final = cycle >= final_start;
-  const bool in_prev = !in_final && final_start >= length && cycle >= final_start - length;
+  if (length == 0 || clock <= event) return;
+  const bool in_final = clock >= final_start;
+  const bool in_prev = !in_final && final_start >= length && clock >= final_start - length;
   if (!in_final && !in_prev) return;
   std::vector<double>& sum = in_final ? sum_final_ : sum_prev_;
   const auto q = p.modal_coordinates();

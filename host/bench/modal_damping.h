@@ -51,8 +51,8 @@ struct ModalDecay {
 // Fed at every sample instant by the metrics (bench/metrics.h) with the window boundaries.
 class ModalDecayTracker {
  public:
-  // final_start: first cycle of the final window; length: its cycles; event: the event's cycle.
-  void on_sample(const plant::Plant& p, uint64_t cycle, uint64_t final_start, uint64_t length, uint64_t event);
+  // final_start: first clock of the final window; length: its clocks; event: the event's clock.
+  void on_sample(const plant::Plant& p, uint64_t clock, uint64_t final_start, uint64_t length, uint64_t event);
   ModalDecay result(double window_s) const;
 
  private:

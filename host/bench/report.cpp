@@ -31,12 +31,12 @@ ojson run_json(const plant::PlantModel& model, const Scenario& scenario, const R
   j["variant"] = r.spec.variant;
   j["compensation"] = r.spec.compensation;
   j["controller_design_speed_rpm"] = r.spec.design_speed_rpm;
-  j["cycles"] = r.cycles;
+  j["cycles"] = r.clocks;
   j["samples"] = c.samples;
   j["simulated_s"] = r.simulated_s;
   j["wall_s"] = r.wall_s;
   j["real_time_factor"] = r.wall_s > 0 ? r.simulated_s / r.wall_s : 0.0;
-  j["clocks_per_s"] = r.wall_s > 0 ? static_cast<double>(r.cycles) / r.wall_s : 0.0;
+  j["clocks_per_s"] = r.wall_s > 0 ? static_cast<double>(r.clocks) / r.wall_s : 0.0;
   j["stable"] = m.stable;
   j["modal_decay"] = modal_decay_json(m.modal_decay);
   j["touchdown"] = m.touchdown;
@@ -71,12 +71,12 @@ ojson run_json(const plant::PlantModel& model, const Scenario& scenario, const R
   j["max_current_a"] = m.max_current_a;
   j["max_current_pu"] = m.max_current_a / model.current_base_a;
   j["max_bearing_displacement_pu"] = m.max_bearing_displacement_pu;
-  j["adc_to_dac_cycles"] = c.adc_to_dac_cycles_max;
-  j["adc_to_dac_cycles_min"] = c.adc_to_dac_cycles_min;
-  j["compute_cycles"] = c.compute_cycles_max;
+  j["adc_to_dac_cycles"] = c.adc_to_dac_clocks_max;
+  j["adc_to_dac_cycles_min"] = c.adc_to_dac_clocks_min;
+  j["compute_cycles"] = c.compute_clocks_max;
   j["plant_step_clocks"] = r.plant_step_clocks;
   j["plant_step_method"] = r.plant_step_method;
-  j["dac_hold_cycles_max"] = r.dac_hold_cycles_max;
+  j["dac_hold_cycles_max"] = r.dac_hold_clocks_max;
   j["overruns"] = c.overruns;
   j["saturations"] = c.mac_saturations + c.interp_saturations;
   j["saturation_detail"] = {{"mac", c.mac_saturations},
@@ -132,16 +132,16 @@ ojson run_json(const plant::PlantModel& model, const Scenario& scenario, const R
     ojson swaps = ojson::array();
     uint64_t effective = 0;
     for (const DesignSwap& w : g.swaps) {
-      const bool took = w.effect_cycle <= g.last_tick;
+      const bool took = w.effect_clock <= g.last_tick;
       effective += took ? 1 : 0;
-      swaps.push_back({{"time_s", seconds_of_cycle(w.decision_cycle)},
+      swaps.push_back({{"time_s", seconds_of_clock(w.decision_clock)},
                        {"speed_rpm", w.speed_rpm},
                        {"from_design_rpm", w.from_rpm},
                        {"to_design_rpm", w.to_rpm},
-                       {"first_word_clock", w.first_cycle},
-                       {"request_clock", w.request_cycle},
-                       {"effect_clock", took ? ojson(w.effect_cycle) : ojson(nullptr)},
-                       {"effect_time_s", took ? ojson(seconds_of_cycle(w.effect_cycle)) : ojson(nullptr)},
+                       {"first_word_clock", w.first_clock},
+                       {"request_clock", w.request_clock},
+                       {"effect_clock", took ? ojson(w.effect_clock) : ojson(nullptr)},
+                       {"effect_time_s", took ? ojson(seconds_of_clock(w.effect_clock)) : ojson(nullptr)},
                        {"words", w.words}});
     }
     gs["swaps"] = swaps;
@@ -173,7 +173,7 @@ ojson run_json(const plant::PlantModel& model, const Scenario& scenario, const R
     sw["axes"] = axes;
     sw["sample_rate_hz"] = static_cast<double>(kClockHz) / static_cast<double>(kSampleClocks);
     sw["period_samples"] = o.period_samples;
-    sw["period_s"] = static_cast<double>(o.period_samples) * seconds_of_cycle(kSampleClocks);
+    sw["period_s"] = static_cast<double>(o.period_samples) * seconds_of_clock(kSampleClocks);
     sw["transient_periods"] = o.transient_periods;
     sw["periods"] = o.periods;
     sw["frequencies_hz"] = r.sweep_frequencies_hz;

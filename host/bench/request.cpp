@@ -133,7 +133,7 @@ Job resolve_request(const BenchRequest& rq, ojson& report) {
     if (rq.duration_s)
       throw UsageError("--duration: the sweep's length follows from its periods (use --sweep-periods, "
                        "--sweep-period-samples or --sweep-axes)");
-    scenario.duration_s = static_cast<double>(Sweep::run_samples(sweep_options(rq))) * seconds_of_cycle(kSampleClocks);
+    scenario.duration_s = static_cast<double>(Sweep::run_samples(sweep_options(rq))) * seconds_of_clock(kSampleClocks);
     if (scenario.duration_s > kMaxDurationS)
       throw UsageError("--sweep-periods/--sweep-period-samples/--sweep-axes: the sweep would run " +
                        fmt(scenario.duration_s) + " s, more than " + fmt(kMaxDurationS) + " s (give fewer or shorter periods)");
@@ -153,7 +153,7 @@ Job resolve_request(const BenchRequest& rq, ojson& report) {
   if (!(duration > 0.0 && duration <= kMaxDurationS))
     throw UsageError("--duration " + fmt(duration) + ": must be in (0, " + fmt(kMaxDurationS) + "] s");
   const bool has_event = sc->reference_step_pu != 0.0 || sc->disturbance_pu != 0.0;
-  if (has_event && sample_cycle_at_or_after(duration) <= sample_cycle_at_or_after(sc->event_time_s) + kSampleClocks)
+  if (has_event && sample_clock_at_or_after(duration) <= sample_clock_at_or_after(sc->event_time_s) + kSampleClocks)
     throw UsageError("--duration " + fmt(duration) + ": ends before the scenario's step at " + fmt(sc->event_time_s) +
                      " s (give more)");
   const double speed = rq.speed_rpm.value_or(sc->speed_rpm);
@@ -292,7 +292,7 @@ Job resolve_request(const BenchRequest& rq, ojson& report) {
   report["seed"] = rq.seed.value_or(model.defaults.seed);
   report["duration_s"] = duration;
   report["speed_rpm"] = speed;
-  report["event_time_s"] = has_event ? ojson(seconds_of_cycle(sample_cycle_at_or_after(sc->event_time_s))) : ojson(nullptr);
+  report["event_time_s"] = has_event ? ojson(seconds_of_clock(sample_clock_at_or_after(sc->event_time_s))) : ojson(nullptr);
   report["reference_step_pu"] = sc->reference_step_pu;
   report["disturbance_pu"] = sc->disturbance_pu;
   report["disturbance_n"] = sc->disturbance_pu * model.force_base_n;

@@ -93,7 +93,7 @@ GainScheduleSetup make_gain_schedule(const model::ModelBundle& bundle, const Run
 std::vector<uint64_t> check_hdl_swaps(const GainScheduler& gain, const HdlLoop& hdl, uint64_t last_tick) {
   std::vector<uint64_t> planned;
   for (const DesignSwap& w : gain.swaps())
-    if (w.effect_cycle <= last_tick) planned.push_back(w.effect_cycle);
+    if (w.effect_clock <= last_tick) planned.push_back(w.effect_clock);
   if (planned != hdl.bank_change_ticks()) {
     std::string a, b;
     for (uint64_t t : planned) a += (a.empty() ? "" : ", ") + std::to_string(t);
@@ -176,24 +176,24 @@ RunResult run_once(const model::ModelBundle& bundle, const Scenario& scenario, c
 
   Scheduler scheduler(model, plant, *in_loop);
   const double duration = request.duration_s.value_or(scenario.duration_s);
-  const uint64_t cycles = sample_cycle_at_or_after(duration);
+  const uint64_t clocks = sample_clock_at_or_after(duration);
   if (scenario.speed_ramp) scheduler.schedule_speed_ramp(0.0, end_speed_rpm, duration);
   if (gain) scheduler.add(*gain);  // before the shadow and the sink: they read its decisions
   const bool has_event = scenario.reference_step_pu != 0.0 || scenario.disturbance_pu != 0.0;
-  const uint64_t event_cycle = has_event ? sample_cycle_at_or_after(scenario.event_time_s) : 0;
+  const uint64_t event_clock = has_event ? sample_clock_at_or_after(scenario.event_time_s) : 0;
   if (scenario.reference_step_pu != 0.0)
     scheduler.schedule_reference(scenario.event_time_s, scenario.reference_axis, scenario.reference_step_pu);
   if (scenario.disturbance_pu != 0.0)
     scheduler.schedule_disturbance(scenario.event_time_s, scenario.disturbance_pu * model.force_base_n, 0.0);
 
   MetricsOptions mo;
-  mo.event_cycle = event_cycle;
+  mo.event_clock = event_clock;
   mo.reference_step_pu = scenario.reference_step_pu;
   mo.settling_band_pu = kSettlingBandPu;
   mo.stable_band_pu = kStableBandPu;
-  mo.run_cycles = cycles;
-  mo.final_window_cycles =
-      std::min(sample_cycle_at_or_after(kFinalWindowS), (cycles - std::min(cycles, event_cycle)) / 2 / kSampleClocks * kSampleClocks);
+  mo.run_clocks = clocks;
+  mo.final_window_clocks =
+      std::min(sample_clock_at_or_after(kFinalWindowS), (clocks - std::min(clocks, event_clock)) / 2 / kSampleClocks * kSampleClocks);
   MetricsExtension metrics(mo);
   scheduler.add(metrics);
   std::unique_ptr<BladeLoss> blade_loss;
@@ -202,7 +202,7 @@ RunResult run_once(const model::ModelBundle& bundle, const Scenario& scenario, c
     scheduler.add(*blade_loss);
   }
   // The outcome after the fault, or after the scenario's event (the start without one).
-  FaultMonitor fault_monitor(fault.kind != FaultKind::kNone ? fault.time_s : seconds_of_cycle(event_cycle),
+  FaultMonitor fault_monitor(fault.kind != FaultKind::kNone ? fault.time_s : seconds_of_clock(event_clock),
                              kStableBandPu);
   scheduler.add(fault_monitor);
   OverrunWatch overrun_watch(request.on_overrun == "stop");
@@ -215,7 +215,7 @@ RunResult run_once(const model::ModelBundle& bundle, const Scenario& scenario, c
   }
   std::unique_ptr<BearingVibration> vibration;
   if (scenario.vibration_from_s >= 0.0) {
-    vibration = std::make_unique<BearingVibration>(sample_cycle_at_or_after(scenario.vibration_from_s));
+    vibration = std::make_unique<BearingVibration>(sample_clock_at_or_after(scenario.vibration_from_s));
     scheduler.add(*vibration);
   }
 
@@ -237,7 +237,7 @@ RunResult run_once(const model::ModelBundle& bundle, const Scenario& scenario, c
   if (sweep) sink.use_excitation();
   if (!spec.csv.empty()) sink.open_csv(spec.csv);
   for (const std::string& url : spec.lcm_urls) sink.add_publisher(url, request.lcm_rate_hz);
-  if (spec.keep_trajectory) sink.keep_trajectory(cycles / kSampleClocks + 2);
+  if (spec.keep_trajectory) sink.keep_trajectory(clocks / kSampleClocks + 2);
   scheduler.add(sink);
   InterruptCheck interrupt;
   scheduler.add(interrupt);
@@ -249,7 +249,7 @@ RunResult run_once(const model::ModelBundle& bundle, const Scenario& scenario, c
 
   result.peak_rss_kb_start = peak_rss_kb();
   const auto t0 = std::chrono::steady_clock::now();
-  scheduler.run(cycles);
+  scheduler.run(clocks);
   result.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   sink.close();
 
@@ -263,14 +263,14 @@ RunResult run_once(const model::ModelBundle& bundle, const Scenario& scenario, c
   result.overrun_seen = overrun_watch.seen();
   result.overrun_first_s = overrun_watch.first_s();
   result.counters = scheduler.counters();
-  result.cycles = scheduler.cycle();
+  result.clocks = scheduler.clock();
   result.simulated_s = scheduler.time_s();
   result.stop_reason = scheduler.stop_reason();
   result.trajectory = sink.trajectory();
   result.csv_rows = sink.rows();
   result.plant_step_clocks = plant.step_clocks();
   result.plant_step_method = plant::step_method_name(plant.options().step_method);
-  result.dac_hold_cycles_max = scheduler.dac_hold_cycles_max();
+  result.dac_hold_clocks_max = scheduler.dac_hold_clocks_max();
   if (gain) {
     GainScheduleResult& g = result.schedule;
     g.present = true;
@@ -280,10 +280,10 @@ RunResult run_once(const model::ModelBundle& bundle, const Scenario& scenario, c
     g.initial = gain->initial();
     g.ramp_start_rpm = 0.0;
     g.ramp_end_rpm = end_speed_rpm;
-    g.ramp_end_s = seconds_of_cycle(cycles);
+    g.ramp_end_s = seconds_of_clock(clocks);
     g.words_per_stream = gain->words_per_stream();
     g.swaps = gain->swaps();
-    g.last_tick = result.cycles / kSampleClocks * kSampleClocks;
+    g.last_tick = result.clocks / kSampleClocks * kSampleClocks;
     g.final_design = gain->design_at(g.last_tick);
     g.clearance_m = po.touchdown_clearance_m;
     if (hdl_loop) {
@@ -305,7 +305,7 @@ RunResult run_once(const model::ModelBundle& bundle, const Scenario& scenario, c
   }
   if (vibration && vibration->measured()) {
     result.vibration = true;
-    result.vibration_from_s = seconds_of_cycle(vibration->from_cycle());
+    result.vibration_from_s = seconds_of_clock(vibration->from_clock());
     result.clearance_m = po.touchdown_clearance_m;
     for (int b = 0; b < 2; ++b) {
       result.vibration_peak_m[static_cast<size_t>(b)] = vibration->peak_m(b);
@@ -323,10 +323,10 @@ RunResult run_once(const model::ModelBundle& bundle, const Scenario& scenario, c
 
 HdlFloatDifference compare_trajectories(const Trajectory& hdl, const Trajectory& flt) {
   HdlFloatDifference d;
-  const size_t n = std::min(hdl.cycle.size(), flt.cycle.size());
+  const size_t n = std::min(hdl.clock.size(), flt.clock.size());
   double sum_sq = 0.0;
   for (size_t i = 0; i < n; ++i) {
-    if (hdl.cycle[i] != flt.cycle[i]) throw std::logic_error("compare_trajectories: the runs' samples differ");
+    if (hdl.clock[i] != flt.clock[i]) throw std::logic_error("compare_trajectories: the runs' samples differ");
     const double e = hdl.sensor_pu[i][0] - flt.sensor_pu[i][0];
     sum_sq += e * e;
     d.max_pu = std::max(d.max_pu, std::fabs(e));

@@ -37,7 +37,7 @@ struct GainScheduleResult {
   size_t initial = 0, final_design = 0;
   double ramp_start_rpm = 0.0, ramp_end_rpm = 0.0, ramp_end_s = 0.0;
   uint64_t words_per_stream = 0;
-  std::vector<DesignSwap> swaps;   // every planned swap (effect_cycle may lie beyond the run's end)
+  std::vector<DesignSwap> swaps;   // every planned swap (effect_clock may lie beyond the run's end)
   uint64_t last_tick = 0;          // the run's last sample tick
   bool hdl = false;                // the HDL's own figures below
   uint32_t hdl_bank_swap_count = 0;  // prog_swap_count_o at the end (the start-up load's swap included)
@@ -50,7 +50,7 @@ struct RunResult {
   RunSpec spec;
   Metrics metrics;
   LoopCounters counters;
-  uint64_t cycles = 0;
+  uint64_t clocks = 0;
   double simulated_s = 0.0, wall_s = 0.0;
   std::array<int, kAxes> dac_offsets{};  // float: the HDL-measured latency used per channel
   Trajectory trajectory;
@@ -58,7 +58,7 @@ struct RunResult {
   uint64_t csv_rows = 0;
   int plant_step_clocks = 0;
   std::string plant_step_method;   // rk4 | transition
-  uint64_t dac_hold_cycles_max = 0;
+  uint64_t dac_hold_clocks_max = 0;
   bool shadow = false;             // shadow_float: HDL DAC words vs the float outputs, same inputs
   double shadow_rms_pu = 0.0, shadow_max_pu = 0.0;
   uint64_t shadow_samples = 0;

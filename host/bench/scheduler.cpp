@@ -7,11 +7,11 @@
 
 namespace amb::bench {
 
-uint64_t sample_cycle_at_or_after(double t_s) {
+uint64_t sample_clock_at_or_after(double t_s) {
   if (!(t_s >= 0.0) || !std::isfinite(t_s)) throw std::invalid_argument("a scheduled time must be finite and >= 0 s");
   // Round to the nearest clock first so that e.g. 0.005 s is exactly sample 100.
-  const auto cycle = static_cast<uint64_t>(std::llround(t_s * static_cast<double>(kClockHz)));
-  return (cycle + kSampleClocks - 1) / kSampleClocks * kSampleClocks;
+  const auto clock = static_cast<uint64_t>(std::llround(t_s * static_cast<double>(kClockHz)));
+  return (clock + kSampleClocks - 1) / kSampleClocks * kSampleClocks;
 }
 
 Scheduler::Scheduler(const plant::PlantModel& model, plant::Plant& plant, LoopController& controller)
@@ -35,39 +35,39 @@ void Scheduler::add(Extension& extension) {
 void Scheduler::schedule_reference(double time_s, int axis, double pu) {
   if (axis < 0 || axis >= kAxes) throw std::invalid_argument("schedule_reference: sensor axis 0..3");
   if (!std::isfinite(pu)) throw std::invalid_argument("schedule_reference: the reference must be finite");
-  actions_.push_back({sample_cycle_at_or_after(time_s), Action::Kind::kReference, axis, pu, 0.0});
+  actions_.push_back({sample_clock_at_or_after(time_s), Action::Kind::kReference, axis, pu, 0.0});
 }
 
 void Scheduler::schedule_disturbance(double time_s, double fx, double fy) {
   if (!std::isfinite(fx) || !std::isfinite(fy)) throw std::invalid_argument("schedule_disturbance: finite forces only");
-  actions_.push_back({sample_cycle_at_or_after(time_s), Action::Kind::kDisturbance, 0, fx, fy});
+  actions_.push_back({sample_clock_at_or_after(time_s), Action::Kind::kDisturbance, 0, fx, fy});
 }
 
 void Scheduler::schedule_speed(double time_s, double rpm) {
   if (!std::isfinite(rpm)) throw std::invalid_argument("schedule_speed: the speed must be finite");
-  actions_.push_back({sample_cycle_at_or_after(time_s), Action::Kind::kSpeed, 0, rpm, 0.0});
+  actions_.push_back({sample_clock_at_or_after(time_s), Action::Kind::kSpeed, 0, rpm, 0.0});
 }
 
 void Scheduler::schedule_speed_ramp(double start_rpm, double end_rpm, double end_time_s) {
   if (!std::isfinite(start_rpm) || !std::isfinite(end_rpm))
     throw std::invalid_argument("schedule_speed_ramp: the speeds must be finite");
-  const uint64_t end = sample_cycle_at_or_after(end_time_s);
+  const uint64_t end = sample_clock_at_or_after(end_time_s);
   if (end == 0) throw std::invalid_argument("schedule_speed_ramp: the ramp must end after t = 0");
   ramp_start_rpm_ = start_rpm;
   ramp_end_rpm_ = end_rpm;
-  ramp_end_cycle_ = end;
+  ramp_end_clock_ = end;
 }
 
 void Scheduler::request_stop(const std::string& reason) const {
   if (stop_reason_.empty()) stop_reason_ = reason.empty() ? "stopped" : reason;
 }
 
-void Scheduler::apply_actions(uint64_t cycle) {
-  if (ramp_end_cycle_ > 0) {
-    const double f = static_cast<double>(std::min(cycle, ramp_end_cycle_)) / static_cast<double>(ramp_end_cycle_);
-    plant_.set_speed_rpm(cycle >= ramp_end_cycle_ ? ramp_end_rpm_ : ramp_start_rpm_ + (ramp_end_rpm_ - ramp_start_rpm_) * f);
+void Scheduler::apply_actions(uint64_t clock) {
+  if (ramp_end_clock_ > 0) {
+    const double f = static_cast<double>(std::min(clock, ramp_end_clock_)) / static_cast<double>(ramp_end_clock_);
+    plant_.set_speed_rpm(clock >= ramp_end_clock_ ? ramp_end_rpm_ : ramp_start_rpm_ + (ramp_end_rpm_ - ramp_start_rpm_) * f);
   }
-  while (next_action_ < actions_.size() && actions_[next_action_].cycle <= cycle) {
+  while (next_action_ < actions_.size() && actions_[next_action_].clock <= clock) {
     const Action& a = actions_[next_action_++];
     switch (a.kind) {
       case Action::Kind::kReference:
@@ -86,10 +86,10 @@ void Scheduler::apply_actions(uint64_t cycle) {
   }
 }
 
-void Scheduler::sample_instant(uint64_t cycle) {
-  apply_actions(cycle);
+void Scheduler::sample_instant(uint64_t clock) {
+  apply_actions(clock);
   counters_ = controller_.counters();
-  const SampleEvent event{cycle, cycle / kSampleClocks, seconds_of_cycle(cycle)};
+  const SampleEvent event{clock, clock / kSampleClocks, seconds_of_clock(clock)};
   for (Extension* e : sample_ext_) e->on_sample(*this, event);
   controller_.set_adc_words(plant_.adc_words());
 }
@@ -132,8 +132,8 @@ void Scheduler::apply_dac_writes() {
     const auto j = static_cast<size_t>(w.channel);
     dac_pu_[j] = w.pu;
     dac_words_[j] = static_cast<int32_t>(w.word);
-    dac_hold_max_ = std::max(dac_hold_max_, plant_cycle_ - w.cycle);
-    if (excitation_) excitation_a_[j] = excitation_->current_a(w.channel, w.tick_cycle / kSampleClocks);
+    dac_hold_max_ = std::max(dac_hold_max_, plant_clock_ - w.clock);
+    if (excitation_) excitation_a_[j] = excitation_->current_a(w.channel, w.tick_clock / kSampleClocks);
     for (Extension* e : dac_ext_) e->on_dac_write(*this, w);
   }
   if (excitation_) plant_.set_current_excitation_a(excitation_a_);
@@ -146,23 +146,23 @@ void Scheduler::apply_dac_writes() {
   writes_.clear();
 }
 
-void Scheduler::run(uint64_t cycles) {
+void Scheduler::run(uint64_t clocks) {
   if (ran_) throw std::logic_error("Scheduler::run: call it once per scheduler");
   ran_ = true;
   std::stable_sort(actions_.begin(), actions_.end(),
-                   [](const Action& a, const Action& b) { return a.cycle < b.cycle; });
+                   [](const Action& a, const Action& b) { return a.clock < b.clock; });
   const auto step = static_cast<uint64_t>(plant_.step_clocks());
-  planned_cycles_ = (cycles + step - 1) / step * step;
+  planned_clocks_ = (clocks + step - 1) / step * step;
   const auto run_t0 = TimingClock::now();
 
   for (Extension* e : all_ext_) e->on_start(*this);
-  // Cycle 0: the first tick, with the plant at t = 0.
+  // Clock 0: the first tick, with the plant at t = 0.
   sample_instant(0);
   controller_.enable();
   run_edges(1);  // edge 0
   apply_dac_writes();
 
-  while (plant_cycle_ < planned_cycles_ && !stopped()) {
+  while (plant_clock_ < planned_clocks_ && !stopped()) {
     if (timing_on_) {
       const auto t0 = TimingClock::now();
       plant_.step();
@@ -171,10 +171,10 @@ void Scheduler::run(uint64_t cycles) {
     } else {
       plant_.step();
     }
-    plant_cycle_ += step;
+    plant_clock_ += step;
     for (Extension* e : step_ext_) e->on_plant_step(*this);
-    if (plant_cycle_ % kSampleClocks == 0) sample_instant(plant_cycle_);
-    run_edges(step);  // edges plant_cycle_ - step + 1 .. plant_cycle_
+    if (plant_clock_ % kSampleClocks == 0) sample_instant(plant_clock_);
+    run_edges(step);  // edges plant_clock_ - step + 1 .. plant_clock_
     apply_dac_writes();
   }
   counters_ = controller_.counters();

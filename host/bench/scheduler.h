@@ -9,12 +9,12 @@
 // extensions that set Extension::kClock make the scheduler clock one edge at a time.
 //
 // ---- Time --------------------------------------------------------------------------------------
-// One scheduler turn is one rising edge of the 100 MHz clock. Bench cycle c is the edge at plant
-// time c x 10 ns, exactly; cycle 0 is the controller's first sample tick. The plant integrates
+// One scheduler turn is one rising edge of the 100 MHz clock. Bench clock c is the edge at plant
+// time c x 10 ns, exactly; clock 0 is the controller's first sample tick. The plant integrates
 // fixed steps of P = plant.step_clocks() clocks (500 by default) with its inputs held over a step.
-// Sample instants are the cycles k x 5000 (Ts = 50 us), a whole number of plant steps.
+// Sample instants are the clocks k x 5000 (Ts = 50 us), a whole number of plant steps.
 //
-//   start:   plant at t = 0; scheduled actions of cycle 0 applied; extensions' on_sample(k = 0);
+//   start:   plant at t = 0; scheduled actions of clock 0 applied; extensions' on_sample(k = 0);
 //            ADC words of the plant at t = 0 and the references presented; edge 0 (tick 0) run;
 //            DAC writes of edge 0 applied to the plant.
 //   each step s, c0 = s P:
@@ -53,14 +53,14 @@ inline constexpr uint64_t kClockHz = contract::kClockHz;            // FPGA cloc
 inline constexpr uint64_t kSampleClocks = contract::kSampleClocks;  // Ts = 50 us
 inline constexpr int kAxes = contract::kAxes;
 
-inline double seconds_of_cycle(uint64_t cycle) { return static_cast<double>(cycle) / static_cast<double>(kClockHz); }
+inline double seconds_of_clock(uint64_t clock) { return static_cast<double>(clock) / static_cast<double>(kClockHz); }
 // The first sample instant at or after time t (s >= 0).
-uint64_t sample_cycle_at_or_after(double t_s);
+uint64_t sample_clock_at_or_after(double t_s);
 
-// One DAC register write: bearing axis `channel` got `pu` (HDL: the Q22 `word`) at edge `cycle`.
+// One DAC register write: bearing axis `channel` got `pu` (HDL: the Q22 `word`) at edge `clock`.
 struct DacWrite {
-  uint64_t cycle = 0;
-  uint64_t tick_cycle = 0;  // the tick of the sample that wrote it
+  uint64_t clock = 0;
+  uint64_t tick_clock = 0;  // the tick of the sample that wrote it
   int channel = 0;
   int64_t word = 0;         // 24-bit Q1.22 (the float controller: its value rounded to Q22, for reports)
   double pu = 0.0;          // pu of the maximum control current
@@ -74,9 +74,9 @@ struct LoopCounters {
   uint64_t interp_saturations = 0;   // saturated interpolator outputs (compensation)
   uint64_t interp_clamps = 0;        // interpolator inputs clamped to the table
   uint64_t dac_missing = 0;          // samples that ended without writing every DAC register
-  int compute_cycles_last = 0, compute_cycles_max = 0;   // tick to end of the sample's work
-  int adc_to_dac_cycles_last = 0, adc_to_dac_cycles_max = 0, adc_to_dac_cycles_min = 0;
-  uint64_t evaluations = 0;          // clock edges actually evaluated (HDL; < cycles with skip_idle)
+  int compute_clocks_last = 0, compute_clocks_max = 0;   // tick to end of the sample's work
+  int adc_to_dac_clocks_last = 0, adc_to_dac_clocks_max = 0, adc_to_dac_clocks_min = 0;
+  uint64_t evaluations = 0;          // clock edges actually evaluated (HDL; < clocks with skip_idle)
 };
 
 // The controller in the loop: the Verilated HDL (hdl_loop.h) or the float reference
@@ -94,9 +94,9 @@ class LoopController {
   // Inputs latched at the next tick edge.
   virtual void set_adc_words(const plant::Words& words) = 0;
   virtual void set_reference_pu(int axis, double pu) = 0;
-  // Start the sample timer: the next edge run is the first tick (bench cycle 0).
+  // Start the sample timer: the next edge run is the first tick (bench clock 0).
   virtual void enable() = 0;
-  // Run the next `clocks` edges; append each DAC write (with its bench cycle) to `writes`.
+  // Run the next `clocks` edges; append each DAC write (with its bench clock) to `writes`.
   virtual void run(uint64_t clocks, std::vector<DacWrite>& writes) = 0;
   virtual LoopCounters counters() const = 0;
 };
@@ -107,7 +107,7 @@ class LoopController {
 class ExcitationSource {
  public:
   virtual ~ExcitationSource() = default;
-  // Amperes for DAC channel `channel` in sample `sample` (bench cycle sample x 5000).
+  // Amperes for DAC channel `channel` in sample `sample` (bench clock sample x 5000).
   virtual double current_a(int channel, uint64_t sample) const = 0;
 };
 
@@ -124,8 +124,8 @@ struct SchedulerTiming {
 
 // What an extension sees at a sample instant.
 struct SampleEvent {
-  uint64_t cycle = 0;     // the tick edge (a multiple of 5000)
-  uint64_t sample = 0;    // k = cycle / 5000
+  uint64_t clock = 0;     // the tick edge (a multiple of 5000)
+  uint64_t sample = 0;    // k = clock / 5000
   double time_s = 0.0;
 };
 
@@ -140,7 +140,7 @@ class Extension {
   virtual ~Extension() = default;
   virtual unsigned events() const = 0;
   virtual void on_start(const Scheduler&) {}
-  virtual void on_clock(const Scheduler&, uint64_t /*cycle*/) {}
+  virtual void on_clock(const Scheduler&, uint64_t /*clock*/) {}
   virtual void on_plant_step(const Scheduler&) {}
   virtual void on_sample(const Scheduler&, const SampleEvent&) {}
   virtual void on_dac_write(const Scheduler&, const DacWrite&) {}
@@ -151,7 +151,7 @@ class Extension {
 // Something scheduled at a sample instant.
 struct Action {
   enum class Kind { kReference, kDisturbance, kSpeed };
-  uint64_t cycle = 0;
+  uint64_t clock = 0;
   Kind kind = Kind::kReference;
   int axis = 0;            // reference: sensor axis 0..3
   double value = 0.0;      // reference pu | disturbance x N | speed rpm
@@ -177,22 +177,22 @@ class Scheduler {
   // `end_rpm`), before that instant's scheduled actions, so a speed action still overrides it. A
   // staircase with one tread a sample: the plant holds the speed over its steps, as every input.
   void schedule_speed_ramp(double start_rpm, double end_rpm, double end_time_s);
-  bool has_speed_ramp() const { return ramp_end_cycle_ > 0; }
+  bool has_speed_ramp() const { return ramp_end_clock_ > 0; }
   // Sum `source` into the plant input with every DAC write from now on (not owned; null: none).
   void set_excitation(const ExcitationSource* source) { excitation_ = source; }
 
-  // Run until bench cycle `cycles` (rounded up to a whole plant step), or until an extension
+  // Run until bench clock `clocks` (rounded up to a whole plant step), or until an extension
   // calls request_stop(). Call once.
-  void run(uint64_t cycles);
+  void run(uint64_t clocks);
   void request_stop(const std::string& reason) const;
 
   // ---- state for extensions
   const plant::Plant& plant() const { return plant_; }
   const LoopController& controller() const { return controller_; }
   const plant::PlantModel& model() const { return model_; }
-  uint64_t cycle() const { return plant_cycle_; }        // plant time in clocks (10 ns)
-  double time_s() const { return seconds_of_cycle(plant_cycle_); }
-  uint64_t sample() const { return plant_cycle_ / kSampleClocks; }
+  uint64_t clock() const { return plant_clock_; }        // plant time in clocks (10 ns)
+  double time_s() const { return seconds_of_clock(plant_clock_); }
+  uint64_t sample() const { return plant_clock_ / kSampleClocks; }
   uint64_t edges() const { return next_edge_; }          // controller edges run so far
   const std::array<double, kAxes>& reference_pu() const { return reference_pu_; }
   double disturbance_x_n() const { return disturbance_x_n_; }
@@ -201,17 +201,17 @@ class Scheduler {
   const std::array<double, kAxes>& dac_pu() const { return dac_pu_; }
   const LoopCounters& counters() const { return counters_; }  // refreshed at every sample instant
   // Largest wait of a DAC write for the plant's step boundary (clocks; < the plant step).
-  uint64_t dac_hold_cycles_max() const { return dac_hold_max_; }
+  uint64_t dac_hold_clocks_max() const { return dac_hold_max_; }
   bool stopped() const { return !stop_reason_.empty(); }
   const std::string& stop_reason() const { return stop_reason_; }
-  uint64_t planned_cycles() const { return planned_cycles_; }
+  uint64_t planned_clocks() const { return planned_clocks_; }
   // Measure where run()'s wall time goes (call before run()).
   void enable_timing(bool on) { timing_on_ = on; }
   const SchedulerTiming& timing() const { return timing_; }
 
  private:
-  void apply_actions(uint64_t cycle);
-  void sample_instant(uint64_t cycle);
+  void apply_actions(uint64_t clock);
+  void sample_instant(uint64_t clock);
   void run_edges(uint64_t clocks);
   void apply_dac_writes();
 
@@ -222,7 +222,7 @@ class Scheduler {
   std::vector<Action> actions_;
   size_t next_action_ = 0;
   std::vector<DacWrite> writes_;
-  uint64_t plant_cycle_ = 0, next_edge_ = 0, planned_cycles_ = 0, dac_hold_max_ = 0;
+  uint64_t plant_clock_ = 0, next_edge_ = 0, planned_clocks_ = 0, dac_hold_max_ = 0;
   std::array<double, kAxes> reference_pu_{};
   std::array<double, kAxes> dac_pu_{};
   plant::Words dac_words_{};
@@ -230,7 +230,7 @@ class Scheduler {
   std::array<double, kAxes> excitation_a_{};
   double disturbance_x_n_ = 0.0, disturbance_y_n_ = 0.0;
   double ramp_start_rpm_ = 0.0, ramp_end_rpm_ = 0.0;
-  uint64_t ramp_end_cycle_ = 0;   // 0: no ramp
+  uint64_t ramp_end_clock_ = 0;   // 0: no ramp
   LoopCounters counters_;
   mutable std::string stop_reason_;
   bool ran_ = false;

@@ -23,7 +23,7 @@ void FloatShadow::on_sample(const Scheduler& s, const SampleEvent& e) {
     }
     ++compared_;
   }
-  while (next_switch_ < switches_.size() && switches_[next_switch_].effect_cycle <= e.cycle)
+  while (next_switch_ < switches_.size() && switches_[next_switch_].effect_clock <= e.clock)
     carry_state_over(controller_, *designs_[switches_[next_switch_++].to]);
   // The inputs the HDL latches at this tick: the plant's ADC words now, the references as words.
   Eigen::Vector4d x_m, x_ref;

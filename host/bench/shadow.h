@@ -22,7 +22,7 @@
 namespace amb::bench {
 
 // Gain scheduling: the shadow follows the schedule as the HDL does (set_designs, indexed as the
-// GainScheduler's designs): at the sample whose tick is swap.effect_cycle it switches to that
+// GainScheduler's designs): at the sample whose tick is swap.effect_clock it switches to that
 // design's system, keeping its state, so each sample is compared on the HDL's design of it.
 class FloatShadow final : public Extension, public DesignFollower {
  public:

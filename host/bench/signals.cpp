@@ -8,7 +8,7 @@ lcm::SignalSample signal_sample(const Scheduler& s) {
   const plant::Plant& p = s.plant();
   const plant::PlantModel& m = s.model();
   lcm::SignalSample out;
-  out.cycle = static_cast<int64_t>(s.cycle());
+  out.clock = static_cast<int64_t>(s.clock());
   out.sample = static_cast<int64_t>(s.sample());
   const plant::Axes& sensor = p.sensor_displacement_m();
   const plant::Axes& bearing = p.bearing_displacement_m();
@@ -38,12 +38,12 @@ lcm::SignalSample signal_sample(const Scheduler& s) {
 lcm::CounterSample counter_sample(const Scheduler& s, double wall_s) {
   const LoopCounters& c = s.counters();
   lcm::CounterSample out;
-  out.cycle = static_cast<int64_t>(s.cycle());
+  out.clock = static_cast<int64_t>(s.clock());
   out.samples = static_cast<int64_t>(c.samples);
-  out.compute_cycles = c.compute_cycles_last;
-  out.compute_cycles_max = c.compute_cycles_max;
-  out.adc_to_dac_latency_clocks = c.adc_to_dac_cycles_last;
-  out.adc_to_dac_latency_max_clocks = c.adc_to_dac_cycles_max;
+  out.compute_clocks = c.compute_clocks_last;
+  out.compute_clocks_max = c.compute_clocks_max;
+  out.adc_to_dac_latency_clocks = c.adc_to_dac_clocks_last;
+  out.adc_to_dac_latency_max_clocks = c.adc_to_dac_clocks_max;
   out.overruns = static_cast<int64_t>(c.overruns);
   out.saturations = static_cast<int64_t>(c.mac_saturations + c.interp_saturations);
   out.touchdown = s.plant().touchdown().any();

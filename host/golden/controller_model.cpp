@@ -57,10 +57,10 @@ ControllerSampleResult ControllerModel::step(const std::array<int64_t, kAxes>& a
   }
   const MacRunResult run = engine_.run();
   ControllerSampleResult out;
-  out.mac_cycles = run.cycles;
+  out.mac_clocks = run.clocks;
   out.mac_saturations = run.saturations;
   out.conflict = run.conflict;
-  const int engine_seen = kEngineStart + run.cycles + 1;   // the edge that sees done_o
+  const int engine_seen = kEngineStart + run.clocks + 1;   // the edge that sees done_o
   if (compensation_) {
     compensate(run, out);
   } else {
@@ -68,13 +68,13 @@ ControllerSampleResult ControllerModel::step(const std::array<int64_t, kAxes>& a
       if (w.index >= kAxes) continue;
       out.dac_writes.push_back({kEngineStart + w.edge + 1, w.index, w.word});
     }
-    out.compute_cycles = engine_seen;
+    out.compute_clocks = engine_seen;
   }
   unsigned written = 0;
   for (const ControllerDacEvent& e : out.dac_writes) {
     dac_[e.channel] = e.word;
     written |= 1u << e.channel;
-    out.adc_to_dac_cycles = std::max(out.adc_to_dac_cycles, e.offset);
+    out.adc_to_dac_clocks = std::max(out.adc_to_dac_clocks, e.offset);
   }
   out.dac_missing = written != (1u << kAxes) - 1;
   return out;
@@ -88,7 +88,7 @@ void ControllerModel::compensate(const MacRunResult& run, ControllerSampleResult
   // interp_quadratic accepts 8 clocks after its previous accept at the earliest; interp_bilinear
   // not 1, 3 or 5 clocks after an accept (their header comments give the schedules)
   constexpr int kQuadraticInterval = 8;
-  const int engine_seen = kEngineStart + run.cycles + 1;
+  const int engine_seen = kEngineStart + run.clocks + 1;
   // Words registered at an edge: edge -> (output index, word).
   std::multimap<int, std::pair<int, int64_t>> arrivals;
   for (const MacOutputWrite& w : run.output_writes)
@@ -136,7 +136,7 @@ void ControllerModel::compensate(const MacRunResult& run, ControllerSampleResult
       interp_clamps_ += value.clamped;
     }
     if (finished && settled) {
-      out.compute_cycles = edge;
+      out.compute_clocks = edge;
       return;
     }
     if (accept) {   // an axis' two words do not change once both are in: the stage holds them

@@ -1,6 +1,6 @@
 // Golden model of hdl/amb_controller.sv: the controller sample by sample, bit-exact in values
 // (DAC words, saturations, clamps) and in timing (the clock offset of every DAC write from the
-// tick, compute and ADC-to-DAC cycles). It composes the golden MAC engine (mac_engine_model.h)
+// tick, compute and ADC-to-DAC clocks). It composes the golden MAC engine (mac_engine_model.h)
 // and the golden interpolators (interp_model.h) with the controller's own sequencing:
 //
 //   offset 0        tick: ADC words and references latched
@@ -11,8 +11,8 @@
 //                   once F_r[j] (output j) and x_b[j] (output 4 + j) are both in, its words put in
 //                   the request stage (empty, or taken in that clock), the stage taken by the
 //                   interpolator as it accepts; DAC j written one clock after the result
-//   8 + c + 1       the engine's done seen (c = its run cycles)
-//   end             the later of that and the last DAC write; compute_cycles = end
+//   8 + c + 1       the engine's done seen (c = its run clocks)
+//   end             the later of that and the last DAC write; compute_clocks = end
 //
 // The interpolators' acceptance and latency are those of hdl/interp_bilinear.sv (a request may
 // not follow another by 1 or 3 clocks; result registered 5 clocks after the accept) and
@@ -52,9 +52,9 @@ struct ControllerDacEvent {
 
 struct ControllerSampleResult {
   std::vector<ControllerDacEvent> dac_writes;  // in time order
-  int compute_cycles = 0;      // compute_clocks_o
-  int adc_to_dac_cycles = 0;   // adc_to_dac_clocks_o
-  int mac_cycles = 0;          // mac_clocks_o
+  int compute_clocks = 0;      // compute_clocks_o
+  int adc_to_dac_clocks = 0;   // adc_to_dac_clocks_o
+  int mac_clocks = 0;          // mac_clocks_o
   int mac_saturations = 0;
   int interp_saturations = 0;
   int interp_clamps = 0;

@@ -162,7 +162,7 @@ MacRunResult MacEngineModel::run() {
           {edge, static_cast<int>(w.destination & mask(layout_.index_bits - 1)), w.word});
     writes.erase(it);
   }
-  result.cycles = run_end;
+  result.clocks = run_end;
   saturation_count_ += static_cast<uint32_t>(result.saturations);
   conflict_ = conflict_ || result.conflict;
   bank_ = !bank_;

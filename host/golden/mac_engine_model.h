@@ -1,4 +1,4 @@
-// Golden model of hdl/mac_engine.sv: bit-exact values, saturations, conflicts and cycle counts.
+// Golden model of hdl/mac_engine.sv: bit-exact values, saturations, conflicts and clock counts.
 //
 // It executes the same instruction words (see the header of hdl/mac_engine.sv) over the same
 // variable memory (two state banks and the io region), with the engine's timing (hdl/mac_lane.sv):
@@ -56,7 +56,7 @@ struct MacOutputWrite {
 };
 
 struct MacRunResult {
-  int cycles = 0;            // run_clocks_o
+  int clocks = 0;            // run_clocks_o
   int saturations = 0;       // saturated write-backs in this run
   bool conflict = false;     // two lanes wrote at one edge in this run
   std::vector<MacOutputWrite> output_writes;  // in time order

@@ -7,7 +7,7 @@
 // against the CSV mirror and against the formulas below) and by hand with lcm-spy
 // (scripts/lcm_spy.sh). It includes no LCM header: it is a user of the publisher like hil_bench.
 //
-// Sample k = 0 .. N-1 is at cycle = 5000 k (Ts = 50 us at 100 MHz), t = cycle x 10 ns;
+// Sample k = 0 .. N-1 is at clock = 5000 k (Ts = 50 us at 100 MHz), t = clock x 10 ns;
 // w = 2 pi 50 Hz, wave(A, p) = A sin(w t + p), axis (or mode) j = 0..3 has phase phi_j = j pi/2:
 //   sensor_position_um[j]  = wave(100, phi_j)          sensor_position_pu  = .. / 500 (a 500 um gap)
 //   bearing_position_um[j] = wave(80, phi_j + 0.1)     bearing_position_pu = .. / 500
@@ -17,7 +17,7 @@
 //   modal_weighting_x_um[j] = wave(10 / 2^j, phi_j + 0.5), modal_weighting_y_um[j] = wave(10 / 2^j, phi_j + 0.6),
 //   modal_weighting_*_pu = .. / 500
 //   has_float_controller = (k even); float_current_reference_a[j] = wave(2.1, phi_j + 0.7), NaN when odd
-// Counters: samples = k + 1, compute_cycles = 1000 + k % 7 (max so far), adc_to_dac_latency_clocks =
+// Counters: samples = k + 1, compute_clocks = 1000 + k % 7 (max so far), adc_to_dac_latency_clocks =
 //   300 + k % 5 (max so far), overruns = k / 1000, saturations = k / 100, touchdown = (k >= N/2),
 //   real_time_factor = 0.5 + 0.25 sin(w t), wall_time_s = 2 t.
 #include <CLI/CLI.hpp>
@@ -43,9 +43,9 @@ double wave(double amplitude, double phase, double t) { return amplitude * std::
 amb::lcm::SignalSample signal_sample(int64_t k, int64_t n) {
   using amb::lcm::SignalSample;
   SignalSample s;
-  s.cycle = kSampleClocks * k;
+  s.clock = kSampleClocks * k;
   s.sample = k;
-  const double t = amb::lcm::time_s_of_cycle(s.cycle);
+  const double t = amb::lcm::time_s_of_clock(s.clock);
   const bool step = k >= n / 2;
   for (int j = 0; j < 4; ++j) {
     const double phi = j * kPi / 2.0;
@@ -73,11 +73,11 @@ amb::lcm::SignalSample signal_sample(int64_t k, int64_t n) {
 
 amb::lcm::CounterSample counter_sample(int64_t k, int64_t n) {
   amb::lcm::CounterSample c;
-  c.cycle = kSampleClocks * k;
-  const double t = amb::lcm::time_s_of_cycle(c.cycle);
+  c.clock = kSampleClocks * k;
+  const double t = amb::lcm::time_s_of_clock(c.clock);
   c.samples = k + 1;
-  c.compute_cycles = static_cast<int32_t>(1000 + k % 7);
-  c.compute_cycles_max = static_cast<int32_t>(1000 + std::min<int64_t>(k, 6));
+  c.compute_clocks = static_cast<int32_t>(1000 + k % 7);
+  c.compute_clocks_max = static_cast<int32_t>(1000 + std::min<int64_t>(k, 6));
   c.adc_to_dac_latency_clocks = static_cast<int32_t>(300 + k % 5);
   c.adc_to_dac_latency_max_clocks = static_cast<int32_t>(300 + std::min<int64_t>(k, 4));
   c.overruns = k / 1000;

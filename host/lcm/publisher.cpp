@@ -123,10 +123,10 @@ void copy(const std::array<double, N>& from, double (&to)[N]) {
 
 amb::signals_t to_message(const SignalSample& s) {
   amb::signals_t m{};
-  m.utime = utime_of_cycle(s.cycle);
-  m.cycle = s.cycle;
+  m.utime = utime_of_clock(s.clock);
+  m.cycle = s.clock;
   m.sample = s.sample;
-  m.time_s = time_s_of_cycle(s.cycle);
+  m.time_s = time_s_of_clock(s.clock);
   copy(s.sensor_position_um, m.sensor_position_um);
   copy(s.sensor_position_pu, m.sensor_position_pu);
   copy(s.bearing_position_um, m.bearing_position_um);
@@ -146,11 +146,11 @@ amb::signals_t to_message(const SignalSample& s) {
 
 amb::counters_t to_message(const CounterSample& s) {
   amb::counters_t m{};
-  m.utime = utime_of_cycle(s.cycle);
-  m.cycle = s.cycle;
+  m.utime = utime_of_clock(s.clock);
+  m.cycle = s.clock;
   m.samples = s.samples;
-  m.compute_cycles = s.compute_cycles;
-  m.compute_cycles_max = s.compute_cycles_max;
+  m.compute_cycles = s.compute_clocks;
+  m.compute_cycles_max = s.compute_clocks_max;
   m.adc_to_dac_latency_clocks = s.adc_to_dac_latency_clocks;
   m.adc_to_dac_latency_max_clocks = s.adc_to_dac_latency_max_clocks;
   m.overruns = s.overruns;
@@ -202,15 +202,15 @@ class CsvMirror {
 
 Decimator::Decimator(double rate_hz) : rate_hz_(rate_hz) { check_rate(rate_hz, "LCM publish rate"); }
 
-bool Decimator::due(int64_t cycle) {
-  // Period index floor(cycle * rate / f_clk): exact for whole-Hz rates (the product of two integers
+bool Decimator::due(int64_t clock) {
+  // Period index floor(clock * rate / f_clk): exact for whole-Hz rates (the product of two integers
   // below 2^53 and one correctly rounded division); for other rates the boundary may move by one
   // clock, which decimation does not care about.
   const int64_t period =
-      static_cast<int64_t>(std::floor(static_cast<double>(cycle) * rate_hz_ / kClockHz));
-  if (have_last_ && cycle >= last_cycle_ && period == last_period_) return false;
+      static_cast<int64_t>(std::floor(static_cast<double>(clock) * rate_hz_ / kClockHz));
+  if (have_last_ && clock >= last_clock_ && period == last_period_) return false;
   have_last_ = true;
-  last_cycle_ = cycle;
+  last_clock_ = clock;
   last_period_ = period;
   return true;
 }
@@ -279,13 +279,13 @@ Publisher::Publisher(Publisher&&) noexcept = default;
 Publisher& Publisher::operator=(Publisher&&) noexcept = default;
 
 bool Publisher::publish(const SignalSample& sample) {
-  if (impl_ && !impl_->signals_decimator.due(sample.cycle)) return false;
+  if (impl_ && !impl_->signals_decimator.due(sample.clock)) return false;
   publish_now(sample);
   return true;
 }
 
 bool Publisher::publish(const CounterSample& sample) {
-  if (impl_ && !impl_->counters_decimator.due(sample.cycle)) return false;
+  if (impl_ && !impl_->counters_decimator.due(sample.clock)) return false;
   publish_now(sample);
   return true;
 }

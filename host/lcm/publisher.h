@@ -18,11 +18,11 @@
 // Publisher::default_url() is $LCM_DEFAULT_URL or udpm://239.255.76.67:7667?ttl=0: the caller asks
 // for it explicitly; an empty URL is an error here, so nothing publishes multicast by accident.
 //
-// Decimation: the period is 1/rate_hz seconds of *simulated* time (cycle / 100 MHz), not of wall
+// Decimation: the period is 1/rate_hz seconds of *simulated* time (clock / 100 MHz), not of wall
 // time, so a run publishes the same messages however fast it runs (determinism: same seed, same
 // bits in the payloads; the log's own event timestamps are wall time, set by LCM). A sample is
-// published when it is the first one whose cycle falls into a new period,
-// floor(cycle * rate_hz / 100 MHz); the first sample is always published; a cycle that goes back
+// published when it is the first one whose clock falls into a new period,
+// floor(clock * rate_hz / 100 MHz); the first sample is always published; a clock that goes back
 // (the bench was reset) starts the decimation over.
 #pragma once
 
@@ -52,8 +52,8 @@ class Decimator {
  public:
   // rate_hz: > 0 and at most the 100 MHz clock; otherwise LcmError.
   explicit Decimator(double rate_hz);
-  // True when `cycle` opens a new period (and remembers it), false otherwise.
-  bool due(int64_t cycle);
+  // True when `clock` opens a new period (and remembers it), false otherwise.
+  bool due(int64_t clock);
   // Forget the last period: the next call is due.
   void reset() { have_last_ = false; }
   double rate_hz() const { return rate_hz_; }
@@ -61,7 +61,7 @@ class Decimator {
  private:
   double rate_hz_;
   bool have_last_ = false;
-  int64_t last_cycle_ = 0, last_period_ = 0;
+  int64_t last_clock_ = 0, last_period_ = 0;
 };
 
 class Publisher {

@@ -44,10 +44,10 @@ class Columns {
 };
 
 void signal_columns(Columns& c, const SignalSample& s) {
-  c.integer("utime", utime_of_cycle(s.cycle));
-  c.integer("cycle", s.cycle);
+  c.integer("utime", utime_of_clock(s.clock));
+  c.integer("cycle", s.clock);
   c.integer("sample", s.sample);
-  c.real("time_s", time_s_of_cycle(s.cycle));
+  c.real("time_s", time_s_of_clock(s.clock));
   c.reals("sensor_position_um", s.sensor_position_um);
   c.reals("sensor_position_pu", s.sensor_position_pu);
   c.reals("bearing_position_um", s.bearing_position_um);
@@ -65,11 +65,11 @@ void signal_columns(Columns& c, const SignalSample& s) {
 }
 
 void counter_columns(Columns& c, const CounterSample& s) {
-  c.integer("utime", utime_of_cycle(s.cycle));
-  c.integer("cycle", s.cycle);
+  c.integer("utime", utime_of_clock(s.clock));
+  c.integer("cycle", s.clock);
   c.integer("samples", s.samples);
-  c.integer("compute_cycles", s.compute_cycles);
-  c.integer("compute_cycles_max", s.compute_cycles_max);
+  c.integer("compute_cycles", s.compute_clocks);
+  c.integer("compute_cycles_max", s.compute_clocks_max);
   c.integer("adc_to_dac_latency_clocks", s.adc_to_dac_latency_clocks);
   c.integer("adc_to_dac_latency_max_clocks", s.adc_to_dac_latency_max_clocks);
   c.integer("overruns", s.overruns);

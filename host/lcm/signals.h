@@ -29,11 +29,11 @@ inline constexpr const char* kDefaultUrl = "udpm://239.255.76.67:7667?ttl=0";
 // Simulated clock of the bench: 100 MHz, one scheduler turn per clock.
 inline constexpr double kClockHz = static_cast<double>(contract::kClockHz);
 
-// The two timestamps every message carries, both derived from the clock count (cycle >= 0), so
+// The two timestamps every message carries, both derived from the clock count (clock >= 0), so
 // the LCM messages and the CSV mirror (host/lcm/sample_csv.h) agree bit for bit.
-static_assert(contract::kClockHz % 1'000'000 == 0, "utime_of_cycle counts whole clocks a microsecond");
-inline int64_t utime_of_cycle(int64_t cycle) { return cycle / static_cast<int64_t>(contract::kClockHz / 1'000'000); }  // us
-inline double time_s_of_cycle(int64_t cycle) { return static_cast<double>(cycle) / kClockHz; }
+static_assert(contract::kClockHz % 1'000'000 == 0, "utime_of_clock counts whole clocks a microsecond");
+inline int64_t utime_of_clock(int64_t clock) { return clock / static_cast<int64_t>(contract::kClockHz / 1'000'000); }  // us
+inline double time_s_of_clock(int64_t clock) { return static_cast<double>(clock) / kClockHz; }
 
 namespace detail {
 inline constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
@@ -42,8 +42,8 @@ inline constexpr Nan4 kNaN4 = {kNaN, kNaN, kNaN, kNaN};
 }  // namespace detail
 
 struct SignalSample {
-  // Time. The publisher derives utime (floor(cycle / 100) us) and time_s (cycle x 10 ns) from cycle.
-  int64_t cycle = 0;   // 100 MHz clock count since reset
+  // Time. The publisher derives utime (floor(clock / 100) us) and time_s (clock x 10 ns) from clock.
+  int64_t clock = 0;   // 100 MHz clock count since reset
   int64_t sample = 0;  // controller sample index k (Ts = 50 us)
 
   std::array<double, 4> sensor_position_um = detail::kNaN4;   // after the sensor filter
@@ -68,11 +68,11 @@ struct SignalSample {
 };
 
 struct CounterSample {
-  int64_t cycle = 0;    // 100 MHz clock count since reset
+  int64_t clock = 0;    // 100 MHz clock count since reset
   int64_t samples = 0;  // controller samples taken so far
 
-  int32_t compute_cycles = 0;                 // clocks of the controller's last MAC program run
-  int32_t compute_cycles_max = 0;             // the largest so far
+  int32_t compute_clocks = 0;                 // clocks of the controller's last MAC program run
+  int32_t compute_clocks_max = 0;             // the largest so far
   int32_t adc_to_dac_latency_clocks = 0;      // last sample: ADC latch to DAC write, clocks
   int32_t adc_to_dac_latency_max_clocks = 0;  // the largest so far
 

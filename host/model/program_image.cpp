@@ -86,8 +86,8 @@ PlantProgram read_plant_program(const std::string& dir, int lanes) {
   }
   p.nonzero_coefficients = count(r, "nonzero_coefficients");
   p.pipeline_overhead = count(r, "pipeline_overhead");
-  p.cycles_predicted = count(r, "cycles_predicted");
-  p.outputs_ready_cycle = count(r, "outputs_ready_cycle");
+  p.clocks_predicted = count(r, "cycles_predicted");
+  p.outputs_ready_clock = count(r, "outputs_ready_cycle");
   p.padding = count(r, "padding");
   if (p.lanes() != lanes)
     r.fail("lane_lengths", "compiled for " + std::to_string(p.lanes()) + " lanes, not " + std::to_string(lanes),

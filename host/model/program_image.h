@@ -5,7 +5,7 @@
 //   controller: <model>/controller/<variant>/lanes<N>/ program.json (names, lanes, prog_depth,
 //               compensated) + prog_lane<n>.memh (gen/controller_programs.py)
 //   plant emulator: <model>/plant_emulator/lanes<N>/ program.json (names, lane lengths, predicted
-//               cycles; gen/emit.py) - the Verilated build reads its .memh itself ($readmemh)
+//               clocks; gen/emit.py) - the Verilated build reads its .memh itself ($readmemh)
 //
 // Errors: ModelError naming the file, the key, the problem and the fix (a .memh that cannot be
 // read or has the wrong depth: the file and "<memh>").
@@ -46,8 +46,8 @@ struct PlantProgram {
   std::vector<int> lane_lengths;  // one per lane: the lane count of the build
   int nonzero_coefficients = 0;
   int pipeline_overhead = 0;
-  int cycles_predicted = 0;
-  int outputs_ready_cycle = 0;
+  int clocks_predicted = 0;
+  int outputs_ready_clock = 0;
   int padding = 0;
   int lanes() const { return static_cast<int>(lane_lengths.size()); }
 };

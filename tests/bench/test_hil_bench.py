@@ -225,12 +225,12 @@ def test_lcm_log_matches_the_csv(tmp_path):
     decoded = lcm_log_check.read_log(log2, {lcm_log_check.SIGNALS_CHANNEL: amb.signals_t,
                                             lcm_log_check.COUNTERS_CHANNEL: amb.counters_t})
     header, rows = csv_rows(table2)
-    by_cycle = {int(row[header.index("cycle")]): row for row in rows}
+    by_clock = {int(row[header.index("cycle")]): row for row in rows}
     kinds = lcm_log_check.typenames(amb.signals_t)
     messages = decoded[lcm_log_check.SIGNALS_CHANNEL]
     assert [m.cycle for m in messages] == list(range(0, 1_000_001, 100_000))
     for m in messages:
-        row = by_cycle[m.cycle]
+        row = by_clock[m.cycle]
         got = lcm_log_check.flatten(m)
         for column, cell in zip(header, row):
             assert lcm_log_check.same_value(lcm_log_check.parse_cell(cell, kinds[column]), got[column]), column

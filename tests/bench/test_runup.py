@@ -88,9 +88,9 @@ def test_runup_with_gain_schedule_swaps_in_order_and_levitates():
         rows = list(csv.DictReader(f))
     assert len(rows) == r["samples"]
     for row in rows:
-        cycle = int(row["cycle"])
-        expected = DESIGNS[sum(1 for e in effects if e <= cycle)]
-        assert float(row["controller_design_speed_rpm"]) == expected, cycle
+        clock = int(row["cycle"])
+        expected = DESIGNS[sum(1 for e in effects if e <= clock)]
+        assert float(row["controller_design_speed_rpm"]) == expected, clock
     assert float(rows[-1]["rotor_speed_rpm"]) == r["speed_rpm"]
 
 

@@ -48,7 +48,7 @@ Replay replay(const speed::SpeedRun& run, const std::vector<DesignChoice>& desig
   g.clear_states();
   // the HDL's DAC words of each sample (by its tick)
   std::map<uint64_t, std::array<int64_t, 4>> hdl;
-  for (const DacWrite& w : run.dac_writes) hdl[w.tick_cycle][static_cast<size_t>(w.channel)] = w.word;
+  for (const DacWrite& w : run.dac_writes) hdl[w.tick_clock][static_cast<size_t>(w.channel)] = w.word;
   Replay r;
   size_t next = 0;
   for (size_t k = 0; k < run.adc_words.size(); ++k) {
@@ -91,7 +91,7 @@ TEST(RunupGolden, EverySampleRunsOnThePlannedDesignBitForBit) {
   for (size_t i = 0; i < run.design_swaps.size(); ++i) {
     EXPECT_EQ(run.design_swaps[i] % kSampleClocks, 0u);
     std::printf("design %g rpm from tick %llu (%.5f s)\n", designs[i + 1].speed_rpm,
-                static_cast<unsigned long long>(run.design_swaps[i]), seconds_of_cycle(run.design_swaps[i]));
+                static_cast<unsigned long long>(run.design_swaps[i]), seconds_of_clock(run.design_swaps[i]));
   }
   EXPECT_FALSE(run.touchdown);
 

@@ -60,8 +60,8 @@ class FakeLoop final : public LoopController {
       }
       if (pending_ && edge_ == pending_tick_ + static_cast<uint64_t>(offset_)) {
         DacWrite w;
-        w.cycle = edge_;
-        w.tick_cycle = pending_tick_;
+        w.clock = edge_;
+        w.tick_clock = pending_tick_;
         w.channel = 0;
         w.pu = 0.01 * static_cast<double>((pending_tick_ / kSampleClocks) % 50);
         writes.push_back(w);
@@ -94,22 +94,22 @@ class Recorder final : public Extension {
  public:
   explicit Recorder(unsigned events) : events_(events) {}
   unsigned events() const override { return events_; }
-  void on_clock(const Scheduler&, uint64_t cycle) override { clocks.push_back(cycle); }
+  void on_clock(const Scheduler&, uint64_t clock) override { clocks.push_back(clock); }
   void on_plant_step(const Scheduler& s) override {
-    step_cycles.push_back(s.cycle());
+    step_clocks.push_back(s.clock());
     step_reference_a.push_back(s.plant().current_reference_a()[0]);
   }
   void on_sample(const Scheduler& s, const SampleEvent& e) override {
-    sample_cycles.push_back(e.cycle);
+    sample_clocks.push_back(e.clock);
     plant_clock_at_sample.push_back(s.plant().clock());
     adc.push_back(s.plant().adc_words());
     disturbance.push_back(s.disturbance_x_n());
   }
   void on_dac_write(const Scheduler& s, const DacWrite& w) override {
     writes.push_back(w);
-    plant_cycle_at_write.push_back(s.cycle());
+    plant_clock_at_write.push_back(s.clock());
   }
-  std::vector<uint64_t> clocks, step_cycles, sample_cycles, plant_clock_at_sample, plant_cycle_at_write;
+  std::vector<uint64_t> clocks, step_clocks, sample_clocks, plant_clock_at_sample, plant_clock_at_write;
   std::vector<double> step_reference_a, disturbance;
   std::vector<plant::Words> adc;
   std::vector<DacWrite> writes;
@@ -119,13 +119,13 @@ class Recorder final : public Extension {
 };
 
 TEST(Scheduler, SampleInstants) {
-  EXPECT_EQ(sample_cycle_at_or_after(0.0), 0u);
-  EXPECT_EQ(sample_cycle_at_or_after(0.005), 500000u);
-  EXPECT_EQ(sample_cycle_at_or_after(0.00500001), 505000u);
-  EXPECT_EQ(sample_cycle_at_or_after(1e-8), 5000u);
-  EXPECT_THROW(sample_cycle_at_or_after(-1e-3), std::invalid_argument);
-  std::printf("sample instants: 0.005 s -> cycle %llu (bound: 500000)\n",
-              static_cast<unsigned long long>(sample_cycle_at_or_after(0.005)));
+  EXPECT_EQ(sample_clock_at_or_after(0.0), 0u);
+  EXPECT_EQ(sample_clock_at_or_after(0.005), 500000u);
+  EXPECT_EQ(sample_clock_at_or_after(0.00500001), 505000u);
+  EXPECT_EQ(sample_clock_at_or_after(1e-8), 5000u);
+  EXPECT_THROW(sample_clock_at_or_after(-1e-3), std::invalid_argument);
+  std::printf("sample instants: 0.005 s -> clock %llu (bound: 500000)\n",
+              static_cast<unsigned long long>(sample_clock_at_or_after(0.005)));
 }
 
 TEST(Scheduler, AdcWordsAtTheSampleInstants) {
@@ -136,10 +136,10 @@ TEST(Scheduler, AdcWordsAtTheSampleInstants) {
   s.add(rec);
   s.schedule_disturbance(0.0004, 200.0, 0.0);  // something to move the rotor
   s.run(30 * kSampleClocks);
-  ASSERT_EQ(rec.sample_cycles.size(), 31u);
+  ASSERT_EQ(rec.sample_clocks.size(), 31u);
   ASSERT_EQ(loop.latched.size(), 31u);
-  for (size_t k = 0; k < rec.sample_cycles.size(); ++k) {
-    EXPECT_EQ(rec.sample_cycles[k], k * kSampleClocks);
+  for (size_t k = 0; k < rec.sample_clocks.size(); ++k) {
+    EXPECT_EQ(rec.sample_clocks[k], k * kSampleClocks);
     EXPECT_EQ(rec.plant_clock_at_sample[k], k * kSampleClocks) << "the plant is at the sample instant";
     EXPECT_EQ(loop.latched[k].edge, k * kSampleClocks) << "the tick edge is the sample instant";
     EXPECT_EQ(loop.latched[k].words, rec.adc[k]) << "the controller latched the plant's words of that instant";
@@ -165,14 +165,14 @@ TEST(Scheduler, DacWritesReachThePlantAtTheNextStepBoundary) {
     ASSERT_GE(rec.writes.size(), 19u);
     for (size_t i = 0; i < rec.writes.size(); ++i) {
       const DacWrite& w = rec.writes[i];
-      EXPECT_EQ(w.cycle, w.tick_cycle + static_cast<uint64_t>(offset));
+      EXPECT_EQ(w.clock, w.tick_clock + static_cast<uint64_t>(offset));
       // Handed to the plant at the first step boundary >= the writing edge.
-      const uint64_t boundary = (w.cycle + step - 1) / step * step;
-      EXPECT_EQ(rec.plant_cycle_at_write[i], boundary) << "offset " << offset << ", write " << i;
+      const uint64_t boundary = (w.clock + step - 1) / step * step;
+      EXPECT_EQ(rec.plant_clock_at_write[i], boundary) << "offset " << offset << ", write " << i;
       // ... and the step that starts there integrates with it: after that step the plant holds it.
-      const size_t step_index = boundary / step;  // step_cycles[step_index] = boundary + step
-      ASSERT_LT(step_index, rec.step_cycles.size());
-      EXPECT_EQ(rec.step_cycles[step_index], boundary + step);
+      const size_t step_index = boundary / step;  // step_clocks[step_index] = boundary + step
+      ASSERT_LT(step_index, rec.step_clocks.size());
+      EXPECT_EQ(rec.step_clocks[step_index], boundary + step);
       EXPECT_DOUBLE_EQ(rec.step_reference_a[step_index], w.pu * model().current_base_a);
       if (step_index >= 1 && w.pu != 0.0 && i > 0) {
         EXPECT_NE(rec.step_reference_a[step_index - 1], w.pu * model().current_base_a)
@@ -185,7 +185,7 @@ TEST(Scheduler, DacWritesReachThePlantAtTheNextStepBoundary) {
 }
 
 TEST(Scheduler, PerClockExtensionsSeeEveryEdgeAndChangeNothing) {
-  constexpr uint64_t kCycles = 4 * kSampleClocks;
+  constexpr uint64_t kClocks = 4 * kSampleClocks;
   plant::Plant a(model()), b(model());
   FakeLoop la(777), lb(777);
   Scheduler sa(model(), a, la), sb(model(), b, lb);
@@ -193,11 +193,11 @@ TEST(Scheduler, PerClockExtensionsSeeEveryEdgeAndChangeNothing) {
   sb.add(clocks);
   sa.schedule_disturbance(0.0, 300.0, 0.0);
   sb.schedule_disturbance(0.0, 300.0, 0.0);
-  sa.run(kCycles);
-  sb.run(kCycles);
-  ASSERT_EQ(clocks.clocks.size(), kCycles + 1);
+  sa.run(kClocks);
+  sb.run(kClocks);
+  ASSERT_EQ(clocks.clocks.size(), kClocks + 1);
   for (uint64_t i = 0; i < clocks.clocks.size(); ++i) ASSERT_EQ(clocks.clocks[i], i);
-  EXPECT_EQ(lb.runs, kCycles + 1) << "one edge a call when an extension asks for clocks";
+  EXPECT_EQ(lb.runs, kClocks + 1) << "one edge a call when an extension asks for clocks";
   for (int j = 0; j < kAxes; ++j) {
     EXPECT_EQ(a.sensor_displacement_m()[static_cast<size_t>(j)], b.sensor_displacement_m()[static_cast<size_t>(j)]);
     EXPECT_EQ(a.adc_words()[static_cast<size_t>(j)], b.adc_words()[static_cast<size_t>(j)]);
@@ -290,20 +290,20 @@ TEST(HdlLoop, TicksAreTheSampleInstantsAndWritesCarryTheCountedLatency) {
   s.schedule_disturbance(0.0005, 300.0, 0.0);
   s.run(40 * kSampleClocks);
   const LoopCounters c = s.counters();
-  EXPECT_EQ(c.samples, 41u) << "ticks at cycles 0, 5000, ..., 200000";
+  EXPECT_EQ(c.samples, 41u) << "ticks at clocks 0, 5000, ..., 200000";
   EXPECT_EQ(c.overruns, 0u);
-  // Four DAC channels a sample; the tick at the run's last cycle writes after the end.
+  // Four DAC channels a sample; the tick at the run's last clock writes after the end.
   ASSERT_EQ(rec.writes.size(), 4u * 40u);
   int max_offset = 0;
   for (const DacWrite& w : rec.writes) {
-    EXPECT_EQ(w.tick_cycle % kSampleClocks, 0u);
-    EXPECT_GT(w.cycle, w.tick_cycle);
-    max_offset = std::max(max_offset, static_cast<int>(w.cycle - w.tick_cycle));
+    EXPECT_EQ(w.tick_clock % kSampleClocks, 0u);
+    EXPECT_GT(w.clock, w.tick_clock);
+    max_offset = std::max(max_offset, static_cast<int>(w.clock - w.tick_clock));
   }
-  EXPECT_EQ(rec.writes.front().tick_cycle, 0u) << "the first tick is bench cycle 0";
-  EXPECT_EQ(max_offset, c.adc_to_dac_cycles_max) << "the last DAC write is the HDL's ADC-to-DAC count";
+  EXPECT_EQ(rec.writes.front().tick_clock, 0u) << "the first tick is bench clock 0";
+  EXPECT_EQ(max_offset, c.adc_to_dac_clocks_max) << "the last DAC write is the HDL's ADC-to-DAC count";
   std::printf("HDL flexible_balanced: ADC-to-DAC %d clocks (last write), compute %d clocks, bound Ts = 5000\n",
-              c.adc_to_dac_cycles_max, c.compute_cycles_max);
+              c.adc_to_dac_clocks_max, c.compute_clocks_max);
 }
 
 TEST(HdlLoop, SkipIdleGivesTheSameBits) {
@@ -323,7 +323,7 @@ TEST(HdlLoop, SkipIdleGivesTheSameBits) {
   }
   ASSERT_EQ(t[0].sensor_pu.size(), t[1].sensor_pu.size());
   for (size_t i = 0; i < t[0].sensor_pu.size(); ++i) ASSERT_EQ(t[0].sensor_pu[i], t[1].sensor_pu[i]) << "sample " << i;
-  EXPECT_EQ(c[0].adc_to_dac_cycles_max, c[1].adc_to_dac_cycles_max);
+  EXPECT_EQ(c[0].adc_to_dac_clocks_max, c[1].adc_to_dac_clocks_max);
   EXPECT_LT(c[1].evaluations, c[0].evaluations);
   std::printf("skip_idle: %llu of %llu clock edges evaluated, same bits\n",
               static_cast<unsigned long long>(c[1].evaluations), static_cast<unsigned long long>(c[0].evaluations));
@@ -340,7 +340,7 @@ TEST(FloatLoop, WritesAtTheOffsetsTheHdlMeasured) {
   s.run(10 * kSampleClocks);
   ASSERT_EQ(rec.writes.size(), 4u * 10u);  // the last tick (the run's end) writes after it
   for (const DacWrite& w : rec.writes)
-    EXPECT_EQ(w.cycle - w.tick_cycle, static_cast<uint64_t>(offsets[static_cast<size_t>(w.channel)]));
+    EXPECT_EQ(w.clock - w.tick_clock, static_cast<uint64_t>(offsets[static_cast<size_t>(w.channel)]));
   std::printf("float loop: DAC offsets from the HDL probe %d %d %d %d clocks\n", offsets[0], offsets[1], offsets[2],
               offsets[3]);
 }

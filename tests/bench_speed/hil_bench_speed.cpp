@@ -59,7 +59,7 @@ Config parse_config(const std::string& name) {
 }
 
 // DIR/adc.memh: one line a sample, {ch3, ch2, ch1, ch0} as 24 hex digits (the testbench's
-// $readmemh); DIR/dac_verilator.txt: "cycle channel word" for every DAC write before the end.
+// $readmemh); DIR/dac_verilator.txt: "clock channel word" for every DAC write before the end.
 int record(const amb::model::ModelBundle& bundle, const std::string& model_dir, const std::string& dir, int samples) {
   SpeedOptions o;
   o.model_dir = model_dir;
@@ -81,8 +81,8 @@ int record(const amb::model::ModelBundle& bundle, const std::string& model_dir, 
   const uint64_t end = static_cast<uint64_t>(n) * kSampleClocks;
   size_t writes = 0;
   for (const DacWrite& w : r.dac_writes) {
-    if (w.cycle >= end) continue;
-    dac << w.cycle << " " << w.channel << " " << w.word << "\n";
+    if (w.clock >= end) continue;
+    dac << w.clock << " " << w.channel << " " << w.word << "\n";
     ++writes;
   }
   std::cout << "recorded " << n << " samples (" << end << " clocks), " << writes << " DAC writes, variant "
@@ -104,7 +104,7 @@ int main(int argc, char** argv) {
   app.add_option("--plant-step", plant_step, "plant integration step in clocks (0: the model's, 500); other results")
       ->check(CLI::Range(0, 5000));
   app.add_option("--json", json_path, "also write the medians to this JSON file");
-  app.add_option("--record", record_dir, "record ADC words and DAC writes (cycle by cycle) into this folder and exit");
+  app.add_option("--record", record_dir, "record ADC words and DAC writes (clock by clock) into this folder and exit");
   app.add_option("--samples", samples, "samples to record")->check(CLI::Range(1, 100000))->capture_default_str();
   CLI11_PARSE(app, argc, argv);
 
@@ -119,7 +119,7 @@ int main(int argc, char** argv) {
 
     struct Samples {
       std::vector<double> cps, rtf, plant_us, share_model, share_plant, share_rest;
-      uint64_t evaluations = 0, cycles = 0, fallback_steps = 0;
+      uint64_t evaluations = 0, clocks = 0, fallback_steps = 0;
       double peak_error_pu = 0.0;
     };
     std::vector<Samples> got(list.size());
@@ -135,14 +135,14 @@ int main(int argc, char** argv) {
         const SpeedRun r = run_scenario(*bundle, o);
         const SchedulerTiming& t = r.timing;
         Samples& s = got[c];
-        s.cps.push_back(static_cast<double>(r.cycles) / t.total_s);
-        s.rtf.push_back(static_cast<double>(r.cycles) / kClockHz / t.total_s);
+        s.cps.push_back(static_cast<double>(r.clocks) / t.total_s);
+        s.rtf.push_back(static_cast<double>(r.clocks) / kClockHz / t.total_s);
         s.plant_us.push_back(1e6 * t.plant_s / static_cast<double>(std::max<uint64_t>(1, t.plant_steps)));
         s.share_model.push_back(t.controller_s / t.total_s);
         s.share_plant.push_back(t.plant_s / t.total_s);
         s.share_rest.push_back((t.total_s - t.controller_s - t.plant_s) / t.total_s);
         s.evaluations = r.counters.evaluations;
-        s.cycles = r.cycles;
+        s.clocks = r.clocks;
         s.fallback_steps = r.plant_fallback_steps;
         s.peak_error_pu = r.peak_error_pu;
       }
@@ -163,7 +163,7 @@ int main(int argc, char** argv) {
       for (size_t i = 0; i < order.size(); ++i) order[i] = i;
       std::sort(order.begin(), order.end(), [&](size_t a, size_t b) { return s.cps[a] < s.cps[b]; });
       const size_t mid = order[order.size() / 2];
-      const double eval_share = static_cast<double>(s.evaluations) / static_cast<double>(s.cycles);
+      const double eval_share = static_cast<double>(s.evaluations) / static_cast<double>(s.clocks);
       std::printf("%-23s %12.4g %8.3f %10.4f %9.3f %6.1f%% %6.1f%% %6.1f%%\n", list[c].name.c_str(), median(s.cps),
                   median(s.rtf), eval_share, median(s.plant_us), 100 * s.share_model[mid],
                   100 * s.share_plant[mid], 100 * s.share_rest[mid]);

@@ -79,13 +79,13 @@ SpeedRun run_scenario(const model::ModelBundle& bundle, const SpeedOptions& opt)
 
   Scheduler scheduler(model, plant, loop);
   scheduler.enable_timing(opt.timing);
-  const uint64_t cycles = sample_cycle_at_or_after(opt.duration_s);
+  const uint64_t clocks = sample_clock_at_or_after(opt.duration_s);
   if (sc->speed_ramp) {
     scheduler.schedule_speed_ramp(0.0, sc->speed_rpm, opt.duration_s);
     scheduler.add(*gain.scheduler);
   }
   const bool has_event = sc->reference_step_pu != 0.0 || sc->disturbance_pu != 0.0;
-  const uint64_t event_cycle = has_event ? sample_cycle_at_or_after(sc->event_time_s) : 0;
+  const uint64_t event_clock = has_event ? sample_clock_at_or_after(sc->event_time_s) : 0;
   if (sc->reference_step_pu != 0.0)
     scheduler.schedule_reference(sc->event_time_s, sc->reference_axis, sc->reference_step_pu);
   if (sc->disturbance_pu != 0.0)
@@ -105,25 +105,25 @@ SpeedRun run_scenario(const model::ModelBundle& bundle, const SpeedOptions& opt)
   }
 
   MetricsOptions mo;
-  mo.event_cycle = event_cycle;
+  mo.event_clock = event_clock;
   mo.reference_step_pu = sc->reference_step_pu;
-  mo.run_cycles = cycles;
-  mo.final_window_cycles = (cycles - std::min(cycles, event_cycle)) / 2 / kSampleClocks * kSampleClocks;
+  mo.run_clocks = clocks;
+  mo.final_window_clocks = (clocks - std::min(clocks, event_clock)) / 2 / kSampleClocks * kSampleClocks;
   MetricsExtension metrics(mo);
   scheduler.add(metrics);
   SignalSink sink;  // no outputs: the per-sample signal work hil_bench does anyway
   scheduler.add(sink);
   Recorder recorder(run);
   if (opt.record) {
-    run.dac_writes.reserve(cycles / kSampleClocks * kAxes + 16);
-    run.adc_words.reserve(cycles / kSampleClocks + 2);
+    run.dac_writes.reserve(clocks / kSampleClocks * kAxes + 16);
+    run.adc_words.reserve(clocks / kSampleClocks + 2);
     scheduler.add(recorder);
   }
 
   const auto t0 = std::chrono::steady_clock::now();
-  scheduler.run(cycles);
+  scheduler.run(clocks);
   run.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  run.cycles = scheduler.cycle();
+  run.clocks = scheduler.clock();
   run.timing = scheduler.timing();
   run.counters = scheduler.counters();
   const Metrics& m = metrics.metrics();
@@ -132,7 +132,7 @@ SpeedRun run_scenario(const model::ModelBundle& bundle, const SpeedOptions& opt)
   run.touchdown = m.touchdown;
   run.plant_fallback_steps = plant.rk4_fallback_steps();
   if (gain.scheduler) {
-    run.design_swaps = check_hdl_swaps(*gain.scheduler, loop, run.cycles / kSampleClocks * kSampleClocks);
+    run.design_swaps = check_hdl_swaps(*gain.scheduler, loop, run.clocks / kSampleClocks * kSampleClocks);
     run.bank_swap_count = loop.bank_swap_count();
   }
   return run;

@@ -29,7 +29,7 @@ struct SpeedOptions {
 };
 
 struct SpeedRun {
-  uint64_t cycles = 0;
+  uint64_t clocks = 0;
   double wall_s = 0.0;              // Scheduler::run
   SchedulerTiming timing;
   LoopCounters counters;

@@ -61,9 +61,9 @@ void expect_same_counters(const LoopCounters& a, const LoopCounters& b) {
   EXPECT_EQ(a.interp_saturations, b.interp_saturations);
   EXPECT_EQ(a.interp_clamps, b.interp_clamps);
   EXPECT_EQ(a.dac_missing, b.dac_missing);
-  EXPECT_EQ(a.compute_cycles_max, b.compute_cycles_max);
-  EXPECT_EQ(a.adc_to_dac_cycles_max, b.adc_to_dac_cycles_max);
-  EXPECT_EQ(a.adc_to_dac_cycles_min, b.adc_to_dac_cycles_min);
+  EXPECT_EQ(a.compute_clocks_max, b.compute_clocks_max);
+  EXPECT_EQ(a.adc_to_dac_clocks_max, b.adc_to_dac_clocks_max);
+  EXPECT_EQ(a.adc_to_dac_clocks_min, b.adc_to_dac_clocks_min);
 }
 
 nlohmann::ordered_json report(const std::string& scenario, bool skip, int lanes = 1, const std::string& plant_method = "",
@@ -119,7 +119,7 @@ TEST_P(EveryScenario, SkipIdleGivesTheSameDacWordsAtTheSameClocks) {
     for (size_t i = 0; i < slow.dac_writes.size(); ++i) {
       const DacWrite& a = slow.dac_writes[i];
       const DacWrite& b = fast.dac_writes[i];
-      if (a.cycle != b.cycle || a.tick_cycle != b.tick_cycle || a.channel != b.channel || a.word != b.word) ++differing;
+      if (a.clock != b.clock || a.tick_clock != b.tick_clock || a.channel != b.channel || a.word != b.word) ++differing;
     }
     EXPECT_EQ(differing, 0u);
     EXPECT_EQ(slow.adc_words, fast.adc_words);
@@ -172,10 +172,10 @@ TEST(Lanes, FourLanesWriteTheSameWordsEarlier) {
   for (size_t i = 0; i < one.dac_writes.size(); ++i) {
     const DacWrite& a = one.dac_writes[i];
     const DacWrite& b = four.dac_writes[i];
-    if (a.channel != b.channel || a.word != b.word || a.tick_cycle != b.tick_cycle) ++words_differ;
-    if (b.cycle > a.cycle) ++later;
-    if (b.cycle < a.cycle) ++earlier;
-    if ((a.cycle + 499) / 500 != (b.cycle + 499) / 500) ++other_step;
+    if (a.channel != b.channel || a.word != b.word || a.tick_clock != b.tick_clock) ++words_differ;
+    if (b.clock > a.clock) ++later;
+    if (b.clock < a.clock) ++earlier;
+    if ((a.clock + 499) / 500 != (b.clock + 499) / 500) ++other_step;
   }
   EXPECT_EQ(words_differ, 0u);
   EXPECT_EQ(later, 0u);
@@ -207,7 +207,7 @@ TEST(TransitionStep, SkipIdleGivesTheSameDacWords) {
   for (size_t i = 0; i < slow.dac_writes.size(); ++i) {
     const DacWrite& a = slow.dac_writes[i];
     const DacWrite& b = fast.dac_writes[i];
-    if (a.cycle != b.cycle || a.channel != b.channel || a.word != b.word) ++differing;
+    if (a.clock != b.clock || a.channel != b.channel || a.word != b.word) ++differing;
   }
   EXPECT_EQ(differing, 0u);
   EXPECT_EQ(slow.adc_words, fast.adc_words);

@@ -53,36 +53,36 @@ class OverrunningLoop final : public LoopController {
 struct Outcome {
   bool seen;
   double first_s;
-  uint64_t cycle;
+  uint64_t clock;
   std::string stop;
 };
 
-Outcome run_with(bool stop, uint64_t overrun_edge, uint64_t cycles) {
+Outcome run_with(bool stop, uint64_t overrun_edge, uint64_t clocks) {
   plant::Plant plant(model());
   OverrunningLoop loop(overrun_edge);
   Scheduler s(model(), plant, loop);
   OverrunWatch watch(stop);
   s.add(watch);
-  s.run(cycles);
-  return {watch.seen(), watch.first_s(), s.cycle(), s.stop_reason()};
+  s.run(clocks);
+  return {watch.seen(), watch.first_s(), s.clock(), s.stop_reason()};
 }
 
 TEST(OnOverrun, ContinueCountsAndRunsToTheEnd) {
   const Outcome o = run_with(false, 52'000, 200'000);
-  std::printf("continue: seen %d, first at %g s, ran to cycle %llu, stop '%s'\n", o.seen, o.first_s,
-              static_cast<unsigned long long>(o.cycle), o.stop.c_str());
+  std::printf("continue: seen %d, first at %g s, ran to clock %llu, stop '%s'\n", o.seen, o.first_s,
+              static_cast<unsigned long long>(o.clock), o.stop.c_str());
   EXPECT_TRUE(o.seen);
-  EXPECT_DOUBLE_EQ(o.first_s, seconds_of_cycle(55'000));  // the first sample instant that saw it
-  EXPECT_EQ(o.cycle, 200'000u);
+  EXPECT_DOUBLE_EQ(o.first_s, seconds_of_clock(55'000));  // the first sample instant that saw it
+  EXPECT_EQ(o.clock, 200'000u);
   EXPECT_TRUE(o.stop.empty());
 }
 
 TEST(OnOverrun, StopEndsTheRunAtTheNextSampleInstant) {
   const Outcome o = run_with(true, 52'000, 200'000);
-  std::printf("stop: seen %d, first at %g s, stopped at cycle %llu: '%s'\n", o.seen, o.first_s,
-              static_cast<unsigned long long>(o.cycle), o.stop.c_str());
+  std::printf("stop: seen %d, first at %g s, stopped at clock %llu: '%s'\n", o.seen, o.first_s,
+              static_cast<unsigned long long>(o.clock), o.stop.c_str());
   EXPECT_TRUE(o.seen);
-  EXPECT_EQ(o.cycle, 55'000u);
+  EXPECT_EQ(o.clock, 55'000u);
   EXPECT_NE(o.stop.find("overrun"), std::string::npos);
   EXPECT_NE(o.stop.find("--on-overrun stop"), std::string::npos);
 }
@@ -90,7 +90,7 @@ TEST(OnOverrun, StopEndsTheRunAtTheNextSampleInstant) {
 TEST(OnOverrun, NoOverrunNoStop) {
   const Outcome o = run_with(true, ~uint64_t{0}, 100'000);
   EXPECT_FALSE(o.seen);
-  EXPECT_EQ(o.cycle, 100'000u);
+  EXPECT_EQ(o.clock, 100'000u);
   EXPECT_TRUE(o.stop.empty());
   std::printf("tried 3 overrun cases\n");
 }

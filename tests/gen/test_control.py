@@ -280,7 +280,7 @@ def test_budget_refusals(designs):
     c = designs["flexible_balanced"]
     q = ctl.quantised_system(c.system, c.name)
     prog = ctl.compile_program(c, q, 1, 4096)
-    print(f"{c.name}: {prog.instructions} instructions, {prog.cycles} clocks a sample ({prog.source})")
+    print(f"{c.name}: {prog.instructions} instructions, {prog.clocks} clocks a sample ({prog.source})")
     ctl.check_budget(c, prog, 4096, 5000)
     # program RAM too small
     with pytest.raises(ctl.BudgetError) as err:
@@ -288,11 +288,11 @@ def test_budget_refusals(designs):
     print(err.value)
     assert "256" in str(err.value)
     with pytest.raises(ctl.BudgetError) as err:
-        ctl.check_budget(c, ctl.Program(prog.instructions, prog.cycles, 1, "test"), 256, 5000)
+        ctl.check_budget(c, ctl.Program(prog.instructions, prog.clocks, 1, "test"), 256, 5000)
     assert err.value.field == "budget.program_depth"
     # sample period too short
     with pytest.raises(ctl.BudgetError) as err:
-        ctl.check_budget(c, prog, 4096, prog.cycles - 1)
+        ctl.check_budget(c, prog, 4096, prog.clocks - 1)
     print(err.value)
     assert "sample period" in str(err.value)
     # a coefficient that does not fit Q5.22 (28-bit)

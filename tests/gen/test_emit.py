@@ -99,11 +99,11 @@ def test_program_is_sparse_outputs_first_balanced_and_collision_free(lanes):
     ends = [max([len(ins) - 1 + ACCUMULATE_DELAY] +
                 [n + WRITE_BACK_DELAY for n, i in enumerate(ins) if i.row_end])
             for ins in prog.instructions]
-    assert prog.cycles_predicted == max(ends)
+    assert prog.clocks_predicted == max(ends)
     out_edges = [n + WRITE_BACK_DELAY for ins in prog.instructions for n, i in enumerate(ins)
                  if i.row_end and i.destination >= 0xC0]
-    assert prog.outputs_ready_cycle == max(out_edges)
-    assert prog.outputs_ready_cycle < prog.cycles_predicted
+    assert prog.outputs_ready_clock == max(out_edges)
+    assert prog.outputs_ready_clock < prog.clocks_predicted
 
 
 @pytest.mark.unit
@@ -112,7 +112,7 @@ def test_one_lane_takes_nonzeros_plus_overhead():
     A, B, C, D = random_system(rng, n=20)
     prog = compile_state_space(A, B, C, D, 1, "t")
     assert prog.padding == 0
-    assert prog.cycles_predicted == prog.nonzero_coefficients + PIPELINE_OVERHEAD
+    assert prog.clocks_predicted == prog.nonzero_coefficients + PIPELINE_OVERHEAD
 
 
 @pytest.mark.unit
@@ -186,7 +186,7 @@ def test_write_files_full_depth_and_description(tmp_path):
                 "pipeline_overhead", "outputs_ready_cycle", "padding", "states", "inputs", "outputs"):
         assert key in desc
     assert desc["states"][3] == "s3" and desc["lanes"] == 2
-    assert desc["cycles_predicted"] == prog.cycles_predicted
+    assert desc["cycles_predicted"] == prog.clocks_predicted
 
 
 # ---- bad input ---------------------------------------------------------------------------------

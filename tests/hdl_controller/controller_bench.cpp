@@ -182,8 +182,8 @@ VariantProgram read_program(const std::string& variant) {
   p.variant = variant;
   p.compensated = j.at("compensated").get<bool>();
   p.nonzero_coefficients = j.at("nonzero_coefficients").get<int>();
-  p.cycles_predicted = j.at("cycles_predicted").get<int>();
-  p.predicted_compute_cycles = j.at("predicted_compute_cycles").get<int>();
+  p.clocks_predicted = j.at("cycles_predicted").get<int>();
+  p.predicted_compute_clocks = j.at("predicted_compute_cycles").get<int>();
   return p;
 }
 
@@ -211,9 +211,9 @@ void attach(verilated::AmbControllerModel& hdl, HdlSample& record) {
     record.dac_writes.push_back({w.offset(), w.channel, w.word});
   });
   hdl.on_sample_done([&record](const verilated::ControllerSampleReport& r) {
-    record.compute_cycles = r.compute_cycles;
-    record.adc_to_dac_cycles = r.adc_to_dac_cycles;
-    record.mac_cycles = r.mac_cycles;
+    record.compute_clocks = r.compute_clocks;
+    record.adc_to_dac_clocks = r.adc_to_dac_clocks;
+    record.mac_clocks = r.mac_clocks;
   });
 }
 
@@ -314,9 +314,9 @@ AccuracyResult measure_accuracy(const std::string& variant, int samples, uint64_
     hdl.advance_fast(1000 - reads);
     x_max = x_max.cwiseMax(x_hat.cwiseAbs());
     r.max_output_pu = std::max(r.max_output_pu, y_hdl.cwiseAbs().maxCoeff());
-    r.max_compute_cycles = std::max(r.max_compute_cycles, record.compute_cycles);
-    r.max_adc_to_dac_cycles = std::max(r.max_adc_to_dac_cycles, record.adc_to_dac_cycles);
-    r.min_adc_to_dac_cycles = std::min(r.min_adc_to_dac_cycles, record.adc_to_dac_cycles);
+    r.max_compute_clocks = std::max(r.max_compute_clocks, record.compute_clocks);
+    r.max_adc_to_dac_clocks = std::max(r.max_adc_to_dac_clocks, record.adc_to_dac_clocks);
+    r.min_adc_to_dac_clocks = std::min(r.min_adc_to_dac_clocks, record.adc_to_dac_clocks);
 
     // one-step bound of each DAC channel, from x[k] and u[k]
     for (int j = 0; j < kAxes; ++j) {

@@ -79,8 +79,8 @@ struct VariantProgram {
   std::string variant;
   bool compensated = false;
   int nonzero_coefficients = 0;
-  int cycles_predicted = 0;
-  int predicted_compute_cycles = 0;
+  int clocks_predicted = 0;
+  int predicted_compute_clocks = 0;
 };
 VariantProgram read_program(const std::string& variant);
 std::vector<std::string> variants();   // controller.json's variant list ({} if it cannot be read)
@@ -89,7 +89,7 @@ std::string variants_problem();        // why variants() is empty ("" if it is n
 // Per-sample record of the HDL (from the wrapper's listeners).
 struct HdlSample {
   std::vector<golden::ControllerDacEvent> dac_writes;
-  int compute_cycles = -1, adc_to_dac_cycles = -1, mac_cycles = -1;
+  int compute_clocks = -1, adc_to_dac_clocks = -1, mac_clocks = -1;
 };
 
 // Wires the wrapper's listeners into `record` (cleared by the caller before each sample).
@@ -117,7 +117,7 @@ struct AccuracyResult {
   double closed_loop_bound_pu = -1;    // propagated bound (linear variants), -1 if none
   double closed_loop_spectral_radius = 0;
   // run figures
-  int max_compute_cycles = 0, max_adc_to_dac_cycles = 0, min_adc_to_dac_cycles = 1 << 30;
+  int max_compute_clocks = 0, max_adc_to_dac_clocks = 0, min_adc_to_dac_clocks = 1 << 30;
   uint32_t mac_saturations = 0, interp_saturations = 0, interp_clamps = 0, overruns = 0, dac_missing = 0;
   double max_state_pu = 0, max_output_pu = 0;
 };

@@ -4,7 +4,7 @@
 //
 // Runs every variant of build/model/controller.json through the Verilated amb_controller in the
 // closed loop of the accuracy test (sum-of-areas build) and writes, per variant key:
-//   compute_cycles        largest compute + interpolation cycles of a sample (budget: 5000)
+//   compute_cycles        largest compute + interpolation clocks of a sample (budget: 5000)
 //   adc_to_dac_cycles     largest tick-to-last-DAC-write latency (clocks of 10 ns)
 //   nonzero_coefficients  MACs of the compiled program (program.json)
 //   hdl_vs_float_max_pu   largest |DAC_hdl - i_c,float| of the free-running loops (HDL + plant
@@ -79,8 +79,8 @@ int main(int argc, char** argv) {
       const t::VariantProgram program = t::read_program(variant);
       const t::AccuracyResult r = t::measure_accuracy(variant, samples, 4242);
       json v;
-      v["compute_cycles"] = r.max_compute_cycles;
-      v["adc_to_dac_cycles"] = r.max_adc_to_dac_cycles;
+      v["compute_cycles"] = r.max_compute_clocks;
+      v["adc_to_dac_cycles"] = r.max_adc_to_dac_clocks;
       v["nonzero_coefficients"] = program.nonzero_coefficients;
       v["hdl_vs_float_max_pu"] = r.closed_loop_max_pu;
       if (r.compensated) {
@@ -98,8 +98,8 @@ int main(int argc, char** argv) {
       v["hdl_overruns"] = r.overruns;
       v["samples"] = samples;
       v["sample_clocks"] = t::kSampleClocks;
-      v["mac_cycles_predicted"] = program.cycles_predicted;
-      v["predicted_compute_cycles"] = program.predicted_compute_cycles;
+      v["mac_cycles_predicted"] = program.clocks_predicted;
+      v["predicted_compute_cycles"] = program.predicted_compute_clocks;
       v["interpolator"] = program.compensated ? "sum_of_areas" : "none";
       if (design_keys) {
         const json& analysis = controllers.at(variant).value("analysis", json::object());
@@ -110,7 +110,7 @@ int main(int argc, char** argv) {
       doc[variant] = v;
       std::printf("controller_gates_measure: %-22s compute %d clk, ADC-to-DAC %d clk, %d MACs, HDL vs float %.3g pu "
                   "(one step %.3g pu)\n",
-                  variant.c_str(), r.max_compute_cycles, r.max_adc_to_dac_cycles, program.nonzero_coefficients,
+                  variant.c_str(), r.max_compute_clocks, r.max_adc_to_dac_clocks, program.nonzero_coefficients,
                   r.closed_loop_max_pu, r.one_step_max_pu);
     }
     for (const auto& [name, path] : resources) doc["hdl_resources"][name] = read_json(path);

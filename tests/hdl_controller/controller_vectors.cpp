@@ -2,7 +2,7 @@
 // tests/hdl_controller/iverilog_controller_sim.py). One controller variant, one interpolator, one
 // lane count: amb::golden::ControllerModel (golden MAC engine + golden interpolator + the
 // controller's sequencing, host/golden/controller_model.h) runs SAMPLES samples from cleared
-// states, and every DAC write (clock offset from the tick, channel, word) and the cycle counters of
+// states, and every DAC write (clock offset from the tick, channel, word) and the clock counters of
 // every sample are written down.
 //
 // Inputs: the first half of the samples are moderate words (ADC within +-2^-6 pu, references
@@ -130,7 +130,7 @@ int main(int argc, char** argv) {
       stim << '\n';
       const auto g = golden.step(adc, ref);
       for (const auto& d : g.dac_writes) expected << "d " << k << ' ' << d.offset << ' ' << d.channel << ' ' << d.word << '\n';
-      expected << "s " << k << ' ' << g.compute_cycles << ' ' << g.adc_to_dac_cycles << ' ' << g.mac_cycles << '\n';
+      expected << "s " << k << ' ' << g.compute_clocks << ' ' << g.adc_to_dac_clocks << ' ' << g.mac_clocks << '\n';
       writes += static_cast<long>(g.dac_writes.size());
       mac_sat += g.mac_saturations;
       interp_sat += g.interp_saturations;

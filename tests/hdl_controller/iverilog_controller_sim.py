@@ -3,7 +3,7 @@
 builds the Verilated bit-exact suites use (sum of areas with one MAC lane for every variant of
 controller.json, the 2nd-order surfaces for the compensated variants, four lanes for every
 variant) on a few hundred samples each, and every DAC write (clock offset from the tick, channel,
-word), the compute / ADC-to-DAC / MAC cycles of every sample and the counters at the end must
+word), the compute / ADC-to-DAC / MAC clocks of every sample and the counters at the end must
 equal the C++ golden controller's. Each run also swaps the program banks once: the next variant's
 image is written into the shadow bank while the samples run and the swap is requested in the input
 load of a sample (the engine idle, the sample not over), so the new coefficients must take effect
@@ -142,7 +142,7 @@ def run_build(variant: str, method: str, lanes: int, swap_to: str, samples: int,
               f"golden '{want_c}', Icarus '{have_c}'")
     clocks = r.stdout.strip().splitlines()[-1] if r.stdout.strip() else ""
     print(f"{name}: {meta['samples']} samples, {len(expected)} vectors ({meta['dac_writes']} DAC writes, "
-          f"{meta['samples']} cycle records; swap to {swap_to} in sample {swap_sample} and back in "
+          f"{meta['samples']} clock-count records; swap to {swap_to} in sample {swap_sample} and back in "
           f"{swap_back_sample}; saturations mac/interp {meta['mac_saturations']}/"
           f"{meta['interp_saturations']}, clamps {meta['interp_clamps']}, missing {meta['dac_missing']}) "
           f"compared with the golden model, {mismatches} mismatches; {clocks}; vvp {seconds:.1f} s")

@@ -1,6 +1,6 @@
 # A second simulator for the controller: Icarus runs amb_controller in the builds of the Verilated
 # suites (sum of areas on one lane for every variant, the 2nd-order surfaces for the compensated
-# ones, four lanes for every variant) and every DAC write, cycle counter and saturation / clamp /
+# ones, four lanes for every variant) and every DAC write, clock counter and saturation / clamp /
 # missing counter must equal the golden controller's; controller_vectors writes the stimulus and
 # the golden answer. Icarus is slow on this design (~4-10 k clocks/s here), so a kind of build is
 # split in shards (--shard I/N), each entry well under a minute.

@@ -4,7 +4,7 @@
 //  - BitExact: shadow writes (image words and random words) and swap requests at random clocks,
 //    many at the tick edge, in the engine run and at the sample's end edge, against the golden
 //    model (host/golden/controller_model.h), which applies them in the HDL's order: every DAC
-//    word and clock, the cycles, the bank each sample ran on, the pending flag after each
+//    word and clock, the clocks, the bank each sample ran on, the pending flag after each
 //    request, the bank and the swap count after every sample.
 //  - NoMixture (the glitch test): the controller runs variant A; at random clocks variant B is
 //    streamed into the shadow (one word a clock, across ticks and engine runs) and a swap is
@@ -59,7 +59,7 @@ bool pick_pair(std::string* a, std::string* b) {
 
 struct Record {
   std::vector<ControllerDacEvent> writes;
-  int compute_cycles = -1, bank = -1;
+  int compute_clocks = -1, bank = -1;
   bool done = false;
 };
 
@@ -75,7 +75,7 @@ class Loop {
     });
     hdl_.on_sample_done([this](const ControllerSampleReport& r) {
       Record& x = rec_[index(r.tick_clock)];
-      x.compute_cycles = r.compute_cycles;
+      x.compute_clocks = r.compute_clocks;
       x.bank = r.program_bank;
       x.done = true;
     });
@@ -162,8 +162,8 @@ std::string compare(const ControllerSampleResult& g, const Record& h, int k) {
         break;
       }
     }
-    if (out.str().empty() && g.compute_cycles != h.compute_cycles)
-      out << "sample " << k << ": compute cycles golden " << g.compute_cycles << ", HDL " << h.compute_cycles;
+    if (out.str().empty() && g.compute_clocks != h.compute_clocks)
+      out << "sample " << k << ": compute clocks golden " << g.compute_clocks << ", HDL " << h.compute_clocks;
   }
   return out.str();
 }
@@ -204,7 +204,7 @@ TEST(ControllerBanks, BitExactWithRandomShadowWritesAndSwaps) {
   std::mt19937_64 rng(0xba4c5eedull);
   constexpr int kSamples = 600;
   int requests = 0, writes = 0, at_tick = 0, in_sample = 0, at_end = 0, between = 0, random_words = 0;
-  int last_compute = t::read_program(va).predicted_compute_cycles;
+  int last_compute = t::read_program(va).predicted_compute_clocks;
   loop.enable();
   for (int k = 0; k < kSamples; ++k) {
     const uint64_t T = loop.tick(k);
@@ -254,8 +254,8 @@ TEST(ControllerBanks, BitExactWithRandomShadowWritesAndSwaps) {
       else golden.write_shadow_word(0, e.address, e.word);
     }
     const ControllerSampleResult g = golden.step(loop.adc(k), loop.ref(k));
-    const uint64_t E = T + static_cast<uint64_t>(g.compute_cycles);
-    last_compute = g.compute_cycles;
+    const uint64_t E = T + static_cast<uint64_t>(g.compute_clocks);
+    last_compute = g.compute_clocks;
     const int bank_of_sample = golden.active_bank();
     // the HDL: the events at their edges
     for (const Event& e : events) {
@@ -327,7 +327,7 @@ TEST(ControllerBanks, NoSampleMixesTwoCoefficientSets) {
   const uint64_t stream = static_cast<uint64_t>(AmbControllerModel::kProgDepth);   // clocks of one load
   std::vector<uint64_t> request_edges;
   int streams_across_tick = 0, at_tick = 0, by_tick = 0, in_run = 0, at_end = 0, idle = 0;
-  int compute = t::read_program(va).predicted_compute_cycles;
+  int compute = t::read_program(va).predicted_compute_clocks;
   bool next_is_b = true;
   loop.enable();
   while (true) {
@@ -362,7 +362,7 @@ TEST(ControllerBanks, NoSampleMixesTwoCoefficientSets) {
     request_edges.push_back(at);
     // 3. wait for the swap before the next set goes into the shadow
     while (hdl.swap_pending()) loop.run_to(hdl.clocks() + 2);
-    if (loop.rec(loop.sample_at(at)).compute_cycles > 0) compute = loop.rec(loop.sample_at(at)).compute_cycles;
+    if (loop.rec(loop.sample_at(at)).compute_clocks > 0) compute = loop.rec(loop.sample_at(at)).compute_clocks;
     next_is_b = !next_is_b;
   }
   loop.run_to(loop.tick(kSamples));
@@ -388,7 +388,7 @@ TEST(ControllerBanks, NoSampleMixesTwoCoefficientSets) {
                                             << ", the swap rule selects " << (on_set_b ? vb : va) << " ("
                                             << applied << " requests at or before its tick)";
     ASSERT_EQ(h.bank, bank0 ^ static_cast<int>(applied % 2)) << "sample " << k;
-    ASSERT_EQ(h.compute_cycles, (on_set_b ? rb : ra).compute_cycles) << "sample " << k;
+    ASSERT_EQ(h.compute_clocks, (on_set_b ? rb : ra).compute_clocks) << "sample " << k;
     Record as_b;
     as_b.writes = rb.dac_writes;
     if (!same_words(ra, as_b)) ++discriminating;
@@ -411,8 +411,8 @@ TEST(ControllerBanks, NoSampleMixesTwoCoefficientSets) {
 }
 
 // A request that rides on an edge the fast path jumps over (advance_fast: one evaluated edge for
-// many idle clocks) swaps exactly as cycle by cycle: the same DAC writes at the same clocks.
-TEST(ControllerBanks, SwapOnASkippedEdgeAsCycleByCycle) {
+// many idle clocks) swaps exactly as clock by clock: the same DAC writes at the same clocks.
+TEST(ControllerBanks, SwapOnASkippedEdgeAsClockByClock) {
   std::string va, vb;
   ASSERT_TRUE(pick_pair(&va, &vb)) << t::variants_problem();
   std::vector<std::vector<ControllerDacWrite>> logs(2);

@@ -1,7 +1,7 @@
 // Bit-exactness of the Verilated amb_controller against the golden model
 // (host/golden/controller_model.h = golden MAC engine + golden interpolator + the controller's
 // sequencing), for every controller variant of build/model/controller.json: every DAC word and
-// the clock (offset from the tick) at which it is written, the compute / ADC-to-DAC / MAC cycles
+// the clock (offset from the tick) at which it is written, the compute / ADC-to-DAC / MAC clocks
 // of every sample, and the saturation, clamp and missing-DAC counters.
 //
 // Inputs per variant: 10,000 samples in a closed loop with the linear per-unit plant (seeded
@@ -56,11 +56,11 @@ bool same_sample(const ControllerSampleResult& g, const HdlSample& h, int k, std
       }
     }
   }
-  if (out.str().empty() && (g.compute_cycles != h.compute_cycles || g.adc_to_dac_cycles != h.adc_to_dac_cycles ||
-                            g.mac_cycles != h.mac_cycles))
-    out << "sample " << k << ": cycles golden (compute " << g.compute_cycles << ", adc-dac " << g.adc_to_dac_cycles
-        << ", mac " << g.mac_cycles << "), HDL (" << h.compute_cycles << ", " << h.adc_to_dac_cycles << ", "
-        << h.mac_cycles << ")";
+  if (out.str().empty() && (g.compute_clocks != h.compute_clocks || g.adc_to_dac_clocks != h.adc_to_dac_clocks ||
+                            g.mac_clocks != h.mac_clocks))
+    out << "sample " << k << ": clocks golden (compute " << g.compute_clocks << ", adc-dac " << g.adc_to_dac_clocks
+        << ", mac " << g.mac_clocks << "), HDL (" << h.compute_clocks << ", " << h.adc_to_dac_clocks << ", "
+        << h.mac_clocks << ")";
   *why = out.str();
   return why->empty();
 }

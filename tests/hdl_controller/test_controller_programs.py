@@ -64,7 +64,7 @@ def test_writes_images_and_description(tmp_path):
         assert desc["inputs"] == INPUTS
         ins = read_program_image(folder / "prog_lane0.memh", cp.EngineLayout(prog_depth=4096, index_bits=7))
         assert len(ins) == desc["lane_lengths"][0]
-        interp = max(cp.INTERPOLATION_CYCLES.values()) if compensated else 0
+        interp = max(cp.INTERPOLATION_CLOCKS.values()) if compensated else 0
         assert desc["predicted_compute_cycles"] == cp.LOAD_CLOCKS + desc["cycles_predicted"] + 1 + interp
         assert desc["budget_margin_cycles"] == cp.SAMPLE_CLOCKS - desc["predicted_compute_cycles"]
         # other lane counts for the record

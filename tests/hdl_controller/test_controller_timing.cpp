@@ -47,10 +47,10 @@ Timing run_timing(const std::string& variant, int samples) {
     }
     record = HdlSample{};
     hdl.advance_fast(t::kSampleClocks);
-    out.max_compute = std::max(out.max_compute, record.compute_cycles);
-    out.max_mac = std::max(out.max_mac, record.mac_cycles);
-    out.min_latency = std::min(out.min_latency, record.adc_to_dac_cycles);
-    out.max_latency = std::max(out.max_latency, record.adc_to_dac_cycles);
+    out.max_compute = std::max(out.max_compute, record.compute_clocks);
+    out.max_mac = std::max(out.max_mac, record.mac_clocks);
+    out.min_latency = std::min(out.min_latency, record.adc_to_dac_clocks);
+    out.max_latency = std::max(out.max_latency, record.adc_to_dac_clocks);
     Eigen::Vector4d i_c;
     for (int j = 0; j < 4; ++j) i_c[j] = t::pu(hdl.dac_word(j));
     plant.step(i_c, scenario.disturbance());
@@ -69,14 +69,14 @@ TEST_P(ControllerBudget, FitsTheSamplePeriod) {
   std::printf("budget  %-22s compute + interpolation: budget %d clocks (Ts = 50 us), ours %d (max of %d samples; "
               "MAC %d, %d non-zero coefficients), margin %d clocks; gen predicted <= %d\n",
               variant.c_str(), t::kSampleClocks, timing.max_compute, kBudgetSamples, timing.max_mac,
-              program.nonzero_coefficients, t::kSampleClocks - timing.max_compute, program.predicted_compute_cycles);
+              program.nonzero_coefficients, t::kSampleClocks - timing.max_compute, program.predicted_compute_clocks);
   std::printf("latency %-22s ADC-to-DAC %d..%d clocks = %.2f..%.2f us beside Ts = 50 us (%.1f %% of Ts)%s\n",
               variant.c_str(), timing.min_latency, timing.max_latency, timing.min_latency * 0.01,
               timing.max_latency * 0.01, 100.0 * timing.max_latency / t::kSampleClocks,
               program.compensated ? ", including the interpolation" : "");
   EXPECT_LE(timing.max_compute, t::kSampleClocks);
   // gen/controller_programs.py refuses what does not fit; its prediction must be an upper bound
-  EXPECT_LE(timing.max_compute, program.predicted_compute_cycles);
+  EXPECT_LE(timing.max_compute, program.predicted_compute_clocks);
   EXPECT_GT(timing.max_latency, 0);
   EXPECT_LT(timing.max_latency, timing.max_compute);
 }
@@ -121,12 +121,12 @@ TEST(ControllerOverrun, LateTickIsCountedAndSkipped) {
     EXPECT_EQ(record.dac_writes[n].offset, golden1.dac_writes[n].offset);
     EXPECT_EQ(record.dac_writes[n].word, golden1.dac_writes[n].word) << "the late sample was mixed in";
   }
-  EXPECT_EQ(record.compute_cycles, golden1.compute_cycles);
+  EXPECT_EQ(record.compute_clocks, golden1.compute_clocks);
   auto c = hdl.counters();
   EXPECT_EQ(c.overruns, 1u);
   EXPECT_EQ(c.samples, 1u);
   std::printf("overrun: tick at clock %llu during a %d-clock sample: overruns %u, samples %u\n",
-              static_cast<unsigned long long>(late_tick), golden1.compute_cycles, c.overruns, c.samples);
+              static_cast<unsigned long long>(late_tick), golden1.compute_clocks, c.overruns, c.samples);
   // the next regular tick (5000 clocks after the late one) takes adc2 as a normal sample
   record = HdlSample{};
   hdl.advance_fast(late_tick + t::kSampleClocks - hdl.clocks());
@@ -139,7 +139,7 @@ TEST(ControllerOverrun, LateTickIsCountedAndSkipped) {
   EXPECT_EQ(c.overruns, 1u);
 }
 
-// One clock at a time (the lock-step bench), n clocks cycle by cycle, and the idle-skipping fast
+// One clock at a time (the lock-step bench), n clocks evaluated one by one, and the idle-skipping fast
 // path give the same DAC writes at the same clocks.
 TEST(ControllerClocking, StepAdvanceAndFastPathAgree) {
   ASSERT_FALSE(t::variants().empty()) << t::variants_problem();

@@ -2,7 +2,7 @@
 //
 //   interp_bench latency --model-dir build/model --out FILE.json
 //       batches of 1 and 5 requests through each interpolator (several different batches; the
-//       largest HDL cycle counter is kept) -> {"bilinear": {"latency_1", "latency_5"},
+//       largest HDL clock counter is kept) -> {"bilinear": {"latency_1", "latency_5"},
 //       "quadratic": {...}}
 //   interp_bench run --method bilinear|quadratic --table-dir DIR --in REQ.bin --out RES.bin
 //       REQ.bin: int32 little-endian pairs (position word, force word), Q1.22;
@@ -38,12 +38,12 @@ int latency(const std::string& model_dir, const std::string& out_path) {
       for (unsigned axis = 0; axis < 5; ++axis) five.push_back({x(rng), f(rng), axis});
       const auto one = hdl->run_batch(std::vector<amb::hdl::InterpRequest>{five[0]});
       const auto all = hdl->run_batch(five);
-      if (one.cycles != one.observed_cycles || all.cycles != all.observed_cycles) {
-        std::cerr << "interp_bench: " << name << ": HDL cycle counter disagrees with the clocks at the ports\n";
+      if (one.clocks != one.observed_clocks || all.clocks != all.observed_clocks) {
+        std::cerr << "interp_bench: " << name << ": HDL clock counter disagrees with the clocks at the ports\n";
         return 1;
       }
-      worst1 = std::max(worst1, one.cycles);
-      worst5 = std::max(worst5, all.cycles);
+      worst1 = std::max(worst1, one.clocks);
+      worst5 = std::max(worst5, all.clocks);
     }
     out[name] = {{"latency_1", worst1}, {"latency_5", worst5}};
     std::printf("%s: 1 request %u clocks, 5 requests %u clocks\n", name.c_str(), worst1, worst5);
@@ -88,7 +88,7 @@ int main(int argc, char** argv) {
   CLI::App app{"Verilated force-field interpolators: latency and dense-grid runs for the gates"};
   app.require_subcommand(1);
   std::string model_dir, out, method, table_dir, in;
-  auto* lat = app.add_subcommand("latency", "batches of 1 and 5 requests, HDL cycle counters");
+  auto* lat = app.add_subcommand("latency", "batches of 1 and 5 requests, HDL clock counters");
   lat->add_option("--model-dir", model_dir, "build/model")->required();
   lat->add_option("--out", out, "JSON file")->required();
   auto* runc = app.add_subcommand("run", "run a file of requests through one interpolator");

@@ -108,7 +108,7 @@ int main(int argc, char** argv) {
   if (tables.empty() || out.empty()) usage("--tables and --out are required");
   using amb::golden::ControllerModel;
   try {
-    // The cycle contract of hdl/interp_*.sv as the golden controller assumes it: a result
+    // The clock contract of hdl/interp_*.sv as the golden controller assumes it: a result
     // registered LATENCY clocks after its accept, back-to-back accepts INTERVAL clocks apart.
     if (method == "bilinear")
       return write_vectors(amb::golden::BilinearModel::load(tables), 29, 49, n_random, seed, stride,

@@ -79,7 +79,7 @@ Tally expect_bit_exact(amb::hdl::InterpModel& hdl, const Golden& golden,
     }
     EXPECT_EQ(batch.requests, chunk.size());
     EXPECT_EQ(batch.clamps, clamps) << "HDL clamp counter";
-    EXPECT_EQ(batch.cycles, batch.observed_cycles) << "HDL cycle counter vs clocks at the ports";
+    EXPECT_EQ(batch.clocks, batch.observed_clocks) << "HDL clock counter vs clocks at the ports";
   }
   EXPECT_EQ(mismatches, 0u) << "of " << requests.size() << " requests";
   return tally;
@@ -182,13 +182,13 @@ TEST(InterpBilinear, LatencyCounter) {
   for (size_t n : {1u, 2u, 3u, 5u, 8u}) {
     const auto requests = random_requests(golden.position_axis(), golden.force_axis(), n, 100 + n);
     const InterpBatch b = hdl->run_batch(requests);
-    EXPECT_EQ(b.cycles, b.observed_cycles) << n << " requests";
+    EXPECT_EQ(b.clocks, b.observed_clocks) << n << " requests";
     EXPECT_EQ(b.requests, n);
-    // the cycle contract of the header (a request every 2 clocks) with the latency the golden
+    // the clock contract of the header (a request every 2 clocks) with the latency the golden
     // controller model assumes
-    EXPECT_EQ(b.cycles, static_cast<unsigned>(ControllerModel::kBilinearLatency + 1 + 2 * (n - 1)))
+    EXPECT_EQ(b.clocks, static_cast<unsigned>(ControllerModel::kBilinearLatency + 1 + 2 * (n - 1)))
         << n << " requests vs ControllerModel::kBilinearLatency";
-    std::printf("sum of areas: %zu request(s) in %u clocks (paper: 1 in 9, 5 in 17)\n", n, b.cycles);
+    std::printf("sum of areas: %zu request(s) in %u clocks (paper: 1 in 9, 5 in 17)\n", n, b.clocks);
   }
 }
 
@@ -241,13 +241,13 @@ TEST(InterpQuadratic, LatencyCounter) {
   for (size_t n : {1u, 2u, 3u, 5u, 8u}) {
     const auto requests = random_requests(golden.position_axis(), golden.force_axis(), n, 200 + n);
     const InterpBatch b = hdl->run_batch(requests);
-    EXPECT_EQ(b.cycles, b.observed_cycles) << n << " requests";
+    EXPECT_EQ(b.clocks, b.observed_clocks) << n << " requests";
     EXPECT_EQ(b.requests, n);
-    // the cycle contract of the header (a request every 8 clocks) with the latency the golden
+    // the clock contract of the header (a request every 8 clocks) with the latency the golden
     // controller model assumes
-    EXPECT_EQ(b.cycles, static_cast<unsigned>(ControllerModel::kQuadraticLatency + 1 + 8 * (n - 1)))
+    EXPECT_EQ(b.clocks, static_cast<unsigned>(ControllerModel::kQuadraticLatency + 1 + 8 * (n - 1)))
         << n << " requests vs ControllerModel::kQuadraticLatency";
-    std::printf("2nd-order surfaces: %zu request(s) in %u clocks (paper: 1 in 10, 5 in 50)\n", n, b.cycles);
+    std::printf("2nd-order surfaces: %zu request(s) in %u clocks (paper: 1 in 10, 5 in 50)\n", n, b.clocks);
   }
 }
 

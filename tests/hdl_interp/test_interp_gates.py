@@ -1,6 +1,6 @@
 """Table III gates of the two force-field interpolators, read from build/reports/hdl_gates.json.
 
-The figures are measured by the HDL itself (batch cycle counters of the Verilated models, the
+The figures are measured by the HDL itself (batch clock counters of the Verilated models, the
 Verilated currents over the dense operating grid, Yosys on the RTL); ``hdl_gates`` writes them
 (tests/hdl_interp/write_interp_gates.py) and ctest's fixture ``hdl.gates.build`` runs it first.
 Every gate prints the paper's figure, ours and the margin.

@@ -5,7 +5,7 @@
         --resources interp_bilinear=FILE.json --resources interp_quadratic=FILE.json \\
         --out build/reports/hdl_gates.d/interp.json [--grid 301] [--config-dir config]
 
-- latency: ``interp_bench latency``: the HDL's own batch cycle counters for 1 and 5 requests;
+- latency: ``interp_bench latency``: the HDL's own batch clock counters for 1 and 5 requests;
 - accuracy: the Verilated HDL (``interp_bench run``) over the dense ``grid`` x ``grid`` operating
   grid of ``Actuator.operating_points``; the force error ``F(i_hdl(F, x), x) - F`` (N) at its
   attainable points, with the current clamped to +-1 pu as the amplifier does

@@ -1,6 +1,6 @@
 // Test harness around a Verilated mac_engine (Vmac_engine_l1/_l2/_l4: two program banks;
 // Vmac_engine_l1_b1: one): host-port program and variable access, one run per call with the
-// output strobes and the cycle counter, in the terms of the golden model
+// output strobes and the clock counter, in the terms of the golden model
 // (amb::golden::MacRunResult) so the two compare directly. The harness ties prog_swap_at_i to
 // start_i (the standalone engine's boundary): a swap request is done at the next run's start.
 #pragma once
@@ -40,7 +40,7 @@ class MacEngineDut {
     std::vector<ProgramWrite> writes;   // more program-port writes (one an edge at most)
     std::vector<int> swap_requests_at;  // prog_swap_i pulses while running
   };
-  // One run (start, clock until done), with the output strobes and the cycle counter.
+  // One run (start, clock until done), with the output strobes and the clock counter.
   virtual golden::MacRunResult run(const RunEvents& events) = 0;
   golden::MacRunResult run() { return run(RunEvents{}); }
   virtual uint32_t saturation_count() const = 0;
@@ -161,8 +161,8 @@ class MacEngineHarness final : public MacEngineDut {
                                    fx::sign_extend(top_->out_word_o, fx::kVariableBits)});
       if (top_->done_o) {
         if (top_->busy_o) throw std::runtime_error("done_o while busy_o");
-        r.cycles = top_->run_clocks_o;
-        if (r.cycles != edge) throw std::runtime_error("run_clocks_o disagrees with the clocks counted");
+        r.clocks = top_->run_clocks_o;
+        if (r.clocks != edge) throw std::runtime_error("run_clocks_o disagrees with the clocks counted");
         r.saturations = static_cast<int>(top_->saturation_count_o - sat0);
         r.conflict = top_->conflict_o && !conflict0;
         return r;

@@ -116,8 +116,8 @@ def main(argv=None) -> int:
                 "prog_depth": prog.layout.prog_depth, "index_bits": prog.layout.index_bits,
                 "n_states": prog.n_states, "n_inputs": prog.n_inputs, "n_outputs": prog.n_outputs,
                 "programs": [prog.lane_words(n) for n in range(lanes)],
-                "cycles_predicted": prog.cycles_predicted,
-                "outputs_ready_cycle": prog.outputs_ready_cycle,
+                "cycles_predicted": prog.clocks_predicted,
+                "outputs_ready_cycle": prog.outputs_ready_clock,
                 "nonzero_coefficients": prog.nonzero_coefficients,
                 "x0": x0, "steps": expect,
             })

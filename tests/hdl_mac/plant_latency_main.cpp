@@ -1,5 +1,5 @@
 // plant_latency --out FILE.json: one ZOH update of the Verilated plant emulator with 1, 2 and 4
-// lanes, measured by the HDL cycle counter (update_clocks_o), for the gate report
+// lanes, measured by the HDL clock counter (update_clocks_o), for the gate report
 // (hdl_gates_mac -> build/reports/hdl_gates.d/mac.json).
 #include <cstdio>
 #include <exception>
@@ -16,7 +16,7 @@ int main(int argc, char** argv) {
     return 2;
   }
   try {
-    nlohmann::json cycles, predicted, outputs_ready, lane_lengths, padding;
+    nlohmann::json clocks, predicted, outputs_ready, lane_lengths, padding;
     int nonzeros = -1, overhead = -1;
     for (int lanes : {1, 2, 4}) {
       amb::verilated::PlantEmulatorModel emu(
@@ -31,15 +31,15 @@ int main(int argc, char** argv) {
       nonzeros = info.nonzero_coefficients;
       overhead = info.pipeline_overhead;
       const std::string key = std::to_string(lanes);
-      cycles[key] = u.cycles;
-      predicted[key] = info.cycles_predicted;
-      outputs_ready[key] = u.outputs_ready_cycle;
+      clocks[key] = u.clocks;
+      predicted[key] = info.clocks_predicted;
+      outputs_ready[key] = u.outputs_ready_clock;
       lane_lengths[key] = info.lane_lengths;
       padding[key] = info.padding;
-      std::printf("plant_latency: %d lane(s): %d clocks (predicted %d), outputs ready at %d\n", lanes, u.cycles,
-                  info.cycles_predicted, u.outputs_ready_cycle);
+      std::printf("plant_latency: %d lane(s): %d clocks (predicted %d), outputs ready at %d\n", lanes, u.clocks,
+                  info.clocks_predicted, u.outputs_ready_clock);
     }
-    nlohmann::json out = {{"plant_update_cycles", cycles},
+    nlohmann::json out = {{"plant_update_cycles", clocks},
                           {"plant_update_cycles_predicted", predicted},
                           {"plant_outputs_ready_cycle", outputs_ready},
                           {"plant_lane_lengths", lane_lengths},

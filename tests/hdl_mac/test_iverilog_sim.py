@@ -1,6 +1,6 @@
 """The HDL under a second simulator: Icarus Verilog (-g2012) runs mac_engine on programs that
 gen/emit.py compiled (images read by $readmemh, as in the plant emulator) and must give the
-compiler's integer model bit for bit, with the predicted cycle count."""
+compiler's integer model bit for bit, with the predicted clock count."""
 from __future__ import annotations
 
 import subprocess
@@ -62,8 +62,8 @@ def test_icarus_matches_the_compiler(tmp_path, lanes):
         c = next(s.split() for s in lines if s.startswith(f"c {k} "))
         assert got_y == y, f"step {k}: outputs"
         assert got_x == x_next, f"step {k}: states"
-        assert int(c[2]) == prog.cycles_predicted and int(c[3]) == sat_total and c[4] == "0"
+        assert int(c[2]) == prog.clocks_predicted and int(c[3]) == sat_total and c[4] == "0"
         x = x_next
     assert sat_total > 0
     print(f"\n[info] Icarus, {lanes} lane(s): {len(us)} updates bit-exact with gen/emit, "
-          f"{prog.cycles_predicted} clk each, {sat_total} saturations")
+          f"{prog.clocks_predicted} clk each, {sat_total} saturations")

@@ -1,6 +1,6 @@
 // Bit-exactness of the Verilated mac_engine against the C++ golden model and against the
 // compiler's own integer model (gen/emit.py, via the shared vector file), for 1, 2 and 4 lanes:
-// values, output strobes (clock and word), saturation counts, conflicts and cycle counts; the
+// values, output strobes (clock and word), saturation counts, conflicts and clock counts; the
 // double-buffered program banks (shadow writes and swap requests at random clocks, mid-run
 // included) and the one-bank engine of the plant emulator (rewrite while running).
 #include <gtest/gtest.h>
@@ -42,7 +42,7 @@ void swap_in(MacEngineModel& golden, MacEngineDut& dut) {
 }
 
 void expect_same_run(const MacRunResult& golden, const MacRunResult& dut, const std::string& where) {
-  EXPECT_EQ(golden.cycles, dut.cycles) << where;
+  EXPECT_EQ(golden.clocks, dut.clocks) << where;
   EXPECT_EQ(golden.saturations, dut.saturations) << where;
   ASSERT_EQ(golden.output_writes.size(), dut.output_writes.size()) << where;
   for (std::size_t n = 0; n < golden.output_writes.size(); ++n) {
@@ -115,7 +115,7 @@ TEST_P(CompiledVectors, EmitGoldenAndHdlAgree) {
       const MacRunResult d = dut->run();
       expect_same_run(g, d, where);
       EXPECT_FALSE(d.conflict) << where << ": the compiler must never make lanes collide";
-      EXPECT_EQ(d.cycles, c.at("cycles_predicted").get<int>()) << where;
+      EXPECT_EQ(d.clocks, c.at("cycles_predicted").get<int>()) << where;
       ASSERT_EQ(static_cast<int>(d.output_writes.size()), n_outputs) << where;
       if (n_outputs > 0) EXPECT_EQ(d.output_writes.back().edge, c.at("outputs_ready_cycle").get<int>()) << where;
       EXPECT_EQ(g.saturations, step.at("saturations").get<int>()) << where;
@@ -328,7 +328,7 @@ TEST(OneBankEngine, CoefficientRewriteWhileRunning) {
   }
 }
 
-TEST_P(HostPorts, BanksPingPongAndCyclesFollowThePipeline) {
+TEST_P(HostPorts, BanksPingPongAndClocksFollowThePipeline) {
   // x0[k+1] = x1[k], x1[k+1] = x0[k] (a swap): only correct if x[k+1] never overwrites x[k].
   const int lanes = GetParam();
   const MacLayout lay = layout_for(lanes);
@@ -360,8 +360,8 @@ TEST_P(HostPorts, BanksPingPongAndCyclesFollowThePipeline) {
     const bool bank_before = dut->bank();
     const MacRunResult d = dut->run();
     const MacRunResult g = golden.run();
-    EXPECT_EQ(d.cycles, 2 + MacEngineModel::kPipelineOverhead);
-    EXPECT_EQ(g.cycles, d.cycles);
+    EXPECT_EQ(d.clocks, 2 + MacEngineModel::kPipelineOverhead);
+    EXPECT_EQ(g.clocks, d.clocks);
     EXPECT_NE(bank_before, dut->bank());
     EXPECT_EQ(dut->read_variable(lay.state_address(0)), (k % 2 == 0) ? -222 : 111);
     EXPECT_EQ(dut->read_variable(lay.state_address(1)), (k % 2 == 0) ? 111 : -222);
@@ -443,11 +443,11 @@ TEST_P(ProgramBanks, RandomShadowWritesAndSwapsBitExact) {
     // what the host did during the run (up to its done edge, where the harness stops) reaches
     // only the shadow and the pending flag
     for (const auto& w : ev.writes) {
-      if (w.edge > d.cycles) continue;
+      if (w.edge > d.clocks) continue;
       golden.write_program_word(w.lane, w.address, w.word);
       ++mid_run_writes;
     }
-    if (request && ev.swap_requests_at.front() <= d.cycles) {
+    if (request && ev.swap_requests_at.front() <= d.clocks) {
       golden.request_swap();
       ++mid_run_requests;
     }
@@ -505,7 +505,7 @@ TEST_P(ProgramBanks, ShadowRewriteDuringRunIsInvisibleUntilTheSwap) {
   const MacRunResult d1 = dut->run(ev);
   const MacRunResult g1 = old_set.run();
   expect_same_run(g1, d1, "run during the rewrite");
-  EXPECT_GE(d1.cycles, kDuringRun + 4);
+  EXPECT_GE(d1.clocks, kDuringRun + 4);
   EXPECT_TRUE(dut->swap_pending());
   for (int k = kDuringRun; k < 48 * lanes; ++k) dut->write_program(k % lanes, k / lanes, b[k % lanes][k / lanes]);
   // the new set's model continues from the same state: x[k+1] of the run on the old set

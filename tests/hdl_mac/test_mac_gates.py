@@ -58,16 +58,16 @@ def test_update_is_nonzeros_per_lane_plus_overhead(gates):
     # a run of L instructions takes L + overhead clocks; the clocks measured on the HDL must match it.
     print(f"\n[gate] pipeline overhead: compiler (gen/emit.py) {PIPELINE_OVERHEAD} clk, image {overhead} clk")
     assert overhead == PIPELINE_OVERHEAD, "the image was built by another compiler: rebuild the model"
-    cycles = {int(k): v for k, v in gates["plant_update_cycles"].items()}
-    assert sorted(cycles) == [1, 2, 4]
+    clocks = {int(k): v for k, v in gates["plant_update_cycles"].items()}
+    assert sorted(clocks) == [1, 2, 4]
     print(f"\n[gate] non-zero coefficients {nnz}, pipeline overhead {overhead} clk")
-    assert cycles[1] == nnz + overhead
+    assert clocks[1] == nnz + overhead
     for lanes in (2, 4):
         ideal = math.ceil(nnz / lanes) + overhead
-        print(f"[gate] {lanes} lanes: paper - (one MAC), ours {cycles[lanes]} clk, ideal nnz/{lanes} + {overhead} = "
-              f"{ideal} clk, excess {cycles[lanes] - ideal} clk (whole rows, one write port)")
-        assert ideal <= cycles[lanes] < cycles[1]
-        assert cycles[lanes] == gates["plant_update_cycles_predicted"][str(lanes)]
+        print(f"[gate] {lanes} lanes: paper - (one MAC), ours {clocks[lanes]} clk, ideal nnz/{lanes} + {overhead} = "
+              f"{ideal} clk, excess {clocks[lanes] - ideal} clk (whole rows, one write port)")
+        assert ideal <= clocks[lanes] < clocks[1]
+        assert clocks[lanes] == gates["plant_update_cycles_predicted"][str(lanes)]
 
 
 @pytest.mark.accuracy

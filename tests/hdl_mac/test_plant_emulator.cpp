@@ -2,7 +2,7 @@
 // build/model/plant.json (12 flexible modes, ZOH at 50 us, per unit), Table IV:
 //  - Images: the program images hold exactly the plant's matrices, quantised to 28-bit Q22.
 //  - BitExact: the HDL equals the golden model on the same images, 1/2/4 lanes (unit).
-//  - UpdateLatency: one ZOH update, measured by the HDL cycle counter, against the paper's
+//  - UpdateLatency: one ZOH update, measured by the HDL clock counter, against the paper's
 //    1007 clocks, and equal to non-zeros / lanes + the pipeline overhead (latency).
 //  - ClosedLoopAccuracy: fixed-point emulator vs the double-precision model in a closed loop with
 //    a discrete LQR, 20,000 steps, against an error bound derived from the formats (accuracy).
@@ -113,7 +113,7 @@ TEST(PlantEmulatorBitExact, MatchesGoldenOnTheRealPlant) {
       }
       const auto d = emu.update();
       const auto g = golden.run();
-      ASSERT_EQ(d.cycles, g.cycles);
+      ASSERT_EQ(d.clocks, g.clocks);
       ASSERT_EQ(d.saturations, g.saturations) << "step " << k;
       ASSERT_FALSE(d.conflict);
       for (int i = 0; i < q; ++i) {
@@ -149,14 +149,14 @@ TEST(PlantEmulatorLockStep, ClockByClockEqualsUpdate) {
     const auto w = whole.update();
     stepped.start_update();
     EXPECT_THROW(stepped.set_input(0, 0.0), std::logic_error);   // the port belongs to the update
-    stepped.tick(1 + w.outputs_ready_cycle);                      // edge 0 + up to the last output
+    stepped.tick(1 + w.outputs_ready_clock);                      // edge 0 + up to the last output
     EXPECT_TRUE(stepped.busy());
     for (int i = 0; i < whole.n_outputs(); ++i)
       EXPECT_EQ(stepped.output_word(i), whole.output_word(i)) << "y[k] is ready before x[k+1]";
-    stepped.tick(kClocksPerSample - 1 - w.outputs_ready_cycle);
+    stepped.tick(kClocksPerSample - 1 - w.outputs_ready_clock);
     ASSERT_FALSE(stepped.busy());
-    EXPECT_EQ(stepped.last_update().cycles, w.cycles);
-    EXPECT_EQ(stepped.last_update().outputs_ready_cycle, w.outputs_ready_cycle);
+    EXPECT_EQ(stepped.last_update().clocks, w.clocks);
+    EXPECT_EQ(stepped.last_update().outputs_ready_clock, w.outputs_ready_clock);
     EXPECT_EQ(stepped.last_update().saturations, w.saturations);
     for (int i = 0; i < whole.n_states(); ++i) ASSERT_EQ(stepped.state_word(i), whole.state_word(i));
   }
@@ -174,25 +174,25 @@ TEST(PlantEmulatorLatency, OneZohUpdate) {
     const auto& info = emu.program();
     nonzeros = info.nonzero_coefficients;
     EXPECT_EQ(info.pipeline_overhead, MacEngineModel::kPipelineOverhead);
-    EXPECT_EQ(u.cycles, info.cycles_predicted) << lanes << " lanes: HDL counter vs compiler";
-    EXPECT_EQ(u.outputs_ready_cycle, info.outputs_ready_cycle) << lanes << " lanes";
+    EXPECT_EQ(u.clocks, info.clocks_predicted) << lanes << " lanes: HDL counter vs compiler";
+    EXPECT_EQ(u.outputs_ready_clock, info.outputs_ready_clock) << lanes << " lanes";
     EXPECT_FALSE(u.conflict);
     const int ideal = (nonzeros + lanes - 1) / lanes + MacEngineModel::kPipelineOverhead;
     std::printf("[ gate ] plant ZOH update, %d lane%s: paper %d clk (1 lane), ours %d clk "
                 "(= %d non-zeros / %d lanes -> longest lane %d + overhead %d; ideal %d), outputs ready at %d clk\n",
-                lanes, lanes > 1 ? "s" : "", kPaperUpdateClocks, u.cycles, nonzeros, lanes,
-                u.cycles - MacEngineModel::kPipelineOverhead, MacEngineModel::kPipelineOverhead, ideal,
-                u.outputs_ready_cycle);
+                lanes, lanes > 1 ? "s" : "", kPaperUpdateClocks, u.clocks, nonzeros, lanes,
+                u.clocks - MacEngineModel::kPipelineOverhead, MacEngineModel::kPipelineOverhead, ideal,
+                u.outputs_ready_clock);
     if (lanes == 1) {
       // one lane: exactly one clock per non-zero coefficient plus the fixed pipeline overhead
-      EXPECT_EQ(u.cycles, nonzeros + MacEngineModel::kPipelineOverhead);
-      EXPECT_LE(u.cycles, kPaperUpdateClocks) << "Table IV: 1007 clocks";
-      std::printf("[ gate ] 1 lane: paper 1007 clk, ours %d clk, margin %d clk (%.1f %%)\n", u.cycles,
-                  kPaperUpdateClocks - u.cycles, 100.0 * (kPaperUpdateClocks - u.cycles) / kPaperUpdateClocks);
+      EXPECT_EQ(u.clocks, nonzeros + MacEngineModel::kPipelineOverhead);
+      EXPECT_LE(u.clocks, kPaperUpdateClocks) << "Table IV: 1007 clocks";
+      std::printf("[ gate ] 1 lane: paper 1007 clk, ours %d clk, margin %d clk (%.1f %%)\n", u.clocks,
+                  kPaperUpdateClocks - u.clocks, 100.0 * (kPaperUpdateClocks - u.clocks) / kPaperUpdateClocks);
     } else {
       // more lanes: rows are whole (row granularity) and write-backs take turns (padding)
-      EXPECT_GE(u.cycles, ideal);
-      EXPECT_LE(u.cycles, ideal + info.padding + 40) << "lanes badly balanced";
+      EXPECT_GE(u.clocks, ideal);
+      EXPECT_LE(u.clocks, ideal + info.padding + 40) << "lanes badly balanced";
     }
   }
 }

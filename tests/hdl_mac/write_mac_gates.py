@@ -4,7 +4,7 @@
     write_mac_gates.py --latency mac_latency.json --resources NAME=yosys.json ... --out mac.json
 
 Keys: plant_update_cycles {"1","2","4"}, plant_nonzero_coefficients, plant_pipeline_overhead
-(and the predicted cycles, output-ready clocks, lane lengths, padding), and
+(and the predicted clocks, output-ready clocks, lane lengths, padding), and
 resources: {NAME: {slices, lut4, flip_flops, mult18x18, ramb16}} (plant_emulator = 1 lane, the
 Table IV configuration; mac_engine = 1 lane, one program bank; mac_engine_banks2 = the
 controller's double-buffered engine and plant_emulator_lanes2/4 reported, not gated against Table IV).

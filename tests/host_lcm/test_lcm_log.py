@@ -49,16 +49,16 @@ def run_demo(*args: str, check: bool = True) -> subprocess.CompletedProcess:
     return result
 
 
-def published_cycles(samples: int, rate_hz: int) -> list[int]:
-    """Cycles the decimator passes: the first sample of each period of 1e8 / rate_hz clocks."""
+def published_clocks(samples: int, rate_hz: int) -> list[int]:
+    """Clocks the decimator passes: the first sample of each period of 1e8 / rate_hz clocks."""
     seen: set[int] = set()
     out = []
     for k in range(samples):
-        cycle = k * SAMPLE_CLOCKS
-        period = cycle * rate_hz // int(CLOCK_HZ)
+        clock = k * SAMPLE_CLOCKS
+        period = clock * rate_hz // int(CLOCK_HZ)
         if period not in seen:
             seen.add(period)
-            out.append(cycle)
+            out.append(clock)
     return out
 
 
@@ -68,9 +68,9 @@ def wave(amplitude: float, phase: float, t: float) -> float:
 
 def expected_signals(k: int, n: int) -> dict[str, float | int | bool]:
     """The demo's AMB_SIGNALS sample k of n, column by column (formulas of lcm_publish_demo.cpp)."""
-    cycle = k * SAMPLE_CLOCKS
-    t = cycle / CLOCK_HZ
-    out: dict[str, float | int | bool] = {"utime": cycle // 100, "cycle": cycle, "sample": k, "time_s": t}
+    clock = k * SAMPLE_CLOCKS
+    t = clock / CLOCK_HZ
+    out: dict[str, float | int | bool] = {"utime": clock // 100, "cycle": clock, "sample": k, "time_s": t}
     fields = [("sensor_position_um", 100.0, 0.0), ("bearing_position_um", 80.0, 0.1),
               ("current_reference_a", 2.0, 0.2), ("coil_current_a", 1.9, 0.3), ("bearing_force_n", 300.0, 0.4)]
     for name, amplitude, offset in fields:
@@ -95,9 +95,9 @@ def expected_signals(k: int, n: int) -> dict[str, float | int | bool]:
 
 def expected_counters(k: int, n: int) -> dict[str, float | int | bool]:
     """The demo's AMB_COUNTERS sample k of n."""
-    cycle = k * SAMPLE_CLOCKS
-    t = cycle / CLOCK_HZ
-    return {"utime": cycle // 100, "cycle": cycle, "samples": k + 1,
+    clock = k * SAMPLE_CLOCKS
+    t = clock / CLOCK_HZ
+    return {"utime": clock // 100, "cycle": clock, "samples": k + 1,
             "compute_cycles": 1000 + k % 7, "compute_cycles_max": 1000 + min(k, 6),
             "adc_to_dac_latency_clocks": 300 + k % 5, "adc_to_dac_latency_max_clocks": 300 + min(k, 4),
             "overruns": k // 1000, "saturations": k // 100, "touchdown": k >= n // 2,
@@ -149,7 +149,7 @@ def test_file_log_decodes_to_what_the_demo_published(tmp_path):
     assert header == lcm_log_check.columns(amb.signals_t) and len(header) == 55
     assert lcm_log_check.read_csv(counters_csv)[0] == lcm_log_check.columns(amb.counters_t)
 
-    want_signals, want_counters = published_cycles(n, rate), published_cycles(n, counters_rate)
+    want_signals, want_counters = published_clocks(n, rate), published_clocks(n, counters_rate)
     print(f"  AMB_SIGNALS at {rate} Hz: expected {len(want_signals)}, got {len(signals)}; "
           f"AMB_COUNTERS at {counters_rate} Hz: expected {len(want_counters)}, got {len(counters)}")
     assert [m.cycle for m in signals] == want_signals
@@ -199,10 +199,10 @@ def test_decimation_of_rates_that_do_not_divide_the_sample_rate(tmp_path):
         got_s = [m.cycle for m in decoded["AMB_SIGNALS"]]
         got_c = [m.cycle for m in decoded["AMB_COUNTERS"]]
         print(f"  {rate} Hz / {counters_rate} Hz over {n} samples: signals expected "
-              f"{len(published_cycles(n, rate))} got {len(got_s)}, counters expected "
-              f"{len(published_cycles(n, counters_rate))} got {len(got_c)}")
-        assert got_s == published_cycles(n, rate)
-        assert got_c == published_cycles(n, counters_rate)
+              f"{len(published_clocks(n, rate))} got {len(got_s)}, counters expected "
+              f"{len(published_clocks(n, counters_rate))} got {len(got_c)}")
+        assert got_s == published_clocks(n, rate)
+        assert got_c == published_clocks(n, counters_rate)
 
 
 @pytest.mark.unit
@@ -246,8 +246,8 @@ RECEIVER = textwrap.dedent("""
         pass
     signals = [amb.signals_t.decode(d) for d in got["AMB_SIGNALS"]]
     counters = [amb.counters_t.decode(d) for d in got["AMB_COUNTERS"]]
-    print(json.dumps({"rc": demo.returncode, "signal_cycles": [m.cycle for m in signals],
-                      "counter_cycles": [m.cycle for m in counters],
+    print(json.dumps({"rc": demo.returncode, "signal_clocks": [m.cycle for m in signals],
+                      "counter_clocks": [m.cycle for m in counters],
                       "sensor_a_x_um": [m.sensor_position_um[0] for m in signals]}))
 """)
 
@@ -264,14 +264,14 @@ def test_udpm_inside_a_private_network_namespace():
     result = subprocess.run(cmd, capture_output=True, text=True, timeout=60)
     assert result.returncode == 0, result.stderr
     report = json.loads(result.stdout.strip().splitlines()[-1])
-    print(f"  udpm in a private netns: {len(report['signal_cycles'])} AMB_SIGNALS "
-          f"(expected {len(published_cycles(n, rate))}), {len(report['counter_cycles'])} AMB_COUNTERS "
-          f"(expected {len(published_cycles(n, counters_rate))})")
+    print(f"  udpm in a private netns: {len(report['signal_clocks'])} AMB_SIGNALS "
+          f"(expected {len(published_clocks(n, rate))}), {len(report['counter_clocks'])} AMB_COUNTERS "
+          f"(expected {len(published_clocks(n, counters_rate))})")
     assert report["rc"] == 0
-    assert report["signal_cycles"] == published_cycles(n, rate)
-    assert report["counter_cycles"] == published_cycles(n, counters_rate)
-    for cycle, value in zip(report["signal_cycles"], report["sensor_a_x_um"]):
-        assert math.isclose(value, expected_signals(cycle // SAMPLE_CLOCKS, n)["sensor_position_um[0]"],
+    assert report["signal_clocks"] == published_clocks(n, rate)
+    assert report["counter_clocks"] == published_clocks(n, counters_rate)
+    for clock, value in zip(report["signal_clocks"], report["sensor_a_x_um"]):
+        assert math.isclose(value, expected_signals(clock // SAMPLE_CLOCKS, n)["sensor_position_um[0]"],
                             rel_tol=1e-12, abs_tol=1e-12)
 
 

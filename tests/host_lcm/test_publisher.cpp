@@ -56,10 +56,10 @@ struct Receiver {
 };
 
 // Every field different, so a swapped or dropped field shows.
-SignalSample distinct_signal_sample(int64_t cycle) {
+SignalSample distinct_signal_sample(int64_t clock) {
   SignalSample s;
-  s.cycle = cycle;
-  s.sample = cycle / kSampleClocks;
+  s.clock = clock;
+  s.sample = clock / kSampleClocks;
   double v = 0.5;
   auto next = [&v] { return v += 1.25; };
   for (auto* a : {&s.sensor_position_um, &s.sensor_position_pu, &s.bearing_position_um, &s.bearing_position_pu,
@@ -73,12 +73,12 @@ SignalSample distinct_signal_sample(int64_t cycle) {
   return s;
 }
 
-CounterSample distinct_counter_sample(int64_t cycle) {
+CounterSample distinct_counter_sample(int64_t clock) {
   CounterSample c;
-  c.cycle = cycle;
-  c.samples = cycle / kSampleClocks + 1;
-  c.compute_cycles = 1007;
-  c.compute_cycles_max = 1011;
+  c.clock = clock;
+  c.samples = clock / kSampleClocks + 1;
+  c.compute_clocks = 1007;
+  c.compute_clocks_max = 1011;
   c.adc_to_dac_latency_clocks = 317;
   c.adc_to_dac_latency_max_clocks = 321;
   c.overruns = 3;
@@ -131,9 +131,9 @@ std::filesystem::path temp_dir() {
 TEST(Publisher, MemqDeliversEveryFieldOfBothMessages) {
   Receiver rx;
   Publisher publisher(rx.lcm, 1000.0);
-  const int64_t cycle = 123456789;  // not a whole microsecond: utime floors
-  const SignalSample s = distinct_signal_sample(cycle);
-  const CounterSample c = distinct_counter_sample(cycle);
+  const int64_t clock = 123456789;  // not a whole microsecond: utime floors
+  const SignalSample s = distinct_signal_sample(clock);
+  const CounterSample c = distinct_counter_sample(clock);
   publisher.publish_now(s);
   publisher.publish_now(c);
   rx.drain();
@@ -141,8 +141,8 @@ TEST(Publisher, MemqDeliversEveryFieldOfBothMessages) {
   ASSERT_EQ(rx.counters.size(), 1u);
 
   const amb::signals_t& m = rx.signals[0];
-  EXPECT_EQ(m.utime, 1234567);  // floor(cycle / 100) us
-  EXPECT_EQ(m.cycle, cycle);
+  EXPECT_EQ(m.utime, 1234567);  // floor(clock / 100) us
+  EXPECT_EQ(m.cycle, clock);
   EXPECT_EQ(m.sample, s.sample);
   EXPECT_DOUBLE_EQ(m.time_s, 1.23456789);
   expect_same(s.sensor_position_um, m.sensor_position_um, "sensor_position_um");
@@ -162,7 +162,7 @@ TEST(Publisher, MemqDeliversEveryFieldOfBothMessages) {
 
   const amb::counters_t& n = rx.counters[0];
   EXPECT_EQ(n.utime, 1234567);
-  EXPECT_EQ(n.cycle, cycle);
+  EXPECT_EQ(n.cycle, clock);
   EXPECT_EQ(n.samples, c.samples);
   EXPECT_EQ(n.compute_cycles, 1007);
   EXPECT_EQ(n.compute_cycles_max, 1011);
@@ -188,8 +188,8 @@ TEST(Publisher, UnsetFieldsArriveAsNaNAndFalse) {
   EXPECT_EQ(rx.signals[0].has_float_controller, 0);
 }
 
-// Published cycles for samples every kSampleClocks over `samples` samples at `rate_hz`.
-std::vector<int64_t> published_cycles(double rate_hz, int64_t samples, bool counters = false) {
+// Published clocks for samples every kSampleClocks over `samples` samples at `rate_hz`.
+std::vector<int64_t> published_clocks(double rate_hz, int64_t samples, bool counters = false) {
   Receiver rx;
   Publisher publisher(rx.lcm, counters ? 20000.0 : rate_hz, counters ? rate_hz : 0.0);
   int64_t returned_true = 0;
@@ -199,56 +199,56 @@ std::vector<int64_t> published_cycles(double rate_hz, int64_t samples, bool coun
     returned_true += sent ? 1 : 0;
   }
   rx.drain();
-  std::vector<int64_t> cycles;
+  std::vector<int64_t> clocks;
   if (counters) {
-    for (const auto& m : rx.counters) cycles.push_back(m.cycle);
+    for (const auto& m : rx.counters) clocks.push_back(m.cycle);
   } else {
-    for (const auto& m : rx.signals) cycles.push_back(m.cycle);
+    for (const auto& m : rx.signals) clocks.push_back(m.cycle);
   }
-  EXPECT_EQ(returned_true, static_cast<int64_t>(cycles.size()));
-  EXPECT_EQ(counters ? publisher.counters_published() : publisher.signals_published(), cycles.size());
-  return cycles;
+  EXPECT_EQ(returned_true, static_cast<int64_t>(clocks.size()));
+  EXPECT_EQ(counters ? publisher.counters_published() : publisher.signals_published(), clocks.size());
+  return clocks;
 }
 
 // Independent reference with integer arithmetic: first sample of each period of 1e8/rate clocks.
-std::vector<int64_t> expected_cycles(int64_t rate_hz, int64_t samples) {
-  std::vector<int64_t> cycles;
+std::vector<int64_t> expected_clocks(int64_t rate_hz, int64_t samples) {
+  std::vector<int64_t> clocks;
   std::set<int64_t> periods;
   for (int64_t k = 0; k < samples; ++k) {
-    const int64_t cycle = k * kSampleClocks;
-    if (periods.insert(cycle * rate_hz / 100000000).second) cycles.push_back(cycle);
+    const int64_t clock = k * kSampleClocks;
+    if (periods.insert(clock * rate_hz / 100000000).second) clocks.push_back(clock);
   }
-  return cycles;
+  return clocks;
 }
 
 TEST(Decimation, OneKilohertzFromTwentyKilohertzSamples) {
   // 2000 samples = 0.1 s of simulated time at 1 kHz: one message every 20 samples, 100 in all.
-  const auto cycles = published_cycles(1000.0, 2000);
-  std::printf("  1 kHz of 20 kHz samples over 0.1 s: expected 100, got %zu\n", cycles.size());
-  ASSERT_EQ(cycles.size(), 100u);
-  for (size_t i = 0; i < cycles.size(); ++i) EXPECT_EQ(cycles[i], static_cast<int64_t>(i) * 100000);
+  const auto clocks = published_clocks(1000.0, 2000);
+  std::printf("  1 kHz of 20 kHz samples over 0.1 s: expected 100, got %zu\n", clocks.size());
+  ASSERT_EQ(clocks.size(), 100u);
+  for (size_t i = 0; i < clocks.size(); ++i) EXPECT_EQ(clocks[i], static_cast<int64_t>(i) * 100000);
 }
 
 TEST(Decimation, RatesThatDoNotDivideTheSampleRate) {
   for (int64_t rate : {1, 7, 300, 333, 6000, 19999}) {
-    const auto cycles = published_cycles(static_cast<double>(rate), 4000);
-    const auto expected = expected_cycles(rate, 4000);
+    const auto clocks = published_clocks(static_cast<double>(rate), 4000);
+    const auto expected = expected_clocks(rate, 4000);
     std::printf("  %lld Hz over 0.2 s: expected %zu, got %zu\n", static_cast<long long>(rate), expected.size(),
-                cycles.size());
-    EXPECT_EQ(cycles, expected) << rate << " Hz";
+                clocks.size());
+    EXPECT_EQ(clocks, expected) << rate << " Hz";
   }
 }
 
 TEST(Decimation, RateAboveTheSampleRatePublishesEverySample) {
-  EXPECT_EQ(published_cycles(40000.0, 500).size(), 500u);
-  EXPECT_EQ(published_cycles(1e8, 500).size(), 500u);
+  EXPECT_EQ(published_clocks(40000.0, 500).size(), 500u);
+  EXPECT_EQ(published_clocks(1e8, 500).size(), 500u);
 }
 
 TEST(Decimation, CountersHaveTheirOwnRate) {
-  const auto cycles = published_cycles(100.0, 2000, /*counters=*/true);
-  std::printf("  counters at 100 Hz over 0.1 s: expected 10, got %zu\n", cycles.size());
-  EXPECT_EQ(cycles, expected_cycles(100, 2000));
-  EXPECT_EQ(cycles.size(), 10u);
+  const auto clocks = published_clocks(100.0, 2000, /*counters=*/true);
+  std::printf("  counters at 100 Hz over 0.1 s: expected 10, got %zu\n", clocks.size());
+  EXPECT_EQ(clocks, expected_clocks(100, 2000));
+  EXPECT_EQ(clocks.size(), 10u);
 }
 
 TEST(Decimation, ResetStartsOverAndPublishNowDoesNotMoveIt) {
@@ -257,7 +257,7 @@ TEST(Decimation, ResetStartsOverAndPublishNowDoesNotMoveIt) {
   EXPECT_FALSE(d.due(5000));
   EXPECT_FALSE(d.due(99999));
   EXPECT_TRUE(d.due(100000));
-  EXPECT_TRUE(d.due(0));  // the bench was reset: cycle went back
+  EXPECT_TRUE(d.due(0));  // the bench was reset: clock went back
   EXPECT_FALSE(d.due(5000));
   d.reset();
   EXPECT_TRUE(d.due(5000));

@@ -113,7 +113,7 @@ def build_mutations(a: argparse.Namespace) -> list[Mutation]:
                                         "assign swap_boundary = 1'b1;"),
                  controller_gate, MISMATCH),
         Mutation("latency counter: compute_clocks_o one clock short (elapsed_q for elapsed_now)",
-                 controller_gate_name + ": cycles of every sample",
+                 controller_gate_name + ": clock counts of every sample",
                  lambda w: replace_once(w / "hdl" / "amb_controller.sv", "compute_clocks_q    <= elapsed_now;",
                                         "compute_clocks_q    <= elapsed_q;"),
                  controller_gate, MISMATCH),
