@@ -99,15 +99,15 @@ t_one, t_all, samples = float(sys.argv[2]), float(sys.argv[3]), int(sys.argv[4])
 same, writes = sys.argv[5] == "true", int(sys.argv[6])
 clocks = (samples - 1) * 5000
 icarus = clocks / max(t_all - t_one, 1e-9)
-clock = ver["configs"]["cycle"]["clocks_per_s"]
+by_clock = ver["configs"]["cycle"]["clocks_per_s"]
 print(f"Icarus (vvp): {icarus:.4g} clocks/s over {samples} recorded samples; "
       f"DAC writes {'identical' if same else 'DIFFERENT'} ({writes} writes)")
-print(f"Verilator clock by clock / Icarus: {clock / icarus:.0f}x")
+print(f"Verilator clock by clock / Icarus: {by_clock / icarus:.0f}x")
 for name, c in ver["configs"].items():
     print(f"  {name:12s} / Icarus: {c['clocks_per_s'] / icarus:.0f}x")
 out = dict(ver)
 out["icarus"] = {"clocks_per_s": icarus, "samples": samples, "dac_writes": writes, "dac_identical": same,
-                 "verilator_cycle_over_icarus": clock / icarus}
+                 "verilator_cycle_over_icarus": by_clock / icarus}
 out["callgrind_instructions_per_clock"] = json.loads(sys.argv[7])
 out["load_after"] = sys.argv[9]
 json.dump(out, open(sys.argv[8], "w"), indent=2)
