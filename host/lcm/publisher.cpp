@@ -110,7 +110,7 @@ void check_log_target(const std::string& url, const ParsedUrl& parsed) {
 }
 
 void check_rate(double rate_hz, const char* what) {
-  if (!std::isfinite(rate_hz) || rate_hz <= 0.0 || rate_hz > kClockHz) {
+  if (!std::isfinite(rate_hz) || rate_hz <= 0.0 || rate_hz > static_cast<double>(contract::kClockHz)) {
     throw LcmError(std::string(what) + " must be a number of Hz of simulated time in (0, 1e8] (got " +
                    format_number(rate_hz) + "): e.g. 1000 for 1 kHz");
   }
@@ -207,7 +207,7 @@ bool Decimator::due(int64_t clock) {
   // below 2^53 and one correctly rounded division); for other rates the boundary may move by one
   // clock, which decimation does not care about.
   const int64_t period =
-      static_cast<int64_t>(std::floor(static_cast<double>(clock) * rate_hz_ / kClockHz));
+      static_cast<int64_t>(std::floor(static_cast<double>(clock) * rate_hz_ / static_cast<double>(contract::kClockHz)));
   if (have_last_ && clock >= last_clock_ && period == last_period_) return false;
   have_last_ = true;
   last_clock_ = clock;

@@ -26,14 +26,12 @@ inline constexpr const char* kCountersChannel = "AMB_COUNTERS";
 // Default LCM URL (docs/live_monitoring.md); $LCM_DEFAULT_URL overrides it (see Publisher::default_url()).
 // udpm sends UDP multicast: never use it on this machine outside a private network namespace.
 inline constexpr const char* kDefaultUrl = "udpm://239.255.76.67:7667?ttl=0";
-// Simulated clock of the bench: 100 MHz, one scheduler turn per clock.
-inline constexpr double kClockHz = static_cast<double>(contract::kClockHz);
 
 // The two timestamps every message carries, both derived from the clock count (clock >= 0), so
 // the LCM messages and the CSV mirror (host/lcm/sample_csv.h) agree bit for bit.
 static_assert(contract::kClockHz % 1'000'000 == 0, "utime_of_clock counts whole clocks a microsecond");
 inline int64_t utime_of_clock(int64_t clock) { return clock / static_cast<int64_t>(contract::kClockHz / 1'000'000); }  // us
-inline double time_s_of_clock(int64_t clock) { return static_cast<double>(clock) / kClockHz; }
+inline double time_s_of_clock(int64_t clock) { return static_cast<double>(clock) / static_cast<double>(contract::kClockHz); }
 
 namespace detail {
 inline constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
