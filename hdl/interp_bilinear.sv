@@ -64,7 +64,7 @@ module interp_bilinear #(
   // batch counters (interp_batch_stats)
   output logic                busy_o,
   output logic                batch_done_o,
-  output logic [15:0]         batch_clocks_o,
+  output logic [15:0]         batch_cycles_o,
   output logic [7:0]          batch_requests_o,
   output logic [7:0]          batch_clamps_o
 );
@@ -123,7 +123,7 @@ module interp_bilinear #(
   logic accept;
   logic [Stages-1:0] valid_q;  // valid_q[k]: stage k holds a request (loaded k clocks after its accept)
   logic [Stages-1:0] clamped_q;
-  logic [Stages*TAG_BITS-1:0] tag_q;  // stage k: tag_q[k*TAG_BITS +: TAG_BITS]
+  logic [TAG_BITS-1:0] tag_q [Stages];
   // not 1, 3 or 5 clocks after an accept (see the schedule)
   assign req_ready_o = !valid_q[0] && !valid_q[2] && !valid_q[4];
   assign accept = req_valid_i && req_ready_o;
@@ -159,25 +159,16 @@ module interp_bilinear #(
   );
 
   // ---------------------------------------------------------------- multipliers
-  // Operand registers m*_a_q, m*_b_q (loaded in S0, S2 or S5), product registers m*_p_q: stage
-  // k + 1 reads the product of the operands stage k loaded, so a product register loads in the
-  // clock after its operands did (m0, m1: S1 and S6; m2: S3 and S6; m3: S6, its one reader being
-  // S7) and holds otherwise. The enables change no result; they leave the registers still while
-  // the interpolator is idle (most clocks), which a simulator then need not compute.
+  // Operand registers m*_a_q, m*_b_q (loaded in S0, S2 or S5), product registers m*_p_q (loaded
+  // every clock: stage k + 1 reads the product of the operands stage k loaded).
   logic signed [17:0] m0_a_q, m0_b_q, m1_a_q, m1_b_q, m2_a_q, m2_b_q, m3_a_q, m3_b_q;
   logic signed [ProductBits-1:0] m0_p_q, m1_p_q, m2_p_q, m3_p_q;
 
   always_ff @(posedge clk_i) begin
-    if (valid_q[0] || valid_q[5]) begin
-      m0_p_q <= m0_a_q * m0_b_q;
-      m1_p_q <= m1_a_q * m1_b_q;
-    end
-    if (valid_q[2] || valid_q[5]) begin
-      m2_p_q <= m2_a_q * m2_b_q;
-    end
-    if (valid_q[5]) begin
-      m3_p_q <= m3_a_q * m3_b_q;
-    end
+    m0_p_q <= m0_a_q * m0_b_q;
+    m1_p_q <= m1_a_q * m1_b_q;
+    m2_p_q <= m2_a_q * m2_b_q;
+    m3_p_q <= m3_a_q * m3_b_q;
   end
 
   // ---------------------------------------------------------------- S2: split, addresses
@@ -321,21 +312,28 @@ module interp_bilinear #(
     end
   end
 
-  // clamp flag and tag along the stages: shift registers without an enable (a stage's copy is
-  // read only while its valid bit is set, and it was shifted in with its request)
+  // clamp flag and tag along the stages
   always_ff @(posedge clk_i) begin
-    clamped_q <= {clamped_q[Stages-2:0], x_clamped || f_clamped};
-    tag_q <= {tag_q[(Stages-1)*TAG_BITS-1:0], req_tag_i};
+    if (accept) begin
+      clamped_q[0] <= x_clamped || f_clamped;
+      tag_q[0] <= req_tag_i;
+    end
+    for (int k = 1; k < Stages; k++) begin
+      if (valid_q[k-1]) begin
+        clamped_q[k] <= clamped_q[k-1];
+        tag_q[k] <= tag_q[k-1];
+      end
+    end
   end
 
   assign res_valid_o = valid_q[Stages-1];
   assign res_current_o = current8_q;
   assign res_clamped_o = clamped_q[Stages-1];
   assign res_saturated_o = saturated8_q;
-  assign res_tag_o = tag_q[(Stages-1)*TAG_BITS +: TAG_BITS];
+  assign res_tag_o = tag_q[Stages-1];
 
   interp_batch_stats #(
-    .CLOCK_BITS(16),
+    .CYCLE_BITS(16),
     .COUNT_BITS(8),
     .PENDING_BITS(4)
   ) u_stats (
@@ -346,7 +344,7 @@ module interp_bilinear #(
     .clamped_i(clamped_q[Stages-2]),
     .busy_o(busy_o),
     .batch_done_o(batch_done_o),
-    .batch_clocks_o(batch_clocks_o),
+    .batch_cycles_o(batch_cycles_o),
     .batch_requests_o(batch_requests_o),
     .batch_clamps_o(batch_clamps_o)
   );
