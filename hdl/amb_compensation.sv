@@ -86,7 +86,7 @@ module amb_compensation #(
 
   // ---- the interpolator ----------------------------------------------------------------------
   logic        interp_busy, interp_batch_done;
-  logic [15:0] interp_batch_cycles;
+  logic [15:0] interp_batch_clocks;
   logic [7:0]  interp_batch_requests, interp_batch_clamps;
 
   if (INTERP_QUADRATIC != 0) begin : g_quadratic
@@ -108,7 +108,7 @@ module amb_compensation #(
       .res_tag_o        (res_axis_o),
       .busy_o           (interp_busy),
       .batch_done_o     (interp_batch_done),
-      .batch_cycles_o   (interp_batch_cycles),
+      .batch_clocks_o   (interp_batch_clocks),
       .batch_requests_o (interp_batch_requests),
       .batch_clamps_o   (interp_batch_clamps)
     );
@@ -131,7 +131,7 @@ module amb_compensation #(
       .res_tag_o        (res_axis_o),
       .busy_o           (interp_busy),
       .batch_done_o     (interp_batch_done),
-      .batch_cycles_o   (interp_batch_cycles),
+      .batch_clocks_o   (interp_batch_clocks),
       .batch_requests_o (interp_batch_requests),
       .batch_clamps_o   (interp_batch_clamps)
     );
@@ -140,7 +140,7 @@ module amb_compensation #(
   // The controller measures its own per-sample figures; the interpolator's batch counters are
   // left to its own tests.
   logic unused_batch;
-  assign unused_batch = ^{interp_batch_done, interp_batch_cycles, interp_batch_requests,
+  assign unused_batch = ^{interp_batch_done, interp_batch_clocks, interp_batch_requests,
                           interp_batch_clamps};
 
   // ---- word collection -----------------------------------------------------------------------

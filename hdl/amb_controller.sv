@@ -17,12 +17,12 @@
 //              compensation on: the word is collected; axis j goes to the interpolator when
 //              F_r[j] and x_b[j] are both in, and its result is written to DAC register j one
 //              clock after the interpolator registers it (hdl/amb_compensation.sv)
-//   S+c+1      the engine's done is seen (c = its run cycles: x[k+1] is complete)
+//   S+c+1      the engine's done is seen (c = its run clocks: x[k+1] is complete)
 //   end        the later of S+c+1 and the last DAC write: the sample's work is over
-// Counters of the last finished sample: compute_cycles_o = end - T (all the work: input load,
-// MAC program, interpolation), adc_to_dac_cycles_o = (last DAC write) - T, mac_cycles_o = c.
+// Counters of the last finished sample: compute_clocks_o = end - T (all the work: input load,
+// MAC program, interpolation), adc_to_dac_clocks_o = (last DAC write) - T, mac_clocks_o = c.
 // A tick at the end edge itself starts the next sample, so a sample fits the period when
-// compute_cycles_o <= SAMPLE_CLOCKS. A tick while the work is still running is an overrun: it is
+// compute_clocks_o <= SAMPLE_CLOCKS. A tick while the work is still running is an overrun: it is
 // counted (overrun_count_o) and that sample is skipped (nothing latched, nothing started), never
 // mixed into the running one. A sample that ends with a DAC register not written this sample
 // (program and compensation switch do not match) is counted in dac_missing_count_o.
@@ -60,7 +60,7 @@ module amb_controller #(
   localparam int PcBits = $clog2(PROG_DEPTH),
   localparam int LaneBits = (LANES > 1) ? $clog2(LANES) : 1,
   localparam int TimerBits = $clog2(SAMPLE_CLOCKS + 1),
-  localparam int CycleBits = 16
+  localparam int ClockBits = 16
 ) (
   input  logic                        clk_i,
   input  logic                        rst_ni,
@@ -73,9 +73,9 @@ module amb_controller #(
   output logic [Axes-1:0]             dac_strobe_o,    // DAC registers written at the last edge
   // counters (of the last finished sample, or since reset)
   output logic                        sample_done_o,   // one clock after a sample's end edge
-  output logic [CycleBits-1:0]        compute_cycles_o,
-  output logic [CycleBits-1:0]        adc_to_dac_cycles_o,
-  output logic [CycleBits-1:0]        mac_cycles_o,
+  output logic [ClockBits-1:0]        compute_clocks_o,
+  output logic [ClockBits-1:0]        adc_to_dac_clocks_o,
+  output logic [ClockBits-1:0]        mac_clocks_o,
   output logic [31:0]                 sample_count_o,  // samples started
   output logic [31:0]                 overrun_count_o, // ticks dropped: the previous sample ran
   output logic [31:0]                 mac_saturation_count_o,
@@ -141,7 +141,7 @@ module amb_controller #(
   logic [Axes*VarBits-1:0] dac_q;
   logic [Axes-1:0]      dac_strobe_q;
   logic                 sample_done_q;
-  logic [CycleBits-1:0] compute_cycles_q, adc_to_dac_cycles_q;
+  logic [ClockBits-1:0] compute_clocks_q, adc_to_dac_clocks_q;
   logic [31:0]          sample_count_q, overrun_count_q, interp_saturation_count_q;
   logic [31:0]          interp_clamp_count_q, dac_missing_count_q;
   state_e               state_q, state_d;
@@ -149,7 +149,7 @@ module amb_controller #(
   logic                 compensation_q;
   logic                 engine_done_q;
   logic [Axes-1:0]      dac_written_q;
-  logic [CycleBits-1:0] elapsed_q, last_dac_q;
+  logic [ClockBits-1:0] elapsed_q, last_dac_q;
   logic [VarBits-1:0]   adc_q [Axes];
   logic [VarBits-1:0]   ref_q [Axes];
 
@@ -162,7 +162,7 @@ module amb_controller #(
   logic [VarBits-1:0] comp_res_current;
 
   logic start_sample, overrun, sample_end, engine_finished, work_settled, engine_start;
-  logic [CycleBits-1:0] elapsed_now;
+  logic [ClockBits-1:0] elapsed_now;
   logic [Axes-1:0] dac_write, dac_written_now;
   logic [VarBits-1:0] dac_word;
 
@@ -206,8 +206,8 @@ module amb_controller #(
       last_dac_q                <= '0;
       dac_strobe_q              <= '0;
       sample_done_q             <= 1'b0;
-      compute_cycles_q          <= '0;
-      adc_to_dac_cycles_q       <= '0;
+      compute_clocks_q          <= '0;
+      adc_to_dac_clocks_q       <= '0;
       sample_count_q            <= '0;
       overrun_count_q           <= '0;
       interp_saturation_count_q <= '0;
@@ -241,8 +241,8 @@ module amb_controller #(
         interp_clamp_count_q      <= interp_clamp_count_q + 32'(comp_res_clamped);
       end
       if (sample_end) begin
-        compute_cycles_q    <= elapsed_now;
-        adc_to_dac_cycles_q <= (|dac_write) ? elapsed_now : last_dac_q;
+        compute_clocks_q    <= elapsed_now;
+        adc_to_dac_clocks_q <= (|dac_write) ? elapsed_now : last_dac_q;
         if (dac_written_now != '1) begin
           dac_missing_count_q <= dac_missing_count_q + 1'b1;
         end
@@ -313,7 +313,7 @@ module amb_controller #(
     .start_i            (engine_start),
     .busy_o             (engine_busy),
     .done_o             (engine_done),
-    .run_cycles_o       (mac_cycles_o),
+    .run_clocks_o       (mac_clocks_o),
     .saturation_count_o (mac_saturation_count_o),
     .conflict_o         (conflict_o),
     .bank_o             (engine_bank),
@@ -364,8 +364,8 @@ module amb_controller #(
   assign dac_o                     = dac_q;
   assign dac_strobe_o              = dac_strobe_q;
   assign sample_done_o             = sample_done_q;
-  assign compute_cycles_o          = compute_cycles_q;
-  assign adc_to_dac_cycles_o       = adc_to_dac_cycles_q;
+  assign compute_clocks_o          = compute_clocks_q;
+  assign adc_to_dac_clocks_o       = adc_to_dac_clocks_q;
   assign sample_count_o            = sample_count_q;
   assign overrun_count_o           = overrun_count_q;
   assign interp_saturation_count_o = interp_saturation_count_q;

@@ -64,7 +64,7 @@ module interp_bilinear #(
   // batch counters (interp_batch_stats)
   output logic                busy_o,
   output logic                batch_done_o,
-  output logic [15:0]         batch_cycles_o,
+  output logic [15:0]         batch_clocks_o,
   output logic [7:0]          batch_requests_o,
   output logic [7:0]          batch_clamps_o
 );
@@ -333,7 +333,7 @@ module interp_bilinear #(
   assign res_tag_o = tag_q[Stages-1];
 
   interp_batch_stats #(
-    .CYCLE_BITS(16),
+    .CLOCK_BITS(16),
     .COUNT_BITS(8),
     .PENDING_BITS(4)
   ) u_stats (
@@ -344,7 +344,7 @@ module interp_bilinear #(
     .clamped_i(clamped_q[Stages-2]),
     .busy_o(busy_o),
     .batch_done_o(batch_done_o),
-    .batch_cycles_o(batch_cycles_o),
+    .batch_clocks_o(batch_clocks_o),
     .batch_requests_o(batch_requests_o),
     .batch_clamps_o(batch_clamps_o)
   );

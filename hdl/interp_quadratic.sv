@@ -68,7 +68,7 @@ module interp_quadratic #(
   // batch counters (interp_batch_stats)
   output logic                busy_o,
   output logic                batch_done_o,
-  output logic [15:0]         batch_cycles_o,
+  output logic [15:0]         batch_clocks_o,
   output logic [7:0]          batch_requests_o,
   output logic [7:0]          batch_clamps_o
 );
@@ -315,7 +315,7 @@ module interp_quadratic #(
   assign res_tag_o = res_tag_q;
 
   interp_batch_stats #(
-    .CYCLE_BITS(16),
+    .CLOCK_BITS(16),
     .COUNT_BITS(8),
     .PENDING_BITS(4)
   ) u_stats (
@@ -326,7 +326,7 @@ module interp_quadratic #(
     .clamped_i(clamped_late_q),
     .busy_o(busy_o),
     .batch_done_o(batch_done_o),
-    .batch_cycles_o(batch_cycles_o),
+    .batch_clocks_o(batch_clocks_o),
     .batch_requests_o(batch_requests_o),
     .batch_clamps_o(batch_clamps_o)
   );

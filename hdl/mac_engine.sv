@@ -45,7 +45,7 @@
 // edge of the last write-back (when done_o rises for one clock and the bank flips), or, when no
 // lane's last instruction is a row_end, up to the last accumulate edge. A run whose longest lane
 // has L instructions ending in a row_end therefore takes L + 9 clocks (kPipelineOverhead in the
-// golden model, PIPELINE_OVERHEAD in gen/emit.py), counted in run_cycles_o. Output rows run first, and each output write is
+// golden model, PIPELINE_OVERHEAD in gen/emit.py), counted in run_clocks_o. Output rows run first, and each output write is
 // signalled (out_valid_o, out_index_o, out_word_o) in the clock after its edge, so a DAC can take
 // y[k] long before x[k+1] is complete.
 //
@@ -84,7 +84,7 @@ module mac_engine #(
   localparam int InstrBits = CoefBits + 2 * AddrBits + 2,
   localparam int PcBits = $clog2(PROG_DEPTH),
   localparam int LaneBits = (LANES > 1) ? $clog2(LANES) : 1,
-  localparam int CycleBits = 16
+  localparam int ClockBits = 16
 ) (
   input  logic                  clk_i,
   input  logic                  rst_ni,
@@ -92,7 +92,7 @@ module mac_engine #(
   input  logic                  start_i,
   output logic                  busy_o,
   output logic                  done_o,              // one clock, after the last write-back
-  output logic [CycleBits-1:0]  run_cycles_o,        // clocks of the last completed run
+  output logic [ClockBits-1:0]  run_clocks_o,        // clocks of the last completed run
   output logic [31:0]           saturation_count_o,  // saturated write-backs since reset (wraps)
   output logic                  conflict_o,          // sticky: two lanes wrote in one clock
   output logic                  bank_o,              // bank holding x[k]
@@ -151,7 +151,7 @@ module mac_engine #(
 
   // The register and the OR it stands for never differ: a lane's active_next_o is its active_o
   // after the coming edge by construction (hdl/mac_lane.sv), and the bit-exact suites would see a
-  // difference as a start, a write-back or a run's cycle count that moves. (A run-time $error
+  // difference as a start, a write-back or a run's clock count that moves. (A run-time $error
   // comparing them made the plant emulator's lock-step test, two models in one process, hang in
   // a model's destructor under Verilator 5.006.) The lanes' active_o is then read by nothing.
   logic unused_lane_active;
@@ -280,7 +280,7 @@ module mac_engine #(
   end
 
   // ---- counters and status -------------------------------------------------------------------
-  logic [CycleBits-1:0] cycle_q, run_cycles_q;
+  logic [ClockBits-1:0] clock_q, run_clocks_q;
   logic [31:0]          saturation_count_q;
   logic                 done_q, conflict_q;
   logic                 out_valid_q;
@@ -290,8 +290,8 @@ module mac_engine #(
   always_ff @(posedge clk_i or negedge rst_ni) begin
     if (!rst_ni) begin
       bank_q             <= 1'b0;
-      cycle_q            <= '0;
-      run_cycles_q       <= '0;
+      clock_q            <= '0;
+      run_clocks_q       <= '0;
       saturation_count_q <= '0;
       done_q             <= 1'b0;
       conflict_q         <= 1'b0;
@@ -300,13 +300,13 @@ module mac_engine #(
       done_q      <= run_end;
       out_valid_q <= busy & wb_valid & wb_dest[AddrBits-1] & wb_dest[AddrBits-2];
       if (start) begin
-        cycle_q <= '0;
+        clock_q <= '0;
       end else if (busy) begin
-        cycle_q <= cycle_q + 1'b1;
+        clock_q <= clock_q + 1'b1;
       end
       if (run_end) begin
         bank_q       <= ~bank_q;
-        run_cycles_q <= cycle_q + 1'b1;
+        run_clocks_q <= clock_q + 1'b1;
       end
       if (busy & wb_saturated) begin
         saturation_count_q <= saturation_count_q + 1'b1;
@@ -324,7 +324,7 @@ module mac_engine #(
 
   assign busy_o             = busy;
   assign done_o             = done_q;
-  assign run_cycles_o       = run_cycles_q;
+  assign run_clocks_o       = run_clocks_q;
   assign saturation_count_o = saturation_count_q;
   assign conflict_o         = conflict_q;
   assign bank_o             = bank_q;

@@ -21,7 +21,7 @@ module plant_emulator #(
   input  logic                 update_i,
   output logic                 busy_o,
   output logic                 done_o,
-  output logic [15:0]          update_cycles_o,     // clocks of the last update
+  output logic [15:0]          update_clocks_o,     // clocks of the last update
   output logic [31:0]          saturation_count_o,
   output logic                 conflict_o,
   // y[k] as it is written (outputs first: long before x[k+1] is complete)
@@ -58,7 +58,7 @@ module plant_emulator #(
     .start_i            (update_i),
     .busy_o             (busy_o),
     .done_o             (done_o),
-    .run_cycles_o       (update_cycles_o),
+    .run_clocks_o       (update_clocks_o),
     .saturation_count_o (saturation_count_o),
     .conflict_o         (conflict_o),
     .bank_o             (unused_bank),

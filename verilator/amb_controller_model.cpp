@@ -226,9 +226,9 @@ class CoreImpl final : public AmbControllerModel::Core {
     c.interp_clamps = top_->interp_clamp_count_o;
     c.dac_missing = top_->dac_missing_count_o;
     c.conflict = top_->conflict_o;
-    c.compute_clocks = top_->compute_cycles_o;
-    c.adc_to_dac_clocks = top_->adc_to_dac_cycles_o;
-    c.mac_clocks = top_->mac_cycles_o;
+    c.compute_clocks = top_->compute_clocks_o;
+    c.adc_to_dac_clocks = top_->adc_to_dac_clocks_o;
+    c.mac_clocks = top_->mac_clocks_o;
     c.bank_swaps = top_->prog_swap_count_o;
     c.active_bank = top_->prog_bank_o;
     c.swap_pending = top_->prog_swap_pending_o || swap_request_;
@@ -343,9 +343,9 @@ class CoreImpl final : public AmbControllerModel::Core {
       r.tick_clock = restarted ? prior_tick_ : last_tick_;
       r.end_clock = clocks_ - 1;
       r.sample = restarted ? samples_seen_ - 1 : samples_seen_;
-      r.compute_clocks = top_->compute_cycles_o;
-      r.adc_to_dac_clocks = top_->adc_to_dac_cycles_o;
-      r.mac_clocks = top_->mac_cycles_o;
+      r.compute_clocks = top_->compute_clocks_o;
+      r.adc_to_dac_clocks = top_->adc_to_dac_clocks_o;
+      r.mac_clocks = top_->mac_clocks_o;
       r.program_bank = restarted ? prior_tick_bank_ : last_tick_bank_;
       sample_listener(r);
     }

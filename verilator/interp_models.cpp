@@ -128,7 +128,7 @@ class VerilatedInterp final : public InterpModel {
       }
     }
     model_->req_valid_i = 0;
-    batch.clocks = model_->batch_cycles_o;
+    batch.clocks = model_->batch_clocks_o;
     batch.requests = model_->batch_requests_o;
     batch.clamps = model_->batch_clamps_o;
     batch.observed_clocks = static_cast<unsigned>(last_result - first_accept + 1);

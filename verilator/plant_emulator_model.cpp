@@ -126,7 +126,7 @@ class CoreImpl final : public PlantEmulatorModel::Core {
         last_.outputs_ready_clock = edge_;
       }
       if (top_->done_o) {
-        last_.clocks = top_->update_cycles_o;
+        last_.clocks = top_->update_clocks_o;
         last_.saturations = static_cast<int>(top_->saturation_count_o - saturations_at_start_);
         last_.conflict = top_->conflict_o;
         in_update_ = false;

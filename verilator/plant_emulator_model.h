@@ -16,7 +16,7 @@
 namespace amb::verilated {
 
 struct PlantUpdate {
-  int clocks = 0;               // update_cycles_o: clocks from the update pulse to the last write
+  int clocks = 0;               // update_clocks_o: clocks from the update pulse to the last write
   int outputs_ready_clock = 0;  // clock (after the pulse) of the last output write
   int saturations = 0;          // saturated write-backs in this update
   bool conflict = false;        // sticky conflict flag after this update (must stay false)

@@ -52,9 +52,9 @@ struct ControllerDacEvent {
 
 struct ControllerSampleResult {
   std::vector<ControllerDacEvent> dac_writes;  // in time order
-  int compute_clocks = 0;      // compute_cycles_o
-  int adc_to_dac_clocks = 0;   // adc_to_dac_cycles_o
-  int mac_clocks = 0;          // mac_cycles_o
+  int compute_clocks = 0;      // compute_clocks_o
+  int adc_to_dac_clocks = 0;   // adc_to_dac_clocks_o
+  int mac_clocks = 0;          // mac_clocks_o
   int mac_saturations = 0;
   int interp_saturations = 0;
   int interp_clamps = 0;

@@ -56,7 +56,7 @@ struct MacOutputWrite {
 };
 
 struct MacRunResult {
-  int clocks = 0;            // run_cycles_o
+  int clocks = 0;            // run_clocks_o
   int saturations = 0;       // saturated write-backs in this run
   bool conflict = false;     // two lanes wrote at one edge in this run
   std::vector<MacOutputWrite> output_writes;  // in time order

@@ -1,7 +1,7 @@
 // amb_controller_replay_tb: the Icarus Verilog peer of the Verilated controller. Replays
 // the ADC words a bench run recorded (hil_bench_speed --record DIR: one line a sample,
 // {ch3, ch2, ch1, ch0} in 24 hex digits) into the same amb_controller HDL, and writes every DAC
-// register write as "cycle channel word" (cycle 0 = the first tick edge, as the bench counts), so
+// register write as "clock channel word" (clock 0 = the first tick edge, as the bench counts), so
 // scripts/bench_speed.sh can compare the two simulators word for word and time them.
 //
 // Plusargs: +adc=FILE +dac=FILE +samples=N (+interp_bilinear_dir=DIR for the tables).
@@ -28,7 +28,7 @@ module amb_controller_replay_tb #(
   // outputs of the controller that the replay does not look at (only the DAC is compared)
   /* verilator lint_off UNUSEDSIGNAL */
   logic        sample_done, conflict, quiescent, var_ready;
-  logic [15:0] compute_cycles, adc_to_dac_cycles, mac_cycles;
+  logic [15:0] compute_clocks, adc_to_dac_clocks, mac_clocks;
   logic [31:0] sample_count, overrun_count, mac_saturation_count, interp_saturation_count;
   logic [31:0] interp_clamp_count, dac_missing_count;
   logic [12:0] skippable, sample_timer;
@@ -51,9 +51,9 @@ module amb_controller_replay_tb #(
     .dac_o                     (dac),
     .dac_strobe_o              (dac_strobe),
     .sample_done_o             (sample_done),
-    .compute_cycles_o          (compute_cycles),
-    .adc_to_dac_cycles_o       (adc_to_dac_cycles),
-    .mac_cycles_o              (mac_cycles),
+    .compute_clocks_o          (compute_clocks),
+    .adc_to_dac_clocks_o       (adc_to_dac_clocks),
+    .mac_clocks_o              (mac_clocks),
     .sample_count_o            (sample_count),
     .overrun_count_o           (overrun_count),
     .mac_saturation_count_o    (mac_saturation_count),
@@ -110,7 +110,7 @@ module amb_controller_replay_tb #(
     #1 rst_n = 1'b1;
     @(posedge clk);
     #1 adc = adc_mem[0];
-    enable = 1'b1;   // the next edge is the first tick: bench cycle 0
+    enable = 1'b1;   // the next edge is the first tick: bench clock 0
     for (edge_count = 0; edge_count < samples * SampleClocks; edge_count++) begin
       @(posedge clk);
       #1;

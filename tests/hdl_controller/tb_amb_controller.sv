@@ -55,7 +55,7 @@ module tb_amb_controller #(
   int swaps_sent = 0;
 
   logic        sample_done, conflict, quiescent, var_ready, prog_bank, swap_pending;
-  logic [15:0] compute_cycles, adc_to_dac_cycles, mac_cycles;
+  logic [15:0] compute_clocks, adc_to_dac_clocks, mac_clocks;
   logic [31:0] sample_count, overrun_count, mac_saturation_count, interp_saturation_count;
   logic [31:0] interp_clamp_count, dac_missing_count, swap_count;
   logic [TimerBits-1:0] skippable, sample_timer;
@@ -78,9 +78,9 @@ module tb_amb_controller #(
     .dac_o                     (dac),
     .dac_strobe_o              (dac_strobe),
     .sample_done_o             (sample_done),
-    .compute_cycles_o          (compute_cycles),
-    .adc_to_dac_cycles_o       (adc_to_dac_cycles),
-    .mac_cycles_o              (mac_cycles),
+    .compute_clocks_o          (compute_clocks),
+    .adc_to_dac_clocks_o       (adc_to_dac_clocks),
+    .mac_clocks_o              (mac_clocks),
     .sample_count_o            (sample_count),
     .overrun_count_o           (overrun_count),
     .mac_saturation_count_o    (mac_saturation_count),
@@ -199,7 +199,7 @@ module tb_amb_controller #(
       end
       if (sample_done) begin
         k_done = (last_tick + 1 >= edge_count) ? started - 2 : started - 1;
-        $fdisplay(fd, "s %0d %0d %0d %0d", k_done, compute_cycles, adc_to_dac_cycles, mac_cycles);
+        $fdisplay(fd, "s %0d %0d %0d %0d", k_done, compute_clocks, adc_to_dac_clocks, mac_clocks);
         done++;
       end
       if (edge_count > longint'(N_SAMPLES + 2) * SampleClocks) begin

@@ -24,7 +24,7 @@ module tb_interp #(
   logic [23:0] res_current;
   logic [TagBits-1:0] res_tag;
   logic busy, batch_done;
-  logic [15:0] batch_cycles;
+  logic [15:0] batch_clocks;
   logic [7:0] batch_requests, batch_clamps;
 
   logic [50:0] requests [N_REQUESTS];
@@ -45,7 +45,7 @@ module tb_interp #(
       .res_tag_o        (res_tag),
       .busy_o           (busy),
       .batch_done_o     (batch_done),
-      .batch_cycles_o   (batch_cycles),
+      .batch_clocks_o   (batch_clocks),
       .batch_requests_o (batch_requests),
       .batch_clamps_o   (batch_clamps)
     );
@@ -65,7 +65,7 @@ module tb_interp #(
       .res_tag_o        (res_tag),
       .busy_o           (busy),
       .batch_done_o     (batch_done),
-      .batch_cycles_o   (batch_cycles),
+      .batch_clocks_o   (batch_clocks),
       .batch_requests_o (batch_requests),
       .batch_clamps_o   (batch_clamps)
     );

@@ -161,8 +161,8 @@ class MacEngineHarness final : public MacEngineDut {
                                    fx::sign_extend(top_->out_word_o, fx::kVariableBits)});
       if (top_->done_o) {
         if (top_->busy_o) throw std::runtime_error("done_o while busy_o");
-        r.clocks = top_->run_cycles_o;
-        if (r.clocks != edge) throw std::runtime_error("run_cycles_o disagrees with the clocks counted");
+        r.clocks = top_->run_clocks_o;
+        if (r.clocks != edge) throw std::runtime_error("run_clocks_o disagrees with the clocks counted");
         r.saturations = static_cast<int>(top_->saturation_count_o - sat0);
         r.conflict = top_->conflict_o && !conflict0;
         return r;

@@ -1,5 +1,5 @@
 // plant_latency --out FILE.json: one ZOH update of the Verilated plant emulator with 1, 2 and 4
-// lanes, measured by the HDL clock counter (update_cycles_o), for the gate report
+// lanes, measured by the HDL clock counter (update_clocks_o), for the gate report
 // (hdl_gates_mac -> build/reports/hdl_gates.d/mac.json).
 #include <cstdio>
 #include <exception>

@@ -1,6 +1,6 @@
 // Icarus testbench of mac_engine (tests/hdl_mac/test_iverilog_sim.py drives it): programs from
 // {PREFIX}<lane>.memh, stimulus from STIMULUS (x0 then u for each step, one 24-bit word a line).
-// Prints, per step, "y k i word", "x k i word" and "c k run_cycles saturation_count conflict".
+// Prints, per step, "y k i word", "x k i word" and "c k run_clocks saturation_count conflict".
 module tb_mac_engine #(
   parameter int LANES = 1,
   parameter PREFIX = "",
@@ -16,7 +16,7 @@ module tb_mac_engine #(
   logic rst_n = 1'b0;
   logic start = 1'b0;
   logic busy, done, conflict, bank, var_ready, out_valid;
-  logic [15:0] run_cycles;
+  logic [15:0] run_clocks;
   logic [31:0] saturations;
   logic [5:0] out_index;
   logic [23:0] out_word, var_rdata;
@@ -35,7 +35,7 @@ module tb_mac_engine #(
     .start_i            (start),
     .busy_o             (busy),
     .done_o             (done),
-    .run_cycles_o       (run_cycles),
+    .run_clocks_o       (run_clocks),
     .saturation_count_o (saturations),
     .conflict_o         (conflict),
     .bank_o             (bank),
@@ -99,7 +99,7 @@ module tb_mac_engine #(
         read_var(8'(i), w);
         $display("x %0d %0d %h", k, i, w);
       end
-      $display("c %0d %0d %0d %0d", k, run_cycles, saturations, conflict);
+      $display("c %0d %0d %0d %0d", k, run_clocks, saturations, conflict);
     end
     $finish;
   end
