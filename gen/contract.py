@@ -56,6 +56,16 @@ class Contract:
         """coefficient, source and destination address, row_end, stop (hdl/mac_engine.sv)."""
         return self.coefficient_bits + 2 * self.address_bits + 2
 
+    def controller_lane_depth(self, lanes: int) -> int:
+        """Words of one controller program bank in each lane: the bank's words are shared by the lanes.
+
+        >>> CONTRACT.controller_lane_depth(1), CONTRACT.controller_lane_depth(4)
+        (4096, 1024)
+        """
+        if lanes < 1 or self.controller_program_depth % lanes:
+            raise ValueError(f"{lanes} lanes do not share a program bank of {self.controller_program_depth} words")
+        return self.controller_program_depth // lanes
+
     @property
     def pipeline_overhead(self) -> int:
         """Clocks of an engine run minus the length of its longest lane when that ends with a row_end."""
@@ -90,7 +100,7 @@ def load_contract(path: Path | str = CONTRACT_PATH) -> Contract:
         coefficient_bits=fm.integer("coefficient_bits", lo=2, hi=32),
         fraction_bits=fm.integer("fraction_bits", lo=0, hi=31),
         index_bits=me.integer("index_bits", lo=4, hi=12),
-        controller_program_depth=_power_of_two(me, "controller_program_depth", 16, 65536),
+        controller_program_depth=_power_of_two(me, "controller_program_depth", 64, 65536),
         plant_program_depth=_power_of_two(me, "plant_program_depth", 16, 65536),
         operand_read_delay=me.integer("operand_read_delay", lo=0, hi=64),
         accumulate_delay=me.integer("accumulate_delay", lo=0, hi=64),
@@ -124,7 +134,7 @@ def facts(c: Contract = CONTRACT) -> list[tuple[str, int, str]]:
         ("INDEX_BITS", c.index_bits, "variable index of the MAC engine"),
         ("ADDRESS_BITS", c.address_bits, "logical variable address: bank bit + index"),
         ("INSTRUCTION_BITS", c.instruction_bits, "one MAC instruction word"),
-        ("CONTROLLER_PROGRAM_DEPTH", c.controller_program_depth, "words of one controller program bank a lane"),
+        ("CONTROLLER_PROGRAM_DEPTH", c.controller_program_depth, "words of one controller program bank, shared by the lanes"),
         ("PLANT_PROGRAM_DEPTH", c.plant_program_depth, "words of the plant emulator's program a lane"),
         ("OPERAND_READ_DELAY", c.operand_read_delay, "instruction n reads its operand at edge n + this"),
         ("ACCUMULATE_DELAY", c.accumulate_delay, "instruction n enters the accumulator at edge n + this"),
@@ -146,7 +156,9 @@ def cpp_header(c: Contract = CONTRACT) -> str:
     for name, value, what in facts(c):
         kind = "uint64_t" if name in ("CLOCK_HZ", "SAMPLE_CLOCKS") else "int"
         lines.append(f"inline constexpr {kind} {_camel(name)} = {value};  // {what}")
-    lines += ["", "}  // namespace amb::contract", ""]
+    lines += ["", "// Words of one controller program bank in each of `lanes` lanes (PROG_DEPTH of amb_controller).",
+              "constexpr int controller_lane_depth(int lanes) { return kControllerProgramDepth / lanes; }",
+              "", "}  // namespace amb::contract", ""]
     return "\n".join(lines)
 
 

@@ -126,11 +126,12 @@ def check_budget(ctrl: Controller, program: Program, program_depth: int, clocks_
     if max(len(s.inputs), len(s.outputs)) > MAX_IO:
         raise BudgetError(path, name, f"more than {MAX_IO} inputs or outputs")
     per_lane = math.ceil(program.instructions / program.lanes)
-    if per_lane > program_depth:
+    lane_depth = program_depth // program.lanes   # the lanes share the bank's words
+    if per_lane > lane_depth:
         raise BudgetError(path, "budget.program_depth",
                           f"{name}: program of {program.instructions} instructions ({per_lane} a lane, "
-                          f"{program.lanes} lane(s)) exceeds the program RAM of {program_depth} a lane "
-                          f"(reduce the observer model, or raise budget.lanes / budget.program_depth)")
+                          f"{program.lanes} lane(s)) exceeds the program RAM of {lane_depth} a lane "
+                          f"(reduce the observer model, or raise budget.program_depth: the lanes share its words)")
     if program.clocks > clocks_per_sample:
         raise BudgetError(path, "budget.lanes",
                           f"{name}: one update takes {program.clocks} clocks, more than the sample period "

@@ -57,7 +57,7 @@ class VariantSpec:
 class ControlConfig:
     variants: dict[str, VariantSpec]
     lanes: int
-    program_depth: int             # instructions one lane's program RAM holds
+    program_depth: int             # words of one program bank, shared by the lanes (program_depth / lanes a lane)
     path: str = ""
     dac_to_plant_s: float = 0.0    # [input_delay]: the DAC word's wait for the plant (see input_delay_s)
     # [schedule]: the design speeds (rpm, rising, the first 0: the standstill design of every
@@ -99,7 +99,7 @@ def load_controller_config(path: Path | str) -> ControlConfig:
     if lanes not in (1, 2, 4):
         raise ConfigError(path, "budget.lanes", f"must be 1, 2 or 4 (the MAC engine's LANES), got {lanes}")
     # optional: the hardware's depth (config/hardware.toml); another value makes images the bench refuses
-    depth = budget.integer("program_depth", CONTRACT.controller_program_depth, lo=16, hi=65536)
+    depth = budget.integer("program_depth", CONTRACT.controller_program_depth, lo=64, hi=65536)
     if depth & (depth - 1):
         raise ConfigError(path, "budget.program_depth", f"must be a power of two (a block-RAM depth), got {depth}")
     dac_to_plant = 0.0

@@ -6,14 +6,15 @@ A, B, C, D, ts_s}, inputs ``[x_m (4), x_ref (4)]``, outputs ``i_c (4)`` or, for 
 variant, ``[F_r (4), x_b (4)]`` -- compiles each with :func:`gen.emit.compile_state_space` and
 writes::
 
-    controller/<variant>/lanes<N>/prog_lane<n>.memh   program RAM images (PROG_DEPTH words each)
+    controller/<variant>/lanes<N>/prog_lane<n>.memh   program RAM images (PROG_DEPTH = depth / N words each)
     controller/<variant>/lanes<N>/program.json        gen.emit's description + the keys below
     controller/programs.json                          every variant and lane count, one line each
 
 ``N`` is ``budget.lanes`` of config/controller.toml (the controller the HDL is built for) and, for
-the record, the other lane counts 1, 2 and 4 that fit. The program RAM depth is the hardware
-contract's (config/hardware.toml ``mac_engine.controller_program_depth``), unless
-``budget.program_depth`` overrides it (images of another depth are refused by the bench).
+the record, the other lane counts 1, 2 and 4 that fit. A program bank holds the hardware
+contract's words (config/hardware.toml ``mac_engine.controller_program_depth``, 4096), unless
+``budget.program_depth`` overrides it (images of another depth are refused by the bench); the lanes
+share them, so the image of each of N lanes has PROG_DEPTH = depth / N words (1024 with 4 lanes).
 
 Budget (refused with a one-line ConfigError that names the budget): a lane's program must fit the
 program RAM, the system the engine's address map (128 states, 64 inputs / outputs), its
@@ -38,7 +39,7 @@ Extra program.json keys: ``variant``, ``compensated``, ``ts_s``, ``sample_clocks
 >>> sys = {"states": ["s"], "inputs": [f"x_m.{i}" for i in range(4)] + [f"x_ref.{i}" for i in range(4)],
 ...        "outputs": [f"i_c.{i}" for i in range(4)], "A": [[0.5]], "B": [[0.1] * 8],
 ...        "C": [[1.0]] * 4, "D": [[0.0] * 8] * 4, "ts_s": 5e-5}
->>> p, info = compile_variant("demo", sys, lanes=1, prog_depth=64, path="controller.json")
+>>> p, info = compile_variant("demo", sys, lanes=1, bank_depth=64, path="controller.json")
 >>> info["predicted_compute_cycles"], info["compensated"], p.nonzero_coefficients
 (31, False, 13)
 """
@@ -76,7 +77,7 @@ def load_budget(config_dir: Path) -> tuple[int, int]:
     lanes = budget.integer("lanes", lo=1, hi=4)
     if lanes not in LANE_CHOICES:
         raise ConfigError(path, "budget.lanes", f"must be 1, 2 or 4 (the MAC engine's LANES), got {lanes}")
-    depth = budget.integer("program_depth", CONTRACT.controller_program_depth, lo=16, hi=65536)
+    depth = budget.integer("program_depth", CONTRACT.controller_program_depth, lo=64, hi=65536)
     if depth & (depth - 1):
         raise ConfigError(path, "budget.program_depth", f"must be a power of two (a block-RAM depth), got {depth}")
     return lanes, depth
@@ -116,8 +117,9 @@ def is_compensated(outputs: list[str]) -> bool:
         and all(o.startswith("x_b") for o in outputs[AXES:])
 
 
-def compile_variant(variant: str, system: dict, lanes: int, prog_depth: int, path: str = "controller.json"):
-    """Check one controller system against the HDL's interface and budget and compile it.
+def compile_variant(variant: str, system: dict, lanes: int, bank_depth: int, path: str = "controller.json"):
+    """Check one controller system against the HDL's interface and budget and compile it, for
+    ``lanes`` lanes that share a program bank of ``bank_depth`` words (bank_depth / lanes a lane).
 
     Returns ``(program, extra)``: the gen.emit Program and the extra program.json keys. Raises
     ConfigError (one line, naming ``path``, the variant and the budget) when it does not fit.
@@ -149,13 +151,13 @@ def compile_variant(variant: str, system: dict, lanes: int, prog_depth: int, pat
     if not compensated and (len(outputs) != AXES or not all(o.startswith("i_c") for o in outputs)):
         raise ConfigError(path, f"{variant}.outputs", f"must be i_c (4), or F_r (4) then x_b (4) with the "
                           f"compensation; got {outputs}")
-    layout = EngineLayout(prog_depth=prog_depth, index_bits=INDEX_BITS)
+    layout = EngineLayout(prog_depth=bank_depth // lanes, index_bits=INDEX_BITS)
     try:
         program = compile_state_space(A, B, C, D, lanes, variant, layout=layout, state_names=states,
                                       input_names=inputs, output_names=outputs)
     except FormatError as exc:
         raise ConfigError(path, variant, f"{str(exc).removeprefix(variant + ': ')} (budget: {lanes} lane(s), budget.program_depth = "
-                          f"{prog_depth} in config/controller.toml)") from None
+                          f"{bank_depth} in config/controller.toml)") from None
     interp = max(INTERPOLATION_CLOCKS.values()) if compensated else 0
     predicted = LOAD_CLOCKS + program.clocks_predicted + 1 + interp
     if predicted > SAMPLE_CLOCKS:

@@ -46,7 +46,8 @@
 // with skip_i (amb_sample_timer: an edge counts as 1 + min(skip_clocks_i, skippable_o) clocks).
 module amb_controller #(
   parameter int LANES = 1,
-  parameter int PROG_DEPTH = amb_pkg::ControllerProgramDepth,       // words of one program bank (two banks a lane)
+  // words of one program bank in each lane (two banks a lane): the lanes share the bank's words
+  parameter int PROG_DEPTH = amb_pkg::ControllerProgramDepth / LANES,
   parameter int INDEX_BITS = amb_pkg::IndexBits,
   parameter PROG_INIT_PREFIX = "",       // "" = empty program RAMs (load through prog_*); else bank 0
   parameter int SAMPLE_CLOCKS = amb_pkg::SampleClocks,  // Ts = 50 us at 100 MHz

@@ -10,7 +10,7 @@ package amb_pkg;
   localparam int IndexBits = 7;  // variable index of the MAC engine
   localparam int AddressBits = 8;  // logical variable address: bank bit + index
   localparam int InstructionBits = 46;  // one MAC instruction word
-  localparam int ControllerProgramDepth = 4096;  // words of one controller program bank a lane
+  localparam int ControllerProgramDepth = 4096;  // words of one controller program bank, shared by the lanes
   localparam int PlantProgramDepth = 1024;  // words of the plant emulator's program a lane
   localparam int OperandReadDelay = 3;  // instruction n reads its operand at edge n + this
   localparam int AccumulateDelay = 8;  // instruction n enters the accumulator at edge n + this

@@ -67,7 +67,7 @@ function(amb_fpga_timing_define)
         set(xc2vp XC2VP "${yosys_dir}/amb_controller.json")
       endif()
       amb_fpga_timing_top(amb_controller_${method}_lanes${lanes} amb_controller
-        PARAMS LANES=${lanes} PROG_DEPTH=${AMB_CONTRACT_CONTROLLER_PROGRAM_DEPTH} INTERP_QUADRATIC=${quadratic}
+        PARAMS LANES=${lanes} INTERP_QUADRATIC=${quadratic}
                "BILINEAR_TABLE_DIR=\"interp/bilinear\"" "QUADRATIC_TABLE_DIR=\"interp/quadratic\""
         FILES ${AMB_HDL_AMB_CONTROLLER}
         DATA "${AMB_MODEL_DIR}/interp/bilinear=interp/bilinear" "${AMB_MODEL_DIR}/interp/quadratic=interp/quadratic"

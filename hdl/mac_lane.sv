@@ -280,7 +280,7 @@ module mac_lane #(
   always_ff @(posedge clk_i) begin
     // The program RAM's word is taken every clock, like operand4_q below and for the same reason:
     // a clock enable on valid1_q gathers all 46 flip-flops around that one net, far from the RAMs
-    // the word comes from (with two banks of 4096 words it spans two dozen block RAMs). Only a
+    // the word comes from (two banks of 4096 words, the 1-lane controller's, span two dozen block RAMs). Only a
     // word fetched in the clock before is used (valid2_q); the RAM holds its output otherwise.
     instr2_q <= instr;
     if (valid2_q) begin

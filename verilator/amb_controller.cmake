@@ -1,5 +1,5 @@
-# Verilated controller: amb_controller with one MAC lane, two 4096-word program banks (PROG_DEPTH:
-# config/hardware.toml, mac_engine.controller_program_depth) and
+# Verilated controller: amb_controller with one MAC lane, two 4096-word program banks (PROG_DEPTH,
+# amb_controller's default: config/hardware.toml mac_engine.controller_program_depth / LANES) and
 # either interpolator (classes Vamb_controller_sum_of_areas and Vamb_controller_quadratic), FST
 # tracing compiled in (off unless asked), and the thin wrapper
 # verilator/amb_controller_model.{h,cpp} (library amb_v_amb_controller).
@@ -22,18 +22,19 @@ foreach(method sum_of_areas quadratic)
     TOP_MODULE amb_controller
     PREFIX Vamb_controller_${method}
     TRACE_FST
-    VERILATOR_ARGS -Wall -GLANES=1 -GPROG_DEPTH=${AMB_CONTRACT_CONTROLLER_PROGRAM_DEPTH} -GINTERP_QUADRATIC=${quadratic}
+    VERILATOR_ARGS -Wall -GLANES=1 -GINTERP_QUADRATIC=${quadratic}
                    "-GBILINEAR_TABLE_DIR=\"${AMB_CONTROLLER_TABLES}/bilinear\""
                    "-GQUADRATIC_TABLE_DIR=\"${AMB_CONTROLLER_TABLES}/quadratic\"")
 endforeach()
 # The speed build: four MAC lanes, sum of areas (AmbControllerModel::Options::lanes = 4,
-# hil_bench --lanes 4). Same HDL, same ports; the programs come from .../lanes4.
+# hil_bench --lanes 4). Same HDL, same ports but the program address: each lane holds a quarter of
+# the bank (1024 words); the programs come from .../lanes4.
 verilate(amb_v_amb_controller
   SOURCES ${AMB_HDL_AMB_CONTROLLER}
   TOP_MODULE amb_controller
   PREFIX Vamb_controller_sum_of_areas_lanes4
   TRACE_FST
-  VERILATOR_ARGS -Wall -GLANES=4 -GPROG_DEPTH=${AMB_CONTRACT_CONTROLLER_PROGRAM_DEPTH} -GINTERP_QUADRATIC=0
+  VERILATOR_ARGS -Wall -GLANES=4 -GINTERP_QUADRATIC=0
                  "-GBILINEAR_TABLE_DIR=\"${AMB_CONTROLLER_TABLES}/bilinear\""
                  "-GQUADRATIC_TABLE_DIR=\"${AMB_CONTROLLER_TABLES}/quadratic\"")
 target_include_directories(amb_v_amb_controller PUBLIC "${CMAKE_CURRENT_LIST_DIR}")

@@ -407,13 +407,14 @@ void AmbControllerModel::load_image(const model::ControllerProgram& program, boo
   if (program.lanes() != options_.lanes)
     throw std::invalid_argument(what + " is for " + std::to_string(program.lanes()) + " lanes, the model has " +
                                 std::to_string(options_.lanes));
+  const int depth = prog_depth();
   for (const auto& lane : program.lane_words)
-    if (static_cast<int>(lane.size()) != kProgDepth)
+    if (static_cast<int>(lane.size()) != depth)
       throw std::invalid_argument(what + " has " + std::to_string(lane.size()) + " words a lane, the model's PROG_DEPTH is " +
-                                  std::to_string(kProgDepth));
+                                  std::to_string(depth));
   for (int lane = 0; lane < program.lanes(); ++lane) {
-    for (int a = 0; a < kProgDepth; ++a) {
-      if (swap_with_last_word && lane == program.lanes() - 1 && a == kProgDepth - 1) core_->request_swap();
+    for (int a = 0; a < depth; ++a) {
+      if (swap_with_last_word && lane == program.lanes() - 1 && a == depth - 1) core_->request_swap();
       core_->write_program(lane, a, program.lane_words[lane][a]);
     }
   }
@@ -428,10 +429,10 @@ void AmbControllerModel::load_program(const model::ControllerProgram& program, b
 void AmbControllerModel::load_program_shadow(const model::ControllerProgram& program) { load_image(program, false); }
 
 void AmbControllerModel::write_shadow_word(int lane, int address, uint64_t word) {
-  if (lane < 0 || lane >= options_.lanes || address < 0 || address >= kProgDepth)
+  if (lane < 0 || lane >= options_.lanes || address < 0 || address >= prog_depth())
     throw std::out_of_range("write_shadow_word: lane " + std::to_string(lane) + " / address " +
                             std::to_string(address) + " outside the program bank (lanes " +
-                            std::to_string(options_.lanes) + ", " + std::to_string(kProgDepth) + " words)");
+                            std::to_string(options_.lanes) + ", " + std::to_string(prog_depth()) + " words)");
   if (word >> kInstructionBits)
     throw std::out_of_range("write_shadow_word: the word is wider than the " + std::to_string(kInstructionBits) +
                             "-bit instruction");
@@ -439,10 +440,10 @@ void AmbControllerModel::write_shadow_word(int lane, int address, uint64_t word)
 }
 
 uint64_t AmbControllerModel::read_shadow_word(int lane, int address) {
-  if (lane < 0 || lane >= options_.lanes || address < 0 || address >= kProgDepth)
+  if (lane < 0 || lane >= options_.lanes || address < 0 || address >= prog_depth())
     throw std::out_of_range("read_shadow_word: lane " + std::to_string(lane) + " / address " +
                             std::to_string(address) + " outside the program bank (lanes " +
-                            std::to_string(options_.lanes) + ", " + std::to_string(kProgDepth) + " words)");
+                            std::to_string(options_.lanes) + ", " + std::to_string(prog_depth()) + " words)");
   return core_->read_program(lane, address);
 }
 

@@ -81,7 +81,6 @@ class AmbControllerModel {
   // areas only (the speed build: the busy part of a sample is ~4x shorter; a quadratic
   // 4-lane build would add another model compile for every build of the tree).
   static bool has_build(Interpolator interpolator, int lanes);
-  static constexpr int kProgDepth = contract::kControllerProgramDepth;  // PROG_DEPTH of the Verilated builds
   static constexpr int kSampleClocks = static_cast<int>(contract::kSampleClocks);  // SAMPLE_CLOCKS
 
   struct Options {
@@ -99,6 +98,9 @@ class AmbControllerModel {
 
   Interpolator interpolator() const { return options_.interpolator; }
   int lanes() const { return options_.lanes; }
+  // Words of one program bank in each lane (PROG_DEPTH of the build): the lanes share the
+  // contract's bank (config/hardware.toml mac_engine.controller_program_depth), 4096 / lanes().
+  int prog_depth() const { return contract::controller_lane_depth(options_.lanes); }
 
   // Reset pulse: FSMs, counters, DAC registers to their power-up values (a pending swap request
   // is dropped); the program and the variable RAMs are kept (clear_states() zeroes the states),
@@ -108,7 +110,7 @@ class AmbControllerModel {
 
   // ---- program: two banks a lane, swapped glitch-free (hdl/amb_controller.sv, Host access) ---
   // Every lane's program RAM holds an ACTIVE bank, which the controller runs from, and a SHADOW
-  // bank, which the host port (the BRAM's second port) reads and writes; kProgDepth words each.
+  // bank, which the host port (the BRAM's second port) reads and writes; prog_depth() words each.
   // To change the coefficient set at run time (variant swap, gain scheduling over speed):
   //   1. write the new set into the shadow: load_program_shadow(program) or write_shadow_word(...),
   //      one word a clock, at any time, also while samples run (they keep using the active bank);
@@ -122,7 +124,7 @@ class AmbControllerModel {
   // active_bank() and the counters show the bank; on_sample_done reports the bank each sample ran
   // on (ControllerSampleReport::program_bank).
   //
-  // load_program(program): the start-up load: writes every word into the shadow (kProgDepth
+  // load_program(program): the start-up load: writes every word into the shadow (prog_depth()
   // clocks a lane) and requests the swap with the last word, so while disabled the image is active
   // when it returns (no extra clock); while enabled it becomes active at the next sample boundary,
   // as above. Then clears the states (clear_states = true; needs the controller idle). Both loaders

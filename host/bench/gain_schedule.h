@@ -41,7 +41,7 @@ namespace amb::bench {
 using DesignChoice = model::ScheduledDesign;
 
 // The host's copy of one design's HDL program image (<dir>/controller/<variant>/lanes<N>, from the
-// bundle): what it streams into the shadow bank, lane by lane, kProgDepth words each.
+// bundle): what it streams into the shadow bank, lane by lane, AmbControllerModel::prog_depth() words each.
 using ProgramImage = model::ControllerProgram;
 
 // The controller states of every design must be the same, name for name and in the same Q1.22

@@ -112,7 +112,7 @@ void HdlLoop::run(uint64_t clocks, std::vector<DacWrite>& writes) {
 void HdlLoop::set_design_images(std::vector<std::shared_ptr<const ProgramImage>> images) {
   for (const auto& i : images)
     if (!i || i->lanes() != options_.lanes ||
-        i->depth() != verilated::AmbControllerModel::kProgDepth)
+        i->depth() != model_->prog_depth())
       throw std::invalid_argument("HdlLoop::set_design_images: an image for another build (lanes, depth)");
   images_ = std::move(images);
 }

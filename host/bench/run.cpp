@@ -53,7 +53,7 @@ GainScheduleSetup make_gain_schedule(const model::ModelBundle& bundle, const Run
   if (initial == designs.size())
     throw std::logic_error("make_gain_schedule: the start design (" + fmt(spec.design_speed_rpm) +
                            " rpm) is not in the schedule");
-  const uint64_t words = static_cast<uint64_t>(lanes) * verilated::AmbControllerModel::kProgDepth;
+  const uint64_t words = static_cast<uint64_t>(lanes) * contract::controller_lane_depth(lanes);
   out.scheduler = std::make_unique<GainScheduler>(rule, initial, spec.gain_schedule, words);
   if (!spec.gain_schedule) return out;
   std::vector<std::vector<std::string>> states;

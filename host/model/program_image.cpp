@@ -51,15 +51,16 @@ ControllerProgram read_controller_program(const std::string& dir, int lanes) {
   if (program_lanes != lanes)
     r.fail("lanes", "a program for " + std::to_string(program_lanes) + " lanes, the model has " + std::to_string(lanes),
            "use the image folder lanes" + std::to_string(lanes) + ", or " + kRunGen);
-  constexpr int kDepth = contract::kControllerProgramDepth;
-  if (depth != kDepth)
-    r.fail("prog_depth", "program depth " + std::to_string(depth) + ", the model's PROG_DEPTH is " + std::to_string(kDepth),
+  const int lane_depth = contract::controller_lane_depth(lanes);  // the lanes share the bank's words
+  if (depth != lane_depth)
+    r.fail("prog_depth", "program depth " + std::to_string(depth) + " a lane, the " + std::to_string(lanes) +
+           "-lane model's PROG_DEPTH is " + std::to_string(lane_depth),
            "config/hardware.toml mac_engine.controller_program_depth; budget.program_depth in config/controller.toml "
            "overrides it for the images");
   for (int lane = 0; lane < lanes; ++lane) {
     const std::string memh = dir + "/prog_lane" + std::to_string(lane) + ".memh";
     try {
-      p.lane_words.push_back(golden::read_memh(memh, contract::kInstructionBits, kDepth));
+      p.lane_words.push_back(golden::read_memh(memh, contract::kInstructionBits, lane_depth));
     } catch (const std::runtime_error& e) {  // golden's message starts with the path
       std::string what = e.what();
       if (what.rfind(memh + ": ", 0) == 0) what = what.substr(memh.size() + 2);

@@ -35,8 +35,9 @@ struct ControllerProgram {
 
 // <model_dir>/controller/<variant>/lanes<lanes>.
 std::string controller_program_dir(const std::string& model_dir, const std::string& variant, int lanes);
-// Reads <dir>/program.json and its prog_lane<n>.memh for a build of `lanes` lanes and the
-// contract's program depth (config/hardware.toml mac_engine.controller_program_depth).
+// Reads <dir>/program.json and its prog_lane<n>.memh for a build of `lanes` lanes, each holding
+// its share of the contract's program bank (config/hardware.toml mac_engine.controller_program_depth
+// / lanes words).
 ControllerProgram read_controller_program(const std::string& dir, int lanes);
 
 // The plant emulator's program (its names and the figures gen predicted).

@@ -41,7 +41,7 @@ Replay replay(const speed::SpeedRun& run, const std::vector<DesignChoice>& desig
               uint64_t shift_samples) {
   amb::golden::MacLayout layout;
   layout.lanes = 1;
-  layout.prog_depth = amb::verilated::AmbControllerModel::kProgDepth;
+  layout.prog_depth = amb::contract::controller_lane_depth(1);
   layout.prog_banks = 2;
   amb::golden::ControllerModel g(layout, amb::golden::ControllerInterpolator::kSumOfAreas, {});
   g.load_program_dir(amb::model::controller_program_dir(designs[0].dir, variant, 1));

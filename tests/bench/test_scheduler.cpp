@@ -234,8 +234,13 @@ TEST(ModelBundle, ReadsEachArtefactOnce) {
   EXPECT_EQ(first.get(), b.controller_program("flexible_balanced", 1).get()) << "the image is read once";
   EXPECT_NE(first.get(), b.controller_program("flexible_balanced", 4).get()) << "another lane count, another image";
   EXPECT_EQ(first->lanes(), 1);
-  EXPECT_EQ(first->depth(), verilated::AmbControllerModel::kProgDepth);
-  EXPECT_EQ(first->words(), static_cast<uint64_t>(verilated::AmbControllerModel::kProgDepth));
+  EXPECT_EQ(first->depth(), contract::kControllerProgramDepth);
+  EXPECT_EQ(first->words(), static_cast<uint64_t>(contract::kControllerProgramDepth));
+  // four lanes share the bank: a quarter of its words each, the same words in all
+  const auto four = b.controller_program("flexible_balanced", 4);
+  EXPECT_EQ(four->lanes(), 4);
+  EXPECT_EQ(four->depth(), contract::kControllerProgramDepth / 4);
+  EXPECT_EQ(four->words(), static_cast<uint64_t>(contract::kControllerProgramDepth));
   EXPECT_EQ(&b.system("flexible_balanced"), &b.system("flexible_balanced", b.dir())) << "\"\" is the bundle's folder";
   EXPECT_EQ(&b.controller_file(), &b.controller_file(b.dir()));
   EXPECT_FALSE(b.designs("flexible_balanced").empty());

@@ -196,6 +196,27 @@ TEST(Lanes, FourLanesWriteTheSameWordsEarlier) {
   EXPECT_EQ(r1.dump(), r4.dump());
 }
 
+// The four lanes share the program bank's words (a quarter each, config/hardware.toml), so a gain-scheduled
+// swap streams as many words at 4 lanes as at 1 and takes effect at the same clock: the run-up's closed loop,
+// its swaps included, is the same apart from the latency counters.
+TEST(Lanes, FourLanesSwapDesignsAtTheSameClocks) {
+  nlohmann::ordered_json r1 = report("runup", true, 1, "", 0.1), r4 = report("runup", true, 4, "", 0.1);
+  const auto& s1 = r1.at("gain_schedule");
+  const auto& s4 = r4.at("gain_schedule");
+  ASSERT_GE(s1.at("swaps_effective").get<int>(), 1) << "the run must reach the first swap (550 rpm, 0.0917 s)";
+  EXPECT_EQ(s1.at("words_per_swap"), s4.at("words_per_swap"));
+  EXPECT_EQ(s1.at("swaps").dump(), s4.at("swaps").dump());
+  std::printf("lanes 1 vs 4, runup 0.1 s: %d swap(s) of %d words, effective at clock %llu in both\n",
+              s1.at("swaps_effective").get<int>(), s1.at("words_per_swap").get<int>(),
+              static_cast<unsigned long long>(s1.at("swaps").at(0).at("effect_clock").get<uint64_t>()));
+  std::vector<std::string> keys = wall_and_evaluations();
+  for (const char* k : {"adc_to_dac_cycles", "adc_to_dac_cycles_min", "compute_cycles", "dac_hold_cycles_max", "lanes"})
+    keys.push_back(k);
+  strip(r1, keys);
+  strip(r4, keys);
+  EXPECT_EQ(r1.dump(), r4.dump());
+}
+
 // The plant's transition step (host/plant/plant.h): skipping idle clocks gives the same bits with it
 // too (the plant is stepped at the same boundaries with the same inputs either way).
 TEST(TransitionStep, SkipIdleGivesTheSameDacWords) {

@@ -230,7 +230,7 @@ controller::InverseMethod float_method(verilated::Interpolator method) {
 golden::MacLayout controller_layout() {
   golden::MacLayout l;
   l.lanes = verilated::AmbControllerModel::kLanes;
-  l.prog_depth = verilated::AmbControllerModel::kProgDepth;
+  l.prog_depth = contract::controller_lane_depth(verilated::AmbControllerModel::kLanes);
   l.prog_banks = 2;   // amb_controller: active + shadow bank
   l.index_bits = 7;
   return l;

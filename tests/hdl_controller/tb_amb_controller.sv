@@ -29,7 +29,8 @@ module tb_amb_controller #(
   parameter int SWAP_BACK_SAMPLE = -1,
   parameter int SWAP_OFFSET = 3
 );
-  localparam int ProgDepth = amb_pkg::ControllerProgramDepth;
+  localparam int ProgDepth = amb_pkg::ControllerProgramDepth / LANES;  // the lanes share a bank's words
+  localparam int PcBits = $clog2(ProgDepth);
   localparam int Axes = amb_pkg::Axes;
   localparam int VarBits = amb_pkg::VariableBits;
   localparam int SampleClocks = amb_pkg::SampleClocks;
@@ -49,7 +50,7 @@ module tb_amb_controller #(
   logic [45:0] swap_image [LANES*ProgDepth];
   logic prog_en = 1'b0, prog_we = 1'b0, prog_swap = 1'b0;
   logic [LaneBits-1:0] prog_lane = '0;
-  logic [11:0] prog_addr = '0;
+  logic [PcBits-1:0] prog_addr = '0;
   logic [45:0] prog_wdata = '0;
   int swap_next = 0;   // next image word to write
   int swaps_sent = 0;
@@ -159,7 +160,7 @@ module tb_amb_controller #(
         prog_en = 1'b1;
         prog_we = 1'b1;
         prog_lane = LaneBits'(swap_next / ProgDepth);
-        prog_addr = 12'(swap_next % ProgDepth);
+        prog_addr = PcBits'(swap_next % ProgDepth);
         prog_wdata = swap_image[swap_next];
         swap_next++;
       end

@@ -191,8 +191,8 @@ TEST(ControllerBanks, BitExactWithRandomShadowWritesAndSwaps) {
   ASSERT_TRUE(pick_pair(&va, &vb)) << "need two uncompensated variants in controller.json; " << t::variants_problem();
   const int lanes = AmbControllerModel::kLanes;
   ASSERT_EQ(lanes, 1);
-  const auto image_a = amb::golden::read_memh(t::image_dir(va) + "/prog_lane0.memh", 46, AmbControllerModel::kProgDepth);
-  const auto image_b = amb::golden::read_memh(t::image_dir(vb) + "/prog_lane0.memh", 46, AmbControllerModel::kProgDepth);
+  const auto image_a = amb::golden::read_memh(t::image_dir(va) + "/prog_lane0.memh", 46, amb::contract::controller_lane_depth(AmbControllerModel::kLanes));
+  const auto image_b = amb::golden::read_memh(t::image_dir(vb) + "/prog_lane0.memh", 46, amb::contract::controller_lane_depth(AmbControllerModel::kLanes));
   const int length = t::read_program(va).nonzero_coefficients + 16;
 
   AmbControllerModel hdl;
@@ -324,7 +324,7 @@ TEST(ControllerBanks, NoSampleMixesTwoCoefficientSets) {
   Loop loop(hdl, 777);
   std::mt19937_64 rng(0x611c4ull);
   constexpr int kSamples = 1500;
-  const uint64_t stream = static_cast<uint64_t>(AmbControllerModel::kProgDepth);   // clocks of one load
+  const uint64_t stream = static_cast<uint64_t>(amb::contract::controller_lane_depth(AmbControllerModel::kLanes));   // clocks of one load
   std::vector<uint64_t> request_edges;
   int streams_across_tick = 0, at_tick = 0, by_tick = 0, in_run = 0, at_end = 0, idle = 0;
   int compute = t::read_program(va).predicted_compute_clocks;

@@ -67,8 +67,10 @@ def test_writes_images_and_description(tmp_path):
         interp = max(cp.INTERPOLATION_CLOCKS.values()) if compensated else 0
         assert desc["predicted_compute_cycles"] == cp.LOAD_CLOCKS + desc["cycles_predicted"] + 1 + interp
         assert desc["budget_margin_cycles"] == cp.SAMPLE_CLOCKS - desc["predicted_compute_cycles"]
-        # other lane counts for the record
+        # other lane counts for the record; the four lanes share the bank: a quarter each
         assert (out / "controller" / variant / "lanes4" / "prog_lane3.memh").is_file()
+        four = json.loads((out / "controller" / variant / "lanes4" / "program.json").read_text())
+        assert four["prog_depth"] == 1024 and four["lanes"] == 4
 
 
 @pytest.mark.unit
@@ -76,23 +78,28 @@ def test_refuses_a_controller_over_the_sample_period(tmp_path):
     # 4 + 70 rows of 78 terms on one lane: about 5800 MACs > 5000 clocks, but within 8192 words
     big = system(n=70, seed=3)
     with pytest.raises(ConfigError) as err:
-        cp.compile_variant("big", big, lanes=1, prog_depth=8192, path="controller.json")
+        cp.compile_variant("big", big, lanes=1, bank_depth=8192, path="controller.json")
     text = str(err.value)
     print("\n" + text)
     assert "\n" not in text
     assert "big" in text and "budget of 5000 clocks" in text and "budget.lanes" in text
     # with 2 lanes it fits
-    program, extra = cp.compile_variant("big", big, lanes=2, prog_depth=8192)
+    program, extra = cp.compile_variant("big", big, lanes=2, bank_depth=8192)
     assert extra["predicted_compute_cycles"] <= cp.SAMPLE_CLOCKS
 
 
 @pytest.mark.unit
 def test_refuses_a_program_over_the_bram(tmp_path):
     with pytest.raises(ConfigError) as err:
-        cp.compile_variant("deep", system(n=40), lanes=1, prog_depth=1024, path="controller.json")
+        cp.compile_variant("deep", system(n=40), lanes=1, bank_depth=1024, path="controller.json")
     text = str(err.value)
     print("\n" + text)
     assert "program RAM" in text and "budget.program_depth = 1024" in text and "\n" not in text
+    # more lanes do not deepen the RAM: they share the bank's words (256 a lane here)
+    with pytest.raises(ConfigError) as err:
+        cp.compile_variant("deep", system(n=40), lanes=4, bank_depth=1024, path="controller.json")
+    print(str(err.value))
+    assert "program RAM" in str(err.value) and "holds 256" in str(err.value)
 
 
 @pytest.mark.unit
@@ -108,7 +115,7 @@ def test_bad_systems_name_the_field(change, field):
     s = system()
     change(s)
     with pytest.raises(ConfigError) as err:
-        cp.compile_variant("v", s, lanes=1, prog_depth=4096, path="controller.json")
+        cp.compile_variant("v", s, lanes=1, bank_depth=4096, path="controller.json")
     print("\n" + str(err.value))
     assert err.value.field == field
     assert "\n" not in str(err.value)

@@ -236,8 +236,8 @@ TEST(ControllerProgramSwap, ProgramPortReadsBackTheShadow) {
   EXPECT_EQ(hdl.active_bank(), 0);
   EXPECT_EQ(hdl.bank_swap_count(), 0u);
   const auto words = amb::golden::read_memh(t::image_dir(variant) + "/prog_lane0.memh", 46,
-                                            AmbControllerModel::kProgDepth);
-  const int addresses[] = {0, 1, 2, 17, 100, 1000, AmbControllerModel::kProgDepth - 1};
+                                            amb::contract::controller_lane_depth(AmbControllerModel::kLanes));
+  const int addresses[] = {0, 1, 2, 17, 100, 1000, amb::contract::controller_lane_depth(AmbControllerModel::kLanes) - 1};
   for (int a : addresses) EXPECT_EQ(hdl.read_shadow_word(0, a), words[a]) << "address " << a;
   hdl.request_swap();
   EXPECT_TRUE(hdl.swap_pending());
@@ -250,7 +250,7 @@ TEST(ControllerProgramSwap, ProgramPortReadsBackTheShadow) {
   hdl.reset();
   EXPECT_EQ(hdl.active_bank(), 1);
   for (int a : addresses) EXPECT_EQ(hdl.read_shadow_word(0, a), 0u) << "address " << a;
-  EXPECT_THROW(hdl.write_shadow_word(0, AmbControllerModel::kProgDepth, 0), std::out_of_range);
+  EXPECT_THROW(hdl.write_shadow_word(0, amb::contract::controller_lane_depth(AmbControllerModel::kLanes), 0), std::out_of_range);
   EXPECT_THROW(hdl.write_shadow_word(1, 0, 0), std::out_of_range);
   EXPECT_THROW(hdl.write_shadow_word(0, 0, uint64_t{1} << 46), std::out_of_range);
 }
@@ -302,7 +302,7 @@ TEST(ControllerHost, FstTraceOnRequest) {
   ASSERT_TRUE(std::filesystem::exists(path)) << path;
   const auto bytes = std::filesystem::file_size(path);
   std::printf("trace: %s, %llu bytes for %d clocks\n", path.string().c_str(), static_cast<unsigned long long>(bytes),
-              2 * t::kSampleClocks + AmbControllerModel::kProgDepth);
+              2 * t::kSampleClocks + amb::contract::controller_lane_depth(AmbControllerModel::kLanes));
   EXPECT_GT(bytes, 1000u);
   std::filesystem::remove(path);
 }
