@@ -123,7 +123,7 @@ module interp_bilinear #(
   logic accept;
   logic [Stages-1:0] valid_q;  // valid_q[k]: stage k holds a request (loaded k clocks after its accept)
   logic [Stages-1:0] clamped_q;
-  logic [TAG_BITS-1:0] tag_q [Stages];
+  logic [Stages*TAG_BITS-1:0] tag_q;  // stage k: tag_q[k*TAG_BITS +: TAG_BITS]
   // not 1, 3 or 5 clocks after an accept (see the schedule)
   assign req_ready_o = !valid_q[0] && !valid_q[2] && !valid_q[4];
   assign accept = req_valid_i && req_ready_o;
@@ -159,16 +159,25 @@ module interp_bilinear #(
   );
 
   // ---------------------------------------------------------------- multipliers
-  // Operand registers m*_a_q, m*_b_q (loaded in S0, S2 or S5), product registers m*_p_q (loaded
-  // every clock: stage k + 1 reads the product of the operands stage k loaded).
+  // Operand registers m*_a_q, m*_b_q (loaded in S0, S2 or S5), product registers m*_p_q: stage
+  // k + 1 reads the product of the operands stage k loaded, so a product register loads in the
+  // clock after its operands did (m0, m1: S1 and S6; m2: S3 and S6; m3: S6, its one reader being
+  // S7) and holds otherwise. The enables change no result; they leave the registers still while
+  // the interpolator is idle (most clocks), which a simulator then need not compute.
   logic signed [17:0] m0_a_q, m0_b_q, m1_a_q, m1_b_q, m2_a_q, m2_b_q, m3_a_q, m3_b_q;
   logic signed [ProductBits-1:0] m0_p_q, m1_p_q, m2_p_q, m3_p_q;
 
   always_ff @(posedge clk_i) begin
-    m0_p_q <= m0_a_q * m0_b_q;
-    m1_p_q <= m1_a_q * m1_b_q;
-    m2_p_q <= m2_a_q * m2_b_q;
-    m3_p_q <= m3_a_q * m3_b_q;
+    if (valid_q[0] || valid_q[5]) begin
+      m0_p_q <= m0_a_q * m0_b_q;
+      m1_p_q <= m1_a_q * m1_b_q;
+    end
+    if (valid_q[2] || valid_q[5]) begin
+      m2_p_q <= m2_a_q * m2_b_q;
+    end
+    if (valid_q[5]) begin
+      m3_p_q <= m3_a_q * m3_b_q;
+    end
   end
 
   // ---------------------------------------------------------------- S2: split, addresses
@@ -312,25 +321,18 @@ module interp_bilinear #(
     end
   end
 
-  // clamp flag and tag along the stages
+  // clamp flag and tag along the stages: shift registers without an enable (a stage's copy is
+  // read only while its valid bit is set, and it was shifted in with its request)
   always_ff @(posedge clk_i) begin
-    if (accept) begin
-      clamped_q[0] <= x_clamped || f_clamped;
-      tag_q[0] <= req_tag_i;
-    end
-    for (int k = 1; k < Stages; k++) begin
-      if (valid_q[k-1]) begin
-        clamped_q[k] <= clamped_q[k-1];
-        tag_q[k] <= tag_q[k-1];
-      end
-    end
+    clamped_q <= {clamped_q[Stages-2:0], x_clamped || f_clamped};
+    tag_q <= {tag_q[(Stages-1)*TAG_BITS-1:0], req_tag_i};
   end
 
   assign res_valid_o = valid_q[Stages-1];
   assign res_current_o = current8_q;
   assign res_clamped_o = clamped_q[Stages-1];
   assign res_saturated_o = saturated8_q;
-  assign res_tag_o = tag_q[Stages-1];
+  assign res_tag_o = tag_q[(Stages-1)*TAG_BITS +: TAG_BITS];
 
   interp_batch_stats #(
     .CLOCK_BITS(16),
