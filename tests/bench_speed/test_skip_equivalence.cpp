@@ -103,6 +103,15 @@ std::vector<std::string> wall_and_evaluations() {
   return keys;
 }
 
+// The keys a 1-lane and a 4-lane run of the same scenario may differ in: those above, the latency
+// counters and the lane count.
+std::vector<std::string> lanes_keys() {
+  std::vector<std::string> keys = wall_and_evaluations();
+  for (const char* k : {"adc_to_dac_cycles", "adc_to_dac_cycles_min", "compute_cycles", "dac_hold_cycles_max", "lanes"})
+    keys.push_back(k);
+  return keys;
+}
+
 class EveryScenario : public ::testing::TestWithParam<std::string> {};
 
 TEST_P(EveryScenario, SkipIdleGivesTheSameDacWordsAtTheSameClocks) {
@@ -188,11 +197,8 @@ TEST(Lanes, FourLanesWriteTheSameWordsEarlier) {
               r1.at("adc_to_dac_cycles").get<int>(), r4.at("adc_to_dac_cycles").get<int>(),
               r1.at("compute_cycles").get<int>(), r4.at("compute_cycles").get<int>());
   EXPECT_LT(r4.at("adc_to_dac_cycles").get<int>(), r1.at("adc_to_dac_cycles").get<int>());
-  std::vector<std::string> keys = wall_and_evaluations();
-  for (const char* k : {"adc_to_dac_cycles", "adc_to_dac_cycles_min", "compute_cycles", "dac_hold_cycles_max", "lanes"})
-    keys.push_back(k);
-  strip(r1, keys);
-  strip(r4, keys);
+  strip(r1, lanes_keys());
+  strip(r4, lanes_keys());
   EXPECT_EQ(r1.dump(), r4.dump());
 }
 
@@ -209,11 +215,8 @@ TEST(Lanes, FourLanesSwapDesignsAtTheSameClocks) {
   std::printf("lanes 1 vs 4, runup 0.1 s: %d swap(s) of %d words, effective at clock %llu in both\n",
               s1.at("swaps_effective").get<int>(), s1.at("words_per_swap").get<int>(),
               static_cast<unsigned long long>(s1.at("swaps").at(0).at("effect_clock").get<uint64_t>()));
-  std::vector<std::string> keys = wall_and_evaluations();
-  for (const char* k : {"adc_to_dac_cycles", "adc_to_dac_cycles_min", "compute_cycles", "dac_hold_cycles_max", "lanes"})
-    keys.push_back(k);
-  strip(r1, keys);
-  strip(r4, keys);
+  strip(r1, lanes_keys());
+  strip(r4, lanes_keys());
   EXPECT_EQ(r1.dump(), r4.dump());
 }
 
