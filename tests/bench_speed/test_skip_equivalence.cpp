@@ -103,6 +103,15 @@ std::vector<std::string> wall_and_evaluations() {
   return keys;
 }
 
+// The keys a 1-lane and a 4-lane run of the same scenario may differ in: those above, the latency
+// counters and the lane count.
+std::vector<std::string> lanes_keys() {
+  std::vector<std::string> keys = wall_and_evaluations();
+  for (const char* k : {"adc_to_dac_cycles", "adc_to_dac_cycles_min", "compute_cycles", "dac_hold_cycles_max", "lanes"})
+    keys.push_back(k);
+  return keys;
+}
+
 class EveryScenario : public ::testing::TestWithParam<std::string> {};
 
 TEST_P(EveryScenario, SkipIdleGivesTheSameDacWordsAtTheSameClocks) {
@@ -188,11 +197,26 @@ TEST(Lanes, FourLanesWriteTheSameWordsEarlier) {
               r1.at("adc_to_dac_cycles").get<int>(), r4.at("adc_to_dac_cycles").get<int>(),
               r1.at("compute_cycles").get<int>(), r4.at("compute_cycles").get<int>());
   EXPECT_LT(r4.at("adc_to_dac_cycles").get<int>(), r1.at("adc_to_dac_cycles").get<int>());
-  std::vector<std::string> keys = wall_and_evaluations();
-  for (const char* k : {"adc_to_dac_cycles", "adc_to_dac_cycles_min", "compute_cycles", "dac_hold_cycles_max", "lanes"})
-    keys.push_back(k);
-  strip(r1, keys);
-  strip(r4, keys);
+  strip(r1, lanes_keys());
+  strip(r4, lanes_keys());
+  EXPECT_EQ(r1.dump(), r4.dump());
+}
+
+// The four lanes share the program bank's words (a quarter each, config/hardware.toml), so a gain-scheduled
+// swap streams as many words at 4 lanes as at 1 and takes effect at the same clock: the run-up's closed loop,
+// its swaps included, is the same apart from the latency counters.
+TEST(Lanes, FourLanesSwapDesignsAtTheSameClocks) {
+  nlohmann::ordered_json r1 = report("runup", true, 1, "", 0.1), r4 = report("runup", true, 4, "", 0.1);
+  const auto& s1 = r1.at("gain_schedule");
+  const auto& s4 = r4.at("gain_schedule");
+  ASSERT_GE(s1.at("swaps_effective").get<int>(), 1) << "the run must reach the first swap (550 rpm, 0.0917 s)";
+  EXPECT_EQ(s1.at("words_per_swap"), s4.at("words_per_swap"));
+  EXPECT_EQ(s1.at("swaps").dump(), s4.at("swaps").dump());
+  std::printf("lanes 1 vs 4, runup 0.1 s: %d swap(s) of %d words, effective at clock %llu in both\n",
+              s1.at("swaps_effective").get<int>(), s1.at("words_per_swap").get<int>(),
+              static_cast<unsigned long long>(s1.at("swaps").at(0).at("effect_clock").get<uint64_t>()));
+  strip(r1, lanes_keys());
+  strip(r4, lanes_keys());
   EXPECT_EQ(r1.dump(), r4.dump());
 }
 
