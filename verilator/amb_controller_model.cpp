@@ -147,6 +147,9 @@ class CoreImpl final : public AmbControllerModel::Core {
         top_->skip_i = 1;
         top_->skip_clocks_i = static_cast<uint32_t>(jump);
         inputs_changed_ = true;
+      } else if (!inputs_changed_ && !trace_ && !swap_request_) {
+        clocks -= busy_edges(clocks, fast);
+        continue;
       }
       clock(jump);
       if (jump) {
@@ -156,6 +159,27 @@ class CoreImpl final : public AmbControllerModel::Core {
       }
       clocks -= 1 + jump;
     }
+  }
+
+  // Rising edges at which no input but the clock changes (clock(0)'s NBA-only path), back to back:
+  // at least one, then until `clocks` are done, an observer wrote an input, or (fast) the controller
+  // is quiescent and the caller may skip. clk_i is left at 0 (the NBA region does not read it, and the
+  // rising-edge trigger's remembered value stays 0 for the next full eval). Returns the edges run.
+  uint64_t busy_edges(uint64_t clocks, bool fast) {
+    auto* const root = top_->rootp;
+    uint64_t n = 0;
+    do {
+      root->__VnbaTriggered.at(0) = true;
+      root->__VnbaTriggered.at(1) = true;
+      NbaRegion<V>::run(root);
+      ++clocks_;
+      ++evaluations_;
+      ++n;
+      time_ += 2 * kHalfPeriod;
+      observe();
+    } while (n < clocks && !inputs_changed_ && !(fast && top_->quiescent_o));
+    context_->time(time_);   // the model reads no time ($time) in these edges; traced runs take clock()
+    return n;
   }
 
   bool idle() const override { return top_->quiescent_o && top_->var_ready_o; }
