@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from gen.config import ConfigError, Table, load_toml
-from gen.contract import CONTRACT
+from gen.controller_programs import read_budget
 
 
 VARIANTS = ("rigid", "flexible_balanced", "flexible_attenuating", "flexible_compensated")
@@ -95,13 +95,7 @@ def load_controller_config(path: Path | str) -> ControlConfig:
     noise = _noise(root.table("noise"))
     budget = root.table("budget")
     _only_known(budget, ("lanes", "program_depth"))
-    lanes = budget.integer("lanes", lo=1, hi=4)
-    if lanes not in (1, 2, 4):
-        raise ConfigError(path, "budget.lanes", f"must be 1, 2 or 4 (the MAC engine's LANES), got {lanes}")
-    # optional: the hardware's depth (config/hardware.toml); another value makes images the bench refuses
-    depth = budget.integer("program_depth", CONTRACT.controller_program_depth, lo=64, hi=65536)
-    if depth & (depth - 1):
-        raise ConfigError(path, "budget.program_depth", f"must be a power of two (a block-RAM depth), got {depth}")
+    lanes, depth = read_budget(budget)
     dac_to_plant = 0.0
     if root.has("input_delay"):
         delay = root.table("input_delay")

@@ -70,17 +70,23 @@ INTERPOLATION_CLOCKS = {"sum_of_areas": REQUEST_STAGE_CLOCKS + 9 + 3 * 2 + 1,
 SYSTEM_KEYS = ("states", "inputs", "outputs", "A", "B", "C", "D", "ts_s")
 
 
+def read_budget(budget: Table) -> tuple[int, int]:
+    """(lanes, program_depth) of controller.toml's [budget] table: the lanes, and the words of one
+    program bank they share (optional: the hardware's, config/hardware.toml; another value makes
+    images the bench refuses)."""
+    lanes = budget.integer("lanes", lo=1, hi=4)
+    if lanes not in LANE_CHOICES:
+        raise ConfigError(budget.path, "budget.lanes", f"must be 1, 2 or 4 (the MAC engine's LANES), got {lanes}")
+    depth = budget.integer("program_depth", CONTRACT.controller_program_depth, lo=64, hi=65536)
+    if depth & (depth - 1):
+        raise ConfigError(budget.path, "budget.program_depth", f"must be a power of two (a block-RAM depth), got {depth}")
+    return lanes, depth
+
+
 def load_budget(config_dir: Path) -> tuple[int, int]:
     """(lanes, program_depth) from the [budget] table of config_dir/controller.toml."""
     path = Path(config_dir) / "controller.toml"
-    budget = Table(load_toml(path), path).table("budget")
-    lanes = budget.integer("lanes", lo=1, hi=4)
-    if lanes not in LANE_CHOICES:
-        raise ConfigError(path, "budget.lanes", f"must be 1, 2 or 4 (the MAC engine's LANES), got {lanes}")
-    depth = budget.integer("program_depth", CONTRACT.controller_program_depth, lo=64, hi=65536)
-    if depth & (depth - 1):
-        raise ConfigError(path, "budget.program_depth", f"must be a power of two (a block-RAM depth), got {depth}")
-    return lanes, depth
+    return read_budget(Table(load_toml(path), path).table("budget"))
 
 
 def _matrix(system: dict, key: str, variant: str, path: str) -> np.ndarray:

@@ -147,7 +147,7 @@ class CoreImpl final : public AmbControllerModel::Core {
         top_->skip_i = 1;
         top_->skip_clocks_i = static_cast<uint32_t>(jump);
         inputs_changed_ = true;
-      } else if (!inputs_changed_ && !trace_ && !swap_request_) {
+      } else if (nba_only() && !swap_request_) {
         clocks -= busy_edges(clocks, fast);
         continue;
       }
@@ -166,12 +166,9 @@ class CoreImpl final : public AmbControllerModel::Core {
   // is quiescent and the caller may skip. clk_i is left at 0 (the NBA region does not read it, and the
   // rising-edge trigger's remembered value stays 0 for the next full eval). Returns the edges run.
   uint64_t busy_edges(uint64_t clocks, bool fast) {
-    auto* const root = top_->rootp;
     uint64_t n = 0;
     do {
-      root->__VnbaTriggered.at(0) = true;
-      root->__VnbaTriggered.at(1) = true;
-      NbaRegion<V>::run(root);
+      nba_edge();
       ++clocks_;
       ++evaluations_;
       ++n;
@@ -284,6 +281,18 @@ class CoreImpl final : public AmbControllerModel::Core {
     inputs_changed_ = false;
   }
 
+  // Whether the next rising edge may run the NBA region alone (clock(), below): no input written
+  // since the last full eval, no trace, not in reset.
+  bool nba_only() const { return !inputs_changed_ && !trace_ && top_->rst_ni; }
+
+  // The rising edge's NBA region alone: its two triggers marked, then run.
+  void nba_edge() {
+    auto* const root = top_->rootp;
+    root->__VnbaTriggered.at(0) = true;
+    root->__VnbaTriggered.at(1) = true;
+    NbaRegion<V>::run(root);
+  }
+
   // One rising edge (counting as 1 + jump clocks) and the falling edge after it.
   //
   // Rising edge without a full eval: Verilator evaluates the logic that reads an input twice, in
@@ -301,13 +310,10 @@ class CoreImpl final : public AmbControllerModel::Core {
     }
     swap_request_ = false;
     top_->clk_i = 1;
-    if (inputs_changed_ || trace_ || !top_->rst_ni) {
-      settle();
+    if (nba_only()) {
+      nba_edge();
     } else {
-      auto* const root = top_->rootp;
-      root->__VnbaTriggered.at(0) = true;
-      root->__VnbaTriggered.at(1) = true;
-      NbaRegion<V>::run(root);
+      settle();
     }
     if (top_->prog_swap_i) {
       top_->prog_swap_i = 0;

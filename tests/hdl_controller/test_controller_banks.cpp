@@ -191,8 +191,9 @@ TEST(ControllerBanks, BitExactWithRandomShadowWritesAndSwaps) {
   ASSERT_TRUE(pick_pair(&va, &vb)) << "need two uncompensated variants in controller.json; " << t::variants_problem();
   const int lanes = AmbControllerModel::kLanes;
   ASSERT_EQ(lanes, 1);
-  const auto image_a = amb::golden::read_memh(t::image_dir(va) + "/prog_lane0.memh", 46, amb::contract::controller_lane_depth(AmbControllerModel::kLanes));
-  const auto image_b = amb::golden::read_memh(t::image_dir(vb) + "/prog_lane0.memh", 46, amb::contract::controller_lane_depth(AmbControllerModel::kLanes));
+  const int depth = amb::contract::controller_lane_depth(lanes);
+  const auto image_a = amb::golden::read_memh(t::image_dir(va) + "/prog_lane0.memh", 46, depth);
+  const auto image_b = amb::golden::read_memh(t::image_dir(vb) + "/prog_lane0.memh", 46, depth);
   const int length = t::read_program(va).nonzero_coefficients + 16;
 
   AmbControllerModel hdl;

@@ -235,9 +235,9 @@ TEST(ControllerProgramSwap, ProgramPortReadsBackTheShadow) {
   hdl.load_program_shadow(t::controller_program(variant));
   EXPECT_EQ(hdl.active_bank(), 0);
   EXPECT_EQ(hdl.bank_swap_count(), 0u);
-  const auto words = amb::golden::read_memh(t::image_dir(variant) + "/prog_lane0.memh", 46,
-                                            amb::contract::controller_lane_depth(AmbControllerModel::kLanes));
-  const int addresses[] = {0, 1, 2, 17, 100, 1000, amb::contract::controller_lane_depth(AmbControllerModel::kLanes) - 1};
+  const int depth = hdl.prog_depth();
+  const auto words = amb::golden::read_memh(t::image_dir(variant) + "/prog_lane0.memh", 46, depth);
+  const int addresses[] = {0, 1, 2, 17, 100, 1000, depth - 1};
   for (int a : addresses) EXPECT_EQ(hdl.read_shadow_word(0, a), words[a]) << "address " << a;
   hdl.request_swap();
   EXPECT_TRUE(hdl.swap_pending());
@@ -250,7 +250,7 @@ TEST(ControllerProgramSwap, ProgramPortReadsBackTheShadow) {
   hdl.reset();
   EXPECT_EQ(hdl.active_bank(), 1);
   for (int a : addresses) EXPECT_EQ(hdl.read_shadow_word(0, a), 0u) << "address " << a;
-  EXPECT_THROW(hdl.write_shadow_word(0, amb::contract::controller_lane_depth(AmbControllerModel::kLanes), 0), std::out_of_range);
+  EXPECT_THROW(hdl.write_shadow_word(0, depth, 0), std::out_of_range);
   EXPECT_THROW(hdl.write_shadow_word(1, 0, 0), std::out_of_range);
   EXPECT_THROW(hdl.write_shadow_word(0, 0, uint64_t{1} << 46), std::out_of_range);
 }
