@@ -71,35 +71,133 @@ def spectral_radius(A: np.ndarray) -> float:
     return float(np.max(np.abs(np.linalg.eigvals(A))))
 
 
-def flexible_mode_damping(cl: StateSpace, ep: EvaluationPlant) -> list[dict]:
+# Closed-loop eigenvalues closer than this in z (relative to |z|, at least 1) form one cluster. At
+# standstill the rotor's x and y planes are alike and every loop mode comes twice, split only by
+# rounding (1e-15 .. 4e-12 in the paper's loops); the nearest distinct eigenvalues are ~1e-3 apart.
+CLUSTER_TOL = 1e-7
+# The participation figures are rounded to this many significant digits before the pairing: two
+# candidates equal in exact arithmetic (the x and y parts of a circular whirl at speed) then tie
+# exactly, and the assignment's canonical order decides, not the last bits of a BLAS kernel.
+PAIRING_DIGITS = 9
+
+
+def eigen_clusters(w: np.ndarray, tol: float = CLUSTER_TOL) -> list[np.ndarray]:
+    """Indices into ``w`` grouped into clusters of (nearly) repeated eigenvalues (single linkage: two
+    eigenvalues closer than ``tol`` * max(1, |z|) share a cluster), in a canonical order -- ascending
+    |ln z|, then ascending Re ln z -- that does not depend on the order LAPACK returns them in."""
+    n = len(w)
+    parent = list(range(n))
+
+    def root(i: int) -> int:
+        while parent[i] != i:
+            parent[i] = parent[parent[i]]
+            i = parent[i]
+        return i
+
+    for i in range(n):
+        for k in range(i + 1, n):
+            if abs(w[i] - w[k]) <= tol * max(1.0, abs(w[i])):
+                parent[root(k)] = root(i)
+    groups: dict[int, list[int]] = {}
+    for i in range(n):
+        groups.setdefault(root(i), []).append(i)
+
+    def order(c: list[int]):
+        s = np.log(complex(np.mean(w[c])))
+        return (float(f"{abs(s):.{PAIRING_DIGITS}g}"), float(f"{s.real:.{PAIRING_DIGITS}g}"), float(abs(s)))
+
+    return [np.array(c) for c in sorted(groups.values(), key=order)]
+
+
+def cluster_participation(w: np.ndarray, v: np.ndarray, clusters: list[np.ndarray]) -> np.ndarray:
+    """Participation factor of every state in every eigenvalue cluster: |diag(P_c)|, where
+    P_c = V_c W_c is the spectral projector onto the cluster's invariant subspace (W = V^-1, its rows
+    the left eigenvectors). P_c, unlike the eigenvectors, does not depend on which basis LAPACK picks
+    for a repeated eigenvalue, and its diagonal does not change with a diagonal scaling of the states
+    (per-unit or SI alike). Array (states, clusters)."""
+    left = np.linalg.inv(v)
+    out = np.empty((v.shape[0], len(clusters)))
+    for c, idx in enumerate(clusters):
+        out[:, c] = np.abs(np.einsum("ik,ki->i", v[:, idx], left[idx, :]))
+    return out
+
+
+# Two plant modes whose participation in every cluster agrees to this (relative) are alike: the x and
+# y modes of a bending mode of a rotor whose planes are alike. Between alike modes the pairing is a
+# tie that rounding would decide; a fixed rule decides it instead (:func:`pair_modes`).
+ALIKE_REL = 1e-6
+
+
+def mode_participation(w: np.ndarray, v: np.ndarray, ep: EvaluationPlant) -> tuple[list[np.ndarray], np.ndarray]:
+    """The clusters of the upper half plane's eigenvalues (indices into ``w``, canonical order) and
+    the participation of every plant mode in each: the participation factors of its [p, dp] states,
+    added. Array (modes, clusters)."""
+    upper = np.flatnonzero(w.imag > 1e-12)
+    clusters = [upper[c] for c in eigen_clusters(w[upper])]
+    na, nm = ep.n_actuator, ep.n_modes
+    pf = cluster_participation(w, v, clusters)
+    return clusters, pf[na:na + nm] + pf[na + nm:na + 2 * nm]
+
+
+def alike_groups(score: np.ndarray, rel: float = ALIKE_REL) -> list[list[int]]:
+    """Rows of ``score`` grouped where every entry agrees within ``rel`` of the row's largest."""
+    groups: list[list[int]] = []
+    for r in range(score.shape[0]):
+        for g in groups:
+            ref = score[g[0]]
+            if np.max(np.abs(score[r] - ref)) <= rel * max(np.max(np.abs(ref)), 1e-300):
+                g.append(r)
+                break
+        else:
+            groups.append([r])
+    return groups
+
+
+def pair_modes(score: np.ndarray, capacity: list[int]) -> dict[int, int]:
+    """{row: cluster}: each row (a plant mode) paired with a cluster, a cluster of capacity m taking
+    up to m rows, maximising the total score (linear_sum_assignment). Scores are rounded to
+    PAIRING_DIGITS first. Among alike rows (:func:`alike_groups`) the clusters they were given go,
+    in the clusters' canonical order, to the rows in their order (x before y): the fixed rule that
+    decides a tie the same way on every machine."""
+    columns = [c for c, m in enumerate(capacity) for _ in range(m)]
+    rounded = np.vectorize(lambda x: float(f"{x:.{PAIRING_DIGITS}g}"))(score[:, columns])
+    rows, cols = scipy.optimize.linear_sum_assignment(-rounded)
+    got = {int(r): columns[c] for r, c in zip(rows, cols)}
+    for g in alike_groups(score):
+        given = sorted(got[r] for r in g)
+        for r, c in zip(sorted(g), given):
+            got[r] = c
+    return got
+
+
+def flexible_mode_damping(cl: StateSpace, ep: EvaluationPlant, eig: tuple | None = None) -> list[dict]:
     """Damping ratio of each plant flexible mode in the closed loop.
 
-    Each closed-loop eigenvalue (upper half plane) is given the share of its eigenvector's plant
-    part that lies in each plant mode's [p, dp] (per-unit, so displacement and velocity weigh
-    alike); plant flexible modes and eigenvalues are paired one to one maximising the total share
-    (linear_sum_assignment). ``participation`` reports the mode's share of the eigenvector's rotor
-    part (modal coordinates only): where the controller drives the currents hard (mode 5 here) the
-    rotor is a small part of the plant part, but still the mode's own.
+    The closed-loop eigenvalues of the upper half plane are grouped into clusters of (nearly)
+    repeated eigenvalues (:func:`eigen_clusters`); a plant mode's participation in a cluster is the
+    sum of its [p, dp] states' participation factors (:func:`cluster_participation`). Plant flexible
+    modes and clusters are paired maximising the total participation, a cluster of m eigenvalues
+    taking up to m modes (:func:`pair_modes`): at standstill the x and y modes of a bending mode
+    fall into one cluster and get the same eigenvalue. Nothing here depends on the eigenvector basis
+    LAPACK returns for a repeated eigenvalue, nor on the order of the eigenvalues, so the table is
+    the same under every BLAS kernel. ``participation`` is the mode's share of the participation of
+    its plane's rotor coordinates in the cluster. ``eig``: (w, v) of ``cl.A`` if already computed
+    (the property tests pass a basis of their own).
     """
     ts = cl.ts
-    w, v = np.linalg.eig(cl.A)
-    upper = np.flatnonzero(w.imag > 1e-12)
-    na, nm = ep.n_actuator, ep.n_modes
+    w, v = np.linalg.eig(cl.A) if eig is None else eig
+    clusters, modal = mode_participation(w, v, ep)
     flex = [j for j, k in enumerate(ep.mode_kind) if k == "flexible"]
-    energy = np.abs(v[:, upper]) ** 2
-    modal = energy[na:na + nm] + energy[na + nm:na + 2 * nm]           # (nm, n_upper)
-    plant_part = np.sum(energy[:len(ep.system.states)], axis=0)
-    rotor_part = np.sum(modal, axis=0)
-    share = modal[flex] / np.maximum(plant_part, 1e-300)
-    rows, cols = scipy.optimize.linear_sum_assignment(-share)
+    pairing = pair_modes(modal[flex], [len(c) for c in clusters])
     out = []
-    for r, c in zip(rows, cols):
+    for r, c in sorted(pairing.items()):
         j = flex[r]
-        s = np.log(w[upper[c]]) / ts
+        s = np.log(complex(np.mean(w[clusters[c]]))) / ts
+        plane_rows = [k for k, p in enumerate(ep.mode_plane) if p == ep.mode_plane[j]]
         out.append({"plane": ep.mode_plane[j], "mode": None, "open_loop_hz": float(ep.mode_frequency_hz[j]),
                     "closed_loop_hz": float(abs(s) / (2 * math.pi)),
                     "damping_ratio": float(-s.real / abs(s)),
-                    "participation": float(modal[j, c] / max(rotor_part[c], 1e-300)), "_j": j})
+                    "participation": float(modal[j, c] / max(np.sum(modal[plane_rows, c]), 1e-300)), "_j": j})
     out.sort(key=lambda d: d["_j"])
     per_plane = {"x": 0, "y": 0}
     for d in out:

@@ -138,12 +138,20 @@ def design_controller(name: str, spec: VariantSpec, parts: Parts, scale: bool = 
     return fit_state_scaling(ctrl, parts.plant.system) if scale else ctrl
 
 
+REAL_POLE_TOL = 1e-6   # |z| or |Im z| below this: a delay, or a real pole (3 mHz at Ts = 50 us)
+
+
 def poles_hz_damping(A: np.ndarray, ts: float) -> list[list[float]]:
     """Eigenvalues of a discrete system as [frequency (Hz), damping ratio] of s = ln(z) / Ts
-    (upper half plane and real axis), sorted by frequency."""
+    (upper half plane and real axis), sorted by frequency.
+
+    The list has the same length under every BLAS kernel: a pole within REAL_POLE_TOL of z = 0 (a
+    stored input: a defective zero eigenvalue comes out anywhere within ~eps^(1/k) of it) is left
+    out, and a pair within REAL_POLE_TOL of the real axis counts as two real poles (a double real
+    eigenvalue comes out as two reals or as a pair with a tiny imaginary part, as rounding falls)."""
     out = []
     for z in np.linalg.eigvals(A):
-        if z.imag < -1e-12 or abs(z) < 1e-12:   # lower half plane; z = 0: a pure delay (stored input)
+        if abs(z) < REAL_POLE_TOL or z.imag < -REAL_POLE_TOL * max(1.0, abs(z)):
             continue
         s = np.log(complex(z)) / ts
         mag = abs(s)

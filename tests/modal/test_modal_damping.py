@@ -64,8 +64,13 @@ def linear_model() -> Path:
     dst.mkdir(exist_ok=True)
     for f in src.iterdir():
         link = dst / f.name
-        if f.name != "bench_plant.json" and not link.exists():
-            link.symlink_to(f.resolve())
+        if f.name == "bench_plant.json":
+            continue
+        # Re-pointed every time: a link an earlier run made may lead into another model folder
+        # (AMB_MODEL_DIR of that run), and a gate must not read a stale model.
+        if link.is_symlink() or link.exists():
+            link.unlink()
+        link.symlink_to(f.resolve())
     bp = json.loads((src / "bench_plant.json").read_text())
     bp["noise"]["process_force_std_pu"] = 0.0
     bp["noise"]["measurement_std_m"] = 0.0
