@@ -8,6 +8,9 @@ endif()
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+# The plant's floating point is the same bits on every x86-64 CPU: no fused multiply-add contraction,
+# even when a user adds -march=native (docs/architecture.md, "Across CPUs").
+add_compile_options(-ffp-contract=off)
 
 set(AMB_PYTHON "${CMAKE_SOURCE_DIR}/.venv/bin/python" CACHE FILEPATH
     "Python of the project venv (scripts/setup.sh makes it)")

@@ -5,6 +5,10 @@ Each subcommand lives in its own module, which provides ``add_arguments(parser)`
 """
 from __future__ import annotations
 
+if __name__ == "__main__":   # before numpy is loaded: the same bits on every CPU (gen/blas.py)
+    from gen import blas
+    blas.pin()
+
 import argparse
 import importlib
 import sys
