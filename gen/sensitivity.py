@@ -130,7 +130,14 @@ def controller_system(entry: dict, quantised: bool = True, gain: float = 1.0) ->
 
 def _check_model_dir(model_dir: Path, parts) -> None:
     """The model folder must be gen's output of this config folder: plant.json's continuous
-    model against the one gen assembles now (else the prediction is of another plant)."""
+    model against the one gen assembles now (else the prediction is of another plant).
+
+    Each entry within 1e-6 of itself (and 1e-9 of the matrix's largest, for the zeros): the model
+    is built under gen's pinned BLAS kernel and this process may run another, under which the
+    rotor fit lands ~1e-8 away (docs/architecture.md, "Across CPUs"; measured: every entry within
+    1e-7 of itself between the generic, Haswell and Sandybridge kernels). The second bound
+    makes small entries coarse: a mode's damping term (~4 beside ~6e7) is only checked to ~1e-2
+    of itself, so a 20 % edit of a modal damping ratio is caught and a 0.06 % one is not."""
     from gen.statespace import overall_model
 
     path = model_dir / "plant.json"
@@ -139,7 +146,7 @@ def _check_model_dir(model_dir: Path, parts) -> None:
     om = overall_model(parts.modal(cfg.flexible_modes_per_plane), parts.actuator, parts.rotor.stations, cfg,
                        speed_rpm=float(doc.get("speed_rpm", 0.0)))
     A = np.asarray(doc["continuous"]["A"], dtype=float)
-    if A.shape != om.continuous.A.shape or not np.allclose(A, om.continuous.A, rtol=1e-9, atol=1e-9 * np.max(np.abs(A))):
+    if A.shape != om.continuous.A.shape or not np.allclose(A, om.continuous.A, rtol=1e-6, atol=1e-9 * np.max(np.abs(A))):
         raise ConfigError(path, "continuous", "this model folder was not generated from the config folder the "
                           "prediction uses (give --config-dir, or rebuild the model from it)")
 
