@@ -33,6 +33,9 @@ void SignalSink::open_csv(const std::string& path) {
   if (excitation_)
     for (const char* name : {"excitation_a", "dac_current_a"})
       for (int j = 0; j < kAxes; ++j) header += std::string(",") + name + "[" + std::to_string(j) + "]";
+  if (words_)
+    for (const char* name : {"adc_word", "dac_word"})
+      for (int j = 0; j < kAxes; ++j) header += std::string(",") + name + "[" + std::to_string(j) + "]";
   std::fputs(header.c_str(), csv_);
   std::fputc('\n', csv_);
 }
@@ -74,6 +77,10 @@ void SignalSink::on_sample(const Scheduler& s, const SampleEvent&) {
     if (excitation_) {
       for (double a : s.plant().current_excitation_a()) std::fprintf(csv_, ",%.17g", a);
       for (double a : s.plant().dac_current_a()) std::fprintf(csv_, ",%.17g", a);
+    }
+    if (words_) {
+      for (int32_t w : s.plant().adc_words()) std::fprintf(csv_, ",%d", w);
+      for (int32_t w : s.dac_words()) std::fprintf(csv_, ",%d", w);
     }
     std::fputc('\n', csv_);
   }

@@ -62,6 +62,11 @@ class SignalSink final : public Extension {
   // holds at the sample instant (the latest DAC write's excitation and the DAC's current alone;
   // current_reference_a is their sum). The LCM messages are unchanged.
   void use_excitation() { excitation_ = true; }
+  // --csv-words: eight more CSV columns after all the others (call before open_csv), adc_word[0..3]
+  // (the plant's ADC words presented at this sample's tick, sensor axis order) and dac_word[0..3]
+  // (the Q22 DAC words the plant holds at the sample instant: row k holds the writes of sample
+  // k - 1), as signed integers. The LCM messages are unchanged.
+  void use_words() { words_ = true; }
   unsigned events() const override { return kSample; }
   void on_start(const Scheduler& s) override;
   void on_sample(const Scheduler& s, const SampleEvent& e) override;
@@ -80,6 +85,7 @@ class SignalSink final : public Extension {
   const GainScheduler* schedule_ = nullptr;
   std::array<int, 2> modes_beyond_4_{0, 0};
   bool excitation_ = false;  // bending modes beyond the 4th written, x and y
+  bool words_ = false;
   Trajectory trajectory_;
   uint64_t rows_ = 0;
   std::chrono::steady_clock::time_point start_;

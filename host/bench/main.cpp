@@ -203,6 +203,8 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"reduced", "full"}))
       ->capture_default_str();
   app.add_flag("--compare-float", rq.compare_float, "also run the float reference in the loop and report the difference");
+  app.add_flag("--csv-words", rq.csv_words,
+               "add the ADC words the controller latched and the DAC words the plant holds to the CSV (needs --csv)");
   // On by default: bench_speed.equivalence proves it gives the same bits for every scenario. A
   // trace (--trace) wants every clock, so it turns skipping off unless --skip-idle is given.
   rq.skip_idle = true;

@@ -227,6 +227,7 @@ Job resolve_request(const BenchRequest& rq, ojson& report) {
     throw UsageError("--trace needs the HDL in the loop (not --controller float); use --compare-float to trace the HDL run");
   if (implementation == "float" && rq.compare_float)
     throw UsageError("--compare-float runs the HDL and the float controller: leave out --controller float");
+  if (rq.csv_words && rq.csv.empty()) throw UsageError("--csv-words adds columns to the CSV: give --csv FILE too");
 
   std::vector<RunSpec>& runs = job.runs;
   auto make_run = [&](const std::string& label, const std::string& variant, bool comp) {

@@ -44,6 +44,7 @@ struct BenchRequest {
   std::string interpolator = "sum_of_areas";
   std::string plant_model = "reduced";  // --plant reduced|full (plant.json | plant_full.json)
   bool compare_float = false;
+  bool csv_words = false;          // --csv-words: the ADC and DAC words as CSV columns (SignalSink::use_words)
   bool skip_idle = false;
   int lanes = 1;                   // MAC lanes of the HDL controller (AmbControllerModel::has_build)
   bool realtime = false;

@@ -235,6 +235,7 @@ RunResult run_once(const model::ModelBundle& bundle, const Scenario& scenario, c
   if (gain) sink.use_gain_schedule(gain);
   if (request.plant_model == "full") sink.use_bending_modes_beyond_4(plant);
   if (sweep) sink.use_excitation();
+  if (request.csv_words) sink.use_words();
   if (!spec.csv.empty()) sink.open_csv(spec.csv);
   for (const std::string& url : spec.lcm_urls) sink.add_publisher(url, request.lcm_rate_hz);
   if (spec.keep_trajectory) sink.keep_trajectory(clocks / kSampleClocks + 2);

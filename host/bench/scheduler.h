@@ -199,6 +199,7 @@ class Scheduler {
   double disturbance_y_n() const { return disturbance_y_n_; }
   // The DAC values the plant holds now (pu), as written by the controller.
   const std::array<double, kAxes>& dac_pu() const { return dac_pu_; }
+  const plant::Words& dac_words() const { return dac_words_; }  // the same as Q22 words
   const LoopCounters& counters() const { return counters_; }  // refreshed at every sample instant
   // Largest wait of a DAC write for the plant's step boundary (clocks; < the plant step).
   uint64_t dac_hold_clocks_max() const { return dac_hold_max_; }
