@@ -13,3 +13,5 @@ target_include_directories(amb_model PUBLIC "${CMAKE_SOURCE_DIR}/host")
 # amb_golden: the .memh reader (golden/mac_engine_model.h); plant/model.h is a header of types.
 target_link_libraries(amb_model PUBLIC Eigen3::Eigen amb_golden PRIVATE nlohmann_json::nlohmann_json)
 target_compile_options(amb_model PRIVATE -Wall -Wextra)
+# Position-independent: the FMUs' shared libraries (host/fmi) link it (it reads files; no hot path).
+set_target_properties(amb_model PROPERTIES POSITION_INDEPENDENT_CODE ON)
