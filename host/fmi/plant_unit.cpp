@@ -192,6 +192,10 @@ class PlantUnit final : public Unit {
       pending_.push_back({t + at, j, word});
     }
     const double base = run_bundle_->plant().force_base_n;
+    for (int a = 0; a < 2; ++a)
+      if (!std::isfinite(value(disturbance_n_[a])) || !std::isfinite(value(disturbance_pu_[a])))
+        throw std::invalid_argument(std::string("disturbance_") + (a == 0 ? "x" : "y") +
+                                    "_n / _pu: the disturbance force must be finite");
     plant_->set_disturbance_n(value(disturbance_n_[0]) + value(disturbance_pu_[0]) * base,
                               value(disturbance_n_[1]) + value(disturbance_pu_[1]) * base);
     while (plant_->clock() < t + h) {

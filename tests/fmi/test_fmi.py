@@ -136,8 +136,14 @@ def test_simulate_fmu_runs_each_alone():
     assert 0 < latency < 5000
     # The plant alone: at rest, with the bench's noise, no current command.
     plant = fmpy.simulate_fmu(str(fmu_path("amb_plant")), stop_time=0.005, output_interval=TS,
-                              output=["sensor_a_x_pu", "bearing_a_x_m", "coil_current_a_x_a"])
+                              output=["sensor_a_x_pu", "sensor_a_x_filtered_pu", "bearing_a_x_m", "coil_current_a_x_a"])
     assert len(plant) == 101 and all(np.all(np.isfinite(plant[n])) for n in plant.dtype.names)
+    # The full plant (every FE bending mode below 10 kHz), chosen by its parameter.
+    full = fmpy.simulate_fmu(str(fmu_path("amb_plant")), stop_time=0.001, output_interval=TS,
+                             start_values={"plant_model": "full"}, output=["sensor_a_x_filtered_pu"])
+    assert len(full) == 21 and np.all(np.isfinite(full["sensor_a_x_filtered_pu"]))
+    assert not np.array_equal(full["sensor_a_x_filtered_pu"], plant["sensor_a_x_filtered_pu"][:21]), \
+        "the full plant has more modes: the same noise moves it otherwise"
     gate("fmpy.simulate_fmu", "both run", f"controller {ctrl['samples'][-1]} samples (ADC-to-DAC {latency} clocks), "
          f"plant {len(plant)} rows", "exact")
 
@@ -272,6 +278,8 @@ BAD_INPUT = textwrap.dedent("""
         fmu.exitInitializationMode()
         if what == "real":
             fmu.setReal([vr[name]], [float(value)])
+        elif what == "integer input":
+            fmu.setInteger([vr[name]], [int(value)])
         fmu.doStep(0.0, step)
     except Exception as e:
         print("RAISED", type(e).__name__, flush=True)
@@ -292,6 +300,9 @@ BAD_INPUT = textwrap.dedent("""
     ("amb_plant", "string", "plant_model", "medium", TS, "plant_model medium"),
     ("amb_plant", "none", "", "", 7e-6, "integration steps"),
     ("amb_plant", "integer", "seed", "-1", TS, "seed"),
+    ("amb_plant", "integer input", "current_command_clock_a_x", "5001", TS, "beyond the step's 5000 clocks"),
+    ("amb_plant", "real", "current_command_b_y_pu", "nan", TS, "current_command_b_y_pu"),
+    ("amb_plant", "real", "disturbance_x_n", "inf", TS, "disturbance_x_n / _pu: the disturbance force must be finite"),
 ])
 def test_bad_input_is_an_fmi_error_with_one_line(tmp_path, fmu, what, name, value, step, expect):
     script = tmp_path / "bad.py"
