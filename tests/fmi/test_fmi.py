@@ -58,6 +58,23 @@ def fmu_dir() -> Path:
     return fmu_path("amb_plant").parent
 
 
+_UNZIPPED: dict[str, str] = {}
+
+
+@pytest.fixture(scope="module", autouse=True)
+def unzip_folder(tmp_path_factory):
+    """Each FMU unzipped once into pytest's temporary folder (fmpy.extract alone leaves folders in /tmp)."""
+    _UNZIPPED["folder"] = str(tmp_path_factory.mktemp("fmu"))
+    yield
+    _UNZIPPED.clear()
+
+
+def unzipped(name: str) -> str:
+    if name not in _UNZIPPED:
+        _UNZIPPED[name] = extract(str(fmu_path(name)), f"{_UNZIPPED['folder']}/{name}")
+    return _UNZIPPED[name]
+
+
 def read_csv(path: Path) -> tuple[list[str], list[list[str]]]:
     with open(path, newline="") as f:
         rows = list(csv.reader(f))
@@ -212,7 +229,7 @@ def test_controller_on_a_recorded_trace_gives_the_recorded_words(bench_run, lane
     plant_md = read_model_description(str(fmu_path("amb_plant")))
     assert next(v.description for v in plant_md.modelVariables if v.name == "sensor_a_x_pu").count(
         f"{base_m * 1e6:.3f} um"), "both FMUs state the same air gap"
-    fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(path)), modelIdentifier="amb_controller",
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzipped("amb_controller"), modelIdentifier="amb_controller",
                     instanceName="recorded")
     fmu.instantiate()
     fmu.setupExperiment(startTime=0.0)
@@ -224,7 +241,7 @@ def test_controller_on_a_recorded_trace_gives_the_recorded_words(bench_run, lane
     # divides by the air gap it knows exactly, so the words come back.
     plant_base = None
     if unit == "m":
-        p = FMU2Slave(guid=plant_md.guid, unzipDirectory=extract(str(fmu_path("amb_plant"))),
+        p = FMU2Slave(guid=plant_md.guid, unzipDirectory=unzipped("amb_plant"),
                       modelIdentifier="amb_plant", instanceName="scale")
         p.instantiate()
         p.setupExperiment(startTime=0.0)
@@ -260,11 +277,11 @@ BAD_INPUT = textwrap.dedent("""
     import sys
     from fmpy import extract, read_model_description
     from fmpy.fmi2 import FMU2Slave
-    path, what, name, value, step = sys.argv[1], sys.argv[2], sys.argv[3], sys.argv[4], float(sys.argv[5])
+    path, what, name, value, step, folder = sys.argv[1:5] + [float(sys.argv[5]), sys.argv[6]]
     md = read_model_description(path)
     vr = {v.name: v.valueReference for v in md.modelVariables}
-    fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(path), modelIdentifier=md.coSimulation.modelIdentifier,
-                    instanceName="bad")
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(path, folder),
+                    modelIdentifier=md.coSimulation.modelIdentifier, instanceName="bad")
     fmu.instantiate()
     fmu.setupExperiment(startTime=0.0)
     fmu.enterInitializationMode()
@@ -307,7 +324,8 @@ BAD_INPUT = textwrap.dedent("""
 def test_bad_input_is_an_fmi_error_with_one_line(tmp_path, fmu, what, name, value, step, expect):
     script = tmp_path / "bad.py"
     script.write_text(BAD_INPUT)
-    result = subprocess.run([sys.executable, str(script), str(fmu_path(fmu)), what, name, value, str(step)],
+    result = subprocess.run([sys.executable, str(script), str(fmu_path(fmu)), what, name, value, str(step),
+                             str(tmp_path / "unzipped")],
                             capture_output=True, text=True, timeout=60)
     errors = [line for line in result.stdout.splitlines() if line.startswith("[ERROR]")]
     print(f"{fmu} {name or 'step'} {value or step}: {errors}")
@@ -327,7 +345,7 @@ def test_plant_state_restores_the_same_run():
     path = fmu_path("amb_plant")
     md = read_model_description(str(path))
     vr = {v.name: v.valueReference for v in md.modelVariables}
-    fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(path)), modelIdentifier="amb_plant", instanceName="s")
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzipped("amb_plant"), modelIdentifier="amb_plant", instanceName="s")
     fmu.instantiate()
     fmu.setupExperiment(startTime=0.0)
     fmu.enterInitializationMode()
