@@ -11,8 +11,8 @@
 // registers at its end and, per channel, the clock (from t_k) of its last write in the step: the
 // plant FMU takes a word from that clock on (rounded up to its integration step), as the bench's
 // plant does.
+#include <array>
 #include <cmath>
-#include <cstdio>
 #include <stdexcept>
 
 #include "amb_contract.h"
@@ -24,15 +24,6 @@
 namespace amb::fmi {
 namespace {
 
-constexpr const char* kAxisNames[] = {"a_x", "a_y", "b_x", "b_y"};
-constexpr int kAxes = contract::kAxes;
-
-std::string fixed(double v, int digits) {
-  char buf[48];
-  std::snprintf(buf, sizeof buf, "%.*f", digits, v);
-  return buf;
-}
-
 class ControllerUnit final : public Unit {
  public:
   explicit ControllerUnit(const std::string& resources) : model_dir_(resources + "/model") {
@@ -40,8 +31,7 @@ class ControllerUnit final : public Unit {
     const plant::PlantModel& pm = bundle_->plant();
     position_base_m_ = pm.position_base_m;
     current_base_a_ = pm.current_base_a;
-    const std::string pos = "1 pu = " + fixed(position_base_m_ * 1e6, 3) + " um (the air gap)";
-    const std::string cur = "1 pu = " + fixed(current_base_a_, 4) + " A (the maximum control current)";
+    const std::string pos = position_base_text(position_base_m_), cur = current_base_text(current_base_a_);
 
     variant_ = add({"variant", Type::kString, Causality::kParameter, Variability::kFixed, "",
                     "controller variant of controller.json: rigid, flexible_balanced, flexible_attenuating or "
@@ -116,12 +106,12 @@ class ControllerUnit final : public Unit {
 
   void initialize(double start_time_s) override {
     if (whole_clocks(start_time_s, "start time") != 0)
-      throw std::invalid_argument("start time " + std::to_string(start_time_s) +
+      throw std::invalid_argument("start time " + number(start_time_s) +
                                   " s: the controller starts at its first sample tick, t = 0");
     const std::string variant = text(variant_);
     const double lanes = value(lanes_);
     if (lanes != 1.0 && lanes != 4.0)
-      throw std::invalid_argument("lanes " + std::to_string(lanes) + ": must be 1 or 4");
+      throw std::invalid_argument("lanes " + number(lanes) + ": must be 1 or 4 (the Verilated builds)");
     const std::string unit = text(sensor_unit_);
     if (unit != "pu" && unit != "m") throw std::invalid_argument("sensor_unit " + unit + ": must be pu or m");
     metres_ = unit == "m";
@@ -139,14 +129,10 @@ class ControllerUnit final : public Unit {
     std::string speeds;
     for (const model::ScheduledDesign& d : bundle_->designs(variant)) {
       if (d.speed_rpm == speed) design = &d;
-      char buf[32];
-      std::snprintf(buf, sizeof buf, "%g", d.speed_rpm);
-      speeds += (speeds.empty() ? "" : ", ") + std::string(buf);
+      speeds += (speeds.empty() ? "" : ", ") + number(d.speed_rpm);
     }
     if (!design) {
-      char buf[32];
-      std::snprintf(buf, sizeof buf, "%g", speed);
-      throw std::invalid_argument("design_speed " + std::string(buf) + " rpm: " + variant +
+      throw std::invalid_argument("design_speed " + number(speed) + " rpm: " + variant +
                                   " has no design at that speed (design speeds: " + speeds + " rpm)");
     }
     bench::HdlLoopOptions o;
@@ -161,17 +147,15 @@ class ControllerUnit final : public Unit {
   }
 
   void step(double t_s, double h_s) override {
-    const uint64_t t = whole_clocks(t_s, "communication point"), h = whole_clocks(h_s, "step size");
-    if (t != clock_)
-      throw std::invalid_argument("communication point " + std::to_string(t_s) + " s: the controller is at " +
-                                  std::to_string(static_cast<double>(clock_) / contract::kClockHz) + " s");
-    if (h == 0 || h % contract::kSampleClocks != 0)
-      throw std::invalid_argument("step size " + std::to_string(h_s) +
-                                  " s: must be a whole number of samples (a multiple of 50 us)");
+    const auto [t, h] =
+        step_clocks(t_s, h_s, clock_, contract::kSampleClocks, "the controller", "samples (a multiple of 50 us)");
+    std::array<int64_t, kAxes> references{};
     for (int j = 0; j < kAxes; ++j) {
+      const std::string axis = kAxisNames[j];
       const double pu = metres_ ? value(sensor_m_[j]) / position_base_m_ : value(sensor_pu_[j]);
-      words_[static_cast<size_t>(j)] = static_cast<int32_t>(fx::word_of_pu(pu, ("sensor " + std::string(kAxisNames[j])).c_str()));
-      loop_->set_reference_pu(j, value(reference_[j]));
+      const std::string sensor = metres_ ? "sensor_" + axis + "_m / the air gap" : "sensor_" + axis + "_pu";
+      words_[static_cast<size_t>(j)] = static_cast<int32_t>(fx::word_of_pu(pu, sensor.c_str()));
+      references[static_cast<size_t>(j)] = fx::word_of_pu(value(reference_[j]), ("reference_" + axis + "_pu").c_str());
     }
     const bool comp = value(compensation_) != 0.0;
     if (comp && !loop_->model().program().compensated)
@@ -183,6 +167,7 @@ class ControllerUnit final : public Unit {
                                   " outputs force references, which need the compensation; set compensation "
                                   "true or use a current-input variant (e.g. flexible_balanced)");
     loop_->model().set_compensation(comp);
+    for (int j = 0; j < kAxes; ++j) loop_->model().set_reference_word(j, references[static_cast<size_t>(j)]);
     loop_->set_adc_words(words_);
     if (!enabled_) {
       loop_->enable();  // the next edge, t = 0, is the first tick (bench clock 0)

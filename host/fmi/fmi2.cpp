@@ -286,6 +286,8 @@ fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReferenc
 
 fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean) {
   Instance* in = of(c);
+  if (in->state == State::kError)
+    return in->fail("fmi2DoStep: an earlier call failed (its error is logged); call fmi2Reset or free the instance");
   if (in->state != State::kStepping) return in->fail("fmi2DoStep: initialise first (fmi2ExitInitializationMode)");
   try {
     in->unit->step(t, h);

@@ -24,23 +24,13 @@
 namespace amb::fmi {
 namespace {
 
-constexpr const char* kAxisNames[] = {"a_x", "a_y", "b_x", "b_y"};
-constexpr int kAxes = contract::kAxes;
-
-std::string fixed(double v, int digits) {
-  char buf[48];
-  std::snprintf(buf, sizeof buf, "%.*f", digits, v);
-  return buf;
-}
-
 class PlantUnit final : public Unit {
  public:
   explicit PlantUnit(const std::string& resources) : model_dir_(resources + "/model") {
     bundle_ = model::ModelBundle::load(model_dir_);
     const plant::PlantModel& pm = bundle_->plant();
     const plant::PlantOptions& d = pm.defaults;
-    const std::string pos = "1 pu = " + fixed(pm.position_base_m * 1e6, 3) + " um (the air gap)";
-    const std::string cur = "1 pu = " + fixed(pm.current_base_a, 4) + " A (the maximum control current)";
+    const std::string pos = position_base_text(pm.position_base_m), cur = current_base_text(pm.current_base_a);
 
     plant_model_ = add({"plant_model", Type::kString, Causality::kParameter, Variability::kFixed, "",
                         "reduced: plant.json, 4 rigid + 12 flexible modes (the paper's test plant); full: "
@@ -148,7 +138,7 @@ class PlantUnit final : public Unit {
 
   void initialize(double start_time_s) override {
     if (whole_clocks(start_time_s, "start time") != 0)
-      throw std::invalid_argument("start time " + std::to_string(start_time_s) + " s: the plant starts at rest at t = 0");
+      throw std::invalid_argument("start time " + number(start_time_s) + " s: the plant starts at rest at t = 0");
     const std::string which = text(plant_model_);
     if (which != "reduced" && which != "full")
       throw std::invalid_argument("plant_model " + which + ": must be reduced or full");
@@ -156,7 +146,7 @@ class PlantUnit final : public Unit {
     const plant::PlantModel& pm = run_bundle_->plant();
     plant::PlantOptions po = pm.defaults;
     const double seed = value(seed_);
-    if (seed < 0) throw std::invalid_argument("seed " + std::to_string(seed) + ": must be >= 0");
+    if (seed < 0) throw std::invalid_argument("seed " + number(seed) + ": must be >= 0");
     po.seed = static_cast<uint64_t>(seed);
     if (value(noise_) == 0.0) po.process_force_std_n = po.measurement_std_m = 0.0;
     po.touchdown = value(touchdown_) != 0.0;
@@ -164,7 +154,7 @@ class PlantUnit final : public Unit {
     if (!std::isfinite(po.speed_rpm)) throw std::invalid_argument("speed: must be finite");
     po.step_clocks = static_cast<int>(value(step_clocks_));
     if (po.step_clocks <= 0 || contract::kSampleClocks % static_cast<uint64_t>(po.step_clocks) != 0)
-      throw std::invalid_argument("step_clocks " + std::to_string(po.step_clocks) + ": must divide 5000");
+      throw std::invalid_argument("step_clocks " + std::to_string(po.step_clocks) + ": must be > 0 and divide the 5000-clock sample");
     if (!plant::parse_step_method(text(step_method_), &po.step_method))
       throw std::invalid_argument("step_method " + text(step_method_) + ": must be rk4 or transition");
     plant_ = std::make_unique<plant::Plant>(pm, po);  // std::invalid_argument naming the option
@@ -172,30 +162,27 @@ class PlantUnit final : public Unit {
   }
 
   void step(double t_s, double h_s) override {
-    const uint64_t t = whole_clocks(t_s, "communication point"), h = whole_clocks(h_s, "step size");
     const auto p = static_cast<uint64_t>(plant_->step_clocks());
-    if (t != plant_->clock())
-      throw std::invalid_argument("communication point " + std::to_string(t_s) + " s: the plant is at " +
-                                  std::to_string(plant_->time_s()) + " s");
-    if (h == 0 || h % p != 0)
-      throw std::invalid_argument("step size " + std::to_string(h_s) + " s: must be a whole number of the plant's " +
-                                  std::to_string(p) + "-clock integration steps");
+    const auto [t, h] = step_clocks(t_s, h_s, plant_->clock(), p, "the plant",
+                                    "the plant's " + std::to_string(p) + "-clock integration steps");
+    std::vector<Command> commands;  // every input checked before any takes effect
     for (int j = 0; j < kAxes; ++j) {
+      const std::string axis = kAxisNames[j];
       const double c = value(command_clock_[j]);
-      if (c > static_cast<double>(h))
-        throw std::invalid_argument("current_command_clock_" + std::string(kAxisNames[j]) + " " +
-                                    std::to_string(static_cast<long long>(c)) + ": beyond the step's " +
-                                    std::to_string(h) + " clocks");
+      if (c < -1 || c > static_cast<double>(h))
+        throw std::invalid_argument("current_command_clock_" + axis + " " + number(c) +
+                                    ": must be -1 (not written) or 0 .. the step's " + std::to_string(h) + " clocks");
       const uint64_t at = c <= 0 ? 0 : (static_cast<uint64_t>(c) + p - 1) / p * p;
-      const auto word = static_cast<int32_t>(
-          fx::word_of_pu(value(command_pu_[j]), ("current_command_" + std::string(kAxisNames[j]) + "_pu").c_str()));
-      pending_.push_back({t + at, j, word});
+      const auto word =
+          static_cast<int32_t>(fx::word_of_pu(value(command_pu_[j]), ("current_command_" + axis + "_pu").c_str()));
+      commands.push_back({t + at, j, word});
     }
     const double base = run_bundle_->plant().force_base_n;
     for (int a = 0; a < 2; ++a)
       if (!std::isfinite(value(disturbance_n_[a])) || !std::isfinite(value(disturbance_pu_[a])))
         throw std::invalid_argument(std::string("disturbance_") + (a == 0 ? "x" : "y") +
                                     "_n / _pu: the disturbance force must be finite");
+    pending_.insert(pending_.end(), commands.begin(), commands.end());
     plant_->set_disturbance_n(value(disturbance_n_[0]) + value(disturbance_pu_[0]) * base,
                               value(disturbance_n_[1]) + value(disturbance_pu_[1]) * base);
     while (plant_->clock() < t + h) {

@@ -61,7 +61,8 @@ std::string xml_escape(const std::string& s) {
   return out;
 }
 
-std::string number(double v) {
+// v as the model description writes it: every digit of the double.
+std::string exact(double v) {
   char buf[40];
   std::snprintf(buf, sizeof buf, "%.17g", v);
   return buf;
@@ -138,8 +139,8 @@ std::string model_description(const Unit& unit, const UnitInfo& info) {
     if (!used.empty()) throw std::logic_error("model_description: unit " + *used.begin() + " has no definition");
     x << "  </UnitDefinitions>\n";
   }
-  x << R"(  <DefaultExperiment startTime="0" stopTime=")" << number(info.default_stop_s) << R"(" stepSize=")"
-    << number(info.default_step_s) << R"("/>)" << "\n";
+  x << R"(  <DefaultExperiment startTime="0" stopTime=")" << exact(info.default_stop_s) << R"(" stepSize=")"
+    << exact(info.default_step_s) << R"("/>)" << "\n";
   x << "  <ModelVariables>\n";
   std::vector<unsigned> outputs;
   for (unsigned vr = 0; vr < unit.size(); ++vr) {
@@ -154,7 +155,7 @@ std::string model_description(const Unit& unit, const UnitInfo& info) {
     if (v.causality != Causality::kOutput) {
       x << R"( start=")";
       switch (v.type) {
-        case Type::kReal: x << number(v.start); break;
+        case Type::kReal: x << exact(v.start); break;
         case Type::kInteger: x << static_cast<long long>(v.start); break;
         case Type::kBoolean: x << (v.start != 0.0 ? "true" : "false"); break;
         case Type::kString: x << xml_escape(v.start_string); break;
@@ -177,11 +178,46 @@ uint64_t whole_clocks(double t_s, const char* what) {
   const double clocks = t_s * static_cast<double>(contract::kClockHz);
   if (!std::isfinite(clocks) || clocks < -1e-3)
     throw std::invalid_argument(std::string(what) + " " + number(t_s) + " s: must be finite and >= 0");
+  if (clocks > 0x1p62)
+    throw std::invalid_argument(std::string(what) + " " + number(t_s) + " s: beyond the 2^62 clocks (" +
+                                number(0x1p62 / static_cast<double>(contract::kClockHz)) + " s) a unit counts");
   const double r = std::round(clocks);
   if (std::fabs(clocks - r) > 1e-3)
     throw std::invalid_argument(std::string(what) + " " + number(t_s) +
                                 " s: not a whole number of 10 ns clocks (give a multiple of 1e-8 s)");
   return static_cast<uint64_t>(r);
+}
+
+StepClocks step_clocks(double t_s, double h_s, uint64_t now, uint64_t grain, const char* who,
+                       const std::string& grains) {
+  const StepClocks s{whole_clocks(t_s, "communication point"), whole_clocks(h_s, "step size")};
+  if (s.t != now)
+    throw std::invalid_argument("communication point " + number(t_s) + " s: " + who + " is at " +
+                                number(static_cast<double>(now) / static_cast<double>(contract::kClockHz)) +
+                                " s (steps follow each other; no rollback)");
+  if (s.h == 0 || s.h % grain != 0)
+    throw std::invalid_argument("step size " + number(h_s) + " s: must be a whole number of " + grains);
+  return s;
+}
+
+std::string fixed(double v, int digits) {
+  char buf[48];
+  std::snprintf(buf, sizeof buf, "%.*f", digits, v);
+  return buf;
+}
+
+std::string number(double v) {
+  char buf[40];
+  std::snprintf(buf, sizeof buf, "%.10g", v);
+  return buf;
+}
+
+std::string position_base_text(double position_base_m) {
+  return "1 pu = " + fixed(position_base_m * 1e6, 3) + " um (the air gap)";
+}
+
+std::string current_base_text(double current_base_a) {
+  return "1 pu = " + fixed(current_base_a, 4) + " A (the maximum control current)";
 }
 
 }  // namespace amb::fmi

@@ -15,7 +15,13 @@
 #include <string>
 #include <vector>
 
+#include "amb_contract.h"
+
 namespace amb::fmi {
+
+// The axes as the variables spell them, in the bench's order: bearing (sensor) A x, A y, B x, B y.
+inline constexpr const char* kAxisNames[contract::kAxes] = {"a_x", "a_y", "b_x", "b_y"};
+inline constexpr int kAxes = contract::kAxes;
 
 enum class Type { kReal, kInteger, kBoolean, kString };
 enum class Causality { kParameter, kInput, kOutput };
@@ -83,8 +89,27 @@ std::string model_description(const Unit& unit, const UnitInfo& info);
 const UnitInfo& unit_info();
 std::unique_ptr<Unit> make_unit(const std::string& resources_dir);
 
-// Helpers for the units: t (s) as a whole number of 10 ns clocks; throws std::invalid_argument
-// naming `what` when t is negative or more than 1e-3 clock away from one.
+// Helpers for the units. t (s) as a whole number of 10 ns clocks; throws std::invalid_argument
+// naming `what` when t is not finite, negative, beyond 2^62 clocks or more than 1e-3 clock away
+// from a whole number.
 uint64_t whole_clocks(double t_s, const char* what);
+
+// A communication step [t, t + h) in clocks, for a unit (`who`, e.g. "the plant") that is at
+// clock `now` and steps a whole number of `grain` clocks (`grains` names them in the error, e.g.
+// "samples (a multiple of 50 us)"). Throws std::invalid_argument naming the problem.
+struct StepClocks {
+  uint64_t t, h;
+};
+StepClocks step_clocks(double t_s, double h_s, uint64_t now, uint64_t grain, const char* who,
+                       const std::string& grains);
+
+// v with `digits` decimals (the scalings the descriptions state).
+std::string fixed(double v, int digits);
+// v with up to 10 significant digits, as %.10g prints it (the values in error messages: 10 ns in 100 s).
+std::string number(double v);
+// The per-unit bases as the descriptions state them: "1 pu = 1234.567 um (the air gap)",
+// "1 pu = 2.5000 A (the maximum control current)".
+std::string position_base_text(double position_base_m);
+std::string current_base_text(double current_base_a);
 
 }  // namespace amb::fmi

@@ -285,19 +285,19 @@ BAD_INPUT = textwrap.dedent("""
     fmu.instantiate()
     fmu.setupExperiment(startTime=0.0)
     fmu.enterInitializationMode()
-    if what == "string":
-        fmu.setString([vr[name]], [value])
-    elif what == "integer":
-        fmu.setInteger([vr[name]], [int(value)])
-    elif what == "parameter":
-        fmu.setReal([vr[name]], [float(value)])
     try:
+        if what == "string":
+            fmu.setString([vr[name]], [value])
+        elif what == "integer":
+            fmu.setInteger([vr[name]], [int(value)])
+        elif what == "parameter":
+            fmu.setReal([vr[name]], [float(value)])
         fmu.exitInitializationMode()
         if what == "real":
             fmu.setReal([vr[name]], [float(value)])
         elif what == "integer input":
             fmu.setInteger([vr[name]], [int(value)])
-        fmu.doStep(0.0, step)
+        fmu.doStep(float(value) if what == "at" else 0.0, step)
     except Exception as e:
         print("RAISED", type(e).__name__, flush=True)
         sys.exit(3)
@@ -305,19 +305,38 @@ BAD_INPUT = textwrap.dedent("""
 """)
 
 
+# Each: an FMU, how the value is set (string / integer / parameter: a Real parameter, all before
+# fmi2ExitInitializationMode; real / integer input: an input after it; at: the value is the
+# communication point of the step; none), the variable, the
+# value, the step size and what the one error line must say. Empty, negative, huge, non-finite and
+# wrong-typed values among them.
 @pytest.mark.parametrize("fmu,what,name,value,step,expect", [
     ("amb_controller", "string", "variant", "nope", TS, "variant nope: no such controller"),
-    ("amb_controller", "integer", "lanes", "3", TS, "lanes 3"),
-    ("amb_controller", "parameter", "design_speed", "4500", TS, "design_speed 4500"),
-    ("amb_controller", "string", "sensor_unit", "mm", TS, "sensor_unit mm"),
-    ("amb_controller", "none", "", "", 3e-5, "whole number of samples"),
-    ("amb_controller", "real", "sensor_a_x_pu", "2.5", TS, "outside the 24-bit Q1.22 range"),
+    ("amb_controller", "string", "variant", "", TS, "no such controller (choose one of rigid, flexible_balanced"),
+    ("amb_controller", "integer", "lanes", "3", TS, "lanes 3: must be 1 or 4"),
+    ("amb_controller", "integer", "lanes", "-1", TS, "lanes -1: must be 1 or 4"),
+    ("amb_controller", "parameter", "lanes", "4", TS, "lanes is not of the type set"),
+    ("amb_controller", "parameter", "design_speed", "4500", TS, "design_speed 4500 rpm"),
+    ("amb_controller", "parameter", "design_speed", "nan", TS, "design_speed: must be finite"),
+    ("amb_controller", "string", "sensor_unit", "mm", TS, "sensor_unit mm: must be pu or m"),
+    ("amb_controller", "none", "", "", 3e-5, "step size 3e-05 s: must be a whole number of samples"),
+    ("amb_controller", "none", "", "", -TS, "step size -5e-05 s: must be finite and >= 0"),
+    ("amb_controller", "none", "", "", 1e12, "beyond the 2^62 clocks"),
+    ("amb_controller", "at", "", "0.001", TS, "communication point 0.001 s: the controller is at 0 s"),
+    ("amb_controller", "real", "sensor_a_x_pu", "2.5", TS, "sensor_a_x_pu: 2.500000 pu is outside the 24-bit Q1.22"),
+    ("amb_controller", "real", "reference_b_y_pu", "nan", TS, "reference_b_y_pu: nan pu is outside"),
     ("amb_controller", "string", "variant", "flexible_compensated", TS, "compensation"),
-    ("amb_plant", "integer", "step_clocks", "333", TS, "step_clocks 333"),
-    ("amb_plant", "string", "plant_model", "medium", TS, "plant_model medium"),
-    ("amb_plant", "none", "", "", 7e-6, "integration steps"),
-    ("amb_plant", "integer", "seed", "-1", TS, "seed"),
-    ("amb_plant", "integer input", "current_command_clock_a_x", "5001", TS, "beyond the step's 5000 clocks"),
+    ("amb_plant", "integer", "step_clocks", "333", TS, "step_clocks 333: must be > 0 and divide"),
+    ("amb_plant", "integer", "step_clocks", "0", TS, "step_clocks 0: must be > 0"),
+    ("amb_plant", "string", "plant_model", "medium", TS, "plant_model medium: must be reduced or full"),
+    ("amb_plant", "string", "step_method", "", TS, "step_method : must be rk4 or transition"),
+    ("amb_plant", "parameter", "speed", "inf", TS, "speed: must be finite"),
+    ("amb_plant", "none", "", "", 7e-6, "whole number of the plant's 500-clock integration steps"),
+    ("amb_plant", "at", "", "-1e-4", TS, "communication point -0.0001 s: must be finite and >= 0"),
+    ("amb_plant", "integer", "seed", "-1", TS, "seed -1: must be >= 0"),
+    ("amb_plant", "integer input", "current_command_clock_a_x", "5001", TS,
+     "current_command_clock_a_x 5001: must be -1 (not written) or 0 .. the step's 5000 clocks"),
+    ("amb_plant", "integer input", "current_command_clock_b_x", "-2", TS, "current_command_clock_b_x -2: must be -1"),
     ("amb_plant", "real", "current_command_b_y_pu", "nan", TS, "current_command_b_y_pu"),
     ("amb_plant", "real", "disturbance_x_n", "inf", TS, "disturbance_x_n / _pu: the disturbance force must be finite"),
 ])
