@@ -7,7 +7,8 @@ cd "$root"
 
 debs=(cmake ninja-build g++ pkg-config verilator libeigen3-dev libgtest-dev yosys iverilog
       nlohmann-json3-dev libcli11-dev libglib2.0-dev python3-venv
-      clang libclang-rt-14-dev)   # clang + its libFuzzer/sanitizer runtimes: tests/fuzz_libfuzzer
+      clang libclang-rt-14-dev    # clang + its libFuzzer/sanitizer runtimes: tests/fuzz_libfuzzer
+      strace)                     # tests/fmi: what a copied FMU opens at run time
 missing=()
 for p in "${debs[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

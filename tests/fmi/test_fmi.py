@@ -16,6 +16,7 @@ import importlib.util
 import json
 import os
 import re
+import shutil
 import subprocess
 import sys
 import textwrap
@@ -204,14 +205,47 @@ def test_without_the_write_clocks_it_is_another_loop(loop, fmu_dir, bench_run):
     assert len(differ) > 0
 
 
-def test_docs_script_runs_as_a_script(fmu_dir, tmp_path):
-    script, out = tmp_path / "closed_loop.py", tmp_path / "loop.csv"
+def opened_paths(trace: Path) -> set[str]:
+    """The absolute paths in an strace -e trace=%file log (opened, probed or executed)."""
+    paths = set()
+    for line in trace.read_text(errors="replace").splitlines():
+        for m in re.finditer(r'"((?:[^"\\]|\\.)*)"', line):
+            if m.group(1).startswith("/"):
+                paths.add(m.group(1))
+    return paths
+
+
+def test_docs_script_runs_copied_fmus_and_opens_nothing_outside_them(fmu_dir, bench_run, tmp_path):
+    # An FMU must carry all it reads: both copied to a folder of their own, the docs' script run
+    # there as a script under strace; no file of the checkout or the build may be touched (the
+    # venv's Python and FMPy aside), and the rows are the bench's.
+    strace = shutil.which("strace")
+    if strace is None:
+        pytest.fail("no strace (scripts/setup.sh installs it): it shows what the FMUs open")
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    for name in ("amb_controller", "amb_plant"):
+        shutil.copy(fmu_path(name), elsewhere)
+    script, out, trace = elsewhere / "closed_loop.py", elsewhere / "loop.csv", tmp_path / "strace.log"
     script.write_text(docs_script())
-    result = subprocess.run([sys.executable, str(script), str(fmu_dir), str(out), "0.01"],
-                            capture_output=True, text=True, timeout=120)
+    result = subprocess.run([strace, "-f", "-qq", "-s", "4096", "-e", "trace=%file", "-o", str(trace),
+                             sys.executable, str(script), str(elsewhere), str(out), "0.01"],
+                            capture_output=True, text=True, timeout=120, cwd=elsewhere)
     assert result.returncode == 0, result.stderr
+    allowed = [Path(sys.prefix).resolve()]
+    forbidden = [ROOT.resolve(), fmu_dir.resolve().parent]
+    outside = sorted(p for p in opened_paths(trace)
+                     if any(Path(p).is_relative_to(f) for f in forbidden)
+                     and not any(Path(p).is_relative_to(a) for a in allowed))
+    unzipped = sorted(p for p in opened_paths(trace) if p.endswith("/resources/model/plant.json"))
+    gate("copied FMUs: paths of the checkout or the build touched", "none", f"{len(outside)} "
+         f"({outside[:3]}); the FMUs read {unzipped}", "exact")
+    assert unzipped and not outside, outside
     header, rows = read_csv(out)
+    _, bench_header, bench_rows = bench_run
+    names = [f"{n}[{j}]" for n in ("adc_word", "dac_word") for j in range(4)]
     assert header[:2] == ["sample", "sensor_position_pu[0]"] and len(rows) == 201
+    assert np.array_equal(columns(header, rows, names), columns(bench_header, bench_rows[:201], names))
 
 
 # ---- the controller alone on a recorded trace ---------------------------------------------------
