@@ -29,12 +29,11 @@ set(AMB_FMU_DIR "${CMAKE_BINARY_DIR}/fmu")
 set(amb_fmu_model_files plant.json plant_full.json force_field.json bench_plant.json actuator.json controller.json)
 set(amb_fmu_model_dirs_controller controller controller_schedule interp)
 set(amb_fmu_model_dirs_plant "")
-# Every library linked into an FMU is position-independent: the Verilated controller, amb_golden
-# and amb_model are; the plant's sources are compiled twice (amb_plant_pic, host/plant), and the
-# controller unit compiles the bench's host/bench/hdl_loop.cpp itself (the one file of amb_bench
-# it needs: the bench's libraries stay as they are).
+# Every library linked into an FMU is position-independent: the Verilated controller, amb_golden,
+# amb_model and amb_plant (host/plant) are, and the controller unit compiles the bench's
+# host/bench/hdl_loop.cpp itself (the one file of amb_bench it needs: amb_bench stays as it is).
 set(amb_fmu_links_controller amb_v_amb_controller Eigen3::Eigen)
-set(amb_fmu_links_plant amb_plant_pic amb_model)
+set(amb_fmu_links_plant amb_plant amb_model)
 set(amb_fmu_sources_controller "${CMAKE_SOURCE_DIR}/host/bench/hdl_loop.cpp")
 set(amb_fmu_sources_plant "")
 
