@@ -40,6 +40,10 @@ class ControllerUnit final : public Unit {
     lanes_ = add({"lanes", Type::kInteger, Causality::kParameter, Variability::kFixed, "",
                   "MAC lanes of the Verilated build: 1 (the paper's hardware) or 4 (same words, earlier in the sample)",
                   1.0, ""});
+    interpolator_ = add({"interpolator", Type::kString, Causality::kParameter, Variability::kFixed, "",
+                         "inverse-nonlinearity interpolator of the Verilated build (used with the compensation): "
+                         "sum_of_areas (hil_bench's default) or quadratic (1 lane only; hil_bench --interpolator)",
+                         0.0, "sum_of_areas"});
     design_speed_ = add({"design_speed", Type::kReal, Causality::kParameter, Variability::kFixed, "rpm",
                          "rotor speed the controller design was made for: one of the speed schedule's design "
                          "speeds (0 = the standstill design)",
@@ -137,6 +141,14 @@ class ControllerUnit final : public Unit {
     }
     bench::HdlLoopOptions o;
     o.lanes = static_cast<int>(lanes);
+    const std::string interpolator = text(interpolator_);
+    if (interpolator != "sum_of_areas" && interpolator != "quadratic")
+      throw std::invalid_argument("interpolator " + interpolator + ": must be sum_of_areas or quadratic");
+    o.interpolator = interpolator == "quadratic" ? verilated::Interpolator::kQuadratic
+                                                 : verilated::Interpolator::kSumOfAreas;
+    if (!verilated::AmbControllerModel::has_build(o.interpolator, o.lanes))
+      throw std::invalid_argument("lanes " + number(lanes) + " with interpolator " + interpolator +
+                                  ": no such Verilated build (4 lanes: sum_of_areas only)");
     o.program = bundle_->controller_program(variant, o.lanes, design->dir);
     o.table_dir = bundle_->interp_dir();
     o.variant = variant;
@@ -204,7 +216,7 @@ class ControllerUnit final : public Unit {
   std::string model_dir_;
   std::shared_ptr<const model::ModelBundle> bundle_;
   double position_base_m_ = 0.0, current_base_a_ = 0.0;
-  unsigned variant_, lanes_, design_speed_, sensor_unit_, compensation_;
+  unsigned variant_, lanes_, interpolator_, design_speed_, sensor_unit_, compensation_;
   unsigned sensor_pu_[kAxes], sensor_m_[kAxes], reference_[kAxes];
   unsigned current_pu_[kAxes], current_a_[kAxes], dac_word_[kAxes], write_clock_[kAxes];
   unsigned samples_, overruns_, adc_to_dac_, adc_to_dac_max_, compute_, compute_max_, mac_saturations_, dac_missing_;

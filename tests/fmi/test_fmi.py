@@ -84,20 +84,33 @@ def read_csv(path: Path) -> tuple[list[str], list[list[str]]]:
     return rows[0], rows[1:]
 
 
-@pytest.fixture(scope="module")
-def bench_run() -> tuple[dict, list[str], list[list[str]]]:
-    """hil_bench --scenario disturbance with the word columns: the reference run."""
+def run_bench(name: str, args: list[str]) -> tuple[dict, list[str], list[list[str]]]:
+    """hil_bench ARGS with the word columns (--csv-words): report, CSV header and rows."""
     out = bench_paths.report_dir("fmi")
-    report, table = out / "disturbance.json", out / "disturbance.csv"
-    result = subprocess.run([str(bench_paths.hil_bench()), "--scenario", "disturbance", "--report", str(report),
-                             "--csv", str(table), "--csv-words"], capture_output=True, text=True, timeout=240)
+    report, table = out / f"{name}.json", out / f"{name}.csv"
+    result = subprocess.run([str(bench_paths.hil_bench()), *args, "--report", str(report), "--csv", str(table),
+                             "--csv-words"], capture_output=True, text=True, timeout=240)
     if result.returncode != 0:
-        pytest.fail(f"hil_bench --scenario disturbance failed ({result.returncode}): {result.stderr.strip()}")
+        pytest.fail(f"hil_bench {' '.join(args)} failed ({result.returncode}): {result.stderr.strip()}")
     header, rows = read_csv(table)
     for column in ["sensor_position_pu[0]"] + [f"{n}[{j}]" for n in ("adc_word", "dac_word") for j in range(4)]:
         if column not in header:
             pytest.fail(f"{table}: no column {column} (hil_bench --csv-words)")
     return json.loads(report.read_text()), header, rows
+
+
+@pytest.fixture(scope="module")
+def bench_run() -> tuple[dict, list[str], list[list[str]]]:
+    """hil_bench --scenario disturbance: the reference run."""
+    return run_bench("disturbance", ["--scenario", "disturbance"])
+
+
+@pytest.fixture(scope="module")
+def compensated_run() -> tuple[dict, list[str], list[list[str]]]:
+    """The same step force under the compensated controller with the quadratic interpolator, 30 ms."""
+    return run_bench("compensated_quadratic", ["--scenario", "disturbance", "--controller", "flexible_compensated",
+                                               "--compensation", "on", "--interpolator", "quadratic",
+                                               "--duration", "0.03"])
 
 
 def docs_script() -> str:
@@ -250,9 +263,13 @@ def test_docs_script_runs_copied_fmus_and_opens_nothing_outside_them(fmu_dir, be
 
 # ---- the controller alone on a recorded trace ---------------------------------------------------
 
-@pytest.mark.parametrize("lanes,unit", [(1, "pu"), (4, "m")])
-def test_controller_on_a_recorded_trace_gives_the_recorded_words(bench_run, lanes, unit):
-    _, header, rows = bench_run
+@pytest.mark.parametrize("run,lanes,unit,variant,interpolator", [
+    ("bench_run", 1, "pu", "flexible_balanced", "sum_of_areas"),
+    ("bench_run", 4, "m", "flexible_balanced", "sum_of_areas"),
+    ("compensated_run", 1, "pu", "flexible_compensated", "quadratic"),
+])
+def test_controller_on_a_recorded_trace_gives_the_recorded_words(request, run, lanes, unit, variant, interpolator):
+    _, header, rows = request.getfixturevalue(run)
     adc = columns(header, rows, [f"adc_word[{j}]" for j in range(4)])
     dac = columns(header, rows, [f"dac_word[{j}]" for j in range(4)])
     path = fmu_path("amb_controller")
@@ -269,7 +286,8 @@ def test_controller_on_a_recorded_trace_gives_the_recorded_words(bench_run, lane
     fmu.setupExperiment(startTime=0.0)
     fmu.enterInitializationMode()
     fmu.setInteger([vr["lanes"]], [lanes])
-    fmu.setString([vr["sensor_unit"]], [unit])
+    fmu.setString([vr["sensor_unit"], vr["variant"], vr["interpolator"]], [unit, variant, interpolator])
+    fmu.setBoolean([vr["compensation"]], [variant == "flexible_compensated"])
     fmu.exitInitializationMode()
     # The metre inputs: the plant FMU's own scaling (word x 2^-22 x the air gap); the controller
     # divides by the air gap it knows exactly, so the words come back.
@@ -300,7 +318,8 @@ def test_controller_on_a_recorded_trace_gives_the_recorded_words(bench_run, lane
             first = k if first is None else first
     fmu.terminate()
     fmu.freeInstance()
-    gate(f"controller FMU on the recorded trace ({lanes} lane(s), {unit})", "the recorded DAC words, every sample",
+    gate(f"controller FMU on the recorded trace ({variant}, {interpolator}, {lanes} lane(s), {unit})",
+         "the recorded DAC words, every sample",
          f"{mismatches} of {len(rows) - 1} samples differ (first {first})", "exact")
     assert np.any(dac != 0) and mismatches == 0
 
@@ -353,6 +372,7 @@ BAD_INPUT = textwrap.dedent("""
     ("amb_controller", "parameter", "design_speed", "4500", TS, "design_speed 4500 rpm"),
     ("amb_controller", "parameter", "design_speed", "nan", TS, "design_speed: must be finite"),
     ("amb_controller", "string", "sensor_unit", "mm", TS, "sensor_unit mm: must be pu or m"),
+    ("amb_controller", "string", "interpolator", "cubic", TS, "interpolator cubic: must be sum_of_areas or quadratic"),
     ("amb_controller", "none", "", "", 3e-5, "step size 3e-05 s: must be a whole number of samples"),
     ("amb_controller", "none", "", "", -TS, "step size -5e-05 s: must be finite and >= 0"),
     ("amb_controller", "none", "", "", 1e12, "beyond the 2^62 clocks"),
@@ -392,6 +412,10 @@ def test_compensated_variant_runs_with_compensation_on():
                             start_values={"variant": "flexible_compensated", "compensation": True},
                             output=["samples", "dac_missing"])
     assert res["samples"][-1] == 20 and res["dac_missing"][-1] == 0
+    # 4 lanes exist with the sum of areas only (as hil_bench --lanes 4): the quadratic one is refused.
+    with pytest.raises(fmpy.fmi1.FMICallException, match="fmi2ExitInitializationMode"):
+        fmpy.simulate_fmu(str(fmu_path("amb_controller")), stop_time=0.001, output_interval=TS,
+                          start_values={"lanes": 4, "interpolator": "quadratic"})
 
 
 def test_plant_state_restores_the_same_run():
