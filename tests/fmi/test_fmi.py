@@ -76,6 +76,26 @@ def unzipped(name: str) -> str:
     return _UNZIPPED[name]
 
 
+def started(name: str, instance: str, init=None) -> tuple[FMU2Slave, dict[str, int]]:
+    """An instance of FMU `name` initialised at t = 0, and its value references; init(fmu, vr) sets
+    parameters in initialisation mode."""
+    md = read_model_description(str(fmu_path(name)))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzipped(name), modelIdentifier=name, instanceName=instance)
+    fmu.instantiate()
+    fmu.setupExperiment(startTime=0.0)
+    fmu.enterInitializationMode()
+    if init:
+        init(fmu, vr)
+    fmu.exitInitializationMode()
+    return fmu, vr
+
+
+def stopped(fmu: FMU2Slave) -> None:
+    fmu.terminate()
+    fmu.freeInstance()
+
+
 def read_csv(path: Path) -> tuple[list[str], list[list[str]]]:
     with open(path, newline="") as f:
         rows = list(csv.reader(f))
@@ -272,38 +292,27 @@ def test_controller_on_a_recorded_trace_gives_the_recorded_words(request, run, l
     _, header, rows = request.getfixturevalue(run)
     adc = columns(header, rows, [f"adc_word[{j}]" for j in range(4)])
     dac = columns(header, rows, [f"dac_word[{j}]" for j in range(4)])
-    path = fmu_path("amb_controller")
-    md = read_model_description(str(path))
-    vr = {v.name: v.valueReference for v in md.modelVariables}
+    md = read_model_description(str(fmu_path("amb_controller")))
     base_m = float(re.search(r"1 pu = ([0-9.]+) um", next(v.description for v in md.modelVariables
                                                           if v.name == "sensor_a_x_pu")).group(1)) * 1e-6
     plant_md = read_model_description(str(fmu_path("amb_plant")))
     assert next(v.description for v in plant_md.modelVariables if v.name == "sensor_a_x_pu").count(
         f"{base_m * 1e6:.3f} um"), "both FMUs state the same air gap"
-    fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzipped("amb_controller"), modelIdentifier="amb_controller",
-                    instanceName="recorded")
-    fmu.instantiate()
-    fmu.setupExperiment(startTime=0.0)
-    fmu.enterInitializationMode()
-    fmu.setInteger([vr["lanes"]], [lanes])
-    fmu.setString([vr["sensor_unit"], vr["variant"], vr["interpolator"]], [unit, variant, interpolator])
-    fmu.setBoolean([vr["compensation"]], [variant == "flexible_compensated"])
-    fmu.exitInitializationMode()
+
+    def init(fmu, vr):
+        fmu.setInteger([vr["lanes"]], [lanes])
+        fmu.setString([vr["sensor_unit"], vr["variant"], vr["interpolator"]], [unit, variant, interpolator])
+        fmu.setBoolean([vr["compensation"]], [variant == "flexible_compensated"])
+
+    fmu, vr = started("amb_controller", "recorded", init)
     # The metre inputs: the plant FMU's own scaling (word x 2^-22 x the air gap); the controller
     # divides by the air gap it knows exactly, so the words come back.
     plant_base = None
     if unit == "m":
-        p = FMU2Slave(guid=plant_md.guid, unzipDirectory=unzipped("amb_plant"),
-                      modelIdentifier="amb_plant", instanceName="scale")
-        p.instantiate()
-        p.setupExperiment(startTime=0.0)
-        p.enterInitializationMode()
-        p.exitInitializationMode()
-        pvr = {v.name: v.valueReference for v in plant_md.modelVariables}
+        p, pvr = started("amb_plant", "scale")
         m, pu = p.getReal([pvr["sensor_a_x_m"], pvr["sensor_a_x_pu"]])
         plant_base = m / pu if pu != 0 else None
-        p.terminate()
-        p.freeInstance()
+        stopped(p)
         assert plant_base is not None, "the plant at rest should read a noisy, nonzero ADC value"
     inputs = [vr[f"sensor_{a}_{unit}"] for a in AXES]
     words = [vr[f"dac_word_{a}"] for a in AXES]
@@ -316,8 +325,7 @@ def test_controller_on_a_recorded_trace_gives_the_recorded_words(request, run, l
         if list(got) != list(dac[k + 1]):
             mismatches += 1
             first = k if first is None else first
-    fmu.terminate()
-    fmu.freeInstance()
+    stopped(fmu)
     gate(f"controller FMU on the recorded trace ({variant}, {interpolator}, {lanes} lane(s), {unit})",
          "the recorded DAC words, every sample",
          f"{mismatches} of {len(rows) - 1} samples differ (first {first})", "exact")
@@ -419,14 +427,7 @@ def test_compensated_variant_runs_with_compensation_on():
 
 
 def test_plant_state_restores_the_same_run():
-    path = fmu_path("amb_plant")
-    md = read_model_description(str(path))
-    vr = {v.name: v.valueReference for v in md.modelVariables}
-    fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzipped("amb_plant"), modelIdentifier="amb_plant", instanceName="s")
-    fmu.instantiate()
-    fmu.setupExperiment(startTime=0.0)
-    fmu.enterInitializationMode()
-    fmu.exitInitializationMode()
+    fmu, vr = started("amb_plant", "s")
     out = [vr[f"sensor_{a}_filtered_pu"] for a in AXES] + [vr[f"bearing_{a}_m"] for a in AXES]
     fmu.setReal([vr["disturbance_x_pu"], vr["current_command_a_x_pu"]], [0.3, 0.05])
     t = 0.0
@@ -448,8 +449,7 @@ def test_plant_state_restores_the_same_run():
     fmu.setFMUstate(state)
     again = run(saved_t)
     fmu.freeFMUstate(state)
-    fmu.terminate()
-    fmu.freeInstance()
+    stopped(fmu)
     assert first == again and first[0] != first[-1]
 
 
