@@ -26,17 +26,25 @@ SUBCOMMANDS = {
 }
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m gen", description=__doc__.splitlines()[0])
+def build_parser() -> tuple[argparse.ArgumentParser, dict]:
+    """The command line's parser and the subcommands' modules. Raises ConfigError (a module reads
+    config/hardware.toml when imported)."""
+    from gen.cli_args import OneLineParser
+    parser = OneLineParser(prog="python -m gen", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True, metavar="SUBCOMMAND")
     modules = {}
-    try:   # the modules read config/hardware.toml when imported (gen.contract)
+    for name, (module_name, help_text) in SUBCOMMANDS.items():
+        p = sub.add_parser(name, help=help_text, description=help_text)
+        module = importlib.import_module(module_name)
+        module.add_arguments(p)
+        modules[name] = module
+    return parser, modules
+
+
+def main(argv: list[str] | None = None) -> int:
+    try:
         from gen.fixedpoint import FormatError
-        for name, (module_name, help_text) in SUBCOMMANDS.items():
-            p = sub.add_parser(name, help=help_text, description=help_text)
-            module = importlib.import_module(module_name)
-            module.add_arguments(p)
-            modules[name] = module
+        parser, modules = build_parser()
     except ConfigError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
@@ -44,9 +52,12 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return int(modules[args.command].run(args) or 0)
     except (ConfigError, FormatError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
+        print(f"error: {' '.join(str(exc).split())}", file=sys.stderr)
         return 2
-
+    except OSError as exc:  # a file that cannot be read or written (a full disk, a device, a folder in the way)
+        from gen.cli_args import os_error_line
+        print(f"error: python -m gen {args.command}: {os_error_line(exc)}", file=sys.stderr)
+        return 2
 
 if __name__ == "__main__":
     sys.exit(main())

@@ -24,6 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
+from gen.cli_args import PathArg
 from gen.actuator import DISTURBANCE_PU, Actuator, load_actuator
 from gen.actuator_tables import (QUADRATIC_TERMS, quadratic_surface_table, sum_of_areas_table,
                                  table_errors)
@@ -40,7 +41,7 @@ DELAY_MODEL = ("first-order lag 1/(1 + s*T_d) of the coil voltage inside the cur
 
 
 def add_arguments(p):
-    p.add_argument("--config", type=Path, default=CONFIG_DIR / "actuator.toml",
+    p.add_argument("--config", type=PathArg("in"), default=CONFIG_DIR / "actuator.toml",
                    help="actuator config (default config/actuator.toml)")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
 

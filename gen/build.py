@@ -11,7 +11,8 @@ import os
 import sys
 from pathlib import Path
 
-from gen.config import CONFIG_DIR
+from gen.cli_args import PathArg, output_folder
+from gen.config import CONFIG_DIR, ConfigError
 
 WRITERS = [
     "gen.rotor_cli",
@@ -26,8 +27,8 @@ WRITERS = [
 
 
 def add_arguments(p):
-    p.add_argument("--out", required=True, type=Path, help="folder for the artefacts (build/model)")
-    p.add_argument("--config-dir", type=Path, default=CONFIG_DIR, help="folder of the TOML configs")
+    p.add_argument("--out", required=True, type=PathArg("out", folder=True), help="folder for the artefacts (build/model)")
+    p.add_argument("--config-dir", type=PathArg("in", folder=True), default=CONFIG_DIR, help="folder of the TOML configs")
 
 
 def _single_threaded_blas() -> None:
@@ -53,7 +54,9 @@ def _single_threaded_blas() -> None:
 def run(args) -> int:
     _single_threaded_blas()
     out = args.out
-    out.mkdir(parents=True, exist_ok=True)
+    problem = output_folder(out)
+    if problem:
+        raise ConfigError(out, "--out", problem)
     written: list[str] = []
     for name in WRITERS:
         module = importlib.import_module(name)

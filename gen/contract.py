@@ -21,6 +21,8 @@ import argparse
 from dataclasses import dataclass
 from pathlib import Path
 
+from gen.cli_args import PathArg, output_folder
+
 from gen.config import CONFIG_DIR, ConfigError, Table, load_toml
 
 CONTRACT_PATH = CONFIG_DIR / "hardware.toml"
@@ -184,10 +186,10 @@ def cmake_variables(c: Contract = CONTRACT) -> str:
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--config", type=Path, default=CONTRACT_PATH,
+    p.add_argument("--config", type=PathArg("in"), default=CONTRACT_PATH,
                    help="the contract to read (default: config/hardware.toml)")
-    p.add_argument("--out", type=Path, help="write amb_contract.h, amb_contract.cmake and amb_pkg.sv here")
-    p.add_argument("--hdl", type=Path, help="write the HDL's copy of the package, amb_pkg.sv, into this folder "
+    p.add_argument("--out", type=PathArg("out", folder=True), help="write amb_contract.h, amb_contract.cmake and amb_pkg.sv here")
+    p.add_argument("--hdl", type=PathArg("out", folder=True), help="write the HDL's copy of the package, amb_pkg.sv, into this folder "
                    "(the repository's is hdl/)")
 
 
@@ -199,7 +201,9 @@ def _write_if_changed(path: Path, text: str) -> None:
 def run(args) -> int:
     c = load_contract(args.config)
     if args.out:
-        args.out.mkdir(parents=True, exist_ok=True)
+        problem = output_folder(args.out)
+        if problem:
+            raise ConfigError(args.out, "--out", problem)
         _write_if_changed(args.out / "amb_contract.h", cpp_header(c))     # unchanged: nothing recompiles
         _write_if_changed(args.out / "amb_contract.cmake", cmake_variables(c))
         _write_if_changed(args.out / "amb_pkg.sv", sv_package(c))

@@ -32,6 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
+from gen.cli_args import PathArg, Text
 from gen.config import CONFIG_DIR, ConfigError
 from gen.fixedpoint import Q_COEFFICIENT, Q_VARIABLE
 from gen.statespace import write_json
@@ -325,8 +326,8 @@ def print_report(config_dir: Path = CONFIG_DIR) -> None:
 
 
 def add_arguments(p):
-    p.add_argument("--config-dir", type=Path, default=CONFIG_DIR, help="folder of the TOML configs")
-    p.add_argument("--variant", default=None, help="design only this variant")
+    p.add_argument("--config-dir", type=PathArg("in", folder=True), default=CONFIG_DIR, help="folder of the TOML configs")
+    p.add_argument("--variant", type=Text("a controller variant"), default=None, help="design only this variant")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.add_argument("--schedule", action="store_true",
                    help="also design at every speed of [schedule] and print the analysis per speed")

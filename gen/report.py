@@ -4,14 +4,15 @@ from __future__ import annotations
 import importlib
 from pathlib import Path
 
+from gen.cli_args import PathArg
 from gen.config import CONFIG_DIR
 
 PARTS = ["gen.rotor_cli", "gen.actuator_cli", "gen.statespace_cli"]
 
 
 def add_arguments(p):
-    p.add_argument("--model", type=Path, default=Path("build/model"), help="folder of the artefacts")
-    p.add_argument("--config-dir", type=Path, default=CONFIG_DIR, help="folder of the TOML configs")
+    p.add_argument("--model", type=PathArg("in", folder=True), default=Path("build/model"), help="folder of the artefacts")
+    p.add_argument("--config-dir", type=PathArg("in", folder=True), default=CONFIG_DIR, help="folder of the TOML configs")
 
 
 def run(args) -> int:

@@ -25,6 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
+from gen.cli_args import PathArg
 from gen import rotor_fit as paper
 from gen.config import CONFIG_DIR
 from gen.rotor import MM, RotorModel, load_rotor
@@ -103,7 +104,7 @@ def format_report(data: dict) -> str:
 
 
 def add_arguments(p):
-    p.add_argument("--config", type=Path, default=DEFAULT_CONFIG, help="rotor config (default config/rotor.toml)")
+    p.add_argument("--config", type=PathArg("in"), default=DEFAULT_CONFIG, help="rotor config (default config/rotor.toml)")
     p.add_argument("--json", action="store_true", help="print the figures as JSON")
 
 

@@ -36,6 +36,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
+from gen.cli_args import Float, PathArg, Text
 from gen.config import CONFIG_DIR, ConfigError
 from gen.statespace import BEARING_AXES, StateSpace
 
@@ -351,15 +352,15 @@ def plot_comparison(rep: dict, loop: Loop, cmp: dict, path: Path | str) -> Path:
 # Command line
 # ----------------------------------------------------------------------------------------------
 def add_arguments(p):
-    p.add_argument("--report", type=Path, default=None,
+    p.add_argument("--report", type=PathArg("in"), default=None,
                    help="a sweep report (hil_bench --scenario sweep): compare its measurement with the prediction")
-    p.add_argument("--plot", type=Path, default=None, help="write the Bode plot (PNG) of measurement and prediction")
-    p.add_argument("--json", type=Path, default=None, help="write the comparison (or the prediction) as JSON")
-    p.add_argument("--model", type=Path, default=None, help="model folder (default: the report's, else build/model)")
-    p.add_argument("--config-dir", type=Path, default=CONFIG_DIR, help="folder of the TOML configs")
-    p.add_argument("--variant", default=None, help="without --report: the variant to predict")
-    p.add_argument("--speed", type=float, default=0.0, help="without --report: rotor speed, rpm")
-    p.add_argument("--design-speed", type=float, default=0.0, help="without --report: the design's speed, rpm")
+    p.add_argument("--plot", type=PathArg("out"), default=None, help="write the Bode plot (PNG) of measurement and prediction")
+    p.add_argument("--json", type=PathArg("out"), default=None, help="write the comparison (or the prediction) as JSON")
+    p.add_argument("--model", type=PathArg("in", folder=True), default=None, help="model folder (default: the report's, else build/model)")
+    p.add_argument("--config-dir", type=PathArg("in", folder=True), default=CONFIG_DIR, help="folder of the TOML configs")
+    p.add_argument("--variant", type=Text("a controller variant"), default=None, help="without --report: the variant to predict")
+    p.add_argument("--speed", type=Float(-30000.0, 30000.0, unit="rpm"), default=0.0, help="without --report: rotor speed, rpm")
+    p.add_argument("--design-speed", type=Float(0.0, 30000.0, unit="rpm"), default=0.0, help="without --report: the design's speed, rpm")
     p.add_argument("--plant", default="reduced", choices=PLANT_MODELS, help="without --report: the plant model")
 
 

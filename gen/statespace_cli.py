@@ -24,6 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
+from gen.cli_args import PathArg
 from gen.config import CONFIG_DIR
 from gen.fixedpoint import Q_COEFFICIENT
 from gen.statespace import emulator_model, load_plant_config, overall_model, write_json
@@ -118,7 +119,7 @@ def print_report(config_dir: Path = CONFIG_DIR) -> None:
 
 
 def add_arguments(p):
-    p.add_argument("--config-dir", type=Path, default=CONFIG_DIR, help="folder of the TOML configs")
+    p.add_argument("--config-dir", type=PathArg("in", folder=True), default=CONFIG_DIR, help="folder of the TOML configs")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
 
 

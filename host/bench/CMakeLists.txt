@@ -11,6 +11,7 @@ add_library(amb_bench STATIC
   metrics.cpp
   modal_damping.cpp
   extensions.cpp
+  output_file.cpp
   shadow.cpp
   faults.cpp
   gain_schedule.cpp

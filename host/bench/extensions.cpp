@@ -17,11 +17,8 @@ constexpr std::array<char, 2> kPlanes{'x', 'y'};
 }  // namespace
 
 void SignalSink::open_csv(const std::string& path) {
-  csv_ = std::fopen(path.c_str(), "w");
-  if (!csv_)
-    throw OutputError(path + ": cannot create the CSV (" + std::strerror(errno) +
-                      "; check that the folder exists and is writable)");
-  csv_path_ = path;
+  csv_out_ = std::make_unique<OutputFile>("--csv", path);
+  csv_ = csv_out_->open();
   csv_buffer_.resize(1 << 20);
   std::setvbuf(csv_, csv_buffer_.data(), _IOFBF, csv_buffer_.size());
   std::string header = lcm::signals_csv_header();
@@ -76,6 +73,7 @@ void SignalSink::on_sample(const Scheduler& s, const SampleEvent&) {
       for (double a : s.plant().dac_current_a()) std::fprintf(csv_, ",%.17g", a);
     }
     std::fputc('\n', csv_);
+    csv_out_->check();  // a failed write ends the run now (the buffer holds the rest)
   }
   if (!publishers_.empty()) {
     const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
@@ -101,13 +99,18 @@ void SignalSink::on_finish(const Scheduler& s) {
   close();
 }
 
+SignalSink::~SignalSink() {
+  // Not closed: the run did not end (an exception); the CSV is not put in place.
+  csv_ = nullptr;
+  csv_out_.reset();
+  for (auto& p : publishers_) p->close();
+}
+
 void SignalSink::close() {
-  if (csv_) {
-    const bool failed = std::ferror(csv_) != 0;
-    const bool close_failed = std::fclose(csv_) != 0;
+  if (csv_out_) {
     csv_ = nullptr;
-    if ((failed || close_failed) && std::uncaught_exceptions() == 0)
-      throw OutputError(csv_path_ + ": writing the CSV failed (disk full?)");
+    std::unique_ptr<OutputFile> out = std::move(csv_out_);
+    out->commit();  // throws OutputError; `out` then removes the temporary file
   }
   for (auto& p : publishers_) p->close();
 }

@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "bench/output_file.h"
 #include "bench/scheduler.h"
 #include "bench/signals.h"
 #include "lcm/publisher.h"
@@ -21,12 +22,6 @@ class GainScheduler;
 }
 
 namespace amb::bench {
-
-// Thrown by the bench for a file it cannot write (one line: the path, the problem, the fix).
-class OutputError : public std::runtime_error {
- public:
-  using std::runtime_error::runtime_error;
-};
 
 // Sensor positions (pu, axis order) at every sample instant: what --compare-float compares.
 struct Trajectory {
@@ -40,8 +35,10 @@ struct Trajectory {
 class SignalSink final : public Extension {
  public:
   SignalSink() = default;
-  ~SignalSink() override { close(); }
-  // CSV of one row per sample (host/lcm/sample_csv.h columns). Throws OutputError.
+  ~SignalSink() override;
+  // CSV of one row per sample (host/lcm/sample_csv.h columns), written whole or not at all
+  // (bench/output_file.h): close() puts it in place, the destructor without close() removes it.
+  // Throws OutputError (also from on_sample, when a write fails).
   void open_csv(const std::string& path);
   // Publish on `url` at `rate_hz` of simulated time. Throws lcm::LcmError.
   void add_publisher(const std::string& url, double rate_hz);
@@ -71,8 +68,8 @@ class SignalSink final : public Extension {
   uint64_t rows() const { return rows_; }
 
  private:
+  std::unique_ptr<OutputFile> csv_out_;  // --csv: a temporary file renamed over the target by close()
   std::FILE* csv_ = nullptr;
-  std::string csv_path_;
   std::vector<char> csv_buffer_;
   std::vector<std::unique_ptr<lcm::Publisher>> publishers_;
   bool keep_ = false;

@@ -9,7 +9,10 @@
 // that was started (--report) is always completed, with "status" and "error" saying why.
 #include <unistd.h>
 
+#include <cerrno>
 #include <csignal>
+#include <cstring>
+#include <limits>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -19,7 +22,9 @@
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
+#include "bench/cli_options.h"
 #include "bench/extensions.h"
+#include "bench/output_file.h"
 #include "bench/run.h"
 #include "bench/scenario.h"
 #include "lcm/publisher.h"
@@ -33,39 +38,43 @@ namespace {
 
 using ojson = nlohmann::ordered_json;
 
-// Writes the report atomically (a temporary file renamed over it): never half-written.
+// Writes the report whole or not at all (bench/output_file.h: a temporary file renamed over it;
+// a link followed; a device or FIFO written through).
 bool write_report(const std::string& path, const ojson& report, std::string* problem) {
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::trunc);
-    if (!out) {
-      *problem = path + ": cannot write the report (check that the folder exists and is writable)";
-      return false;
-    }
-    out << report.dump(2) << '\n';
-    out.flush();
-    if (!out) {
-      *problem = path + ": writing the report failed (disk full?)";
-      return false;
-    }
-  }
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) {
-    *problem = path + ": cannot replace the report (" + ec.message() + ")";
+  try {
+    amb::bench::OutputFile::write_whole("--report", path, report.dump(2) + "\n");
+  } catch (const amb::bench::OutputError& e) {
+    *problem = e.what();
     return false;
   }
   return true;
 }
 
-// The value of --report FILE / --report=FILE in argv ("" if none), for a command line CLI11 refused.
+// Whether --report names a device or FIFO (written once, at the end: no "running" report first).
+bool report_is_stream(const std::string& path) {
+  try {
+    return amb::bench::OutputFile("--report", path).stream();
+  } catch (const amb::bench::OutputError&) {
+    return false;  // write_report says what is wrong
+  }
+}
+
+// The value of --report FILE / --report=FILE in argv ("" if none, or if it is given more than
+// once), for a command line CLI11 refused.
 std::string report_argument(int argc, char** argv) {
+  std::string path;
+  int given = 0;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
-    if (a == "--report" && i + 1 < argc) return argv[i + 1];
-    if (a.rfind("--report=", 0) == 0) return a.substr(9);
+    if (a == "--report" && i + 1 < argc) {
+      path = argv[++i];
+      ++given;
+    } else if (a.rfind("--report=", 0) == 0) {
+      path = a.substr(9);
+      ++given;
+    }
   }
-  return "";
+  return given == 1 ? path : "";
 }
 
 void list_scenarios() {
@@ -151,91 +160,134 @@ int main(int argc, char** argv) {
   amb::bench::BenchRequest rq;
   rq.model_dir = AMB_DEFAULT_MODEL_DIR;
   rq.scenario = "disturbance";
-  std::string report_path, lcm_url, lcm_log;
+  std::string report_path, lcm_url;
   double duration = 0, speed = 0;
   uint64_t seed = 0;
   bool list = false;
 
-  CLI::App app{"hil_bench: the AMB flexible-rotor HIL bench (Verilated controller HDL + C++ plant, lock-step at 100 MHz)"};
-  app.add_option("--scenario", rq.scenario, "scenario to run (--list-scenarios)")->capture_default_str();
-  app.add_flag("--list-scenarios", list, "list the scenarios and exit");
-  app.add_option("--controller", rq.controller,
-                 "controller variant of controller.json, or float / float:VARIANT (the C++ float reference in the loop)");
-  app.add_option("--design-speed", rq.design_speed,
-                 "controller design of the speed schedule: auto (the design speed nearest the rotor speed, "
-                 "the lower on a tie) or RPM (a design speed of config/controller.toml [schedule])")
+  const std::string about =
+      "hil_bench: the AMB flexible-rotor HIL bench (Verilated controller HDL + C++ plant, lock-step at 100 MHz)";
+  CLI::App app{about};
+  namespace cli = amb::bench::cli;
+  cli::Declarations decl(app);
+  using ojson_extra = ojson;
+  const ojson sweep_only = {{"scenarios", {"sweep"}}};
+  const ojson needs_fault = {{"requires", "--fault"}};
+  const ojson run_time = {{"cost", "the run time grows with it"}};
+  bool help_json = false;
+  app.add_flag("--help-json", help_json, "print every option's declaration (type, range or choices, meaning) as JSON and exit");
+  decl.text("--scenario", rq.scenario, "choice", "scenario to run (--list-scenarios)", amb::bench::scenario_list())
       ->capture_default_str();
-  app.add_option("--schedule", rq.schedule,
-                 "gain scheduling over speed in a run-up: on (stream the next design into the shadow program bank "
-                 "and swap as the speed passes a midpoint) or off (keep the start design); default: the scenario's")
-      ->check(CLI::IsMember({"on", "off"}));
-  app.add_option("--compensation", rq.compensation, "inverse nonlinearity compensation on|off")
-      ->check(CLI::IsMember({"on", "off"}));
-  auto* duration_opt = app.add_option("--duration", duration, "simulated time, s (0, 60]");
-  auto* speed_opt = app.add_option("--speed", speed, "rotor speed, rpm");
+  decl.set_default("--scenario", rq.scenario);
+  decl.flag("--list-scenarios", list, "list the scenarios and exit");
+  decl.text("--controller", rq.controller, "string",
+            "controller variant of controller.json, or float / float:VARIANT (the C++ float reference in the loop)",
+            {}, {{"examples", {"flexible_balanced", "flexible_compensated", "rigid", "float", "float:flexible_balanced"}}});
+  decl.text("--design-speed", rq.design_speed, "string",
+            "controller design of the speed schedule: auto (the design speed nearest the rotor speed, "
+            "the lower on a tie) or RPM (a design speed of config/controller.toml [schedule])",
+            {}, {{"examples", {"auto", "0"}}})
+      ->capture_default_str();
+  decl.set_default("--design-speed", rq.design_speed);
+  decl.text("--schedule", rq.schedule, "choice",
+            "gain scheduling over speed in a run-up: on (stream the next design into the shadow program bank "
+            "and swap as the speed passes a midpoint) or off (keep the start design); default: the scenario's",
+            {"on", "off"}, {{"scenarios", {"runup"}}});
+  decl.text("--compensation", rq.compensation, "choice", "inverse nonlinearity compensation on|off", {"on", "off"});
+  auto* duration_opt = decl.number("--duration", duration, 0.0, amb::bench::kMaxDurationS, true, false, "s",
+                                   "simulated time", run_time);
+  auto* speed_opt = decl.number("--speed", speed, -amb::bench::kMaxSpeedRpm, amb::bench::kMaxSpeedRpm, false, false,
+                                "rpm", "rotor speed");
   double force = 0, reference = 0;
-  auto* force_opt = app.add_option("--force", force, "step force through bearing A, x, pu (overrides the scenario's)");
-  auto* reference_opt = app.add_option("--reference", reference, "reference step at sensor one, x, pu (overrides the scenario's)");
+  auto* force_opt = decl.number("--force", force, -amb::bench::kMaxForcePu, amb::bench::kMaxForcePu, false, false, "pu",
+                                "step force through bearing A, x (overrides the scenario's)");
+  auto* reference_opt = decl.number("--reference", reference, -amb::bench::kMaxReferencePu, amb::bench::kMaxReferencePu,
+                                    false, false, "pu", "reference step at sensor one, x (overrides the scenario's)");
   int plant_step = 0;
-  auto* plant_step_opt = app.add_option("--plant-step", plant_step,
-                                        "plant integration step in clocks (default: config/bench_plant.toml, 500)");
-  app.add_option("--plant-method", rq.plant_method,
-                 "plant step: rk4 or transition (exact linear part, force-field residual held; default: config/bench_plant.toml)")
-      ->check(CLI::IsMember({"rk4", "transition"}));
-  auto* seed_opt = app.add_option("--seed", seed, "noise seed (default: config/bench_plant.toml)");
-  app.add_option("--report", report_path, "write the report JSON here");
-  app.add_option("--csv", rq.csv, "write one row per sample here");
-  app.add_option("--trace", rq.trace, "FST trace of the controller HDL (slow: ~18x)");
+  auto* plant_step_opt = decl.integer("--plant-step", plant_step, 1, amb::bench::kSampleClocks,
+                                      "plant integration step in clocks, a divisor of the 5000-clock sample "
+                                      "(default: config/bench_plant.toml, 500)");
+  decl.text("--plant-method", rq.plant_method, "choice",
+            "plant step: rk4 or transition (exact linear part, force-field residual held; default: config/bench_plant.toml)",
+            {"rk4", "transition"});
+  auto* seed_opt = decl.integer("--seed", seed, 0, std::numeric_limits<uint64_t>::max(),
+                                "noise seed (default: config/bench_plant.toml)");
+  decl.text("--report", report_path, "path_out", "write the report JSON here");
+  decl.text("--csv", rq.csv, "path_out", "write one row per sample here");
+  decl.text("--trace", rq.trace, "path_out", "FST trace of the controller HDL (slow: ~18x; a regular file)",
+            {}, {{"cost", "about 18 times slower"}, {"seekable", true}});
   auto* lcm_opt = app.add_option("--lcm", lcm_url, "publish on LCM (default URL: $LCM_DEFAULT_URL or udpm://239.255.76.67:7667?ttl=0)")
-                      ->expected(0, 1);
-  app.add_option("--lcm-log", lcm_log, "write the LCM messages to this log file (file://FILE?mode=w)");
-  app.add_option("--lcm-rate", rq.lcm_rate_hz, "LCM signal rate, Hz of simulated time")->capture_default_str();
-  app.add_flag("--realtime", rq.realtime, "pace the simulation to wall-clock time");
-  app.add_option("--model", rq.model_dir, "model folder (gen build output)")->capture_default_str();
-  app.add_option("--touchdown", rq.touchdown, "retainer bearings on|off (default: the scenario's)")
-      ->check(CLI::IsMember({"on", "off"}));
-  app.add_option("--interpolator", rq.interpolator, "inverse-nonlinearity interpolator: sum_of_areas|quadratic")
-      ->check(CLI::IsMember({"sum_of_areas", "quadratic"}))
+                      ->expected(0, 1)
+                      ->type_name("[URL]");
+  decl.note({{"name", "--lcm"}, {"type", "url"}, {"help", lcm_opt->get_description()}, {"value_optional", true},
+             {"network", true}});
+  decl.text("--lcm-log", rq.lcm_log, "path_out", "write the LCM messages to this log file (file://FILE?mode=w)");
+  decl.number("--lcm-rate", rq.lcm_rate_hz, 0.0, amb::bench::kMaxLcmRateHz, true, false, "Hz",
+              "LCM signal rate, of simulated time")
       ->capture_default_str();
-  app.add_option("--plant", rq.plant_model,
-                 "plant model: reduced (plant.json, 4 rigid + 12 flexible modes, the paper's test plant) "
-                 "or full (plant_full.json, every bending mode below 10 kHz: spillover)")
-      ->check(CLI::IsMember({"reduced", "full"}))
+  decl.set_default("--lcm-rate", rq.lcm_rate_hz);
+  decl.flag("--realtime", rq.realtime, "pace the simulation to wall-clock time", {{"cost", "runs in wall-clock time"}});
+  decl.text("--model", rq.model_dir, "path_in", "model folder (gen build output)")->capture_default_str();
+  decl.text("--touchdown", rq.touchdown, "choice", "retainer bearings on|off (default: the scenario's)", {"on", "off"});
+  decl.text("--interpolator", rq.interpolator, "choice", "inverse-nonlinearity interpolator",
+            {"sum_of_areas", "quadratic"})
       ->capture_default_str();
-  app.add_flag("--compare-float", rq.compare_float, "also run the float reference in the loop and report the difference");
+  decl.set_default("--interpolator", rq.interpolator);
+  decl.text("--plant", rq.plant_model, "choice",
+            "plant model: reduced (plant.json, 4 rigid + 12 flexible modes, the paper's test plant) "
+            "or full (plant_full.json, every bending mode below 10 kHz: spillover)",
+            {"reduced", "full"})
+      ->capture_default_str();
+  decl.set_default("--plant", rq.plant_model);
+  decl.flag("--compare-float", rq.compare_float, "also run the float reference in the loop and report the difference");
   // On by default: bench_speed.equivalence proves it gives the same bits for every scenario. A
   // trace (--trace) wants every clock, so it turns skipping off unless --skip-idle is given.
   rq.skip_idle = true;
-  auto* skip_opt = app.add_flag("--skip-idle,!--no-skip-idle", rq.skip_idle,
-                                "skip evaluating the controller's idle clocks: the same bits, ~3x faster (default; "
-                                "--no-skip-idle evaluates every clock; --trace alone turns it off)");
-  app.add_option("--lanes", rq.lanes, "MAC lanes of the HDL controller: 1, or 4 (sum of areas; shorter busy part, faster)")
-      ->check(CLI::IsMember({1, 4}))
+  auto* skip_opt = decl.flag("--skip-idle,!--no-skip-idle", rq.skip_idle,
+                             "skip evaluating the controller's idle clocks: the same bits, ~3x faster (default; "
+                             "--no-skip-idle evaluates every clock; --trace alone turns it off)");
+  decl.integer("--lanes", rq.lanes, 1, 4, "MAC lanes of the HDL controller: 1, or 4 (sum of areas; shorter busy part, faster)",
+               ojson::object(), {1, 4})
       ->capture_default_str();
+  decl.set_default("--lanes", rq.lanes);
 
   // Faults and overruns (bench/faults.h; docs/guarantees.md).
-  app.add_option("--fault", rq.fault, "inject a fault: sensor-stuck|sensor-noise|current-limit|amplifier-saturation|blade-loss")
-      ->check(CLI::IsMember(amb::bench::fault_names()));
+  std::vector<std::string> faults = amb::bench::fault_names();
+  decl.text("--fault", rq.fault, "choice", "inject a fault", faults);
   double fault_time = 0, fault_value = 0;
   int fault_axis = 0;
-  auto* fault_time_opt = app.add_option("--fault-time", fault_time, "fault onset, s of simulated time (default: the scenario's event, or 0.005)");
-  auto* fault_axis_opt = app.add_option("--fault-axis", fault_axis, "sensor axis of a sensor fault, 0..3 (A x, A y, B x, B y)");
-  auto* fault_value_opt = app.add_option("--fault-value", fault_value, "size of the fault, pu (bench/faults.h; defaults per kind)");
+  auto* fault_time_opt = decl.number("--fault-time", fault_time, 0.0, amb::bench::kMaxDurationS, false, true, "s",
+                                     "fault onset, of simulated time, before the run's end (default: the scenario's "
+                                     "event, or 0.005)", needs_fault);
+  auto* fault_axis_opt = decl.integer("--fault-axis", fault_axis, 0, 3,
+                                      "sensor axis of a sensor fault (A x, A y, B x, B y)", needs_fault);
+  auto* fault_value_opt = decl.number("--fault-value", fault_value, 0.0, 2.0, true, false, "pu",
+                                      "size of the fault (bench/faults.h; defaults per kind; at most 1 but for "
+                                      "blade-loss)", needs_fault);
   std::string sweep_axes;
   int sweep_periods = 0, sweep_period_samples = 0;
   double sweep_amplitude = 0;
-  auto* sweep_axes_opt = app.add_option("--sweep-axes", sweep_axes,
-                                        "sweep: bearing axes to excite, in order (comma list of bearing_a_x, "
-                                        "bearing_a_y, bearing_b_x, bearing_b_y or 0..3; default all)");
-  auto* sweep_periods_opt = app.add_option("--sweep-periods", sweep_periods,
-                                           "sweep: periods averaged per axis, 2..64 (default 8)");
-  auto* sweep_samples_opt = app.add_option("--sweep-period-samples", sweep_period_samples,
-                                           "sweep: samples per multisine period, 256..65536 (default 4096: 4.88 Hz lines)");
-  auto* sweep_amplitude_opt = app.add_option("--sweep-amplitude", sweep_amplitude,
-                                             "sweep: excitation rms, pu of the maximum control current (default 0.05)");
-  app.add_option("--on-overrun", rq.on_overrun, "on a controller overrun: continue (count it) or stop the run")
-      ->check(CLI::IsMember({"continue", "stop"}))
+  ojson sweep_cost = sweep_only;
+  sweep_cost["cost"] = "the run time grows with it";
+  ojson sweep_axes_decl = sweep_cost;
+  sweep_axes_decl["examples"] = {"bearing_a_x", "0,1", "bearing_b_y,bearing_a_x"};
+  auto* sweep_axes_opt = decl.text("--sweep-axes", sweep_axes, "string",
+                                   "sweep: bearing axes to excite, in order (comma list of bearing_a_x, "
+                                   "bearing_a_y, bearing_b_x, bearing_b_y or 0..3; default all)", {}, sweep_axes_decl);
+  auto* sweep_periods_opt = decl.integer("--sweep-periods", sweep_periods, amb::bench::kMinPeriods,
+                                         amb::bench::kMaxPeriods, "sweep: periods averaged per axis (default 8)",
+                                         sweep_cost);
+  auto* sweep_samples_opt = decl.integer("--sweep-period-samples", sweep_period_samples, amb::bench::kMinPeriodSamples,
+                                         amb::bench::kMaxPeriodSamples,
+                                         "sweep: samples per multisine period (default 4096: 4.88 Hz lines)", sweep_cost);
+  auto* sweep_amplitude_opt = decl.number("--sweep-amplitude", sweep_amplitude, 0.0, amb::bench::kMaxSweepRmsPu, true,
+                                          false, "pu", "sweep: excitation rms, of the maximum control current (default 0.05)",
+                                          sweep_only);
+  decl.text("--on-overrun", rq.on_overrun, "choice", "on a controller overrun: continue (count it) or stop the run",
+            {"continue", "stop"})
       ->capture_default_str();
+  decl.set_default("--on-overrun", rq.on_overrun);
+  (void)sizeof(ojson_extra);
 
   try {
     app.parse(argc, argv);
@@ -243,18 +295,28 @@ int main(int argc, char** argv) {
     std::cout << app.help();
     return 0;
   } catch (const CLI::ParseError& e) {
-    std::string message = std::string(e.what()) + " (see hil_bench --help)";
-    for (char& c : message)
-      if (c == '\n') c = ' ';
-    std::fprintf(stderr, "hil_bench: error: %s\n", message.c_str());
-    // A --report on the command line is still completed, saying why nothing ran.
+    const bool ours = dynamic_cast<const CLI::ValidationError*>(&e) && !cli::refused().empty();
+    std::string message = (ours ? cli::refused() : cli::printable_lines(e.what())) + " (see hil_bench --help)";
+    // A --report on the command line is still completed, saying why nothing ran (its own
+    // problem, if it cannot be, on the same line).
     const std::string path = report_argument(argc, argv);
-    if (!path.empty()) {
-      std::string problem;
-      if (!write_report(path, ojson{{"status", "error"}, {"error", message}}, &problem))
-        std::fprintf(stderr, "hil_bench: error: %s\n", problem.c_str());
-    }
+    std::string problem;
+    if (!path.empty() && !write_report(path, ojson{{"status", "error"}, {"error", message}}, &problem))
+      message += "; and " + problem;
+    std::fprintf(stderr, "hil_bench: error: %s\n", message.c_str());
     return 2;
+  }
+  // What lists and exits writes no output: refuse one asked for, rather than exit 0 without it.
+  if (list || help_json)
+    for (const char* o : {"--report", "--csv", "--trace", "--lcm-log"})
+      if (app.get_option(o)->count()) {
+        std::fprintf(stderr, "hil_bench: error: %s: %s prints and exits, it writes no %s (leave one of them out)\n", o,
+                     list ? "--list-scenarios" : "--help-json", o);
+        return 2;
+      }
+  if (help_json) {
+    std::cout << decl.dump("hil_bench", about).dump(1) << '\n';
+    return std::cout.flush() ? 0 : 1;
   }
   if (!rq.trace.empty() && skip_opt->count() == 0) rq.skip_idle = false;
   if (list) {
@@ -280,7 +342,8 @@ int main(int argc, char** argv) {
   report["status"] = "running";
   report["error"] = nullptr;
   std::string problem;
-  if (!report_path.empty() && !write_report(report_path, report, &problem)) {
+  rq.report = report_path;
+  if (!report_path.empty() && !report_is_stream(report_path) && !write_report(report_path, report, &problem)) {
     std::fprintf(stderr, "hil_bench: error: %s\n", problem.c_str());
     return 2;
   }
@@ -288,10 +351,18 @@ int main(int argc, char** argv) {
   int code = 0;
   std::string error;
   std::signal(SIGINT, on_sigint);
+  // --lcm-log: the LCM library writes the log by name, into a temporary file beside it (or through
+  // a device or FIFO), put in place when the run has ended.
+  std::unique_ptr<amb::bench::OutputFile> lcm_log_out;
   try {
     if (lcm_opt->count()) rq.lcm_urls.push_back(lcm_url.empty() ? amb::lcm::Publisher::default_url() : lcm_url);
-    if (!lcm_log.empty()) rq.lcm_urls.push_back(amb::lcm::Publisher::log_url(lcm_log));
+    if (!rq.lcm_log.empty()) {
+      amb::lcm::Publisher::log_url(rq.lcm_log);  // its own checks of the name ('?')
+      lcm_log_out = std::make_unique<amb::bench::OutputFile>("--lcm-log", rq.lcm_log);
+      rq.lcm_urls.push_back(amb::lcm::Publisher::log_url(lcm_log_out->reserve()));
+    }
     code = amb::bench::run_bench(rq, report);
+    if (lcm_log_out) lcm_log_out->commit();
     if (amb::bench::interrupt_requested()) {
       code = 130;
       error = "interrupted (SIGINT): the run stopped early";
@@ -321,13 +392,15 @@ int main(int argc, char** argv) {
   // A partial report of an interrupted run says so in its own key (status stays "error", as
   // readers of the report expect; "interrupted" tells it apart from a failure).
   report["interrupted"] = code == 130;
-  if (!error.empty()) std::fprintf(stderr, "hil_bench: error: %s\n", error.c_str());
   if (error.empty() || report.contains("stable")) print_summary(report);
-  if (!report_path.empty()) {
-    if (!write_report(report_path, report, &problem)) {
-      std::fprintf(stderr, "hil_bench: error: %s\n", problem.c_str());
-      return code ? code : 2;
-    }
+  if (!report_path.empty() && !write_report(report_path, report, &problem)) {
+    error += (error.empty() ? "" : "; and ") + problem;
+    if (!code) code = 2;
+  }
+  if (!error.empty()) std::fprintf(stderr, "hil_bench: error: %s\n", error.c_str());
+  if (std::fflush(stdout) != 0 && !code) {  // the summary could not be written (a full disk, a closed pipe)
+    std::fprintf(stderr, "hil_bench: error: writing the summary to stdout failed (%s)\n", std::strerror(errno));
+    code = 1;
   }
   return code;
 }

@@ -6,15 +6,13 @@
 
 #include "amb_controller_model.h"
 #include "bench/format.h"
+#include "bench/output_file.h"
 
 namespace amb::bench {
 
 namespace {
 
 using ojson = nlohmann::ordered_json;
-
-constexpr double kMaxDurationS = 60.0;       // 6e9 clocks: several minutes; beyond it use several runs
-constexpr double kMaxSpeedRpm = 30000.0;     // 500 Hz: past the 3rd bending mode; the model's validity ends
 
 }  // namespace
 
@@ -105,6 +103,35 @@ std::string with_suffix(const std::string& path, const std::string& label) {
   return (p.parent_path() / (p.stem().string() + "." + label + p.extension().string())).string();
 }
 
+namespace {
+
+// The job's output files: each a file of its own (links followed), and a device or FIFO only for
+// an output that the job writes once (bench/output_file.h writes the rest).
+void check_outputs(const BenchRequest& rq, const std::vector<RunSpec>& runs) {
+  std::vector<std::pair<std::string, std::string>> outputs;  // option, path
+  if (!rq.report.empty()) outputs.emplace_back("--report", rq.report);
+  if (!rq.lcm_log.empty()) outputs.emplace_back("--lcm-log", rq.lcm_log);
+  for (const RunSpec& r : runs) {
+    if (!r.csv.empty()) outputs.emplace_back("--csv", r.csv);
+    if (!r.csv.empty() && rq.compare_float) outputs.emplace_back("--csv", with_suffix(r.csv, "float"));
+    if (!r.trace.empty()) outputs.emplace_back("--trace", r.trace);
+  }
+  const bool several = runs.size() > 1 || rq.compare_float;
+  if (several && !rq.csv.empty() && OutputFile("--csv", rq.csv).stream())
+    throw UsageError("--csv " + rq.csv + ": a device or FIFO, and this job writes a CSV per run (" +
+                     with_suffix(rq.csv, runs.size() > 1 ? "uncompensated" : "float") +
+                     " beside it); give a file name");
+  std::vector<std::string> files;
+  for (const auto& [option, path] : outputs) files.push_back(OutputFile::resolved(path));
+  for (size_t i = 0; i < outputs.size(); ++i)
+    for (size_t k = 0; k < i; ++k)
+      if (files[i] == files[k])
+        throw UsageError(outputs[k].first + " " + outputs[k].second + " and " + outputs[i].first + " " +
+                         outputs[i].second + " are the same file: give each output its own");
+}
+
+}  // namespace
+
 Job resolve_request(const BenchRequest& rq, ojson& report) {
   Job job;
   const Scenario* found = find_scenario(rq.scenario);
@@ -115,13 +142,13 @@ Job resolve_request(const BenchRequest& rq, ojson& report) {
   Scenario& scenario = job.scenario;
   const Scenario* sc = &scenario;
   if (rq.force_pu) {
-    if (!(std::fabs(*rq.force_pu) <= 2.0))
-      throw UsageError("--force " + fmt(*rq.force_pu) + ": the step force must be within +-2 pu");
+    if (!(std::fabs(*rq.force_pu) <= kMaxForcePu))
+      throw UsageError("--force " + fmt(*rq.force_pu) + ": the step force must be within +-" + fmt(kMaxForcePu) + " pu");
     scenario.disturbance_pu = *rq.force_pu;
   }
   if (rq.reference_pu) {
-    if (!(std::fabs(*rq.reference_pu) <= 0.9))
-      throw UsageError("--reference " + fmt(*rq.reference_pu) + ": the reference step must be within +-0.9 pu (the air gap is 1 pu)");
+    if (!(std::fabs(*rq.reference_pu) <= kMaxReferencePu))
+      throw UsageError("--reference " + fmt(*rq.reference_pu) + ": the reference step must be within +-" + fmt(kMaxReferencePu) + " pu (the air gap is 1 pu)");
     scenario.reference_step_pu = *rq.reference_pu;
   }
   if ((scenario.disturbance_pu != 0.0 || scenario.reference_step_pu != 0.0) && scenario.event_time_s == 0.0)
@@ -168,8 +195,9 @@ Job resolve_request(const BenchRequest& rq, ojson& report) {
   if (rq.plant_step_clocks && !(*rq.plant_step_clocks >= 1 && kSampleClocks % static_cast<uint64_t>(*rq.plant_step_clocks) == 0))
     throw UsageError("--plant-step " + std::to_string(*rq.plant_step_clocks) +
                      ": must divide the 5000-clock sample period (e.g. 100, 250, 500)");
-  if (!(rq.lcm_rate_hz > 0.0 && rq.lcm_rate_hz <= 20000.0))
-    throw UsageError("--lcm-rate " + fmt(rq.lcm_rate_hz) + ": must be in (0, 20000] Hz (at most one message a sample)");
+  if (!(rq.lcm_rate_hz > 0.0 && rq.lcm_rate_hz <= kMaxLcmRateHz))
+    throw UsageError("--lcm-rate " + fmt(rq.lcm_rate_hz) + ": must be in (0, " + fmt(kMaxLcmRateHz) +
+                     "] Hz (at most one message a sample)");
   if (rq.on_overrun != "continue" && rq.on_overrun != "stop")
     throw UsageError("--on-overrun " + rq.on_overrun + ": must be continue or stop");
   if (rq.fault.empty() && (rq.fault_time_s || rq.fault_axis || rq.fault_value))
@@ -288,6 +316,8 @@ Job resolve_request(const BenchRequest& rq, ojson& report) {
     }
     make_run("", v, comp);
   }
+
+  check_outputs(rq, runs);
 
   report["seed"] = rq.seed.value_or(model.defaults.seed);
   report["duration_s"] = duration;

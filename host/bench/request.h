@@ -21,6 +21,14 @@
 
 namespace amb::bench {
 
+// The limits of the command line's numbers (checked here; hil_bench declares them in --help and
+// --help-json from these).
+inline constexpr double kMaxDurationS = 60.0;     // 6e9 clocks: several minutes; beyond it use several runs
+inline constexpr double kMaxSpeedRpm = 30000.0;   // 500 Hz: past the 3rd bending mode; the model's validity ends
+inline constexpr double kMaxForcePu = 2.0;        // --force within +-
+inline constexpr double kMaxReferencePu = 0.9;    // --reference within +- (the air gap is 1 pu)
+inline constexpr double kMaxLcmRateHz = 20000.0;  // --lcm-rate: at most one message a sample
+
 // A bad option value or combination, found after the command line was parsed (one line).
 class UsageError : public std::runtime_error {
  public:
@@ -49,6 +57,7 @@ struct BenchRequest {
   bool realtime = false;
   bool progress = false;
   std::string csv, trace;
+  std::string report, lcm_log;     // --report, --lcm-log as given (main writes them; checked here with the others)
   std::vector<std::string> lcm_urls;  // --lcm URL and --lcm-log FILE (as file:// URLs)
   double lcm_rate_hz = 1000.0;
   // Faults (bench/faults.h): --fault KIND [--fault-time S] [--fault-axis N] [--fault-value V].

@@ -8,6 +8,7 @@
 #include "bench/float_loop.h"
 #include "bench/format.h"
 #include "bench/hdl_loop.h"
+#include "bench/output_file.h"
 #include "bench/report.h"
 #include "bench/shadow.h"
 #include "controller/float_controller.h"
@@ -132,6 +133,11 @@ RunResult run_once(const model::ModelBundle& bundle, const Scenario& scenario, c
   plant::Plant& plant = *plant_ptr;
 
   const verilated::Interpolator interp = interpolator_of(request.interpolator);
+  // --trace: the FST file is written with seeks into a temporary file beside the target, put in
+  // place after the controller (which closes it) is gone; declared before the loop so that a run
+  // that throws closes the trace first and then removes the temporary file.
+  std::unique_ptr<OutputFile> trace_out;
+  if (!spec.trace.empty()) trace_out = std::make_unique<OutputFile>("--trace", spec.trace, /*seekable=*/true);
   std::unique_ptr<LoopController> loop;
   HdlLoop* hdl_loop = nullptr;
   FloatLoop* float_loop = nullptr;
@@ -142,7 +148,7 @@ RunResult run_once(const model::ModelBundle& bundle, const Scenario& scenario, c
     o.variant = spec.variant;
     o.compensation = spec.compensation;
     o.interpolator = interp;
-    o.fst_path = spec.trace;
+    o.fst_path = trace_out ? trace_out->reserve() : "";
     o.skip_idle = request.skip_idle;
     o.lanes = request.lanes;
     auto h = std::make_unique<HdlLoop>(o);
@@ -317,6 +323,12 @@ RunResult run_once(const model::ModelBundle& bundle, const Scenario& scenario, c
     result.shadow_rms_pu = shadow->rms_difference_pu();
     result.shadow_max_pu = shadow->max_difference_pu();
     result.shadow_samples = shadow->compared();
+  }
+  if (trace_out) {  // the controller closes the FST file; then it replaces the target
+    faulty.reset();
+    hdl_loop = nullptr;
+    loop.reset();
+    trace_out->commit();
   }
   return result;
 }

@@ -127,6 +127,12 @@ const Scenario* find_scenario(const std::string& name) {
   return nullptr;
 }
 
+std::vector<std::string> scenario_list() {
+  std::vector<std::string> names;
+  for (const Scenario& s : scenarios()) names.push_back(s.name);
+  return names;
+}
+
 std::string scenario_names() {
   std::string out;
   for (const Scenario& s : scenarios()) out += (out.empty() ? "" : ", ") + s.name;

@@ -39,5 +39,6 @@ const std::vector<Scenario>& scenarios();
 // nullptr when there is no scenario of that name.
 const Scenario* find_scenario(const std::string& name);
 std::string scenario_names();   // "step, disturbance, ..." for messages
+std::vector<std::string> scenario_list();  // the names, in order
 
 }  // namespace amb::bench

@@ -121,17 +121,19 @@ void Sweep::check(const SweepOptions& o) {
         throw std::invalid_argument(std::string("--sweep-axes: ") + kBearingAxisNames[static_cast<size_t>(o.axes[i])] +
                                     " is given twice");
   }
-  if (o.period_samples < 256 || o.period_samples > 65536)
-    throw std::invalid_argument("--sweep-period-samples " + std::to_string(o.period_samples) +
-                                ": must be in [256, 65536] (the line spacing is 20 kHz / N)");
-  if (o.periods < 2 || o.periods > 64)
-    throw std::invalid_argument("--sweep-periods " + std::to_string(o.periods) +
-                                ": must be in [2, 64] (a coherence needs at least two averages)");
+  if (o.period_samples < kMinPeriodSamples || o.period_samples > kMaxPeriodSamples)
+    throw std::invalid_argument("--sweep-period-samples " + std::to_string(o.period_samples) + ": must be in [" +
+                                std::to_string(kMinPeriodSamples) + ", " + std::to_string(kMaxPeriodSamples) +
+                                "] (the line spacing is 20 kHz / N)");
+  if (o.periods < kMinPeriods || o.periods > kMaxPeriods)
+    throw std::invalid_argument("--sweep-periods " + std::to_string(o.periods) + ": must be in [" +
+                                std::to_string(kMinPeriods) + ", " + std::to_string(kMaxPeriods) +
+                                "] (a coherence needs at least two averages)");
   if (o.transient_periods < 1)
     throw std::invalid_argument("the sweep needs at least one transient period before it averages");
-  if (!(o.rms_pu > 0.0 && o.rms_pu <= 0.2))
-    throw std::invalid_argument("--sweep-amplitude " + fmt(o.rms_pu) +
-                                ": must be in (0, 0.2] pu rms (a small signal: the estimate is of the linear loop)");
+  if (!(o.rms_pu > 0.0 && o.rms_pu <= kMaxSweepRmsPu))
+    throw std::invalid_argument("--sweep-amplitude " + fmt(o.rms_pu) + ": must be in (0, " + fmt(kMaxSweepRmsPu) +
+                                "] pu rms (a small signal: the estimate is of the linear loop)");
   if (!(o.f_min_hz > 0.0 && o.f_max_hz > o.f_min_hz && o.f_max_hz < kSampleHz / 2))
     throw std::invalid_argument("the sweep's band must satisfy 0 < f_min < f_max < 10 kHz");
   if (o.f_max_hz / (kSampleHz / o.period_samples) < 2.0)

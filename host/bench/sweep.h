@@ -28,6 +28,11 @@ inline constexpr std::array<const char*, kAxes> kBearingAxisNames = {"bearing_a_
 // -1 when `name` is neither an axis name nor its index 0..3.
 int bearing_axis_of(const std::string& name);
 
+// The command line's limits (Sweep::check; hil_bench declares them from these).
+inline constexpr int kMinPeriodSamples = 256, kMaxPeriodSamples = 65536;
+inline constexpr int kMinPeriods = 2, kMaxPeriods = 64;
+inline constexpr double kMaxSweepRmsPu = 0.2;
+
 struct SweepOptions {
   std::vector<int> axes{0, 1, 2, 3};  // excited one after the other, in this order
   int period_samples = 4096;          // N: lines on the grid 20 kHz / N (4.88 Hz)

@@ -125,7 +125,7 @@ def test_cli_errors_are_one_line_exit_2(tmp_path):
                        text=True, timeout=60)
     assert r.returncode == 2 and "not a campaign output folder" in r.stderr
     for argv, fragment in [(["run", str(path)], "the following arguments are required: --out"),
-                           (["run", str(path), "--out", "o", "--workers", "0"], "--workers: must be a positive integer"),
+                           (["run", str(path), "--out", "o", "--workers", "0"], "--workers: 0 is out of range"),
                            (["run", str(path), "--out", "o", "--workers", "2", "--scheduler", "tcp://h:1"],
                             "with --scheduler the cluster brings its own workers")]:
         r = subprocess.run([sys.executable, "-m", "campaign", *argv], cwd=ROOT, capture_output=True, text=True, timeout=60)
