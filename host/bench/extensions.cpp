@@ -99,6 +99,12 @@ void SignalSink::on_finish(const Scheduler& s) {
   close();
 }
 
+std::vector<std::pair<std::string, uint64_t>> SignalSink::published_bytes() const {
+  std::vector<std::pair<std::string, uint64_t>> out;
+  for (const auto& p : publishers_) out.emplace_back(p->url(), p->event_bytes());
+  return out;
+}
+
 SignalSink::~SignalSink() {
   // Not closed: the run did not end (an exception); the CSV is not put in place.
   csv_ = nullptr;

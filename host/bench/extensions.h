@@ -66,6 +66,8 @@ class SignalSink final : public Extension {
   void close();
   const Trajectory& trajectory() const { return trajectory_; }
   uint64_t rows() const { return rows_; }
+  // Per publisher: its URL and the bytes of the events it published (lcm::Publisher::event_bytes).
+  std::vector<std::pair<std::string, uint64_t>> published_bytes() const;
 
  private:
   std::unique_ptr<OutputFile> csv_out_;  // --csv: a temporary file renamed over the target by close()

@@ -13,6 +13,7 @@
 #include <csignal>
 #include <cstring>
 #include <limits>
+#include <map>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -361,8 +362,17 @@ int main(int argc, char** argv) {
       lcm_log_out = std::make_unique<amb::bench::OutputFile>("--lcm-log", rq.lcm_log);
       rq.lcm_urls.push_back(amb::lcm::Publisher::log_url(lcm_log_out->reserve()));
     }
-    code = amb::bench::run_bench(rq, report);
-    if (lcm_log_out) lcm_log_out->commit();
+    std::map<std::string, uint64_t> published;
+    code = amb::bench::run_bench(rq, report, &published);
+    if (lcm_log_out) {
+      // The LCM library does not report a write that fails when it closes the log: its size tells.
+      const std::string url = amb::lcm::Publisher::log_url(lcm_log_out->reserve());
+      const uint64_t want = published.count(url) ? published[url] : 0, got = lcm_log_out->reserved_size();
+      if (got != want)
+        throw amb::bench::OutputError("--lcm-log " + rq.lcm_log + ": writing failed (" + std::to_string(got) + " of " +
+                                      std::to_string(want) + " bytes written; free some space, or choose another file)");
+      lcm_log_out->commit();
+    }
     if (amb::bench::interrupt_requested()) {
       code = 130;
       error = "interrupted (SIGINT): the run stopped early";

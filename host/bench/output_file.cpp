@@ -5,6 +5,7 @@
 #include <unistd.h>
 
 #include <cerrno>
+#include <cstdlib>
 #include <cstring>
 #include <vector>
 
@@ -65,7 +66,10 @@ OutputFile::OutputFile(std::string option, std::string path, bool seekable)
   if (path_.back() == '/') fail("names a folder (give a file name)");
   struct stat st {};
   bool exists = false;
-  if (!follow_links(path_, &target_, &st, &exists)) fail("cannot follow the path", errno);
+  if (!follow_links(path_, &target_, &st, &exists)) {
+    if (errno == ENOTDIR) fail("a file is in the way: a part of the path is not a folder");
+    fail("cannot follow the path", errno);
+  }
   if (exists) {
     if (S_ISDIR(st.st_mode)) fail("is a folder (give a file name inside it)");
     if (S_ISCHR(st.st_mode) || S_ISFIFO(st.st_mode)) {
@@ -97,9 +101,13 @@ void OutputFile::fail(const std::string& what, int err) const {
 }
 
 std::string OutputFile::reserve() {
-  if (stream_) return target_;
   if (!tmp_.empty()) return tmp_;
   std::string tmpl = folder_of(target_) + "/." + name_of(target_) + ".tmp.XXXXXX";
+  if (stream_) {
+    const char* dir = std::getenv("TMPDIR");
+    tmpl = std::string(dir && *dir ? dir : "/tmp") + "/amb-hil-spool.XXXXXX";
+    spool_ = true;
+  }
   std::vector<char> buf(tmpl.begin(), tmpl.end());
   buf.push_back('\0');
   const int fd = ::mkstemp(buf.data());
@@ -108,7 +116,9 @@ std::string OutputFile::reserve() {
   // The mode a plain create would give (or the replaced file's), not mkstemp's 0600.
   struct stat st {};
   mode_t mode;
-  if (::stat(target_.c_str(), &st) == 0 && S_ISREG(st.st_mode)) {
+  if (spool_) {
+    mode = 0600;
+  } else if (::stat(target_.c_str(), &st) == 0 && S_ISREG(st.st_mode)) {
     mode = st.st_mode & 07777;
   } else {
     const mode_t mask = ::umask(0);
@@ -132,7 +142,7 @@ std::string OutputFile::reserve() {
 std::FILE* OutputFile::open() {
   if (file_) return file_;
   int fd;
-  if (stream_) {
+  if (stream_ && !spool_) {
     fd = ::open(target_.c_str(), O_WRONLY | O_NOCTTY | O_CLOEXEC);  // never created, truncated or replaced
     if (fd < 0) fail("cannot open the device or FIFO for writing", errno);
   } else {
@@ -167,8 +177,46 @@ void OutputFile::check() const {
   if (file_ && std::ferror(file_)) fail("writing failed (free some space, or choose another file)", errno);
 }
 
+uint64_t OutputFile::reserved_size() const {
+  struct stat st {};
+  if (tmp_.empty() || ::stat(tmp_.c_str(), &st) != 0) fail("the file being written is gone", errno);
+  return static_cast<uint64_t>(st.st_size);
+}
+
 void OutputFile::commit() {
   if (committed_) return;
+  if (spool_) {  // the spool's bytes through to the device or FIFO, every write checked
+    const int in = ::open(tmp_.c_str(), O_RDONLY | O_CLOEXEC);
+    if (in < 0) fail("cannot read back the spool file", errno);
+    const int out = ::open(target_.c_str(), O_WRONLY | O_NOCTTY | O_CLOEXEC);
+    if (out < 0) {
+      const int e = errno;
+      ::close(in);
+      discard();
+      fail("cannot open the device or FIFO for writing", e);
+    }
+    std::vector<char> buf(1 << 16);
+    int e = 0;
+    for (;;) {
+      const ssize_t n = ::read(in, buf.data(), buf.size());
+      if (n < 0 && errno == EINTR) continue;
+      if (n < 0) { e = errno; break; }
+      if (n == 0) break;
+      for (ssize_t done = 0; done < n;) {
+        const ssize_t w = ::write(out, buf.data() + done, static_cast<size_t>(n - done));
+        if (w < 0 && errno == EINTR) continue;
+        if (w <= 0) { e = w < 0 ? errno : EIO; break; }
+        done += w;
+      }
+      if (e) break;
+    }
+    ::close(in);
+    if (::close(out) != 0 && !e) e = errno;
+    discard();
+    if (e) fail("writing failed (free some space, or choose another file)", e);
+    committed_ = true;
+    return;
+  }
   if (file_) {
     int e = 0;
     if (std::ferror(file_) || std::fflush(file_) != 0) e = errno ? errno : EIO;

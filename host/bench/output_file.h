@@ -43,9 +43,12 @@ class OutputFile {
   // target this creates the temporary file. Throws OutputError.
   std::FILE* open();
   // For a writer that opens the file by name itself (the FST trace, the LCM log): creates the
-  // temporary file (a regular target) and returns the name to open: the temporary file, or the
-  // stream's own path. Throws OutputError.
+  // temporary file and returns its name. For a regular target it lies beside the target; for a
+  // device or FIFO it is a spool file in $TMPDIR (or /tmp) whose bytes commit() writes through to
+  // the target, every write checked. Throws OutputError.
   std::string reserve();
+  // The size of the reserved file now (after its writer closed it). Throws OutputError.
+  uint64_t reserved_size() const;
   // Writes `text` (after open()); throws OutputError when the write fails.
   void write(const std::string& text);
   // Throws OutputError if a write through the FILE* of open() has failed so far.
@@ -65,6 +68,7 @@ class OutputFile {
  private:
   [[noreturn]] void fail(const std::string& what, int err = 0) const;
   std::string option_, path_, target_, tmp_;
+  bool spool_ = false;  // tmp_ is a spool file of a stream target
   bool stream_ = false;
   std::FILE* file_ = nullptr;
   bool committed_ = false;

@@ -1,3 +1,4 @@
+#include "lcm/publisher.h"
 #include "bench/report.h"
 
 #include <cmath>
@@ -244,6 +245,8 @@ ojson run_json(const plant::PlantModel& model, const Scenario& scenario, const R
                   {"csv_rows", r.csv_rows},
                   {"trace", r.spec.trace.empty() ? ojson(nullptr) : ojson(r.spec.trace)},
                   {"lcm", r.spec.lcm_urls}};
+  if (!r.spec.lcm_log.empty() && !r.spec.lcm_urls.empty())  // the log's URL as given, not its temporary file's
+    j["outputs"]["lcm"].back() = lcm::Publisher::log_url(r.spec.lcm_log);
   return j;
 }
 

@@ -282,6 +282,7 @@ Job resolve_request(const BenchRequest& rq, ojson& report) {
     r.csv = with_suffix(rq.csv, label == "uncompensated" ? label : "");
     r.trace = with_suffix(rq.trace, label == "uncompensated" ? label : "");
     r.lcm_urls = rq.lcm_urls;
+    r.lcm_log = rq.lcm_log;
     r.keep_trajectory = rq.compare_float;
     r.shadow_float = rq.compare_float && implementation == "hdl";
     r.progress = rq.progress;

@@ -82,7 +82,8 @@ struct RunSpec {
   double design_speed_rpm = 0.0;   // the speed that design was made for (a run-up: at the start)
   bool gain_schedule = false;      // a speed-ramp scenario: switch designs with the speed (bench/gain_schedule.h)
   std::string csv, trace;
-  std::vector<std::string> lcm_urls;
+  std::vector<std::string> lcm_urls;  // the last one writes --lcm-log (into its temporary file) when that is given
+  std::string lcm_log;             // --lcm-log as given, for the report
   bool keep_trajectory = false;
   bool shadow_float = false;       // the float controller as an open-loop shadow (bench/shadow.h)
   bool progress = false;

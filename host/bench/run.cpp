@@ -274,6 +274,7 @@ RunResult run_once(const model::ModelBundle& bundle, const Scenario& scenario, c
   result.stop_reason = scheduler.stop_reason();
   result.trajectory = sink.trajectory();
   result.csv_rows = sink.rows();
+  result.published_bytes = sink.published_bytes();
   result.plant_step_clocks = plant.step_clocks();
   result.plant_step_method = plant::step_method_name(plant.options().step_method);
   result.dac_hold_clocks_max = scheduler.dac_hold_clocks_max();
@@ -349,7 +350,7 @@ HdlFloatDifference compare_trajectories(const Trajectory& hdl, const Trajectory&
   return d;
 }
 
-int run_bench(const BenchRequest& rq, ojson& report) {
+int run_bench(const BenchRequest& rq, ojson& report, std::map<std::string, uint64_t>* published_bytes) {
   const Job job = resolve_request(rq, report);
   const Scenario* sc = &job.scenario;
   const model::ModelBundle& bundle = *job.model;
@@ -360,6 +361,8 @@ int run_bench(const BenchRequest& rq, ojson& report) {
   bool first = true;
   for (const RunSpec& spec : runs) {
     RunResult r = run_once(bundle, *sc, rq, spec);
+    if (published_bytes)
+      for (const auto& [url, bytes] : r.published_bytes) (*published_bytes)[url] = bytes;
     ojson j = run_json(model, *sc, r);
     if (rq.compare_float) {
       RunSpec fs = spec;

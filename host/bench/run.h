@@ -5,6 +5,7 @@
 #pragma once
 
 #include <array>
+#include <map>
 #include <cstdint>
 #include <memory>
 #include <optional>
@@ -56,6 +57,7 @@ struct RunResult {
   Trajectory trajectory;
   std::string stop_reason;
   uint64_t csv_rows = 0;
+  std::vector<std::pair<std::string, uint64_t>> published_bytes;  // per LCM URL (SignalSink::published_bytes)
   int plant_step_clocks = 0;
   std::string plant_step_method;   // rk4 | transition
   uint64_t dac_hold_clocks_max = 0;
@@ -90,7 +92,9 @@ struct HdlFloatDifference {
 // value or combination), model::ModelError (model files), lcm::LcmError
 // (an LCM URL that cannot be opened), OutputError (a file that cannot be written) or
 // std::runtime_error. Returns the process exit code for a completed job (0).
-int run_bench(const BenchRequest& request, nlohmann::ordered_json& report);
+// `published_bytes` (optional): per LCM URL, the bytes the last run that published there sent.
+int run_bench(const BenchRequest& request, nlohmann::ordered_json& report,
+              std::map<std::string, uint64_t>* published_bytes = nullptr);
 
 // The pieces, for tests.
 RunResult run_once(const model::ModelBundle& bundle, const Scenario& scenario, const BenchRequest& request,

@@ -9,6 +9,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <sstream>
 #include <utility>
@@ -227,6 +228,9 @@ struct Publisher::Impl {
   template <class Message>
   void send(const char* channel, const Message& message) {
     require_open();
+    // The bytes of the event as an LCM log holds it: a 28-byte header (sync word, event number,
+    // timestamp, channel and data lengths), the channel name and the encoded message.
+    event_bytes += 28 + std::strlen(channel) + static_cast<uint64_t>(message.getEncodedSize());
     if (lcm->publish(channel, &message) != 0) {
       throw LcmError("publishing on " + std::string(channel) + " to LCM URL '" + printable(url) +
                      "' failed: check the disk space (file://) or the network (udpm://), or " + kUseInstead);
@@ -238,6 +242,7 @@ struct Publisher::Impl {
   std::shared_ptr<::lcm::LCM> lcm;
   CsvMirror signals_csv, counters_csv;
   uint64_t signals_published = 0, counters_published = 0;
+  uint64_t event_bytes = 0;
 };
 
 Publisher::Publisher(const std::string& url, double rate_hz, double counters_rate_hz) {
@@ -326,6 +331,7 @@ const std::string& Publisher::url() const {
 double Publisher::rate_hz() const { return impl_ ? impl_->signals_decimator.rate_hz() : 0.0; }
 double Publisher::counters_rate_hz() const { return impl_ ? impl_->counters_decimator.rate_hz() : 0.0; }
 uint64_t Publisher::signals_published() const { return impl_ ? impl_->signals_published : 0; }
+uint64_t Publisher::event_bytes() const { return impl_ ? impl_->event_bytes : 0; }
 uint64_t Publisher::counters_published() const { return impl_ ? impl_->counters_published : 0; }
 
 std::string Publisher::default_url() {

@@ -105,6 +105,9 @@ class Publisher {
   double counters_rate_hz() const;
   uint64_t signals_published() const;
   uint64_t counters_published() const;
+  // Bytes of the events published so far as an LCM log (file://) holds them: what the log's size
+  // must be once it is closed (a shorter log lost a write the LCM library did not report).
+  uint64_t event_bytes() const;
 
   // $LCM_DEFAULT_URL when set and not empty, else kDefaultUrl (UDP multicast: see above).
   static std::string default_url();

@@ -33,6 +33,12 @@ foreach(kind unit scenario)
   set_tests_properties(${name} PROPERTIES TIMEOUT 300)
 endforeach()
 
+# bench.outputs: pytest -m unit: output paths that are device nodes, FIFOs, links (made in a temporary
+# folder), failed writes, empty paths, two outputs on one file, integers and numbers with their range.
+amb_add_pytest(NAME bench.outputs FILE tests/bench/test_outputs.py MARK unit LABELS unit)
+set_property(TEST bench.outputs APPEND PROPERTY ENVIRONMENT "AMB_HIL_BENCH=$<TARGET_FILE:hil_bench>")
+set_tests_properties(bench.outputs PROPERTIES TIMEOUT 300)
+
 amb_add_pytest(NAME bench.unbalance FILE tests/bench/test_unbalance.py MARK scenario LABELS scenario)
 set_property(TEST bench.unbalance APPEND PROPERTY ENVIRONMENT "AMB_HIL_BENCH=$<TARGET_FILE:hil_bench>")
 set_tests_properties(bench.unbalance PROPERTIES TIMEOUT 300)
