@@ -14,3 +14,12 @@ set_tests_properties(fuzz.cpp_loaders PROPERTIES LABELS unit TIMEOUT 300 ENVIRON
 amb_add_pytest(NAME fuzz.config FILE tests/fuzz/test_config_fuzz.py MARK unit LABELS unit)
 amb_add_pytest(NAME fuzz.memh FILE tests/fuzz/test_memh_fuzz.py MARK unit LABELS unit)
 set_tests_properties(fuzz.config fuzz.memh PROPERTIES TIMEOUT 240)
+
+# The command-line fuzzer (tests/fuzz/cli_fuzz.py, docs/testing.md): the kept regression command lines,
+# then a short deterministic sample (seed 1) over hil_bench, python -m gen and python -m campaign,
+# generated from their option declarations; every path in a scratch folder it makes. Label fuzz
+# (~1.5 min here; the TIMEOUT catches a hang). The long form: scripts/fuzz_cli.sh --runs 10000.
+add_test(NAME fuzz.cli COMMAND ${AMB_PYTHON} "${CMAKE_SOURCE_DIR}/tests/fuzz/cli_fuzz.py" --runs 90 --seed 1 --timeout 60
+         WORKING_DIRECTORY ${CMAKE_SOURCE_DIR})
+set_tests_properties(fuzz.cli PROPERTIES LABELS fuzz TIMEOUT 300
+  ENVIRONMENT "AMB_HIL_BENCH=$<TARGET_FILE:hil_bench>;AMB_MODEL_DIR=${AMB_MODEL_DIR};PYTHONDONTWRITEBYTECODE=1;MPLBACKEND=Agg")
