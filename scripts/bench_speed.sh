@@ -21,15 +21,23 @@ runs=5
 samples=20
 callgrind=0
 while [ $# -gt 0 ]; do
+  case "$1" in --duration|--runs|--samples|--build) [ $# -ge 2 ] || { echo "bench_speed.sh: $1 needs a value (see --help)" >&2; exit 2; } ;; esac
   case "$1" in
     --duration) duration="$2"; shift 2 ;;
     --runs) runs="$2"; shift 2 ;;
     --samples) samples="$2"; shift 2 ;;
     --callgrind) callgrind=1; shift ;;
-    --build) build=$(cd "$2" && pwd); shift 2 ;;
+    --build) build=$(cd "$2" 2>/dev/null && pwd) || { echo "$(basename "$0"): --build $2: not a folder" >&2; exit 2; }; shift 2 ;;
     -h|--help) sed -n 2,15p "$0"; exit 0 ;;
     *) echo "bench_speed.sh: unknown option $1 (see --help)" >&2; exit 2 ;;
   esac
+done
+# The numbers as the options take them: one line and exit 2 otherwise (hil_bench_speed checks the ranges).
+[[ "$duration" =~ ^([0-9]+\.?[0-9]*|\.[0-9]+)([eE][-+]?[0-9]+)?$ ]] ||
+  { echo "bench_speed.sh: --duration '$duration': not a number of seconds (e.g. 0.1)" >&2; exit 2; }
+for opt in runs samples; do
+  [[ "${!opt}" =~ ^[1-9][0-9]{0,5}$ ]] ||
+    { echo "bench_speed.sh: --$opt '${!opt}': not a whole number in [1, 999999]" >&2; exit 2; }
 done
 speed="$build/hil_bench_speed"
 if [ ! -x "$speed" ]; then

@@ -8,12 +8,13 @@ set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 runs=10000 seed=1 tools=hil_bench,gen,campaign full_runs=1 build="$root/build"
 while [ $# -gt 0 ]; do
+  case "$1" in --runs|--seed|--tools|--full-runs|--build) [ $# -ge 2 ] || { echo "fuzz_cli.sh: $1 needs a value (see --help)" >&2; exit 2; } ;; esac
   case "$1" in
     --runs) runs="$2"; shift 2 ;;
     --seed) seed="$2"; shift 2 ;;
     --tools) tools="$2"; shift 2 ;;
     --full-runs) full_runs="$2"; shift 2 ;;
-    --build) build=$(cd "$2" && pwd); shift 2 ;;
+    --build) build=$(cd "$2" 2>/dev/null && pwd) || { echo "$(basename "$0"): --build $2: not a folder" >&2; exit 2; }; shift 2 ;;
     -h|--help) sed -n 2,7p "$0"; exit 0 ;;
     *) echo "fuzz_cli.sh: unknown option $1 (see --help)" >&2; exit 2 ;;
   esac

@@ -34,6 +34,8 @@ import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+sys.path.insert(1, str(Path(__file__).resolve().parent.parent))
+from gen.cli_args import OneLineParser, PathArg, Text, os_error_line, output_folder  # noqa: E402
 import modal_damping  # noqa: E402  (before numpy: it sets the BLAS thread count the fits need)
 import numpy as np  # noqa: E402
 
@@ -167,12 +169,13 @@ def plot(runs: list[tuple[str, dict[str, np.ndarray]]], plane: str, out: Path,
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("runs", nargs="+", type=Path, metavar="RUN.csv", help="one or two hil_bench CSVs")
-    parser.add_argument("--out", type=Path, required=True, help="folder for the PNGs")
-    parser.add_argument("--label", action="append", default=[], help="legend label of each CSV, in order")
+    parser = OneLineParser(prog="plot_run.py", description=__doc__.split("\n\n")[0])
+    parser.add_argument("runs", nargs="+", type=PathArg("in"), metavar="RUN.csv", help="one or two hil_bench CSVs")
+    parser.add_argument("--out", type=PathArg("out", folder=True), required=True, help="folder for the PNGs")
+    parser.add_argument("--label", action="append", default=[], type=Text("a label"),
+                        help="legend label of each CSV, in order")
     parser.add_argument("--plane", choices=["x", "y"], default="x", help="plane of the modal weighting factors")
-    parser.add_argument("--report", action="append", default=[], type=Path,
+    parser.add_argument("--report", action="append", default=[], type=PathArg("in"),
                         help="report JSON of each CSV, in order: mark each mode's identified damping")
     args = parser.parse_args(argv)
     try:
@@ -184,11 +187,17 @@ def main(argv: list[str] | None = None) -> int:
         if args.report and len(args.report) != len(args.runs):
             raise PlotError(f"{len(args.report)} --report for {len(args.runs)} CSVs: give one per CSV or none")
         runs = [(label, read_run(p, args.plane)) for label, p in zip(labels, args.runs)]
+        problem = output_folder(args.out)
+        if problem:
+            raise PlotError(f"--out {args.out}: {problem}")
         marks = [damping_marks(c, r, args.plane) for c, r in zip(args.runs, args.report)] or None
         for path in plot(runs, args.plane, args.out, marks):
             print(path)
     except PlotError as e:
         print(f"plot_run: error: {e}", file=sys.stderr)
+        return 2
+    except OSError as e:  # a PNG that cannot be written (a full disk, a device in the way)
+        print(f"plot_run: error: {os_error_line(e)}", file=sys.stderr)
         return 2
     return 0
 
