@@ -16,11 +16,13 @@ generates command lines from them. The rules (docs/guarantees.md, bad input):
 from __future__ import annotations
 
 import argparse
+import errno
 import math
 import os
 import re
 import stat
 import sys
+import tempfile
 from pathlib import Path
 
 _INTEGER = re.compile(r"[+-]?[0-9]+\Z")
@@ -252,6 +254,67 @@ def output_folder(path: Path) -> str | None:
     if not os.access(path, os.W_OK | os.X_OK):
         return "the folder is not writable (choose another place)"
     return None
+
+
+def _follow_links(path: Path) -> Path:
+    """The last target of the symbolic links from ``path`` (which may not exist yet)."""
+    p = str(path)
+    for _ in range(41):
+        if not os.path.islink(p):
+            return Path(p)
+        link = os.readlink(p)
+        p = link if os.path.isabs(link) else os.path.join(os.path.dirname(p), link)
+    raise OSError(errno.ELOOP, "too many levels of symbolic links (a link loop)", str(path))
+
+
+def write_output(path: Path, data: bytes | str) -> None:
+    """Writes a named output file whole or not at all, never replacing what is not a regular file
+    (the rules of hil_bench's outputs, host/bench/output_file.h): a symbolic link is followed and
+    its target gets the output; a regular file, or a name that does not exist yet, is written to a
+    temporary file beside it and renamed over it when complete; a character device or a FIFO is
+    written through; anything else is refused. Raises OSError (with the file name) on any problem,
+    the old file left as it was."""
+    if isinstance(data, str):
+        data = data.encode()
+    target = _follow_links(Path(path))
+    try:
+        st = os.stat(target)
+    except FileNotFoundError:
+        st = None
+    if st is not None and (stat.S_ISCHR(st.st_mode) or stat.S_ISFIFO(st.st_mode)):
+        fd = os.open(target, os.O_WRONLY | os.O_NOCTTY | os.O_CLOEXEC)   # never created or truncated
+        try:
+            view = memoryview(data)
+            while view:
+                view = view[os.write(fd, view):]
+        finally:
+            os.close(fd)
+        return
+    if st is not None and stat.S_ISDIR(st.st_mode):
+        raise IsADirectoryError(errno.EISDIR, "is a folder (give a file name)", str(path))
+    if st is not None and not stat.S_ISREG(st.st_mode):
+        raise OSError(errno.EINVAL, "not a regular file, a character device or a FIFO (choose another path)",
+                      str(path))
+    if st is not None:
+        mode = stat.S_IMODE(st.st_mode)
+    else:
+        mask = os.umask(0)
+        os.umask(mask)
+        mode = 0o666 & ~mask
+    fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.tmp.")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+            f.flush()
+            os.fsync(f.fileno())
+        os.chmod(tmp, mode)
+        os.replace(tmp, target)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+        raise
 
 
 def os_error_line(exc: OSError) -> str:

@@ -28,6 +28,7 @@ Zones: ISO 14839-3:2006 grades an AMB loop by the peak of its input sensitivity:
 """
 from __future__ import annotations
 
+import io
 import json
 import math
 from dataclasses import dataclass
@@ -36,7 +37,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from gen.cli_args import Float, PathArg, Text
+from gen.cli_args import Float, PathArg, Text, write_output
 from gen.config import CONFIG_DIR, ConfigError
 from gen.statespace import BEARING_AXES, StateSpace
 
@@ -343,8 +344,10 @@ def plot_comparison(rep: dict, loop: Loop, cmp: dict, path: Path | str) -> Path:
     fig.tight_layout()
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
+    png = io.BytesIO()
+    fig.savefig(png, format="png", dpi=110)
     plt.close(fig)
+    write_output(path, png.getvalue())
     return path
 
 
@@ -379,9 +382,9 @@ def run(args) -> int:
         for key, p in peaks.items():
             print(f"  {key:<12} peak {p['peak_db']:6.2f} dB @ {p['peak_hz']:7.1f} Hz  zone {p['zone']}")
         if args.json is not None:
-            args.json.write_text(json.dumps({"variant": loop.variant, "speed_rpm": loop.speed_rpm,
-                                             "design_speed_rpm": loop.design_speed_rpm, "peaks": peaks,
-                                             "margins": m}, indent=1) + "\n")
+            write_output(args.json, json.dumps({"variant": loop.variant, "speed_rpm": loop.speed_rpm,
+                                                "design_speed_rpm": loop.design_speed_rpm, "peaks": peaks,
+                                                "margins": m}, indent=1) + "\n")
         return 0
     rep = read_report(args.report)
     loop = loop_of_report(rep, args.report, args.model, args.config_dir)
@@ -393,5 +396,5 @@ def run(args) -> int:
         doc = {"variant": loop.variant, "speed_rpm": loop.speed_rpm, "design_speed_rpm": loop.design_speed_rpm,
                "plant_model": loop.plant_model, "margins": loop.margins, "axes": cmp}
         args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps(doc, indent=1) + "\n")
+        write_output(args.json, json.dumps(doc, indent=1) + "\n")
     return 0
