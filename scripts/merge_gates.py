@@ -7,10 +7,12 @@ owner.
 """
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 from pathlib import Path
+
+sys.path.insert(1, str(Path(__file__).resolve().parent.parent))
+from gen.cli_args import OneLineParser, PathArg, os_error_line, write_output  # noqa: E402
 
 
 def merge(parts: list[tuple[str, dict]]) -> dict:
@@ -32,9 +34,9 @@ def merge(parts: list[tuple[str, dict]]) -> dict:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--parts", type=Path, required=True)
-    ap.add_argument("--out", type=Path, required=True)
+    ap = OneLineParser(prog="merge_gates.py", description=__doc__.splitlines()[0])
+    ap.add_argument("--parts", type=PathArg("in", folder=True), required=True)
+    ap.add_argument("--out", type=PathArg("out"), required=True)
     args = ap.parse_args(argv)
     files = sorted(args.parts.glob("*.json")) if args.parts.is_dir() else []
     if not files:
@@ -48,7 +50,11 @@ def main(argv=None) -> int:
             print(f"merge_gates: {f}: not valid JSON ({exc})", file=sys.stderr)
             return 1
     merged = merge(parts)
-    args.out.write_text(json.dumps(merged, indent=1, sort_keys=True) + "\n")
+    try:
+        write_output(args.out, json.dumps(merged, indent=1, sort_keys=True) + "\n")
+    except OSError as exc:
+        print(f"merge_gates: --out: {os_error_line(exc)}", file=sys.stderr)
+        return 2
     print(f"merge_gates: {len(files)} parts -> {args.out}")
     return 0
 

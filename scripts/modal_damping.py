@@ -41,7 +41,6 @@ difference to each mode (needs the repository's ``gen`` package and config/).
 """
 from __future__ import annotations
 
-import argparse
 import json
 import math
 import os
@@ -58,6 +57,10 @@ import numpy as np  # noqa: E402
 import scipy.signal  # noqa: E402
 
 REPO = Path(__file__).resolve().parent.parent
+if str(REPO) not in sys.path:
+    sys.path.insert(1, str(REPO))
+from gen.cli_args import OneLineParser, PathArg, os_error_line, write_output  # noqa: E402
+
 PLANES = ("x", "y")
 SETTLE_S = 0.005           # skip the forced part right after the step
 BAND = (0.75, 1.3)         # band-pass edges, x the mode's open-loop frequency
@@ -308,17 +311,22 @@ def lines(entries: list[dict]) -> list[str]:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("csv", type=Path, help="the run's CSV (hil_bench --csv)")
-    ap.add_argument("--report", type=Path, required=True, help="the run's report JSON (hil_bench --report)")
-    ap.add_argument("--model", type=Path, default=None, help="model folder (default: the report's)")
+    ap = OneLineParser(prog="modal_damping.py", description=__doc__.split("\n")[0])
+    ap.add_argument("csv", type=PathArg("in"), help="the run's CSV (hil_bench --csv)")
+    ap.add_argument("--report", type=PathArg("in"), required=True, help="the run's report JSON (hil_bench --report)")
+    ap.add_argument("--model", type=PathArg("in", folder=True), default=None, help="model folder (default: the report's)")
     ap.add_argument("--write", action="store_true", help="add modal_damping and modal_damping_summary to the report")
     ap.add_argument("--predict", action="store_true", help="add gen/control's predicted damping and the difference")
     args = ap.parse_args(argv)
     try:
         if not args.report.is_file():
             raise InputError(f"{args.report}: no such report (run hil_bench --report {args.report})")
-        report = json.loads(args.report.read_text())
+        try:
+            report = json.loads(args.report.read_text())
+        except (json.JSONDecodeError, UnicodeDecodeError) as e:
+            raise InputError(f"{args.report}: not a report: not JSON ({e}); give hil_bench's --report") from None
+        if not isinstance(report, dict):
+            raise InputError(f"{args.report}: not a report: not a JSON object; give hil_bench's --report")
         model = args.model or Path(report.get("model") or "")
         entries = identify_run(read_csv(args.csv), report, model)
         if args.predict:
@@ -331,7 +339,11 @@ def main(argv=None) -> int:
     if args.write:
         report["modal_damping"] = entries
         report["modal_damping_summary"] = summary(entries)
-        args.report.write_text(json.dumps(report, indent=2) + "\n")
+        try:   # whole or not at all: a failed write leaves the report as it was
+            write_output(args.report, json.dumps(report, indent=2) + "\n")
+        except OSError as e:
+            print(f"modal_damping: --report: {os_error_line(e)}", file=sys.stderr)
+            return 2
     return 0
 
 

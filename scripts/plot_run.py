@@ -28,14 +28,14 @@ Bad input (a missing file, a CSV without the columns) is one line on stderr and 
 """
 from __future__ import annotations
 
-import argparse
 import csv
+import io
 import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 sys.path.insert(1, str(Path(__file__).resolve().parent.parent))
-from gen.cli_args import OneLineParser, PathArg, Text, os_error_line, output_folder  # noqa: E402
+from gen.cli_args import OneLineParser, PathArg, Text, os_error_line, output_folder, write_output  # noqa: E402
 import modal_damping  # noqa: E402  (before numpy: it sets the BLAS thread count the fits need)
 import numpy as np  # noqa: E402
 
@@ -136,6 +136,11 @@ def plot(runs: list[tuple[str, dict[str, np.ndarray]]], plane: str, out: Path,
             ax.text(0.99, 0.95, text, transform=ax.transAxes, ha="right", va="top", fontsize=7,
                     bbox={"facecolor": "white", "alpha": 0.8, "edgecolor": "none"})
 
+    def save(fig, path):   # whole or not at all, never replacing a link, device or FIFO (gen/cli_args.py)
+        png = io.BytesIO()
+        fig.savefig(png, format="png", dpi=110)
+        write_output(path, png.getvalue())
+
     written = []
     fig, axes = plt.subplots(5, 1, figsize=(7, 9), sharex=True)
     sensor(axes[0])
@@ -145,7 +150,7 @@ def plot(runs: list[tuple[str, dict[str, np.ndarray]]], plane: str, out: Path,
     fig.suptitle("sensor-one position and modal weighting factors of modes 1-4")
     fig.tight_layout()
     written.append(out / "response.png")
-    fig.savefig(written[-1], dpi=110)
+    save(fig, written[-1])
     plt.close(fig)
 
     fig, ax = plt.subplots(figsize=(7, 3))
@@ -153,7 +158,7 @@ def plot(runs: list[tuple[str, dict[str, np.ndarray]]], plane: str, out: Path,
     ax.set_xlabel("time (ms)")
     fig.tight_layout()
     written.append(out / "sensor1.png")
-    fig.savefig(written[-1], dpi=110)
+    save(fig, written[-1])
     plt.close(fig)
 
     fig, axes = plt.subplots(4, 1, figsize=(7, 7), sharex=True)
@@ -163,7 +168,7 @@ def plot(runs: list[tuple[str, dict[str, np.ndarray]]], plane: str, out: Path,
     axes[-1].set_xlabel("time (ms)")
     fig.tight_layout()
     written.append(out / "modal_weighting.png")
-    fig.savefig(written[-1], dpi=110)
+    save(fig, written[-1])
     plt.close(fig)
     return written
 
