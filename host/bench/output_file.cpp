@@ -48,8 +48,11 @@ bool follow_links(const std::string& path, std::string* target, struct stat* st,
       *target = p;
       return true;
     }
-    std::vector<char> buf(static_cast<size_t>(st->st_size > 0 ? st->st_size : 255) + 1);
-    const ssize_t n = ::readlink(p.c_str(), buf.data(), buf.size());
+    // Not st_size: the links of /proc (/dev/stdout's) give 64 there whatever their length.
+    std::vector<char> buf(4096);
+    ssize_t n;
+    while ((n = ::readlink(p.c_str(), buf.data(), buf.size())) == static_cast<ssize_t>(buf.size()))
+      buf.resize(buf.size() * 2);
     if (n < 0) return false;
     const std::string link(buf.data(), static_cast<size_t>(n));
     p = (!link.empty() && link[0] == '/') ? link : folder_of(p) + "/" + link;
@@ -69,6 +72,32 @@ OutputFile::OutputFile(std::string option, std::string path, bool seekable)
   if (!follow_links(path_, &target_, &st, &exists)) {
     if (errno == ENOTDIR) fail("a file is in the way: a part of the path is not a folder");
     fail("cannot follow the path", errno);
+  }
+  // What the path opens, as the kernel resolves it. A link whose target is no path name
+  // (/dev/stdout -> /proc/self/fd/1 -> "pipe:[1234]") reaches a pipe or terminal only this way:
+  // written through by the path given. A regular file must be the one its links name, since the
+  // temporary file is renamed over that name (a file with no name, e.g. a deleted file behind
+  // /proc/self/fd/N, would otherwise have the link itself replaced).
+  struct stat opened {};
+  const bool opens = ::stat(path_.c_str(), &opened) == 0;
+  if (!exists && opens) {
+    if (!S_ISCHR(opened.st_mode) && !S_ISFIFO(opened.st_mode))
+      fail("its links lead to a file without a name of its own (such as a deleted file); give a file name");
+    exists = true;
+    st = opened;
+    target_ = path_;
+  }
+  if (exists && S_ISREG(st.st_mode)) {
+    if (opens && (opened.st_dev != st.st_dev || opened.st_ino != st.st_ino))
+      fail("its links lead to two different files (give a file name)");
+    // This program's own stdout or stderr redirected into the file: replacing the file would cut
+    // them off from it.
+    for (const int fd : {STDOUT_FILENO, STDERR_FILENO}) {
+      struct stat own {};
+      if (::fstat(fd, &own) == 0 && own.st_dev == st.st_dev && own.st_ino == st.st_ino)
+        fail(std::string("is the file this program's ") + (fd == STDOUT_FILENO ? "stdout" : "stderr") +
+             " is redirected to (give the output another file)");
+    }
   }
   if (exists) {
     if (S_ISDIR(st.st_mode)) fail("is a folder (give a file name inside it)");
@@ -232,6 +261,12 @@ void OutputFile::commit() {
   }
   if (!stream_) {
     if (tmp_.empty()) reserve();  // nothing was written: an empty file
+    // Still a regular file or no file at all: never renamed over anything else that took its place.
+    struct stat now {};
+    if (::lstat(target_.c_str(), &now) == 0 && !S_ISREG(now.st_mode)) {
+      discard();
+      fail("is no longer a regular file (it was replaced during the run; left as it is)");
+    }
     if (std::rename(tmp_.c_str(), target_.c_str()) != 0) {
       const int e = errno;
       discard();

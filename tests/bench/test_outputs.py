@@ -270,3 +270,58 @@ def test_help_json_declares_every_option(tmp_path):
     for d in decl["options"]:
         assert d["type"] in ("integer", "number", "choice", "string", "path_out", "path_in", "url", "flag"), d
         assert d["help"], d
+
+
+def test_link_to_own_stdout(tmp_path):
+    """A link like /dev/stdout (made here: -> /proc/self/fd/1): written through to whatever stdout
+    is, a pipe here; stdout redirected into a file is refused (the file replaced whole would cut
+    stdout off from it, and a second write would find the old file's name gone), the link and the
+    file left as they are."""
+    link = tmp_path / "stdout"
+    os.symlink("/proc/self/fd/1", link)
+    r = run(tmp_path, *SHORT, "--report", str(link))
+    assert r.returncode == 0, r.stderr
+    assert '"status": "ok"' in r.stdout, "the report went through the pipe"
+    assert os.readlink(link) == "/proc/self/fd/1"
+    redirected = tmp_path / "redirected.txt"
+    for path in (link, redirected):
+        with open(redirected, "w") as out:
+            r = subprocess.run([str(hil_bench()), *SHORT, "--report", str(path)], stdout=out, stderr=subprocess.PIPE,
+                               text=True, timeout=120, cwd=tmp_path, env={**os.environ, "LCM_DEFAULT_URL": "memq://"})
+        one_line(r, "--report", "stdout is redirected")
+        assert os.readlink(link) == "/proc/self/fd/1" and redirected.read_text() == ""
+    no_temporary_files(tmp_path)
+
+
+def run_on_full_disk(tmp_path: Path, size: str, old: dict[str, str], *args: str) -> tuple[subprocess.CompletedProcess, dict]:
+    """hil_bench with its outputs on a file system of `size` (a tmpfs mounted in a mount namespace
+    of its own, gone with it; `{disk}` in args names it), holding the files `old` before the run.
+    Returns the run and the files the disk held after it (name -> bytes)."""
+    disk, after = tmp_path / "disk", tmp_path / "after"
+    disk.mkdir()
+    after.mkdir()
+    script = ('mount -t tmpfs -o size="$1" tmpfs "$2" || exit 97; cd "$2"; '
+              'for f in $4; do printf old > "$f"; done; '
+              'cd "$5"; shift 5; "$@"; rc=$?; cp -a "$OLDPWD/." "$AFTER/"; exit $rc')
+    cmd = ["unshare", "-m", "sh", "-c", script, "sh", size, str(disk), "", " ".join(old), str(tmp_path),
+           str(hil_bench()), *[a.replace("{disk}", str(disk)) for a in args]]
+    try:
+        r = subprocess.run(cmd, capture_output=True, text=True, timeout=240,
+                           env={**os.environ, "LCM_DEFAULT_URL": "memq://", "AFTER": str(after)})
+    except FileNotFoundError:
+        pytest.skip("no unshare")
+    if r.returncode == 97 or "unshare failed" in r.stderr or "Operation not permitted" in r.stderr:
+        pytest.skip(f"cannot mount a tmpfs here: {r.stderr.strip()}")
+    print(f"on a {size} disk: hil_bench {' '.join(args)} -> exit {r.returncode}: {r.stderr.strip()}")
+    return r, {p.name: p.read_bytes() for p in after.iterdir()}
+
+
+@pytest.mark.parametrize("option,size,duration", [("--report", "4k", "0.01"), ("--csv", "64k", "0.2"),
+                                                  ("--lcm-log", "64k", "0.2"), ("--trace", "256k", "0.006")])
+def test_full_disk_is_exit_2_and_leaves_the_old_file(tmp_path, option, size, duration):
+    """A real full disk (not a device): every write, flush and close of a regular output checked;
+    the old file stays as it was and no temporary file is left (the FST trace, whose writer reports
+    no failed write, is checked block by block)."""
+    r, files = run_on_full_disk(tmp_path, size, {"out": "old"}, "--duration", duration, option, "{disk}/out")
+    one_line(r, option, "free some space")
+    assert files == {"out": b"old"}, f"the disk after the run: {sorted(files)}"
