@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdint>
+#include <fstream>
 #include <memory>
 
 #include "bench/float_loop.h"
@@ -17,6 +19,35 @@
 namespace amb::bench {
 
 namespace {
+
+// The problem of an FST file the trace writer closed, or "" when it is whole. The FST writer
+// (Verilator's fstapi) reports no failed write, so a full disk left a cut file and exit 0: its
+// blocks (a type byte, then a big-endian length that counts itself) must tile the file exactly,
+// from the header block to the geometry and hierarchy blocks written last, none left marked as
+// being written (FST_BL_SKIP).
+std::string fst_problem(const std::string& path) {
+  std::ifstream in(path, std::ios::binary | std::ios::ate);
+  if (!in) return "cannot be read back";
+  const uint64_t size = static_cast<uint64_t>(in.tellg());
+  in.seekg(0);
+  bool header = false, geometry = false, hierarchy = false;
+  for (uint64_t pos = 0; pos < size;) {
+    unsigned char b[9];
+    if (size - pos < 9 || !in.read(reinterpret_cast<char*>(b), 9)) return "is cut off (a block's head is missing)";
+    uint64_t length = 0;
+    for (int i = 1; i < 9; ++i) length = length << 8 | b[i];
+    if (length < 8 || length > size - pos - 1) return "is cut off (a block runs past the end)";
+    if (pos == 0 && b[0] != 0) return "does not start with an FST header";
+    if (b[0] == 255) return "holds a block that was never finished";
+    header = header || b[0] == 0;
+    geometry = geometry || b[0] == 3;
+    hierarchy = hierarchy || b[0] == 4 || b[0] == 6 || b[0] == 7;
+    pos += 1 + length;
+    in.seekg(static_cast<std::streamoff>(pos));
+  }
+  if (!header || !geometry || !hierarchy) return "is incomplete (no header, geometry or hierarchy block)";
+  return "";
+}
 
 using ojson = nlohmann::ordered_json;
 
@@ -329,6 +360,10 @@ RunResult run_once(const model::ModelBundle& bundle, const Scenario& scenario, c
     faulty.reset();
     hdl_loop = nullptr;
     loop.reset();
+    const std::string problem = fst_problem(trace_out->reserve());
+    if (!problem.empty())
+      throw OutputError("--trace " + spec.trace + ": the FST file written " + problem +
+                        " (free some space, or choose another file)");
     trace_out->commit();
   }
   return result;
