@@ -135,7 +135,9 @@ class Declarations {
           errno = 0;
           char* end = nullptr;
           const double v = s.empty() || std::isspace(static_cast<unsigned char>(s[0])) ? NAN : std::strtod(s.c_str(), &end);
-          const bool parsed = !s.empty() && end == s.c_str() + s.size();
+          // A plain decimal number only: no hex float (0x1p3), no "nan" or "inf".
+          const bool plain = s.find_first_not_of("0123456789+-.eE") == std::string::npos;
+          const bool parsed = !s.empty() && end == s.c_str() + s.size() && (plain || !std::isfinite(v));
           if (!parsed || !std::isfinite(v)) {
             refused() = name + " " + shown(s) + ": " +
                         (parsed ? "not a finite number" : "not a number") + " (give a number in " + range + ")";
