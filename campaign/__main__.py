@@ -91,7 +91,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {' '.join(str(exc).split())}", file=sys.stderr)
         return 2
     except OSError as exc:  # a file that cannot be read or written (a full disk, a device, a folder in the way)
-        print(f"error: python -m campaign {args.command}: {os_error_line(exc)}", file=sys.stderr)
+        print(f"error: python -m campaign {args.command}: {os_error_line(exc, getattr(args, 'out', None))}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)

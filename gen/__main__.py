@@ -56,7 +56,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     except OSError as exc:  # a file that cannot be read or written (a full disk, a device, a folder in the way)
         from gen.cli_args import os_error_line
-        print(f"error: python -m gen {args.command}: {os_error_line(exc)}", file=sys.stderr)
+        print(f"error: python -m gen {args.command}: {os_error_line(exc, getattr(args, 'out', None))}", file=sys.stderr)
         return 2
 
 if __name__ == "__main__":

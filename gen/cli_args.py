@@ -274,9 +274,16 @@ def write_output(path: Path, data: bytes | str) -> None:
     temporary file beside it and renamed over it when complete; a character device or a FIFO is
     written through; anything else is refused. Raises OSError (with the file name) on any problem,
     the old file left as it was."""
-    if isinstance(data, str):
-        data = data.encode()
-    target = _follow_links(Path(path))
+    try:
+        _write_output(Path(path), data.encode() if isinstance(data, str) else data)
+    except OSError as exc:
+        if exc.filename is None:   # os.write's: the file it failed on named, for the one line
+            raise OSError(exc.errno, exc.strerror, str(path)) from None
+        raise
+
+
+def _write_output(path: Path, data: bytes) -> None:
+    target = _follow_links(path)
     try:
         st = os.stat(target)
     except FileNotFoundError:
@@ -317,9 +324,12 @@ def write_output(path: Path, data: bytes | str) -> None:
         raise
 
 
-def os_error_line(exc: OSError) -> str:
-    """An OSError as one line: the file, what failed, the fix."""
+def os_error_line(exc: OSError, out: Path | None = None) -> str:
+    """An OSError as one line: the file, what failed, the fix. ``out``: the output folder named
+    when the error has no file name (a write to a full disk)."""
     name = exc.filename if exc.filename is not None else ""
+    if out is not None and (not name or exc.errno in (errno.ENOSPC, errno.EDQUOT, errno.EROFS)):
+        name = f"--out {out}"   # a full disk is where the output goes (a copy's error names its source)
     what = exc.strerror or type(exc).__name__
     return f"{name}: {what} (check the path, its permissions and the free space)" if name else \
         f"{what} (check the paths, their permissions and the free space)"

@@ -233,6 +233,7 @@ INTEGERS = {
     "--duration nan": (["--duration", "nan"], "not a finite number"),
     "--speed 1e400": (["--speed", "1e400"], "not a finite number"),
     "--force inf": (["--force", "inf"], "not a finite number"),
+    "--speed 0x1p3": (["--speed", "0x1p3"], "not a number"),
     "--lcm-rate 0": (["--lcm-rate", "0"], "out of range"),
 }
 
