@@ -101,8 +101,11 @@ class Declarations {
             for (long long c : choices) ok = ok || v == c;
           }
           if (!ok) {
+            // Digits past what parse_integer reads are a number too: out of range, not "not an integer".
+            const bool digits = !whole && s.size() > 38 && s.find_first_not_of("0123456789", s[0] == '-' || s[0] == '+') ==
+                                                              std::string::npos;
             refused() = name + " " + shown(s) + ": " +
-                        (whole ? std::string("out of range: must be ") + (choices.empty() ? "in " : "one of ") + range
+                        (whole || digits ? std::string("out of range: must be ") + (choices.empty() ? "in " : "one of ") + range
                                : "not an integer (give a whole number " + std::string(choices.empty() ? "in " : "of ") +
                                      range + ")");
             return refused();

@@ -297,7 +297,11 @@ int main(int argc, char** argv) {
     return 0;
   } catch (const CLI::ParseError& e) {
     const bool ours = dynamic_cast<const CLI::ValidationError*>(&e) && !cli::refused().empty();
-    std::string message = (ours ? cli::refused() : cli::printable_lines(e.what())) + " (see hil_bench --help)";
+    std::string message = ours ? cli::refused() : cli::printable_lines(e.what());
+    const std::string twice = "At Most 1 required but received";  // CLI11's words for an option given twice
+    if (const size_t at = message.find(twice); at != std::string::npos)
+      message = message.substr(0, at) + "given" + message.substr(at + twice.size()) + " times (give it once)";
+    message += " (see hil_bench --help)";
     // A --report on the command line is still completed, saying why nothing ran (its own
     // problem, if it cannot be, on the same line).
     const std::string path = report_argument(argc, argv);

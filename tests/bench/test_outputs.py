@@ -234,6 +234,8 @@ INTEGERS = {
     "--speed 1e400": (["--speed", "1e400"], "not a finite number"),
     "--force inf": (["--force", "inf"], "not a finite number"),
     "--speed 0x1p3": (["--speed", "0x1p3"], "not a number"),
+    "--seed 41 digits": (["--seed", "9" * 41], "out of range"),
+    "--lanes twice": (["--lanes", "4", "--lanes", "4"], "given 2 times"),
     "--lcm-rate 0": (["--lcm-rate", "0"], "out of range"),
 }
 
