@@ -33,6 +33,7 @@ import json
 import math
 import os
 import random
+import re
 import select
 import shutil
 import signal
@@ -848,10 +849,52 @@ def read_output(p: Path, fifo: dict) -> bytes | None:
     return t.read_bytes()
 
 
+_INTEGER_TEXT = re.compile(r"[+-]?[0-9]+\Z")
+_NUMBER_TEXT = re.compile(r"[+-]?([0-9]+\.?[0-9]*|\.[0-9]+)([eE][+-]?[0-9]+)?\Z")
+
+
+def outside_declaration(case: Case) -> str | None:
+    """After exit 0: a value the declaration does not allow (the tool took it anyway: wrapped,
+    clamped, rounded or guessed), else None."""
+    opts = {o.name: o for o in case.command.options}
+    last = {}
+    for name, value in option_values(case):
+        if name in opts and value is not None:
+            last[name] = value
+    for name, value in last.items():
+        o = opts[name]
+        if o.kind == "integer":
+            if not _INTEGER_TEXT.match(value):
+                return f"{name} {value!r} is not an integer, and the run went ahead"
+            v = int(value)
+        elif o.kind == "number":
+            if not _NUMBER_TEXT.match(value):
+                return f"{name} {value!r} is not a plain decimal number, and the run went ahead"
+            v = float(value)
+            if not math.isfinite(v):
+                return f"{name} {value!r} is not finite, and the run went ahead"
+        elif o.kind == "choice":
+            if value not in [str(c) for c in o.choices]:
+                return f"{name} {value!r} is not one of {o.choices}, and the run went ahead"
+            continue
+        else:
+            if value == "" and o.kind in ("path_out", "path_in", "string", "url"):
+                return f"{name} '' (empty), and the run went ahead"
+            continue
+        lo_bad = o.min is not None and (v <= o.min if o.min_open else v < o.min)
+        hi_bad = o.max is not None and (v >= o.max if o.max_open else v > o.max)
+        if lo_bad or hi_bad:
+            return f"{name} {value} is outside its declared range [{o.min}, {o.max}], and the run went ahead"
+    return None
+
+
 def complete_outputs(case: Case, scratch: Scratch, outcome: Outcome) -> str | None:
     """None when every output asked for is present and complete, else what is wrong."""
     if any(a.split("=", 1)[0] in HELP_FLAGS for a in case.argv):
         return None
+    wrong = outside_declaration(case)
+    if wrong:
+        return wrong
     outs = output_paths(case, scratch)
     last = {}
     for name, p, o in outs:
@@ -860,6 +903,8 @@ def complete_outputs(case: Case, scratch: Scratch, outcome: Outcome) -> str | No
     for name, (p, o) in last.items():
         data = read_output(p, outcome.fifo_data)
         device = data == b"" and os.path.exists(p) and stat.S_ISCHR(os.stat(final_target(p)).st_mode)
+        if device and os.stat(final_target(p)).st_rdev == os.makedev(1, 7):
+            return f"{name} {p} is a device that refuses every write (like /dev/full), yet exit 0"
         if tool == "hil_bench":
             if data is None:
                 return f"{name} {p}: missing"
