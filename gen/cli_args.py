@@ -196,19 +196,14 @@ class _Once(argparse.Action):
         if self.dest in seen:
             parser.error(f"argument {'/'.join(self.option_strings)}: given twice (give it once)")
         seen.add(self.dest)
-        setattr(namespace, self.dest, values)
+        setattr(namespace, self.dest, self.const if self.nargs == 0 else values)
 
 
-class _OnceTrue(argparse.Action):
+class _OnceTrue(_Once):
+    """A flag (store_true) that is refused when given twice."""
+
     def __init__(self, option_strings, dest, default=False, required=False, help=None):
         super().__init__(option_strings, dest, nargs=0, const=True, default=default, required=required, help=help)
-
-    def __call__(self, parser, namespace, values, option_string=None):
-        seen = namespace.__dict__.setdefault("_given_once", set())
-        if self.dest in seen:
-            parser.error(f"argument {'/'.join(self.option_strings)}: given twice (give it once)")
-        seen.add(self.dest)
-        setattr(namespace, self.dest, True)
 
 
 class OneLineParser(argparse.ArgumentParser):

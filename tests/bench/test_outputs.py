@@ -24,6 +24,7 @@ import pytest
 ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT / "tests"))
 from bench_paths import hil_bench  # noqa: E402
+from special_files import device  # noqa: E402
 
 pytestmark = pytest.mark.unit
 
@@ -52,16 +53,6 @@ def one_line(r: subprocess.CompletedProcess, *fragments: str) -> str:
 def no_temporary_files(folder: Path) -> None:
     left = [p.name for p in folder.iterdir() if ".tmp" in p.name]
     assert not left, f"temporary files left: {left}"
-
-
-def device(tmp_path: Path, name: str, minor: int) -> Path:
-    """A character device made here: minor 3 like /dev/null, 7 like /dev/full."""
-    p = tmp_path / name
-    try:
-        os.mknod(p, 0o666 | stat.S_IFCHR, os.makedev(1, minor))
-    except PermissionError:
-        pytest.skip("mknod needs root")
-    return p
 
 
 def is_chr(p: Path) -> bool:

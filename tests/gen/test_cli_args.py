@@ -8,9 +8,14 @@ from __future__ import annotations
 import argparse
 import os
 import stat
+import sys
 import threading
+from pathlib import Path
 
 import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from special_files import device  # noqa: E402
 
 from gen.cli_args import Float, Int, PathArg, Workers, usable_cores, write_output
 
@@ -54,15 +59,6 @@ def test_input_that_is_a_fifo_refused(tmp_path):
     os.mkfifo(tmp_path / "fifo")
     with pytest.raises(argparse.ArgumentTypeError, match="not a regular file"):
         PathArg("in")(str(tmp_path / "fifo"))
-
-
-def device(tmp_path, name, minor):
-    p = tmp_path / name
-    try:
-        os.mknod(p, 0o666 | stat.S_IFCHR, os.makedev(1, minor))
-    except PermissionError:
-        pytest.skip("mknod needs root")
-    return p
 
 
 def temporary_files(folder):
