@@ -34,8 +34,7 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--out", type=PathArg("out", folder=True), required=True, help="output folder (a stopped campaign continues there)")
     r.add_argument("--scheduler", type=Text("a Dask scheduler address"), help="address of an existing Dask scheduler (default: a LocalCluster here)")
     r.add_argument("--workers", type=Workers(),
-                   help="LocalCluster workers, at most one per core and 512 MiB of available memory "
-                        "(default: the number of cores)")
+                   help="LocalCluster workers (default: the number of cores)")
     r.add_argument("--hil-bench", type=PathArg("in"), help="hil_bench to run (default: the file's, or build/hil_bench)")
     r.add_argument("--model", type=PathArg("in", folder=True), help="model folder (default: the file's, or build/model)")
     r.add_argument("--config-dir", type=PathArg("in", folder=True), help="config folder model errors edit (default: the file's, or config/)")

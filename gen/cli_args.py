@@ -48,6 +48,9 @@ class Int:
         hi = "inf" if self.max is None else str(self.max)
         return f"[{lo}, {hi}]" + (f" {self.unit}" if self.unit else "")
 
+    def help_text(self) -> str:
+        return f"integer in {self.range_text()}"
+
     def __call__(self, text: str) -> int:
         if not _INTEGER.match(text) or not text.isascii():
             raise argparse.ArgumentTypeError(f"{_show(text)} is not an integer (give a whole number in "
@@ -73,6 +76,9 @@ class Float:
         hi = "inf" if self.max is None else f"{self.max:g}"
         return (("(" if self.min_open or self.min is None else "[") + f"{lo}, {hi}" +
                 (")" if self.max_open or self.max is None else "]") + (f" {self.unit}" if self.unit else ""))
+
+    def help_text(self) -> str:
+        return f"finite number in {self.range_text()}"
 
     def __call__(self, text: str) -> float:
         try:
@@ -101,6 +107,10 @@ class PathArg:
         self.role, self.folder = role, folder
         self.__name__ = "path"
 
+    def help_text(self) -> str:
+        what = "folder" if self.folder else ("file" if self.role == "out" else "regular file")
+        return f"{'output' if self.role == 'out' else 'input'} {what}, not empty"
+
     def __call__(self, text: str) -> Path:
         if text == "":
             raise argparse.ArgumentTypeError("the path is empty (give " +
@@ -127,6 +137,9 @@ class Text:
     def __init__(self, what: str = "a value"):
         self.what = what
         self.__name__ = "text"
+
+    def help_text(self) -> str:
+        return "not empty"
 
     def __call__(self, text: str) -> str:
         if text == "":
@@ -179,6 +192,10 @@ class Workers(Int):
     def max(self, value):
         pass
 
+    def help_text(self) -> str:
+        n, why = self.limit()
+        return f"integer in [1, {n}]: {why}"
+
     def __call__(self, text: str) -> int:
         value = Int(1, None)(text)
         n, why = self.limit()
@@ -216,6 +233,13 @@ class OneLineParser(argparse.ArgumentParser):
         self.register("action", "store", _Once)
         self.register("action", None, _Once)
         self.register("action", "store_true", _OnceTrue)
+
+    def add_argument(self, *args, **kwargs):
+        """The value's type and range (its declaration, gen/cli_args) shown in --help after the meaning."""
+        kind = kwargs.get("type")
+        if hasattr(kind, "help_text") and kwargs.get("help") not in (None, argparse.SUPPRESS):
+            kwargs["help"] = f"{kwargs['help']} [{kind.help_text()}]"
+        return super().add_argument(*args, **kwargs)
 
     def add_subparsers(self, **kwargs):
         kwargs.setdefault("parser_class", type(self))

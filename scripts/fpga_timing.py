@@ -319,7 +319,7 @@ def main(argv=None) -> int:
     ap.add_argument("--cached-only", action="store_true",
                     help="run no tool: report the cached results, tops not in the cache as errors")
     ap.add_argument("--jobs", type=Workers(), default=2,
-                    help="tools running at once, at most one per core and 512 MiB of available memory (default 2)")
+                    help="tools running at once (default 2)")
     ap.add_argument("--cache", type=Text("a cache folder"), default=os.environ.get("AMB_FPGA_TIMING_CACHE",
                                                       str(Path.home() / ".cache/amb-hil/fpga-timing")))
     bindir = Path(sys.executable).parent
