@@ -14,14 +14,12 @@ while [ $# -gt 0 ]; do
     --seed) seed="$2"; shift 2 ;;
     --tools) tools="$2"; shift 2 ;;
     --full-runs) full_runs="$2"; shift 2 ;;
-    --build) build=$(cd "$2" 2>/dev/null && pwd) || { echo "$(basename "$0"): --build $2: not a folder" >&2; exit 2; }; shift 2 ;;
+    --build) [ -n "$2" ] && build=$(cd "$2" 2>/dev/null && pwd) || { echo "fuzz_cli.sh: --build '$2': not a folder (give the build folder)" >&2; exit 2; }; shift 2 ;;
     -h|--help) sed -n 2,7p "$0"; exit 0 ;;
     *) echo "fuzz_cli.sh: unknown option $1 (see --help)" >&2; exit 2 ;;
   esac
 done
-for v in "$runs" "$seed" "$full_runs"; do
-  [[ "$v" =~ ^[0-9]+$ ]] || { echo "fuzz_cli.sh: '$v' is not a whole number (see --help)" >&2; exit 2; }
-done
+# --runs, --seed, --full-runs and --tools are checked by cli_fuzz.py (their types and ranges, one line).
 [ -x "$build/hil_bench" ] || { echo "fuzz_cli.sh: no $build/hil_bench (cmake --build $build --target hil_bench)" >&2; exit 2; }
 [ -x "$root/.venv/bin/python" ] || { echo "fuzz_cli.sh: no .venv (scripts/setup.sh)" >&2; exit 2; }
 exec "$root/.venv/bin/python" "$root/tests/fuzz/cli_fuzz.py" --runs "$runs" --seed "$seed" --tools "$tools" \

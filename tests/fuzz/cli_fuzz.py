@@ -1022,32 +1022,41 @@ def load_regressions(path: Path) -> list[dict]:
 
 
 def main(argv: list | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="cli_fuzz.py", description=__doc__.splitlines()[0])
-    ap.add_argument("--runs", type=int, default=300, help="command lines in all (split over the tools), "
-                                                          "after the regression cases")
-    ap.add_argument("--seed", type=int, default=1, help="the random generator's seed (same seed, same command lines)")
-    ap.add_argument("--tools", default="hil_bench,gen,campaign", help="comma list of hil_bench, gen, campaign")
-    ap.add_argument("--hil-bench", type=Path, default=Path(os.environ.get("AMB_HIL_BENCH", ROOT / "build" / "hil_bench")))
-    ap.add_argument("--model", type=Path, default=Path(os.environ.get("AMB_MODEL_DIR", ROOT / "build" / "model")))
-    ap.add_argument("--timeout", type=float, default=90.0, help="seconds a command line may run")
-    ap.add_argument("--full-runs", type=int, default=0,
+    sys.path.insert(0, str(ROOT))
+    from gen.cli_args import Float, Int, OneLineParser, PathArg, Text
+    ap = OneLineParser(prog="cli_fuzz.py", description=__doc__.splitlines()[0])
+    ap.add_argument("--runs", type=Int(0, 10**7), default=300, help="command lines in all (split over the tools), "
+                                                                    "after the regression cases")
+    ap.add_argument("--seed", type=Int(0, 2**64 - 1), default=1,
+                    help="the random generator's seed (same seed, same command lines)")
+    ap.add_argument("--tools", type=Text("a comma list of tools"), default="hil_bench,gen,campaign",
+                    help="comma list of hil_bench, gen, campaign")
+    ap.add_argument("--hil-bench", type=PathArg("in"),
+                    default=Path(os.environ.get("AMB_HIL_BENCH", ROOT / "build" / "hil_bench")))
+    ap.add_argument("--model", type=PathArg("in", folder=True),
+                    default=Path(os.environ.get("AMB_MODEL_DIR", ROOT / "build" / "model")))
+    ap.add_argument("--timeout", type=Float(0, 3600, min_open=True, unit="s"), default=90.0,
+                    help="seconds a command line may run")
+    ap.add_argument("--full-runs", type=Int(0, 1000), default=0,
                     help=f"valid whole runs of each slow command ({', '.join(sorted(SLOW))}), timeout 900 s each")
-    ap.add_argument("--scratch", type=Path, default=None, help="make the scratch folder in this folder (default: $TMPDIR)")
-    ap.add_argument("--regressions", type=Path, default=REGRESSIONS, help="kept command lines, run first")
+    ap.add_argument("--scratch", type=PathArg("out", folder=True), default=None,
+                    help="make the scratch folder in this folder (default: $TMPDIR)")
+    ap.add_argument("--regressions", type=PathArg("in"), default=REGRESSIONS, help="kept command lines, run first")
     ap.add_argument("--no-regressions", action="store_true")
     ap.add_argument("--verbose", action="store_true", help="print every command line and how it ended")
     ap.add_argument("--keep", action="store_true", help="keep the scratch folder")
     args = ap.parse_args(argv)
     tools = [t for t in args.tools.split(",") if t]
+    if not tools:
+        ap.error(f"argument --tools: {args.tools!r} names no tool (give a comma list of hil_bench, gen, campaign)")
     for t in tools:
         if t not in ("hil_bench", "gen", "campaign"):
-            ap.error(f"--tools: unknown tool {t}")
+            ap.error(f"argument --tools: unknown tool {t} (give a comma list of hil_bench, gen, campaign)")
     if "hil_bench" in tools and not args.hil_bench.exists():
         print(f"cli_fuzz: no hil_bench at {args.hil_bench} (build it: cmake --build build --target hil_bench)",
               file=sys.stderr)
         return 2
 
-    sys.path.insert(0, str(ROOT))
     scratch = Scratch(args.scratch, args.model, args.hil_bench)
     commands: dict = {}
     mains = {}
