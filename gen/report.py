@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import importlib
-from pathlib import Path
 
 from gen.cli_args import PathArg
 from gen.config import CONFIG_DIR
@@ -11,7 +10,6 @@ PARTS = ["gen.rotor_cli", "gen.actuator_cli", "gen.statespace_cli"]
 
 
 def add_arguments(p):
-    p.add_argument("--model", type=PathArg("in", folder=True), default=Path("build/model"), help="folder of the artefacts")
     p.add_argument("--config-dir", type=PathArg("in", folder=True), default=CONFIG_DIR, help="folder of the TOML configs")
 
 
