@@ -134,8 +134,10 @@ def test_sigint_flushes_csv_lcm_log_and_a_partial_report(tmp_path):
                              "--report", str(report), "--csv", str(table), "--lcm-log", str(log),
                              "--lcm-rate", "20000"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    # The CSV is written beside its name (.r.csv.tmp.XXXXXX, docs/hil_bench.md "Output files") and
+    # put in place when the run ends: wait for its first rows there.
     deadline = time.monotonic() + 20
-    while time.monotonic() < deadline and not (table.exists() and table.stat().st_size > 0):
+    while time.monotonic() < deadline and not any(p.stat().st_size > 0 for p in tmp_path.glob(".r.csv.tmp.*")):
         time.sleep(0.1)
     time.sleep(0.8)
     proc.send_signal(signal.SIGINT)
