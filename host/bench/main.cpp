@@ -291,6 +291,15 @@ int main(int argc, char** argv) {
   (void)sizeof(ojson_extra);
 
   try {
+    // --lcm takes its URL optionally, and CLI11 takes an empty one for none (the default URL):
+    // an empty URL given is refused here, as every other empty value is.
+    for (int i = 1; i < argc; ++i) {
+      const std::string a = argv[i];
+      if (a == "--lcm=" || (a == "--lcm" && i + 1 < argc && argv[i + 1][0] == '\0')) {
+        cli::refused() = "--lcm '': the URL is empty (give a URL, or --lcm alone for the default)";
+        throw CLI::ValidationError("--lcm", cli::refused());
+      }
+    }
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp&) {
     std::cout << app.help();

@@ -171,7 +171,7 @@ def test_existing_regular_file_is_replaced_whole(tmp_path):
 
 
 @pytest.mark.parametrize("option", ["--report", "--csv", "--trace", "--lcm-log", "--model", "--scenario",
-                                    "--controller", "--design-speed", "--sweep-axes"])
+                                    "--controller", "--design-speed", "--sweep-axes", "--lcm"])
 def test_empty_value_is_refused(tmp_path, option):
     line = one_line(run(tmp_path, *SHORT, option, ""), option, "empty")
     assert "see hil_bench --help" in line
