@@ -696,6 +696,7 @@ def run_forked(main, argv: list, scratch: Scratch, timeout: float) -> Outcome:
     if pid == 0:  # the child: the tool's main() in the working folder
         code = 70
         try:
+            signal.signal(signal.SIGTERM, signal.SIG_DFL)   # not the fuzzer's handler (main)
             os.setpgid(0, 0)
             os.chdir(scratch.cwd)
             os.dup2(out_fd, 1)
@@ -1023,7 +1024,7 @@ def load_regressions(path: Path) -> list[dict]:
 
 def main(argv: list | None = None) -> int:
     sys.path.insert(0, str(ROOT))
-    from gen.cli_args import Float, Int, OneLineParser, PathArg, Text
+    from gen.cli_args import Float, Int, OneLineParser, PathArg, Text, output_folder
     ap = OneLineParser(prog="cli_fuzz.py", description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=Int(0, 10**7), default=300, help="command lines in all (split over the tools), "
                                                                     "after the regression cases")
@@ -1046,6 +1047,8 @@ def main(argv: list | None = None) -> int:
     ap.add_argument("--verbose", action="store_true", help="print every command line and how it ended")
     ap.add_argument("--keep", action="store_true", help="keep the scratch folder")
     args = ap.parse_args(argv)
+    if args.scratch is not None and (problem := output_folder(args.scratch)):
+        ap.error(f"argument --scratch: {args.scratch}: {problem}")
     tools = [t for t in args.tools.split(",") if t]
     if not tools:
         ap.error(f"argument --tools: {args.tools!r} names no tool (give a comma list of hil_bench, gen, campaign)")
@@ -1057,6 +1060,11 @@ def main(argv: list | None = None) -> int:
               file=sys.stderr)
         return 2
 
+    # Stopped by SIGTERM (a timeout, ctest's TIMEOUT): the scratch folder, device nodes and all, is
+    # still removed (the finally below), as on SIGINT.
+    def stop(signum, frame):
+        raise SystemExit(128 + signum)
+    signal.signal(signal.SIGTERM, stop)
     scratch = Scratch(args.scratch, args.model, args.hil_bench)
     commands: dict = {}
     mains = {}
