@@ -372,6 +372,9 @@ def run(args) -> int:
         if args.variant is None:
             raise ConfigError("gen sensitivity", "--report", "give a sweep report (--report FILE) or a --variant "
                                                             "to predict")
+        if args.plot is not None:   # taken and ignored, it would end in exit 0 with no plot
+            raise ConfigError("gen sensitivity", "--plot", "plots a sweep report against the prediction: give "
+                                                          "--report FILE too, or drop --plot")
         model = args.model if args.model is not None else Path("build/model")
         loop = load_loop(model, args.variant, args.speed, args.design_speed, args.plant, args.config_dir)
         peaks = predicted_peaks(loop)

@@ -991,6 +991,10 @@ def judge(case: Case, scratch: Scratch, before: dict, outcome: Outcome) -> str |
         if before.get(p) != after.get(p) and not is_allowed(p, allowed):
             if before.get(p) and after.get(p) and before[p][0] == "dir" and after[p][0] == "dir":
                 continue
+            # A missing folder above a named output folder, made for it (mkdir -p; gen/cli_args.output_folder)
+            new_parent = p not in before and after[p][0] == "dir" and any(Path(p) in a.parents for a in allowed)
+            if new_parent:
+                continue
             what = "new" if p not in before else "removed" if p not in after else "changed"
             return f"{what} file outside the named outputs: {os.path.relpath(p, scratch.root)}"
     return None
