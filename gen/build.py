@@ -9,7 +9,8 @@ import importlib
 import json
 from pathlib import Path
 
-from gen.config import CONFIG_DIR
+from gen.cli_args import PathArg, output_folder
+from gen.config import CONFIG_DIR, ConfigError
 
 WRITERS = [
     "gen.rotor_cli",
@@ -24,13 +25,15 @@ WRITERS = [
 
 
 def add_arguments(p):
-    p.add_argument("--out", required=True, type=Path, help="folder for the artefacts (build/model)")
-    p.add_argument("--config-dir", type=Path, default=CONFIG_DIR, help="folder of the TOML configs")
+    p.add_argument("--out", required=True, type=PathArg("out", folder=True), help="folder for the artefacts (build/model)")
+    p.add_argument("--config-dir", type=PathArg("in", folder=True), default=CONFIG_DIR, help="folder of the TOML configs")
 
 
 def run(args) -> int:
     out = args.out
-    out.mkdir(parents=True, exist_ok=True)
+    problem = output_folder(out)
+    if problem:
+        raise ConfigError(out, "--out", problem)
     written: list[str] = []
     for name in WRITERS:
         module = importlib.import_module(name)

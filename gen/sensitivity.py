@@ -28,6 +28,7 @@ Zones: ISO 14839-3:2006 grades an AMB loop by the peak of its input sensitivity:
 """
 from __future__ import annotations
 
+import io
 import json
 import math
 from dataclasses import dataclass
@@ -36,6 +37,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
+from gen.cli_args import Float, PathArg, Text, write_output
 from gen.config import CONFIG_DIR, ConfigError
 from gen.statespace import BEARING_AXES, StateSpace
 
@@ -349,8 +351,10 @@ def plot_comparison(rep: dict, loop: Loop, cmp: dict, path: Path | str) -> Path:
     fig.tight_layout()
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
+    png = io.BytesIO()
+    fig.savefig(png, format="png", dpi=110)
     plt.close(fig)
+    write_output(path, png.getvalue())
     return path
 
 
@@ -358,15 +362,15 @@ def plot_comparison(rep: dict, loop: Loop, cmp: dict, path: Path | str) -> Path:
 # Command line
 # ----------------------------------------------------------------------------------------------
 def add_arguments(p):
-    p.add_argument("--report", type=Path, default=None,
+    p.add_argument("--report", type=PathArg("in"), default=None,
                    help="a sweep report (hil_bench --scenario sweep): compare its measurement with the prediction")
-    p.add_argument("--plot", type=Path, default=None, help="write the Bode plot (PNG) of measurement and prediction")
-    p.add_argument("--json", type=Path, default=None, help="write the comparison (or the prediction) as JSON")
-    p.add_argument("--model", type=Path, default=None, help="model folder (default: the report's, else build/model)")
-    p.add_argument("--config-dir", type=Path, default=CONFIG_DIR, help="folder of the TOML configs")
-    p.add_argument("--variant", default=None, help="without --report: the variant to predict")
-    p.add_argument("--speed", type=float, default=0.0, help="without --report: rotor speed, rpm")
-    p.add_argument("--design-speed", type=float, default=0.0, help="without --report: the design's speed, rpm")
+    p.add_argument("--plot", type=PathArg("out"), default=None, help="write the Bode plot (PNG) of measurement and prediction")
+    p.add_argument("--json", type=PathArg("out"), default=None, help="write the comparison (or the prediction) as JSON")
+    p.add_argument("--model", type=PathArg("in", folder=True), default=None, help="model folder (default: the report's, else build/model)")
+    p.add_argument("--config-dir", type=PathArg("in", folder=True), default=CONFIG_DIR, help="folder of the TOML configs")
+    p.add_argument("--variant", type=Text("a controller variant"), default=None, help="without --report: the variant to predict")
+    p.add_argument("--speed", type=Float(-30000.0, 30000.0, unit="rpm"), default=0.0, help="without --report: rotor speed, rpm")
+    p.add_argument("--design-speed", type=Float(0.0, 30000.0, unit="rpm"), default=0.0, help="without --report: the design's speed, rpm")
     p.add_argument("--plant", default="reduced", choices=PLANT_MODELS, help="without --report: the plant model")
 
 
@@ -375,6 +379,9 @@ def run(args) -> int:
         if args.variant is None:
             raise ConfigError("gen sensitivity", "--report", "give a sweep report (--report FILE) or a --variant "
                                                             "to predict")
+        if args.plot is not None:   # taken and ignored, it would end in exit 0 with no plot
+            raise ConfigError("gen sensitivity", "--plot", "plots a sweep report against the prediction: give "
+                                                          "--report FILE too, or drop --plot")
         model = args.model if args.model is not None else Path("build/model")
         loop = load_loop(model, args.variant, args.speed, args.design_speed, args.plant, args.config_dir)
         peaks = predicted_peaks(loop)
@@ -385,9 +392,9 @@ def run(args) -> int:
         for key, p in peaks.items():
             print(f"  {key:<12} peak {p['peak_db']:6.2f} dB @ {p['peak_hz']:7.1f} Hz  zone {p['zone']}")
         if args.json is not None:
-            args.json.write_text(json.dumps({"variant": loop.variant, "speed_rpm": loop.speed_rpm,
-                                             "design_speed_rpm": loop.design_speed_rpm, "peaks": peaks,
-                                             "margins": m}, indent=1) + "\n")
+            write_output(args.json, json.dumps({"variant": loop.variant, "speed_rpm": loop.speed_rpm,
+                                                "design_speed_rpm": loop.design_speed_rpm, "peaks": peaks,
+                                                "margins": m}, indent=1) + "\n")
         return 0
     rep = read_report(args.report)
     loop = loop_of_report(rep, args.report, args.model, args.config_dir)
@@ -399,5 +406,5 @@ def run(args) -> int:
         doc = {"variant": loop.variant, "speed_rpm": loop.speed_rpm, "design_speed_rpm": loop.design_speed_rpm,
                "plant_model": loop.plant_model, "margins": loop.margins, "axes": cmp}
         args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps(doc, indent=1) + "\n")
+        write_output(args.json, json.dumps(doc, indent=1) + "\n")
     return 0

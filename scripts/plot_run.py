@@ -28,12 +28,14 @@ Bad input (a missing file, a CSV without the columns) is one line on stderr and 
 """
 from __future__ import annotations
 
-import argparse
 import csv
+import io
 import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+sys.path.insert(1, str(Path(__file__).resolve().parent.parent))
+from gen.cli_args import OneLineParser, PathArg, Text, os_error_line, output_folder, write_output  # noqa: E402
 import modal_damping  # noqa: E402  (before numpy: it sets the BLAS thread count the fits need)
 import numpy as np  # noqa: E402
 
@@ -134,6 +136,11 @@ def plot(runs: list[tuple[str, dict[str, np.ndarray]]], plane: str, out: Path,
             ax.text(0.99, 0.95, text, transform=ax.transAxes, ha="right", va="top", fontsize=7,
                     bbox={"facecolor": "white", "alpha": 0.8, "edgecolor": "none"})
 
+    def save(fig, path):   # whole or not at all, never replacing a link, device or FIFO (gen/cli_args.py)
+        png = io.BytesIO()
+        fig.savefig(png, format="png", dpi=110)
+        write_output(path, png.getvalue())
+
     written = []
     fig, axes = plt.subplots(5, 1, figsize=(7, 9), sharex=True)
     sensor(axes[0])
@@ -143,7 +150,7 @@ def plot(runs: list[tuple[str, dict[str, np.ndarray]]], plane: str, out: Path,
     fig.suptitle("sensor-one position and modal weighting factors of modes 1-4")
     fig.tight_layout()
     written.append(out / "response.png")
-    fig.savefig(written[-1], dpi=110)
+    save(fig, written[-1])
     plt.close(fig)
 
     fig, ax = plt.subplots(figsize=(7, 3))
@@ -151,7 +158,7 @@ def plot(runs: list[tuple[str, dict[str, np.ndarray]]], plane: str, out: Path,
     ax.set_xlabel("time (ms)")
     fig.tight_layout()
     written.append(out / "sensor1.png")
-    fig.savefig(written[-1], dpi=110)
+    save(fig, written[-1])
     plt.close(fig)
 
     fig, axes = plt.subplots(4, 1, figsize=(7, 7), sharex=True)
@@ -161,18 +168,19 @@ def plot(runs: list[tuple[str, dict[str, np.ndarray]]], plane: str, out: Path,
     axes[-1].set_xlabel("time (ms)")
     fig.tight_layout()
     written.append(out / "modal_weighting.png")
-    fig.savefig(written[-1], dpi=110)
+    save(fig, written[-1])
     plt.close(fig)
     return written
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("runs", nargs="+", type=Path, metavar="RUN.csv", help="one or two hil_bench CSVs")
-    parser.add_argument("--out", type=Path, required=True, help="folder for the PNGs")
-    parser.add_argument("--label", action="append", default=[], help="legend label of each CSV, in order")
+    parser = OneLineParser(prog="plot_run.py", description=__doc__.split("\n\n")[0])
+    parser.add_argument("runs", nargs="+", type=PathArg("in"), metavar="RUN.csv", help="one or two hil_bench CSVs")
+    parser.add_argument("--out", type=PathArg("out", folder=True), required=True, help="folder for the PNGs")
+    parser.add_argument("--label", action="append", default=[], type=Text("a label"),
+                        help="legend label of each CSV, in order")
     parser.add_argument("--plane", choices=["x", "y"], default="x", help="plane of the modal weighting factors")
-    parser.add_argument("--report", action="append", default=[], type=Path,
+    parser.add_argument("--report", action="append", default=[], type=PathArg("in"),
                         help="report JSON of each CSV, in order: mark each mode's identified damping")
     args = parser.parse_args(argv)
     try:
@@ -184,11 +192,17 @@ def main(argv: list[str] | None = None) -> int:
         if args.report and len(args.report) != len(args.runs):
             raise PlotError(f"{len(args.report)} --report for {len(args.runs)} CSVs: give one per CSV or none")
         runs = [(label, read_run(p, args.plane)) for label, p in zip(labels, args.runs)]
+        problem = output_folder(args.out)
+        if problem:
+            raise PlotError(f"--out {args.out}: {problem}")
         marks = [damping_marks(c, r, args.plane) for c, r in zip(args.runs, args.report)] or None
         for path in plot(runs, args.plane, args.out, marks):
             print(path)
     except PlotError as e:
         print(f"plot_run: error: {e}", file=sys.stderr)
+        return 2
+    except OSError as e:  # a PNG that cannot be written (a full disk, a device in the way)
+        print(f"plot_run: error: {os_error_line(e)}", file=sys.stderr)
         return 2
     return 0
 

@@ -3,11 +3,14 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdint>
+#include <fstream>
 #include <memory>
 
 #include "bench/float_loop.h"
 #include "bench/format.h"
 #include "bench/hdl_loop.h"
+#include "bench/output_file.h"
 #include "bench/report.h"
 #include "bench/shadow.h"
 #include "controller/float_controller.h"
@@ -16,6 +19,35 @@
 namespace amb::bench {
 
 namespace {
+
+// The problem of an FST file the trace writer closed, or "" when it is whole. The FST writer
+// (Verilator's fstapi) reports no failed write, so a full disk left a cut file and exit 0: its
+// blocks (a type byte, then a big-endian length that counts itself) must tile the file exactly,
+// from the header block to the geometry and hierarchy blocks written last, none left marked as
+// being written (FST_BL_SKIP).
+std::string fst_problem(const std::string& path) {
+  std::ifstream in(path, std::ios::binary | std::ios::ate);
+  if (!in) return "cannot be read back";
+  const uint64_t size = static_cast<uint64_t>(in.tellg());
+  in.seekg(0);
+  bool header = false, geometry = false, hierarchy = false;
+  for (uint64_t pos = 0; pos < size;) {
+    unsigned char b[9];
+    if (size - pos < 9 || !in.read(reinterpret_cast<char*>(b), 9)) return "is cut off (a block's head is missing)";
+    uint64_t length = 0;
+    for (int i = 1; i < 9; ++i) length = length << 8 | b[i];
+    if (length < 8 || length > size - pos - 1) return "is cut off (a block runs past the end)";
+    if (pos == 0 && b[0] != 0) return "does not start with an FST header";
+    if (b[0] == 255) return "holds a block that was never finished";
+    header = header || b[0] == 0;
+    geometry = geometry || b[0] == 3;
+    hierarchy = hierarchy || b[0] == 4 || b[0] == 6 || b[0] == 7;
+    pos += 1 + length;
+    in.seekg(static_cast<std::streamoff>(pos));
+  }
+  if (!header || !geometry || !hierarchy) return "is incomplete (no header, geometry or hierarchy block)";
+  return "";
+}
 
 using ojson = nlohmann::ordered_json;
 
@@ -132,6 +164,11 @@ RunResult run_once(const model::ModelBundle& bundle, const Scenario& scenario, c
   plant::Plant& plant = *plant_ptr;
 
   const verilated::Interpolator interp = interpolator_of(request.interpolator);
+  // --trace: the FST file is written with seeks into a temporary file beside the target, put in
+  // place after the controller (which closes it) is gone; declared before the loop so that a run
+  // that throws closes the trace first and then removes the temporary file.
+  std::unique_ptr<OutputFile> trace_out;
+  if (!spec.trace.empty()) trace_out = std::make_unique<OutputFile>("--trace", spec.trace, /*seekable=*/true);
   std::unique_ptr<LoopController> loop;
   HdlLoop* hdl_loop = nullptr;
   FloatLoop* float_loop = nullptr;
@@ -142,7 +179,7 @@ RunResult run_once(const model::ModelBundle& bundle, const Scenario& scenario, c
     o.variant = spec.variant;
     o.compensation = spec.compensation;
     o.interpolator = interp;
-    o.fst_path = spec.trace;
+    o.fst_path = trace_out ? trace_out->reserve() : "";
     o.skip_idle = request.skip_idle;
     o.lanes = request.lanes;
     auto h = std::make_unique<HdlLoop>(o);
@@ -269,6 +306,7 @@ RunResult run_once(const model::ModelBundle& bundle, const Scenario& scenario, c
   result.stop_reason = scheduler.stop_reason();
   result.trajectory = sink.trajectory();
   result.csv_rows = sink.rows();
+  result.published_bytes = sink.published_bytes();
   result.plant_step_clocks = plant.step_clocks();
   result.plant_step_method = plant::step_method_name(plant.options().step_method);
   result.dac_hold_clocks_max = scheduler.dac_hold_clocks_max();
@@ -319,6 +357,16 @@ RunResult run_once(const model::ModelBundle& bundle, const Scenario& scenario, c
     result.shadow_max_pu = shadow->max_difference_pu();
     result.shadow_samples = shadow->compared();
   }
+  if (trace_out) {  // the controller closes the FST file; then it replaces the target
+    faulty.reset();
+    hdl_loop = nullptr;
+    loop.reset();
+    const std::string problem = fst_problem(trace_out->reserve());
+    if (!problem.empty())
+      throw OutputError("--trace " + spec.trace + ": the FST file written " + problem +
+                        " (free some space, or choose another file)");
+    trace_out->commit();
+  }
   return result;
 }
 
@@ -338,7 +386,7 @@ HdlFloatDifference compare_trajectories(const Trajectory& hdl, const Trajectory&
   return d;
 }
 
-int run_bench(const BenchRequest& rq, ojson& report) {
+int run_bench(const BenchRequest& rq, ojson& report, std::map<std::string, uint64_t>* published_bytes) {
   const Job job = resolve_request(rq, report);
   const Scenario* sc = &job.scenario;
   const model::ModelBundle& bundle = *job.model;
@@ -349,6 +397,8 @@ int run_bench(const BenchRequest& rq, ojson& report) {
   bool first = true;
   for (const RunSpec& spec : runs) {
     RunResult r = run_once(bundle, *sc, rq, spec);
+    if (published_bytes)
+      for (const auto& [url, bytes] : r.published_bytes) (*published_bytes)[url] = bytes;
     ojson j = run_json(model, *sc, r);
     if (rq.compare_float) {
       RunSpec fs = spec;
