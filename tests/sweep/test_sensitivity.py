@@ -122,8 +122,12 @@ def test_zones_at_their_limits():
 
 
 def run_cli(*args, cwd=ROOT):
+    """``python -m gen sensitivity`` on this process's BLAS (AMB_GEN_BLAS=native: the kernel and the
+    thread count of this environment, not gen's pinned ones), so that its prediction is the same
+    bits as the synthetic report this process computed (the plumbing is under test, not the kernel)."""
     return subprocess.run([PY, "-m", "gen", "sensitivity", *map(str, args)], cwd=cwd, capture_output=True,
-                          text=True, env={**os.environ, "OPENBLAS_NUM_THREADS": "1", "MPLBACKEND": "Agg"})
+                          text=True, env={**os.environ, "OPENBLAS_NUM_THREADS": os.environ["OPENBLAS_NUM_THREADS"],
+                                          "AMB_GEN_BLAS": "native", "MPLBACKEND": "Agg"})
 
 
 def synthetic_report(parts, variant: str, path: Path, n: int = 1024) -> dict:
