@@ -1,4 +1,4 @@
-#!/usr/bin/env python3
+#!/usr/bin/env -S sh -c 'exec "$(dirname "$0")/../.venv/bin/python" "$0" "$@"'
 """Place and route every HDL top on an ECP5-85 (speed 6) and report Fmax, cells and critical path.
 
     fpga_timing.py --tops TOPS.json --out build/reports/fpga_timing.json --work build/fpga_timing

@@ -1,4 +1,4 @@
-#!/usr/bin/env python3
+#!/usr/bin/env -S sh -c 'exec "$(dirname "$0")/../.venv/bin/python" "$0" "$@"'
 """Merge the per-part gate figures (DIR/*.json) into one report.
 
 Top-level keys of the parts are united; objects under the same key (e.g. "resources") are merged

@@ -1,4 +1,4 @@
-#!/usr/bin/env python3
+#!/usr/bin/env -S sh -c 'exec "$(dirname "$0")/../.venv/bin/python" "$0" "$@"'
 """Per-mode damping identified from a bench run (docs/modal_damping.md).
 
 Reads a run's CSV (``modal_weighting_{x,y}_um[0..3]``: the plant's modal coordinates of bending

@@ -1,4 +1,4 @@
-#!/usr/bin/env python3
+#!/usr/bin/env -S sh -c 'exec "$(dirname "$0")/../.venv/bin/python" "$0" "$@"'
 """Plot a hil_bench run like the paper's Figs. 5-7: the sensor-one position and the modal
 weighting factors of bending modes 1-4 (x plane) over time; with a second CSV both are drawn
 over each other (e.g. compensated against uncompensated, Fig. 7).

@@ -1,3 +1,4 @@
+#!/usr/bin/env -S sh -c 'exec "$(dirname "$0")/../.venv/bin/python" "$0" "$@"'
 """The comparison half of scripts/portability_check.sh: which OpenBLAS kernel a process really runs,
 and the generator's artefacts of several BLAS configurations against the first.
 

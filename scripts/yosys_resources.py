@@ -1,4 +1,4 @@
-#!/usr/bin/env python3
+#!/usr/bin/env -S sh -c 'exec "$(dirname "$0")/../.venv/bin/python" "$0" "$@"'
 """Resource estimate of one HDL top for the paper's part (Virtex-II Pro) with Yosys.
 
     yosys_resources.py --top NAME --out FILE.json [--param NAME=VALUE ...] [--define D ...] FILES...

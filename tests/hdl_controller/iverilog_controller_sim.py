@@ -1,4 +1,4 @@
-#!/usr/bin/env python3
+#!/usr/bin/env -S sh -c 'exec "$(dirname "$0")/../../.venv/bin/python" "$0" "$@"'
 """amb_controller under a second simulator: Icarus Verilog (-g2012) runs the controller HDL in the
 builds the Verilated bit-exact suites use (sum of areas with one MAC lane for every variant of
 controller.json, the 2nd-order surfaces for the compensated variants, four lanes for every

@@ -1,4 +1,4 @@
-#!/usr/bin/env python3
+#!/usr/bin/env -S sh -c 'exec "$(dirname "$0")/../../.venv/bin/python" "$0" "$@"'
 """The force-field interpolators under a second simulator: Icarus Verilog (-g2012) runs
 interp_bilinear and interp_quadratic on the corner grid and seeded random requests of the Verilated
 bit-exact suite, and every result (current word, clamp and saturation flags, tag) must equal the

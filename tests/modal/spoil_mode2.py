@@ -1,4 +1,4 @@
-#!/usr/bin/env python3
+#!/usr/bin/env -S sh -c 'exec "$(dirname "$0")/../../.venv/bin/python" "$0" "$@"'
 """Make a model folder whose controller has its 2nd-bending-mode damping spoiled, to watch the
 linear-regime gate of tests/modal fail (docs/modal_damping.md, "Seeing the gates fail").
 

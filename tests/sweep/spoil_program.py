@@ -1,4 +1,4 @@
-#!/usr/bin/env python3
+#!/usr/bin/env -S sh -c 'exec "$(dirname "$0")/../../.venv/bin/python" "$0" "$@"'
 """Make a model folder whose HDL program image of one variant has one coefficient word scaled, to
 watch the sweep gate fail on the bench's measurement (docs/commissioning.md, "Seeing the gate fail").
 
