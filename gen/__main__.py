@@ -19,8 +19,8 @@ from gen.config import ConfigError
 SUBCOMMANDS = {
     "rotor": ("gen.rotor_cli", "FE model of the rotor: totals and free-free modes against the paper"),
     "actuator": ("gen.actuator_cli", "AMB actuator: force law, linearisation, force and inverse tables"),
-    "statespace": ("gen.statespace_cli", "overall state-space model, ZOH, per-unit; writes plant.json"),
-    "control": ("gen.control_cli", "LQ controllers (section V): design, closed-loop analysis; writes controller.json"),
+    "statespace": ("gen.statespace_cli", "overall state-space model, ZOH, per-unit: prints its summary (build writes plant.json)"),
+    "control": ("gen.control_cli", "LQ controllers (section V): design, closed-loop analysis: prints them (build writes controller.json)"),
     "build": ("gen.build", "write every model artefact into a folder (CMake runs this)"),
     "sensitivity": ("gen.sensitivity", "input sensitivity S and open loop L per bearing axis, predicted and "
                     "against a sweep report"),
