@@ -16,6 +16,7 @@ module amb_controller_replay_tb #(
   localparam int SampleClocks = amb_pkg::SampleClocks;
   localparam int Axes = amb_pkg::Axes;
   localparam int VarBits = amb_pkg::VariableBits;
+  localparam int InstrBits = amb_pkg::InstructionBits;
 
   logic clk = 1'b0;
   logic rst_n = 1'b0;
@@ -33,7 +34,7 @@ module amb_controller_replay_tb #(
   logic [31:0] interp_clamp_count, dac_missing_count;
   logic [12:0] skippable, sample_timer;
   logic [23:0] var_rdata;
-  logic [45:0] prog_rdata;
+  logic [InstrBits-1:0] prog_rdata;
   /* verilator lint_on UNUSEDSIGNAL */
 
   amb_controller #(
@@ -76,7 +77,7 @@ module amb_controller_replay_tb #(
     .prog_we_i                 (1'b0),
     .prog_lane_i               (1'd0),
     .prog_addr_i               (12'd0),
-    .prog_wdata_i              ('0),
+    .prog_wdata_i              ({InstrBits{1'b0}}),   // sized: Icarus takes a bare '0 as one bit here
     .prog_rdata_o              (prog_rdata),
     .prog_swap_i               (1'b0),       // the image is bank 0, active after reset
     .prog_bank_o               (),

@@ -11,6 +11,7 @@ module tb_mac_engine #(
   parameter int STEPS = 1
 );
   localparam int LaneBits = (LANES > 1) ? $clog2(LANES) : 1;
+  localparam int InstrBits = amb_pkg::InstructionBits;
 
   logic clk = 1'b0;
   logic rst_n = 1'b0;
@@ -23,7 +24,7 @@ module tb_mac_engine #(
   logic var_en = 1'b0, var_we = 1'b0;
   logic [7:0] var_addr = '0;
   logic [23:0] var_wdata = '0;
-  logic [45:0] prog_rdata;
+  logic [InstrBits-1:0] prog_rdata;
   logic [23:0] stimulus [4096];
 
   mac_engine #(
@@ -52,7 +53,7 @@ module tb_mac_engine #(
     .prog_we_i          (1'b0),
     .prog_lane_i        ({LaneBits{1'b0}}),
     .prog_addr_i        (10'd0),
-    .prog_wdata_i       ('0),
+    .prog_wdata_i       ({InstrBits{1'b0}}),   // sized: Icarus takes a bare '0 as one bit here
     .prog_rdata_o       (prog_rdata)
   );
 
