@@ -139,3 +139,13 @@ def test_stability_margin_map_campaign_loads():
     assert [a.name for a in c.axes][:1] == ["speed"]
     assert point_count(c) == 18
     print(f"{c.name}: {point_count(c)} points, columns {', '.join(names)}")
+
+
+def test_stability_margin_map_passes_only_stable_points():
+    """The map's pass rule reads `stable` as well as the zones: an unstable run's sweep can still
+    report zones (its peaks are of a diverging loop), and such a point must not pass."""
+    c = load_campaign(ROOT / "campaigns" / "stability_margin_map.toml")
+    figures = {"stable": True, **{f"zone_{a}": "A" for a in AXES}}
+    assert c.criteria.evaluate(figures) is True
+    assert c.criteria.evaluate(dict(figures, stable=False)) is False
+    assert c.criteria.evaluate(dict(figures, zone_bearing_b_y="C")) is False
