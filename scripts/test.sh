@@ -9,4 +9,4 @@ cmake --build build
 cd build
 # Tests run side by side, one per core (ctest -j; the longest, by their COST property, start first;
 # the entries that build in build/ hold RESOURCE_LOCK build_tree). CTEST_JOBS overrides the count.
-exec ctest --output-on-failure -j "${CTEST_JOBS:-$(nproc)}" "$@"
+exec ctest --no-tests=error --output-on-failure -j "${CTEST_JOBS:-$(nproc)}" "$@"   # a filter that selects nothing fails
