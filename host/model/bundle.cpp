@@ -2,12 +2,16 @@
 
 #include <algorithm>
 #include <filesystem>
+#include <system_error>
 
 namespace amb::model {
 
 std::shared_ptr<const ModelBundle> ModelBundle::load(const std::string& model_dir, const std::string& plant_json) {
-  if (!std::filesystem::is_directory(model_dir))
-    throw ModelError(model_dir, "<folder>", "no such model folder",
+  std::error_code ec;  // the overload that does not throw: a name too long, a loop of links, no permission
+  if (!std::filesystem::is_directory(model_dir, ec))
+    throw ModelError(model_dir, "<folder>",
+                     ec && ec != std::errc::no_such_file_or_directory ? "not a model folder: " + ec.message()
+                                                                      : "no such model folder",
                      "build it: cmake --build build --target model, or give --model DIR");
   std::shared_ptr<ModelBundle> b(new ModelBundle());
   b->dir_ = model_dir;
