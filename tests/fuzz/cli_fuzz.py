@@ -1,4 +1,4 @@
-#!/usr/bin/env python3
+#!/usr/bin/env -S sh -c 'exec "$(dirname "$0")/../../.venv/bin/python" "$0" "$@"'
 """Grammar-driven fuzzer of the project's command lines (docs/testing.md, "The command-line fuzzer").
 
 It reads each tool's option declarations -- ``hil_bench --help-json``, and the argparse parser

@@ -15,3 +15,10 @@ amb_add_pytest(NAME modal.full_plant FILE tests/modal/test_modal_full_plant.py M
 set_property(TEST modal.full_plant APPEND PROPERTY ENVIRONMENT "AMB_HIL_BENCH=$<TARGET_FILE:hil_bench>"
   "AMB_LCM_PYTHON_DIR=${CMAKE_BINARY_DIR}/lcm/python")
 set_tests_properties(modal.full_plant PROPERTIES TIMEOUT 120)
+
+# modal.spoiled  pytest -m accuracy: docs/modal_damping.md's recipe, run: the linear-regime gate fails
+#                on spoil_mode2.py's model (observer without its 2nd-mode gains), in the same report
+#                folder as a passing run on the good model before and after it
+amb_add_pytest(NAME modal.spoiled FILE tests/modal/test_modal_spoiled.py MARK accuracy LABELS accuracy)
+set_property(TEST modal.spoiled APPEND PROPERTY ENVIRONMENT "AMB_HIL_BENCH=$<TARGET_FILE:hil_bench>")
+set_tests_properties(modal.spoiled PROPERTIES TIMEOUT 900)

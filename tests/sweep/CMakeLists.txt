@@ -49,3 +49,12 @@ endforeach()
 amb_add_pytest(NAME sweep.accuracy FILE tests/sweep/test_sweep_gate.py MARK accuracy LABELS accuracy
                DEPENDS_FIXTURES ${fixtures})
 set_tests_properties(sweep.accuracy PROPERTIES TIMEOUT 300)
+
+# sweep.spoiled  pytest -m accuracy: docs/commissioning.md's recipe, run: the sweep of rigid on a program
+#                image with one coefficient scaled 1.5x (spoil_program.py), judged by the gate from a
+#                scratch report folder, fails on bearing_a_x
+amb_add_pytest(NAME sweep.spoiled FILE tests/sweep/test_sweep_spoiled.py MARK accuracy LABELS accuracy)
+string(REPLACE ";" " " sweep_args "${AMB_SWEEP_ARGS}")
+set_property(TEST sweep.spoiled APPEND PROPERTY ENVIRONMENT "AMB_HIL_BENCH=$<TARGET_FILE:hil_bench>"
+  "AMB_SWEEP_ARGS=${sweep_args}")
+set_tests_properties(sweep.spoiled PROPERTIES TIMEOUT 600)
