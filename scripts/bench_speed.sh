@@ -41,7 +41,12 @@ for opt in runs samples; do
 done
 speed="$build/hil_bench_speed"
 if [ ! -x "$speed" ]; then
-  echo "bench_speed.sh: $speed is missing (cmake --build $build --target hil_bench_speed)" >&2
+  # A speed-build result folder (build/speed-lto, -pgo) is made by build_speed.sh, not by CMake.
+  if [ -f "$build/CMakeCache.txt" ]; then
+    echo "bench_speed.sh: $speed is missing (cmake --build $build --target hil_bench_speed)" >&2
+  else
+    echo "bench_speed.sh: $speed is missing ($build is not a CMake build folder: scripts/build_speed.sh makes build/speed-lto and build/speed-pgo)" >&2
+  fi
   exit 2
 fi
 command -v iverilog >/dev/null || { echo "bench_speed.sh: iverilog is missing (apt-get install iverilog)" >&2; exit 2; }
