@@ -20,6 +20,7 @@ WRITERS = [
     "gen.control_cli",
     "gen.interp_tables",
     "gen.emit",
+    "gen.plant_emulator",
     "gen.controller_programs",
 ]
 

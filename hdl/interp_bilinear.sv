@@ -45,7 +45,8 @@ module interp_bilinear #(
   parameter TABLE_DIR = "interp/bilinear",
   parameter int X_BREAKS = 30,   // position breakpoints (rows)
   parameter int F_BREAKS = 50,   // force breakpoints (columns)
-  parameter int TAG_BITS = 3     // request tag carried to the result (e.g. the bearing axis)
+  parameter int TAG_BITS = 3,    // request tag carried to the result (e.g. the bearing axis)
+  parameter int TABLE_PLUSARG = 1  // 0: always TABLE_DIR (a second instance with its own table)
 ) (
   input  logic                clk_i,
   input  logic                rst_ni,
@@ -94,7 +95,7 @@ module interp_bilinear #(
   initial begin : load_tables
 `ifndef SYNTHESIS
     string dir;
-    if (!$value$plusargs("interp_bilinear_dir=%s", dir)) begin
+    if (TABLE_PLUSARG == 0 || !$value$plusargs("interp_bilinear_dir=%s", dir)) begin
       dir = TABLE_DIR;
     end
     $readmemh({dir, "/geometry.memh"}, geometry);

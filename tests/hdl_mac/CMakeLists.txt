@@ -77,3 +77,14 @@ amb_add_pytest(NAME hdl.mac.gates.resources FILE tests/hdl_mac/test_mac_gates.py
 
 # ---- a second simulator: Icarus runs compiled programs against gen/emit's integer model ---------
 amb_add_pytest(NAME hdl.mac.iverilog_sim FILE tests/hdl_mac/test_iverilog_sim.py MARK unit LABELS unit)
+
+# ---- the nonlinear plant emulator (hdl/plant_emulator_nonlinear.sv) == its golden model ----------
+add_executable(plant_emulator_nonlinear_tests test_plant_emulator_nonlinear.cpp)
+target_link_libraries(plant_emulator_nonlinear_tests PRIVATE amb_v_plant_emulator_nonlinear amb_golden
+                      GTest::gtest_main nlohmann_json::nlohmann_json)
+string(REPLACE ";" "\\;" amb_emulator_nl_params_def "${AMB_EMULATOR_NL_PARAMS}")
+target_compile_definitions(plant_emulator_nonlinear_tests PRIVATE
+  "AMB_EMULATOR_NL_PARAMS=\"${amb_emulator_nl_params_def}\"")
+add_test(NAME hdl.emulator.bitexact COMMAND plant_emulator_nonlinear_tests)
+set_tests_properties(hdl.emulator.bitexact PROPERTIES LABELS "unit;emulator")
+amb_gtest_at_least(hdl.emulator.bitexact 2)

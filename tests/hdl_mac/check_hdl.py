@@ -29,6 +29,7 @@ PARAMETER_SETS = [
     ("plant_emulator", {"LANES": "1", "IMAGE_DIR": '"images/lanes1"'}),
     ("plant_emulator", {"LANES": "2", "IMAGE_DIR": '"images/lanes2"'}),
     ("plant_emulator", {"LANES": "4", "IMAGE_DIR": '"images/lanes4"'}),
+    ("plant_emulator_nonlinear", {"IMAGE_DIR": '"images/lanes4"', "TABLE_DIR": '"images/table"'}),
 ]
 TOPS = [(top, hdl_files(top), params) for top, params in PARAMETER_SETS]
 

@@ -1,0 +1,255 @@
+"""The nonlinear plant emulator (``hdl/plant_emulator_nonlinear.sv``, docs/plant_emulator.md).
+
+The paper's second use of its AMB-rotor model (section VII): a real-time plant emulator on the
+FPGA. ``python -m gen build`` writes, into ``plant_emulator_nonlinear/``:
+
+* ``table/{geometry,rows_even,rows_odd}.memh``: the **forward** force table of one bearing axis for
+  the sum-of-areas interpolator (``hdl/interp_bilinear.sv``, the block the controller uses for the
+  inverse): 30 position x 50 current breakpoints, each entry the nonlinear remainder
+  ``r(i, x) = F(i, x) - (k_i i + k_x x)`` in pu of F_1pu (Q2.16). The linear part k_i i + k_x x is
+  inside the state space, exact, so the table holds only what the linearisation (2) leaves out,
+  and F = table + linear part. The interpolator's port names stay those of the inverse table
+  (position, "force" = here the coil current, "current" = here the remainder).
+* ``lanes4/prog_lane{0..3}.memh`` and ``lanes4/program.json``: the ZOH state space at the update
+  period h = Ts / UPDATES_PER_SAMPLE (5 us) for 4 MAC lanes: inputs ``i_c`` (4 delayed current
+  references), ``f.disturbance_a.{x,y}`` (disturbance + process noise), ``r`` (4 remainders, held
+  over an update); outputs ``x_m`` (4 filtered sensor displacements), ``i_m`` (4 coil currents),
+  ``x_b`` (4 bearing displacements), from which the HDL evaluates r for the next update.
+* ``emulator.json``: update scheme, converter formats (config/bench_plant.toml), noise, the delay
+  line, the linear coefficients, and the Table III-style figures of the forward table against
+  the analytic field (gen.actuator.force).
+
+Why h = Ts/10 and 4 lanes: the C++ plant takes the controller's DAC words on its 5 us step grid
+and the 25 us modulation delay is 5 of those steps, so an emulator updated every 500 clocks sees
+the DAC words at the same edges and delays them by whole updates (a delay line, no extra states);
+the remainder lags by one update (5 us, omega h <= 0.16 for the fastest mode). One update of the
+4-lane program plus the interpolator takes ~200 clocks, inside the 500 clocks it has.
+"""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from gen.config import ConfigError
+from gen.emit import DEFAULT_LAYOUT, compile_state_space
+from gen.fixedpoint import FormatError, Q_COEFFICIENT, Q_VARIABLE
+from gen.interp_tables import bilinear_image, describe, evaluate_bilinear, write_image
+from gen.statespace import BEARING_AXES, SENSOR_AXES, StateSpace, overall_model
+
+UPDATES_PER_SAMPLE = 10      # h = Ts / 10 = 5 us = the C++ plant's integration step
+LANES = 4
+FOLDER = "plant_emulator_nonlinear"
+TABLE_BREAKS = (30, 50)      # position x current, the interpolator block's size
+CURRENT_RANGE_PU = (-1.0, 1.0)   # the DAC (and amplifier) range: the coil current never leaves it
+FIGURE_POINTS = 201          # grid of the table figures (per axis)
+# Noise generators (hdl/plant_emulator_nonlinear.sv): a xorshift32 generator (a linear shift
+# register generator of period 2^32 - 1) per stream; one draw sums the 4 bytes of its state
+# (Irwin-Hall: variance 4 x (2^16 - 1) / 12) and scales that to the std.
+NOISE_SUM_STD_LSB = float(np.sqrt(4 * (256 ** 2 - 1) / 12.0))
+
+
+def _linear_pu(act) -> tuple[float, float]:
+    """k_i and k_x of eq. (2) in pu: force per pu current and per pu position."""
+    return (act.current_stiffness * act.base_current_a / act.force_1pu_n,
+            act.position_stiffness * act.base_position_m / act.force_1pu_n)
+
+
+def remainder_pu(act, i_pu, x_pu):
+    ki, kx = _linear_pu(act)
+    i_pu, x_pu = np.asarray(i_pu, float), np.asarray(x_pu, float)
+    return act.force_pu(i_pu, x_pu) - (ki * i_pu + kx * x_pu)
+
+
+def forward_table(act) -> dict:
+    """The float forward table (sum-of-areas layout of gen.actuator_tables): remainder on the grid."""
+    x_breaks = np.linspace(*act.position_range_pu, TABLE_BREAKS[0])
+    i_breaks = np.linspace(*CURRENT_RANGE_PU, TABLE_BREAKS[1])
+    xg, ig = np.meshgrid(x_breaks, i_breaks, indexing="ij")
+    return {"x_breaks": x_breaks, "f_breaks": i_breaks, "current": remainder_pu(act, ig, xg)}
+
+
+def _words(pu) -> np.ndarray:
+    return np.round(np.asarray(pu, float) * (1 << Q_VARIABLE.frac)).astype(np.int64)
+
+
+def table_figures(act, image: dict) -> dict:
+    """Table III-style figures: the force F = table + k_i i + k_x x against the analytic field, in N,
+    over the table's range on a FIGURE_POINTS^2 grid (the HDL's integer arithmetic on the image)."""
+    ki, kx = _linear_pu(act)
+    x = np.linspace(*act.position_range_pu, FIGURE_POINTS)
+    i = np.linspace(*CURRENT_RANGE_PU, FIGURE_POINTS)
+    xg, ig = np.meshgrid(x, i, indexing="ij")
+    xw, iw = _words(xg), _words(ig)
+    r_words, _, saturated = evaluate_bilinear(image, xw, iw)
+    lsb = 1.0 / (1 << Q_VARIABLE.frac)
+    f_hdl = (r_words * lsb + ki * iw * lsb + kx * xw * lsb) * act.force_1pu_n
+    f_true = act.force(iw * lsb * act.base_current_a, xw * lsb * act.base_position_m)
+    err = f_hdl - f_true
+    lin_err = (ki * ig + kx * xg) * act.force_1pu_n - act.force(ig * act.base_current_a, xg * act.base_position_m)
+    return {
+        "method": "sum of areas on the remainder F - (k_i i + k_x x)",
+        "breakpoints": list(TABLE_BREAKS),
+        "coefficients": int(TABLE_BREAKS[0] * TABLE_BREAKS[1]),
+        "position_range_pu": list(act.position_range_pu),
+        "current_range_pu": list(CURRENT_RANGE_PU),
+        "points": FIGURE_POINTS ** 2,
+        "rms_error_n": float(np.sqrt(np.mean(err ** 2))),
+        "max_error_n": float(np.max(np.abs(err))),
+        "linearisation_rms_error_n": float(np.sqrt(np.mean(lin_err ** 2))),
+        "linearisation_max_error_n": float(np.max(np.abs(lin_err))),
+        "remainder_range_pu": [float(image["entries"].min()) / (1 << 16), float(image["entries"].max()) / (1 << 16)],
+        "saturated_points": int(np.count_nonzero(saturated)),
+        "force_1pu_n": act.force_1pu_n,
+    }
+
+
+def nonlinear_model(modal, act, stations: dict, cfg, h_s: float, speed_rpm: float | None = None) -> StateSpace:
+    """The emulator's discrete per-unit system at update period h_s (see the module docstring)."""
+    m = overall_model(modal, act, stations, cfg, speed_rpm=speed_rpm)
+    cont = m.continuous
+    n, nm, na = len(cont.states), m.n_modes, m.n_actuator_states
+    nax = len(BEARING_AXES)
+    phi_b = np.array([np.asarray(modal.shape_at(stations[s], ax), dtype=float)
+                      for s, ax in (name.split(".") for name in BEARING_AXES)])   # (4, nm)
+    b_rem = np.zeros((n, nax))
+    b_rem[na + nm:na + 2 * nm, :] = np.linalg.inv(modal.mass) @ phi_b.T          # per N at each bearing axis
+    _, _, ca1, da1 = (np.atleast_2d(np.asarray(v, dtype=float)) for v in act.current_loop(False))
+    c_cur = np.zeros((nax, n))
+    c_cur[:, :na] = np.kron(np.eye(nax), ca1)
+    d_cur = np.zeros((nax, len(cont.inputs)))
+    d_cur[:, :nax] = np.kron(np.eye(nax), da1)
+    c_pos = np.zeros((nax, n))
+    c_pos[:, na:na + nm] = phi_b
+    B = np.hstack([cont.B, b_rem])
+    C = np.vstack([cont.C, c_cur, c_pos])
+    D = np.vstack([np.hstack([cont.D, np.zeros((cont.C.shape[0], nax))]),
+                   np.hstack([d_cur, np.zeros((nax, nax))]),
+                   np.zeros((nax, B.shape[1]))])
+    inputs = list(cont.inputs) + [f"r.{a}" for a in BEARING_AXES]
+    outputs = list(cont.outputs) + [f"i_m.{a}" for a in BEARING_AXES] + [f"x_b.{a}" for a in BEARING_AXES]
+    si = StateSpace(cont.A, B, C, D, list(cont.states), inputs, outputs)
+    input_base = np.concatenate([m.input_base, np.full(nax, act.force_1pu_n)])
+    output_base = np.concatenate([m.output_base, np.full(nax, act.base_current_a), np.full(nax, act.base_position_m)])
+    return si.to_per_unit(m.state_base, input_base, output_base).zoh(h_s)
+
+
+def converter_words(settings: dict) -> dict:
+    """A converter of bench_plant.json as the HDL takes it: LSB as a shift of the Q1.22 word."""
+    bits, range_pu = settings["bits"], settings["range_pu"]
+    lsb_pu = 2.0 * range_pu / 2.0 ** bits
+    shift = int(round(np.log2(lsb_pu * (1 << Q_VARIABLE.frac))))
+    if not np.isclose(2.0 ** shift, lsb_pu * (1 << Q_VARIABLE.frac), rtol=0, atol=1e-9) or shift < 0:
+        raise FormatError(f"a {bits}-bit converter over +-{range_pu:g} pu has an LSB of {lsb_pu:g} pu, "
+                          "not a power of two of the Q1.22 LSB; the emulator's converters need range_pu = 2^k")
+    return {"bits": bits, "range_pu": range_pu, "lsb_pu": lsb_pu, "shift": shift,
+            "code_max": (1 << (bits - 1)) - 1, "code_min": -(1 << (bits - 1))}
+
+
+def noise_scale(std_pu: float) -> int:
+    """Q1.22 words per unit of the Irwin-Hall sum, as a 24-bit multiplier with 16 fractional bits."""
+    return int(round(std_pu * (1 << Q_VARIABLE.frac) / NOISE_SUM_STD_LSB * (1 << 16)))
+
+
+def formats(config_dir: Path) -> dict:
+    """Update scheme, converters, delay and noise of the emulator (its HDL parameters), from
+    config/{plant,actuator,bench_plant}.toml alone (CMake asks for them at configure time)."""
+    from gen.actuator import load_actuator
+    from gen.force_field import load_bench_plant
+    from gen.statespace import load_plant_config
+
+    cfg = load_plant_config(config_dir / "plant.toml")
+    act = load_actuator(config_dir / "actuator.toml")
+    bench = load_bench_plant(config_dir / "bench_plant.toml", act, cfg.clock_hz)
+    update_clocks = cfg.clocks_per_sample // UPDATES_PER_SAMPLE
+    h_s = update_clocks / cfg.clock_hz
+    delay_s = bench["current_loop"]["modulation_delay_s"] if bench["current_loop"]["modulation_delay"] else 0.0
+    delay_updates = int(round(delay_s / h_s))
+    if abs(delay_updates * h_s - delay_s) > 1e-12 or delay_updates < 1:
+        raise FormatError(f"the modulation delay {delay_s * 1e6:g} us is not a whole number (>= 1) of "
+                          f"{h_s * 1e6:g} us emulator updates")
+    noise = bench["noise"]
+    meas_pu = noise["measurement_std_m"] / act.base_position_m
+    return {
+        "update_clocks": update_clocks,
+        "updates_per_sample": UPDATES_PER_SAMPLE,
+        "update_s": h_s,
+        "lanes": LANES,
+        "modulation_delay_updates": delay_updates,
+        "linear_pu": dict(zip(("current_stiffness", "position_stiffness"), _linear_pu(act))),
+        "adc": converter_words(bench["adc"]),
+        "dac": converter_words(bench["dac"]),
+        "noise": {"seed": noise["seed"], "generator": "xorshift32, sum of 4 bytes - 510",
+                  "sum_std_lsb": NOISE_SUM_STD_LSB,
+                  "process_force_std_pu": noise["process_force_std_pu"],
+                  "process_scale": noise_scale(noise["process_force_std_pu"]),
+                  "process_hold_updates": UPDATES_PER_SAMPLE,
+                  "measurement_std_pu": meas_pu, "measurement_scale": noise_scale(meas_pu)},
+    }
+
+
+def hdl_parameters(fmt: dict) -> dict:
+    """The -G parameters of plant_emulator_nonlinear for these formats."""
+    return {"DELAY": fmt["modulation_delay_updates"], "DAC_BITS": fmt["dac"]["bits"], "DAC_SHIFT": fmt["dac"]["shift"],
+            "ADC_BITS": fmt["adc"]["bits"], "ADC_SHIFT": fmt["adc"]["shift"],
+            "MEAS_SCALE": fmt["noise"]["measurement_scale"], "PROC_SCALE": fmt["noise"]["process_scale"],
+            "PROCESS_HOLD": fmt["noise"]["process_hold_updates"]}
+
+
+def build(config_dir: Path, speed_rpm: float | None = None) -> dict:
+    """Everything the emulator's files hold (in memory): image, program, description."""
+    from gen.statespace_cli import _load
+
+    cfg, rotor, act, modal = _load(config_dir)
+    fmt = formats(config_dir)
+    image = bilinear_image(forward_table(act))
+    sys_ = nonlinear_model(modal, act, rotor.stations, cfg, fmt["update_s"], speed_rpm)
+    program = compile_state_space(sys_.A, sys_.B, sys_.C, sys_.D, LANES, "plant_emulator_nonlinear",
+                                  layout=DEFAULT_LAYOUT, state_names=sys_.states, input_names=sys_.inputs,
+                                  output_names=sys_.outputs)
+    desc = {
+        "what": "nonlinear plant emulator (hdl/plant_emulator_nonlinear.sv): ZOH state space + forward force table",
+        **fmt,
+        "hdl_parameters": hdl_parameters(fmt),
+        "table": describe(image, "table"),
+        "table_figures": table_figures(act, image),
+        "program": program.describe(),
+    }
+    return {"image": image, "program": program, "describe": desc, "system": sys_}
+
+
+def write_artefacts(out_dir: Path, config_dir: Path) -> list[Path]:
+    root = Path(out_dir) / FOLDER
+    try:
+        parts = build(Path(config_dir))
+    except FormatError as exc:
+        raise ConfigError(Path(config_dir) / "bench_plant.toml", "emulator", str(exc)) from None
+    paths = write_image(root / "table", parts["image"])
+    paths += parts["program"].write(root / f"lanes{LANES}")
+    doc = root / "emulator.json"
+    doc.write_text(json.dumps(parts["describe"], indent=1) + "\n")
+    return paths + [doc]
+
+
+def print_report(config_dir: Path) -> None:
+    d = build(Path(config_dir))["describe"]
+    t, p = d["table_figures"], d["program"]
+    print("Nonlinear plant emulator (docs/plant_emulator.md)")
+    print(f"  update                       {d['update_clocks']} clocks ({d['update_s'] * 1e6:g} us), "
+          f"{d['updates_per_sample']} a sample, {d['lanes']} lanes")
+    print(f"  state space                  {len(p['states'])} states, {len(p['inputs'])} inputs, "
+          f"{len(p['outputs'])} outputs, {p['nonzero_coefficients']} nonzeros, {p['cycles_predicted']} clocks")
+    print(f"  forward table                {t['breakpoints'][0]} x {t['breakpoints'][1]} breakpoints, "
+          f"rms / max error {t['rms_error_n']:.3f} / {t['max_error_n']:.3f} N "
+          f"(linearisation alone {t['linearisation_rms_error_n']:.1f} / {t['linearisation_max_error_n']:.1f} N)")
+
+
+if __name__ == "__main__":  # pragma: no cover
+    import sys
+
+    from gen.config import CONFIG_DIR
+    if sys.argv[1:] == ["--hdl-parameters"]:   # CMake: one -G argument a line
+        print("\n".join(f"-G{k}={v}" for k, v in hdl_parameters(formats(CONFIG_DIR)).items()))
+    else:
+        print_report(CONFIG_DIR)

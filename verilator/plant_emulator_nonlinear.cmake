@@ -1,0 +1,35 @@
+# Verilated nonlinear plant emulator (hdl/plant_emulator_nonlinear.sv, docs/plant_emulator.md):
+# amb_v_plant_emulator_nonlinear, class Vplant_emulator_nonlinear, 4 lanes, reading the program and
+# the forward force table of build/model/plant_emulator_nonlinear/ at construction ($readmemh).
+# Its converter, delay and noise parameters come from the configs through gen/plant_emulator.py
+# (`python -m gen.plant_emulator --hdl-parameters`, run at configure time; emulator.json holds
+# the same numbers for the C++ side, and tests/hdl_mac/test_plant_emulator_nonlinear.cpp checks
+# they agree). Sources: AMB_HDL_PLANT_EMULATOR_NONLINEAR (hdl/sources.json).
+set(AMB_EMULATOR_NL_DIR "${AMB_MODEL_DIR}/plant_emulator_nonlinear")
+execute_process(
+  COMMAND ${CMAKE_COMMAND} -E env PYTHONPATH=${CMAKE_SOURCE_DIR} PYTHONDONTWRITEBYTECODE=1
+          ${AMB_PYTHON} -m gen.plant_emulator --hdl-parameters
+  WORKING_DIRECTORY "${CMAKE_SOURCE_DIR}"
+  OUTPUT_VARIABLE amb_emulator_nl_params
+  ERROR_VARIABLE amb_emulator_nl_err
+  RESULT_VARIABLE amb_emulator_nl_rc
+  OUTPUT_STRIP_TRAILING_WHITESPACE)
+if(NOT amb_emulator_nl_rc EQUAL 0)
+  message(FATAL_ERROR "gen.plant_emulator --hdl-parameters failed: ${amb_emulator_nl_err}")
+endif()
+string(REPLACE "\n" ";" amb_emulator_nl_params "${amb_emulator_nl_params}")
+set(AMB_EMULATOR_NL_PARAMS "${amb_emulator_nl_params}" CACHE INTERNAL "the -G parameters of plant_emulator_nonlinear")
+set_property(DIRECTORY "${CMAKE_SOURCE_DIR}" APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS
+             "${CMAKE_SOURCE_DIR}/config/bench_plant.toml" "${CMAKE_SOURCE_DIR}/config/actuator.toml"
+             "${CMAKE_SOURCE_DIR}/config/plant.toml" "${CMAKE_SOURCE_DIR}/gen/plant_emulator.py")
+
+add_library(amb_v_plant_emulator_nonlinear STATIC)
+verilate(amb_v_plant_emulator_nonlinear
+  SOURCES ${AMB_HDL_PLANT_EMULATOR_NONLINEAR}
+  TOP_MODULE plant_emulator_nonlinear
+  PREFIX Vplant_emulator_nonlinear
+  VERILATOR_ARGS -Wall ${AMB_EMULATOR_NL_PARAMS}
+                 "-GIMAGE_DIR=\"${AMB_EMULATOR_NL_DIR}/lanes4\"" "-GTABLE_DIR=\"${AMB_EMULATOR_NL_DIR}/table\"")
+target_compile_definitions(amb_v_plant_emulator_nonlinear INTERFACE AMB_EMULATOR_NL_DIR="${AMB_EMULATOR_NL_DIR}")
+set_target_properties(amb_v_plant_emulator_nonlinear PROPERTIES POSITION_INDEPENDENT_CODE ON)
+add_dependencies(amb_v_plant_emulator_nonlinear model)
