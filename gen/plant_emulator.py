@@ -14,7 +14,8 @@ FPGA. ``python -m gen build`` writes, into ``plant_emulator_nonlinear/``:
   period h = Ts / UPDATES_PER_SAMPLE (5 us) for 4 MAC lanes: inputs ``i_c`` (4 delayed current
   references), ``f.disturbance_a.{x,y}`` (disturbance + process noise), ``r`` (4 remainders, held
   over an update); outputs ``x_m`` (4 filtered sensor displacements), ``i_m`` (4 coil currents),
-  ``x_b`` (4 bearing displacements), from which the HDL evaluates r for the next update.
+  ``x_b`` (4 bearing displacements), from which the HDL evaluates r for the next update, and the
+  modal coordinates ``p`` (for the bench's read-outs only; the HDL passes them on its output strobe).
 * ``emulator.json``: update scheme, converter formats (config/bench_plant.toml), noise, the delay
   line, the linear coefficients, and the Table III-style figures of the forward table against
   the analytic field (gen.actuator.force).
@@ -122,16 +123,20 @@ def nonlinear_model(modal, act, stations: dict, cfg, h_s: float, speed_rpm: floa
     d_cur[:, :nax] = np.kron(np.eye(nax), da1)
     c_pos = np.zeros((nax, n))
     c_pos[:, na:na + nm] = phi_b
+    c_modal = np.zeros((nm, n))            # the modal coordinates, for the bench's read-outs
+    c_modal[:, na:na + nm] = np.eye(nm)
     B = np.hstack([cont.B, b_rem])
-    C = np.vstack([cont.C, c_cur, c_pos])
+    C = np.vstack([cont.C, c_cur, c_pos, c_modal])
     D = np.vstack([np.hstack([cont.D, np.zeros((cont.C.shape[0], nax))]),
                    np.hstack([d_cur, np.zeros((nax, nax))]),
-                   np.zeros((nax, B.shape[1]))])
+                   np.zeros((nax + nm, B.shape[1]))])
     inputs = list(cont.inputs) + [f"r.{a}" for a in BEARING_AXES]
-    outputs = list(cont.outputs) + [f"i_m.{a}" for a in BEARING_AXES] + [f"x_b.{a}" for a in BEARING_AXES]
+    outputs = (list(cont.outputs) + [f"i_m.{a}" for a in BEARING_AXES] + [f"x_b.{a}" for a in BEARING_AXES]
+               + [f"p.{k}" for k in range(nm)])
     si = StateSpace(cont.A, B, C, D, list(cont.states), inputs, outputs)
     input_base = np.concatenate([m.input_base, np.full(nax, act.force_1pu_n)])
-    output_base = np.concatenate([m.output_base, np.full(nax, act.base_current_a), np.full(nax, act.base_position_m)])
+    output_base = np.concatenate([m.output_base, np.full(nax, act.base_current_a), np.full(nax, act.base_position_m),
+                                  m.state_base[na:na + nm]])
     return si.to_per_unit(m.state_base, input_base, output_base).zoh(h_s)
 
 

@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <stdexcept>
+#include <type_traits>
 
 #include "Vamb_controller_quadratic.h"
 #include "Vamb_controller_quadratic___024root.h"
@@ -9,6 +10,8 @@
 #include "Vamb_controller_sum_of_areas___024root.h"
 #include "Vamb_controller_sum_of_areas_lanes4.h"
 #include "Vamb_controller_sum_of_areas_lanes4___024root.h"
+#include "Vhil_top.h"
+#include "Vhil_top___024root.h"
 #include "golden/fixed_point.h"
 #include "golden/mac_engine_model.h"
 #include "verilated.h"
@@ -28,6 +31,7 @@ struct NbaRegion;
 AMB_CONTROLLER_BUILD(Vamb_controller_sum_of_areas)
 AMB_CONTROLLER_BUILD(Vamb_controller_sum_of_areas_lanes4)
 AMB_CONTROLLER_BUILD(Vamb_controller_quadratic)
+AMB_CONTROLLER_BUILD(Vhil_top)
 #undef AMB_CONTROLLER_BUILD
 
 namespace amb::verilated {
@@ -80,14 +84,31 @@ struct AmbControllerModel::Core {
   virtual uint64_t clocks() const = 0;
   virtual uint64_t evaluations() const = 0;
 
+  // hil_top only (the other builds throw)
+  virtual void set_external_adc(bool) { no_emulator(); }
+  virtual void set_disturbance(int, int64_t) { no_emulator(); }
+  virtual void set_noise(bool) { no_emulator(); }
+  virtual void load_seed(uint32_t) { no_emulator(); }
+  virtual void write_emulator_program(int, int, uint64_t) { no_emulator(); }
+  virtual AmbControllerModel::EmulatorCounters emulator_counters() const { no_emulator(); }
+  virtual int64_t emulator_adc(int) const { no_emulator(); }
+  int64_t emulator_outputs[64] = {};
+  uint64_t emulator_updates = 0;
+
   std::function<void(const ControllerDacWrite&)> dac_listener;
   std::function<void(const ControllerSampleReport&)> sample_listener;
+
+  [[noreturn]] static void no_emulator() {
+    throw std::logic_error("amb_controller: the emulator calls need the hil_top build (Options::emulator)");
+  }
 };
 
 namespace {
 
 template <class V>
 class CoreImpl final : public AmbControllerModel::Core {
+  static constexpr bool kHil = std::is_same_v<V, Vhil_top>;
+
  public:
   CoreImpl(const std::string& fst_path, const std::vector<std::string>& args)
       : context_(std::make_unique<VerilatedContext>()) {
@@ -113,6 +134,17 @@ class CoreImpl final : public AmbControllerModel::Core {
     top_->prog_en_i = 0;
     top_->prog_we_i = 0;
     top_->prog_swap_i = 0;
+    if constexpr (kHil) {
+      top_->external_adc_i = 0;
+      top_->disturbance_i = 0;
+      top_->noise_en_i = 0;
+      top_->seed_load_i = 0;
+      top_->seed_i = 0;
+      top_->emu_var_en_i = 0;
+      top_->emu_var_we_i = 0;
+      top_->emu_prog_en_i = 0;
+      top_->emu_prog_we_i = 0;
+    }
     for (int j = 0; j < AmbControllerModel::kAxes; ++j) {
       put_field(top_->adc_i.data(), j, 0);
       put_field(top_->x_ref_i.data(), j, 0);
@@ -256,6 +288,72 @@ class CoreImpl final : public AmbControllerModel::Core {
     return c;
   }
 
+  void set_external_adc(bool on) override {
+    if constexpr (kHil) set_input(top_->external_adc_i, on); else no_emulator();
+  }
+  void set_disturbance(int axis, int64_t word) override {
+    if constexpr (kHil) {
+      const uint64_t shift = axis == 0 ? 0 : kVarBits;
+      const uint64_t mask = ((uint64_t{1} << kVarBits) - 1) << shift;
+      const uint64_t next = (top_->disturbance_i & ~mask) | (fx::to_word(word, kVarBits) << shift);
+      if (next != top_->disturbance_i) {
+        top_->disturbance_i = next;
+        inputs_changed_ = true;
+      }
+    } else {
+      no_emulator();
+    }
+  }
+  void set_noise(bool on) override {
+    if constexpr (kHil) set_input(top_->noise_en_i, on); else no_emulator();
+  }
+  void load_seed(uint32_t seed) override {
+    if constexpr (kHil) {
+      top_->seed_i = seed;
+      top_->seed_load_i = 1;
+      inputs_changed_ = true;
+      clock(0);
+      top_->seed_load_i = 0;
+      inputs_changed_ = true;
+    } else {
+      no_emulator();
+    }
+  }
+  void write_emulator_program(int lane, int address, uint64_t word) override {
+    if constexpr (kHil) {
+      top_->emu_prog_en_i = 1;
+      top_->emu_prog_we_i = 1;
+      top_->emu_prog_lane_i = static_cast<uint8_t>(lane);
+      top_->emu_prog_addr_i = static_cast<uint16_t>(address);
+      top_->emu_prog_wdata_i = word;
+      inputs_changed_ = true;
+      clock(0);
+      top_->emu_prog_en_i = 0;
+      top_->emu_prog_we_i = 0;
+      inputs_changed_ = true;
+    } else {
+      no_emulator();
+    }
+  }
+  AmbControllerModel::EmulatorCounters emulator_counters() const override {
+    if constexpr (kHil) {
+      AmbControllerModel::EmulatorCounters c;
+      c.dac_clips = top_->emu_dac_clip_count_o;
+      c.adc_clips = top_->emu_adc_clip_count_o;
+      c.table_clamps = top_->emu_table_clamp_count_o;
+      c.mac_saturations = top_->emu_mac_saturation_count_o;
+      c.update_clocks = top_->emu_update_clocks_o;
+      c.conflict = top_->emu_conflict_o;
+      return c;
+    } else {
+      no_emulator();
+    }
+  }
+
+  int64_t emulator_adc(int channel) const override {
+    if constexpr (kHil) return get_field(top_->emu_adc_o.data(), channel); else no_emulator();
+  }
+
   int sample_timer() const override { return static_cast<int>(top_->sample_timer_o); }
   uint64_t clocks() const override { return clocks_; }
   uint64_t evaluations() const override { return evaluations_; }
@@ -346,6 +444,10 @@ class CoreImpl final : public AmbControllerModel::Core {
   // new sample, while the DAC writes registered at that edge (and a sample_done_o seen at it or
   // at the next edge) belong to the sample before it.
   void observe() {
+    if constexpr (kHil) {
+      if (top_->emu_output_valid_o) emulator_outputs[top_->emu_output_index_o & 63] = fx::sign_extend(top_->emu_output_word_o, kVarBits);
+      if (top_->emu_done_o) ++emulator_updates;
+    }
     if (top_->sample_count_o != samples_seen_) {
       samples_seen_ = top_->sample_count_o;
       prior_tick_ = last_tick_;
@@ -409,7 +511,11 @@ AmbControllerModel::AmbControllerModel(const Options& options) : options_(option
   if (!has_build(options_.interpolator, options_.lanes))
     throw std::invalid_argument("amb_controller: no Verilated build with " + std::to_string(options_.lanes) +
                                 " MAC lanes for this interpolator (lanes 1, or 4 with the sum of areas)");
-  if (options_.interpolator == Interpolator::kQuadratic)
+  if (options_.emulator && (options_.lanes != 1 || options_.interpolator != Interpolator::kSumOfAreas))
+    throw std::invalid_argument("amb_controller: the hil_top build (the emulator) has 1 MAC lane and the sum of areas");
+  if (options_.emulator)
+    core_ = std::make_unique<CoreImpl<Vhil_top>>(options_.fst_path, args);
+  else if (options_.interpolator == Interpolator::kQuadratic)
     core_ = std::make_unique<CoreImpl<Vamb_controller_quadratic>>(options_.fst_path, args);
   else if (options_.lanes == 4)
     core_ = std::make_unique<CoreImpl<Vamb_controller_sum_of_areas_lanes4>>(options_.fst_path, args);
@@ -543,6 +649,34 @@ uint64_t AmbControllerModel::finish_sample(uint64_t max_clocks) {
   }
   return n;
 }
+
+void AmbControllerModel::set_external_adc(bool on) { core_->set_external_adc(on); }
+void AmbControllerModel::set_emulator_disturbance_word(int axis, int64_t word) {
+  if (axis < 0 || axis > 1) throw std::out_of_range("set_emulator_disturbance_word: axis 0 (x) or 1 (y)");
+  core_->set_disturbance(axis, word);
+}
+void AmbControllerModel::set_emulator_noise(bool on) { core_->set_noise(on); }
+void AmbControllerModel::load_emulator_seed(uint32_t seed) { core_->load_seed(seed); }
+void AmbControllerModel::write_emulator_program_word(int lane, int address, uint64_t word) {
+  if (lane < 0 || lane > 3 || address < 0 || address >= contract::kPlantProgramDepth || (word >> kInstructionBits))
+    throw std::out_of_range("write_emulator_program_word: lane 0..3, address below the plant program depth, "
+                            "a word of the instruction width");
+  core_->write_emulator_program(lane, address, word);
+}
+int64_t AmbControllerModel::emulator_output_word(int index) const {
+  if (!options_.emulator) Core::no_emulator();
+  if (index < 0 || index >= 64) throw std::out_of_range("emulator_output_word: index 0..63");
+  return core_->emulator_outputs[index];
+}
+int64_t AmbControllerModel::emulator_adc_word(int channel) const {
+  if (channel < 0 || channel >= kAxes) throw std::out_of_range("emulator_adc_word: channel 0..3");
+  return core_->emulator_adc(channel);
+}
+uint64_t AmbControllerModel::emulator_updates() const {
+  if (!options_.emulator) Core::no_emulator();
+  return core_->emulator_updates;
+}
+AmbControllerModel::EmulatorCounters AmbControllerModel::emulator_counters() const { return core_->emulator_counters(); }
 
 void AmbControllerModel::on_dac_write(std::function<void(const ControllerDacWrite&)> listener) {
   core_->dac_listener = std::move(listener);

@@ -85,6 +85,9 @@ class AmbControllerModel {
 
   struct Options {
     Interpolator interpolator = Interpolator::kSumOfAreas;
+    // true: the closed chip hdl/hil_top.sv (this controller, 1 lane, sum of areas, with the nonlinear
+    // plant emulator behind its DAC and ADC); the emulator_* calls below need it.
+    bool emulator = false;
     std::string fst_path;   // non-empty: trace every clock to this FST file
     std::string table_dir;  // non-empty: read the interpolator tables from <table_dir>/{bilinear,quadratic}
     int lanes = kLanes;     // MAC lanes of the Verilated build (has_build); programs for as many lanes
@@ -174,6 +177,25 @@ class AmbControllerModel {
   uint64_t finish_sample(uint64_t max_clocks = 1 << 16);
   uint64_t clocks() const;               // rising edges since construction
   uint64_t evaluations() const;          // rising edges actually evaluated (advance_fast skips)
+
+  // ---- hil_top builds (Options::emulator): the emulator behind the controller's DAC and ADC --
+  // (std::logic_error on another build). Inputs take effect at the next edge, like set_adc_word.
+  bool emulator() const { return options_.emulator; }
+  void set_external_adc(bool on);                       // 1: the ADC words of set_adc_word, not the emulator's
+  void set_emulator_disturbance_word(int axis, int64_t word);  // force at bearing A, axis 0 x, 1 y (Q1.22 pu)
+  void set_emulator_noise(bool on);
+  void load_emulator_seed(uint32_t seed);               // one clock
+  void write_emulator_program_word(int lane, int address, uint64_t word);  // one clock, any time
+  // The emulator's engine outputs as its output strobe last gave them (index as its program.json).
+  int64_t emulator_output_word(int index) const;
+  int64_t emulator_adc_word(int channel) const;         // the emulator's ADC register (emu_adc_o)
+  uint64_t emulator_updates() const;                    // updates finished since construction
+  struct EmulatorCounters {
+    uint32_t dac_clips = 0, adc_clips = 0, table_clamps = 0, mac_saturations = 0;
+    int update_clocks = 0;                              // of the last update
+    bool conflict = false;
+  };
+  EmulatorCounters emulator_counters() const;
 
   void on_dac_write(std::function<void(const ControllerDacWrite&)> listener);
   void on_sample_done(std::function<void(const ControllerSampleReport&)> listener);

@@ -6,6 +6,7 @@
 add_library(amb_bench STATIC
   scheduler.cpp
   hdl_loop.cpp
+  emulator_plant.cpp
   float_loop.cpp
   signals.cpp
   metrics.cpp

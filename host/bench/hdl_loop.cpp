@@ -18,6 +18,7 @@ HdlLoop::HdlLoop(const HdlLoopOptions& options) : options_(options) {
   o.fst_path = options_.fst_path;
   o.table_dir = tables;
   o.lanes = options_.lanes;
+  o.emulator = options_.emulator;
   model_ = std::make_unique<verilated::AmbControllerModel>(o);
   model_->load_program(*options_.program, true);
   if (options_.compensation && !model_->program().compensated)
@@ -25,14 +26,15 @@ HdlLoop::HdlLoop(const HdlLoopOptions& options) : options_(options) {
                              " outputs currents, not force references: the compensation needs a compensated variant");
   model_->set_compensation(options_.compensation);
   model_->on_dac_write([this](const verilated::ControllerDacWrite& w) {
-    if (!sink_) return;
+    std::vector<DacWrite>* sink = sink_ ? sink_ : (ahead_ > 0 ? &ahead_writes_ : nullptr);
+    if (!sink) return;
     DacWrite d;
     d.clock = w.clock - base_;
     d.tick_clock = w.tick_clock - base_;
     d.channel = w.channel;
     d.word = w.word;
     d.pu = fx::pu_of_word(w.word);
-    sink_->push_back(d);
+    sink->push_back(d);
   });
   model_->on_sample_done([this](const verilated::ControllerSampleReport& r) {
     compute_last_ = r.compute_clocks;
@@ -59,7 +61,20 @@ void HdlLoop::enable() {
   model_->set_enable(true);
 }
 
+void HdlLoop::run_ahead(uint64_t clocks) {
+  if (!images_.empty()) throw std::logic_error("HdlLoop::run_ahead: not with a gain schedule");
+  ahead_ += clocks;
+  if (options_.skip_idle)
+    model_->advance_fast(clocks);
+  else
+    model_->advance(clocks);
+}
+
 void HdlLoop::advance(uint64_t clocks) {
+  const uint64_t skip = std::min(ahead_, clocks);   // edges run_ahead already ran
+  ahead_ -= skip;
+  clocks -= skip;
+  if (clocks == 0) return;
   if (options_.skip_idle)
     model_->advance_fast(clocks);
   else
@@ -67,6 +82,8 @@ void HdlLoop::advance(uint64_t clocks) {
 }
 
 void HdlLoop::run(uint64_t clocks, std::vector<DacWrite>& writes) {
+  writes.insert(writes.end(), ahead_writes_.begin(), ahead_writes_.end());
+  ahead_writes_.clear();
   sink_ = &writes;
   if (images_.empty()) {
     advance(clocks);

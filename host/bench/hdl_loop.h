@@ -24,6 +24,7 @@ struct HdlLoopOptions {
   std::string fst_path;            // non-empty: FST trace of every clock
   bool skip_idle = false;          // advance_fast: skip the evaluation of idle clocks (same bits)
   int lanes = verilated::AmbControllerModel::kLanes;  // MAC lanes (1, or 4 with the sum of areas)
+  bool emulator = false;           // the hil_top build: the plant emulator on the chip (bench/emulator_plant.h)
 };
 
 class HdlLoop final : public LoopController, public DesignFollower {
@@ -43,6 +44,9 @@ class HdlLoop final : public LoopController, public DesignFollower {
   LoopCounters counters() const override;
 
   verilated::AmbControllerModel& model() { return *model_; }
+  // The next `clocks` edges now, ahead of the run() calls that would run them (which then run only
+  // what is left); their DAC writes go out with the next run(). For the emulator's plant steps.
+  void run_ahead(uint64_t clocks);
 
   // ---- gain scheduling (bench/gain_schedule.h) ------------------------------------------------
   // The designs' program images, indexed as the GainScheduler's designs (their states were checked).
@@ -64,6 +68,8 @@ class HdlLoop final : public LoopController, public DesignFollower {
   HdlLoopOptions options_;
   std::unique_ptr<verilated::AmbControllerModel> model_;
   std::vector<DacWrite>* sink_ = nullptr;
+  std::vector<DacWrite> ahead_writes_;  // written in run_ahead, reported by the next run()
+  uint64_t ahead_ = 0;                  // edges run ahead of run()
   uint64_t base_ = 0;             // wrapper clock count of the edge of bench clock 0
   uint64_t evaluations_base_ = 0;
   bool enabled_ = false;

@@ -235,10 +235,13 @@ int main(int argc, char** argv) {
   decl.set_default("--interpolator", rq.interpolator);
   decl.text("--plant", rq.plant_model, "choice",
             "plant model: reduced (plant.json, 4 rigid + 12 flexible modes, the paper's test plant) "
-            "or full (plant_full.json, every bending mode below 10 kHz: spillover)",
-            {"reduced", "full"})
+            "or full (plant_full.json, every bending mode below 10 kHz: spillover) "
+            "or emulator (the HDL plant emulator on one chip with the controller, hdl/hil_top.sv)",
+            {"reduced", "full", "emulator"})
       ->capture_default_str();
   decl.set_default("--plant", rq.plant_model);
+  decl.text("--noise", rq.noise, "choice", "process and measurement noise of the plant on|off (default on)",
+            {"on", "off"});
   decl.flag("--compare-float", rq.compare_float, "also run the float reference in the loop and report the difference");
   decl.flag("--csv-words", rq.csv_words,
             "add the ADC words the controller latched and the DAC words the plant holds to the CSV (needs --csv)");

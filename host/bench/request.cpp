@@ -226,6 +226,29 @@ Job resolve_request(const BenchRequest& rq, ojson& report) {
       throw UsageError("--fault blade-loss needs a turning rotor: give --speed RPM (or --scenario unbalance)");
   }
 
+  on_off("--noise", rq.noise, true);
+  if (rq.plant_model == "emulator") {
+    // What the HDL emulator (docs/plant_emulator.md) does not model, or what the closed chip cannot take.
+    std::string why;
+    if (speed != 0.0 || sc->speed_ramp)
+      why = "needs a turning rotor; the emulator's program is the rotor at standstill (no gyroscopic terms, no unbalance)";
+    else if (fault.kind != FaultKind::kNone)
+      why = "a fault acts between the controller and the plant, which are one chip here";
+    else if (sc->sweep)
+      why = "the sweep adds its excitation at the amplifiers' input, which is inside the chip here";
+    else if (!rq.touchdown.empty() && on_off("--touchdown", rq.touchdown, false))
+      why = "--touchdown on: the emulator has no retainer contact (it reports a rotor at the clearance as a touchdown)";
+    else if (rq.lanes != 1 || rq.interpolator != "sum_of_areas")
+      why = "the closed chip (hdl/hil_top.sv) has the 1-lane controller with the sum of areas";
+    else if (rq.compare_float || rq.controller.rfind("float", 0) == 0)
+      why = "the controller on the chip is the HDL; a float controller cannot close the loop there";
+    else if (rq.plant_step_clocks)
+      why = "--plant-step: the emulator updates every 500 clocks (5 us), its own period";
+    else if (!rq.plant_method.empty())
+      why = "--plant-method: the emulator's update is its own (ZOH state space + force table)";
+    if (!why.empty()) throw UsageError("--plant emulator --scenario " + sc->name + ": " + why);
+  }
+
   // ---- the model
   const std::string& md = rq.model_dir;
   job.model = model::ModelBundle::load(md, rq.plant_model == "full" ? "plant_full.json" : "plant.json");
@@ -331,6 +354,7 @@ Job resolve_request(const BenchRequest& rq, ojson& report) {
   report["touchdown_bearings"] = on_off("--touchdown", rq.touchdown, sc->touchdown_bearings);
   report["interpolator"] = rq.interpolator;
   report["plant_model"] = rq.plant_model;
+  report["noise"] = on_off("--noise", rq.noise, true);
   report["plant_modes"] = model.n_modes;
   report["lanes"] = rq.lanes;
   report["model"] = std::filesystem::absolute(md).lexically_normal().string();

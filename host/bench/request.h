@@ -50,7 +50,8 @@ struct BenchRequest {
   std::string plant_method;        // --plant-method: "" (bench_plant.json), "rk4", "transition"
   std::string touchdown;           // "" (scenario default), "on", "off"
   std::string interpolator = "sum_of_areas";
-  std::string plant_model = "reduced";  // --plant reduced|full (plant.json | plant_full.json)
+  std::string plant_model = "reduced";  // --plant reduced|full|emulator (plant.json | plant_full.json | the HDL emulator)
+  std::string noise;               // --noise on|off: process and measurement noise of the plant ("" = on)
   bool compare_float = false;
   bool csv_words = false;          // --csv-words: the ADC and DAC words as CSV columns (SignalSink::use_words)
   bool skip_idle = false;

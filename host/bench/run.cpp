@@ -7,6 +7,7 @@
 #include <fstream>
 #include <memory>
 
+#include "bench/emulator_plant.h"
 #include "bench/float_loop.h"
 #include "bench/format.h"
 #include "bench/hdl_loop.h"
@@ -149,6 +150,12 @@ RunResult run_once(const model::ModelBundle& bundle, const Scenario& scenario, c
   po.speed_rpm = scenario.speed_ramp ? 0.0 : end_speed_rpm;
   po.touchdown = on_off("--touchdown", request.touchdown, scenario.touchdown_bearings);
   if (request.plant_step_clocks) po.step_clocks = *request.plant_step_clocks;
+  if (!on_off("--noise", request.noise, true)) {
+    po.process_force_std_n = 0.0;
+    po.measurement_std_m = 0.0;
+  }
+  const bool emulator = request.plant_model == "emulator";
+  // --plant emulator: the retainer bearings only watch (Plant::use_external): the emulator has no contact force
   if (!request.plant_method.empty() && !plant::parse_step_method(request.plant_method, &po.step_method))
     throw UsageError("--plant-method " + request.plant_method + ": must be rk4 or transition");
   if (scenario.speed_ramp && po.step_method == plant::StepMethod::kTransition)
@@ -170,6 +177,7 @@ RunResult run_once(const model::ModelBundle& bundle, const Scenario& scenario, c
   std::unique_ptr<OutputFile> trace_out;
   if (!spec.trace.empty()) trace_out = std::make_unique<OutputFile>("--trace", spec.trace, /*seekable=*/true);
   std::unique_ptr<LoopController> loop;
+  std::unique_ptr<EmulatorPlant> emulator_plant;   // --plant emulator: the plant is the chip's
   HdlLoop* hdl_loop = nullptr;
   FloatLoop* float_loop = nullptr;
   if (spec.implementation == "hdl") {
@@ -182,9 +190,16 @@ RunResult run_once(const model::ModelBundle& bundle, const Scenario& scenario, c
     o.fst_path = trace_out ? trace_out->reserve() : "";
     o.skip_idle = request.skip_idle;
     o.lanes = request.lanes;
+    o.emulator = emulator;
     auto h = std::make_unique<HdlLoop>(o);
     hdl_loop = h.get();
     loop = std::move(h);
+    if (emulator) {
+      emulator_plant = std::make_unique<EmulatorPlant>(*hdl_loop, model, plant.step_clocks(),
+                                                       bundle.dir() + "/plant_emulator_nonlinear",
+                                                       on_off("--noise", request.noise, true), po.seed);
+      plant.use_external(emulator_plant.get());
+    }
   } else {
     result.dac_offsets = measure_hdl_dac_offsets(bundle, spec.variant, spec.compensation, interp, spec.controller_dir);
     controller::FloatController fc = float_controller(bundle, spec, interp);

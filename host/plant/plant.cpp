@@ -235,6 +235,7 @@ void Plant::set_disturbance_n(double force_x_n, double force_y_n) {
     throw std::invalid_argument("Plant::set_disturbance_n: the force must be finite");
   disturbance_x_n_ = force_x_n;
   disturbance_y_n_ = force_y_n;
+  if (external_) external_->set_disturbance_n(force_x_n, force_y_n);
 }
 
 void Plant::set_speed_rpm(double speed_rpm) {
@@ -245,6 +246,7 @@ void Plant::set_speed_rpm(double speed_rpm) {
   damping = minv_c_;
   damping += omega_ * minv_g_;
   if (options_.step_method == StepMethod::kTransition) select_transition();
+  if (external_) external_->set_speed_rpm(speed_rpm);
 }
 
 void Plant::place_rotor_m(const Axes& bearing_displacement_m) {
@@ -259,7 +261,30 @@ void Plant::place_rotor_m(const Axes& bearing_displacement_m) {
   update_outputs();
 }
 
+void Plant::external_step() {
+  external_->step(external_out_);
+  const ExternalReadout& e = external_out_;
+  sensor_m_ = e.sensor_m;
+  measured_m_ = e.measured_m;
+  bearing_m_ = e.bearing_m;
+  sensor_station_m_ = e.sensor_m;   // the emulator gives the filtered sensor only
+  coil_current_a_ = e.coil_current_a;
+  adc_words_ = e.adc_words;
+  for (int k = 0; k < nm_ && k < static_cast<int>(e.modal_m.size()); ++k) x_(off_p_ + k) = e.modal_m[static_cast<size_t>(k)];
+  readouts_valid_ = false;
+  currents_valid_ = true;
+  ++steps_;
+  Eigen::Matrix<double, kAxes, 1> xb;
+  for (int a = 0; a < kAxes; ++a) xb(a) = bearing_m_[static_cast<size_t>(a)];
+  touchdown_.observe(xb, [this] { return time_s(); });   // a rotor at the clearance is reported, not stopped
+  angle_ = std::fmod(angle_ + omega_ * step_s_, kTwoPi);
+}
+
 void Plant::step() {
+  if (external_) {
+    external_step();
+    return;
+  }
   // Inputs of this step: the delayed current reference and the held process noise.
   delay_line_[delay_pos_] = reference_a_;
   delay_pos_ = (delay_pos_ + 1) % delay_line_.size();
@@ -296,6 +321,14 @@ void Plant::update_outputs() {
 
 void Plant::ensure_readouts() const {
   if (readouts_valid_) return;
+  if (external_) {
+    for (size_t a = 0; a < kAxes; ++a) {
+      magnetic_force_n_[a] = field_.force(coil_current_a_[a], bearing_m_[a], &field_clamped_);
+      contact_force_n_[a] = 0.0;
+    }
+    readouts_valid_ = true;
+    return;
+  }
   Outputs out;
   Eigen::Matrix<double, kAxes, 1> total;
   bearing_forces(x_, out, total);

@@ -66,6 +66,22 @@ namespace amb::plant {
 using Axes = std::array<double, kAxes>;
 using Words = std::array<int32_t, kAxes>;
 
+// Dynamics that run outside this class (the HDL plant emulator in the loop, bench/emulator_loop.h):
+// with Plant::use_external, step() takes the step's read-outs from it instead of integrating, and
+// the inputs that are not the controller's (disturbance, speed) are passed on to it.
+struct ExternalReadout {
+  std::array<double, 4> sensor_m{}, measured_m{}, bearing_m{}, coil_current_a{};
+  std::array<int32_t, 4> adc_words{};
+  std::vector<double> modal_m;   // modal coordinates (m), the plant's modes in order
+};
+class ExternalDynamics {
+ public:
+  virtual ~ExternalDynamics() = default;
+  virtual void step(ExternalReadout& out) = 0;   // one step of the plant's step_clocks
+  virtual void set_disturbance_n(double force_x_n, double force_y_n) = 0;
+  virtual void set_speed_rpm(double speed_rpm) = 0;
+};
+
 class Plant {
  public:
   // Throws std::invalid_argument (one line naming the option) when the options do not fit the model.
@@ -86,6 +102,11 @@ class Plant {
   }
   // Back to t = 0: rotor centred at rest, currents zero, noise re-seeded (same bits again).
   void reset();
+  // From now on the dynamics are `external`'s (not owned; null: this class's own again). The
+  // read-outs below are then the external plant's; the bearing forces are the force field's at its
+  // coil currents and bearing displacements; there is no touchdown contact.
+  void use_external(ExternalDynamics* external) { external_ = external; }
+  bool external() const { return external_ != nullptr; }
 
   // ---- inputs (held until changed; take effect at the next step)
   // DAC: the controller's 24-bit Q22 words in pu of the maximum control current (the low 24 bits
@@ -250,6 +271,9 @@ class Plant {
   mutable bool readouts_valid_ = false, currents_valid_ = false;
   Touchdown touchdown_;
   mutable bool field_clamped_ = false;
+  ExternalDynamics* external_ = nullptr;
+  ExternalReadout external_out_;
+  void external_step();
 };
 
 }  // namespace amb::plant

@@ -1,0 +1,78 @@
+#include "bench/emulator_plant.h"
+
+#include <fstream>
+#include <stdexcept>
+
+#include <nlohmann/json.hpp>
+
+#include "golden/fixed_point.h"
+
+namespace amb::bench {
+
+namespace {
+int first_index(const std::vector<std::string>& names, const std::string& prefix, const std::string& file) {
+  for (size_t i = 0; i < names.size(); ++i)
+    if (names[i].rfind(prefix, 0) == 0) return static_cast<int>(i);
+  throw std::runtime_error(file + ": the emulator has no output " + prefix + "* (rebuild the model target)");
+}
+}  // namespace
+
+EmulatorPlant::EmulatorPlant(HdlLoop& loop, const plant::PlantModel& model, int step_clocks,
+                             const std::string& emulator_dir, bool noise, uint64_t seed)
+    : loop_(loop),
+      step_clocks_(step_clocks),
+      position_base_m_(model.position_base_m),
+      current_base_a_(model.current_base_a),
+      force_base_n_(model.force_base_n) {
+  const std::string file = emulator_dir + "/emulator.json";
+  std::ifstream in(file);
+  if (!in) throw std::runtime_error(file + ": missing (run `cmake --build build --target model`)");
+  const nlohmann::json j = nlohmann::json::parse(in);
+  if (j.at("update_clocks").get<int>() != step_clocks)
+    throw std::runtime_error("--plant emulator: the plant step must be the emulator's update period of " +
+                             std::to_string(j.at("update_clocks").get<int>()) + " clocks (drop --plant-step)");
+  const auto names = j.at("program").at("outputs").get<std::vector<std::string>>();
+  sensor_ = first_index(names, "x_m.", file);
+  current_ = first_index(names, "i_m.", file);
+  bearing_ = first_index(names, "x_b.", file);
+  modal_ = first_index(names, "p.", file);
+  modes_ = static_cast<int>(names.size()) - modal_;
+  if (modes_ != model.n_modes)
+    throw std::runtime_error(file + ": the emulator has " + std::to_string(modes_) + " modes, the plant model " +
+                             std::to_string(model.n_modes) + " (--plant emulator runs plant.json's model)");
+  verilated::AmbControllerModel& m = loop_.model();
+  m.set_emulator_noise(noise);
+  m.load_emulator_seed(static_cast<uint32_t>(seed ^ (seed >> 32)));
+}
+
+void EmulatorPlant::step(plant::ExternalReadout& out) {
+  loop_.run_ahead(static_cast<uint64_t>(step_clocks_ - 1));
+  const verilated::AmbControllerModel& m = loop_.model();
+  auto value = [&m](int index) { return fx::pu_of_word(m.emulator_output_word(index)); };
+  for (int a = 0; a < 4; ++a) {
+    const auto k = static_cast<size_t>(a);
+    out.sensor_m[k] = value(sensor_ + a) * position_base_m_;
+    out.coil_current_a[k] = value(current_ + a) * current_base_a_;
+    out.bearing_m[k] = value(bearing_ + a) * position_base_m_;
+    out.adc_words[k] = static_cast<int32_t>(m.emulator_adc_word(a));
+    out.measured_m[k] = fx::pu_of_word(out.adc_words[k]) * position_base_m_;   // after the ADC
+  }
+  out.modal_m.resize(static_cast<size_t>(modes_));
+  for (int k = 0; k < modes_; ++k) out.modal_m[static_cast<size_t>(k)] = value(modal_ + k) * position_base_m_;
+}
+
+void EmulatorPlant::set_disturbance_n(double force_x_n, double force_y_n) {
+  verilated::AmbControllerModel& m = loop_.model();
+  m.set_emulator_disturbance_word(0, fx::word_of_pu(force_x_n / force_base_n_, "--plant emulator disturbance"));
+  m.set_emulator_disturbance_word(1, fx::word_of_pu(force_y_n / force_base_n_, "--plant emulator disturbance"));
+}
+
+void EmulatorPlant::set_speed_rpm(double speed_rpm) {
+  if (speed_rpm != 0.0)
+    throw std::runtime_error("--plant emulator: the emulator's program is the rotor at standstill; "
+                             "a speed of " + std::to_string(speed_rpm) + " rpm is not supported");
+}
+
+uint64_t EmulatorPlant::updates() const { return loop_.model().emulator_updates(); }
+
+}  // namespace amb::bench

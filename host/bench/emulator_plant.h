@@ -1,0 +1,41 @@
+// The plant of `hil_bench --plant emulator` (docs/plant_emulator.md): the nonlinear HDL plant
+// emulator inside the Verilated hdl/hil_top.sv, beside the controller in the same model. The
+// bench's plant::Plant object stays the scheduler's view of the plant (Plant::use_external): each
+// plant step clocks the chip through all but the last edge of the step (HdlLoop::run_ahead) and
+// reads the emulator's outputs (sensor, coil currents, bearing displacements, modal coordinates,
+// ADC words); the scheduler's run() then clocks the step's last edge, after the references of a
+// sample instant were set, so the tick edge latches them as with the C++ plant. What the
+// emulator models and what it leaves out: docs/plant_emulator.md.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "bench/hdl_loop.h"
+#include "plant/model.h"
+#include "plant/plant.h"
+
+namespace amb::bench {
+
+class EmulatorPlant final : public plant::ExternalDynamics {
+ public:
+  // program_json: the emulator's program.json (build/model/plant_emulator_nonlinear/lanes4): the
+  // output names locate x_m, i_m, x_b and p. Throws std::runtime_error (one line) when a name is
+  // missing or the plant step is not the emulator's update period.
+  EmulatorPlant(HdlLoop& loop, const plant::PlantModel& model, int step_clocks, const std::string& emulator_dir,
+                bool noise, uint64_t seed);
+
+  void step(plant::ExternalReadout& out) override;
+  void set_disturbance_n(double force_x_n, double force_y_n) override;
+  void set_speed_rpm(double speed_rpm) override;
+
+  uint64_t updates() const;
+
+ private:
+  HdlLoop& loop_;
+  int step_clocks_;
+  double position_base_m_, current_base_a_, force_base_n_;
+  int sensor_ = 0, current_ = 0, bearing_ = 0, modal_ = 0, modes_ = 0;  // first output index of each
+};
+
+}  // namespace amb::bench
