@@ -54,6 +54,7 @@ file(MAKE_DIRECTORY "${AMB_MODEL_DIR}" "${AMB_REPORT_DIR}")
 
 include(cmake/Dependencies.cmake)
 include(cmake/HdlSources.cmake)
+include(cmake/EmulatorParameters.cmake)
 include(cmake/AmbTesting.cmake)
 include(cmake/Sanitizers.cmake)
 

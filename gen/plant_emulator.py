@@ -224,6 +224,76 @@ def build(config_dir: Path, speed_rpm: float | None = None) -> dict:
     return {"image": image, "program": program, "describe": desc, "system": sys_}
 
 
+class IntegerModel:
+    """hdl/plant_emulator_nonlinear.sv's integer steps, one update at a time (values, not clocks): the
+    same statement as host/golden/plant_emulator_nonlinear_model.h, for the Icarus test.
+
+    >>> IntegerModel.convert(-(1 << 21) - 64, 16, 7)
+    (-2097152, False)
+    """
+
+    STREAMS = 8
+
+    def __init__(self, program, image: dict, fmt: dict):
+        self.program, self.image = program, image
+        self.delay = fmt["modulation_delay_updates"]
+        self.dac, self.adc, self.noise = fmt["dac"], fmt["adc"], fmt["noise"]
+        self.x = [0] * program.n_states
+        self.line = [[0] * 4 for _ in range(self.delay)]
+        self.r_held = [0] * 4
+        self.meas, self.proc = [0] * 4, [0] * 4
+        self.rng = [s + 1 for s in range(self.STREAMS)]
+        self.hold = 0
+        self.outputs = [0] * program.n_outputs
+        self.adc_words = [0] * 4
+
+    @staticmethod
+    def convert(word: int, bits: int, shift: int) -> tuple[int, bool]:
+        code = (word + (1 << (shift - 1))) >> shift
+        hi, lo = (1 << (bits - 1)) - 1, -(1 << (bits - 1))
+        clipped = code > hi or code < lo
+        return min(max(code, lo), hi) << shift, clipped
+
+    @staticmethod
+    def xorshift(x: int) -> int:
+        x ^= (x << 13) & 0xFFFFFFFF
+        x ^= x >> 17
+        x ^= (x << 5) & 0xFFFFFFFF
+        return x
+
+    @staticmethod
+    def noise_word(x: int, scale: int) -> int:
+        centred = sum((x >> (8 * b)) & 0xFF for b in range(4)) - 510
+        return min(max((centred * scale + 32768) >> 16, -(1 << 23)), (1 << 23) - 1)
+
+    def load_seed(self, seed: int) -> None:
+        for s in range(self.STREAMS):
+            v = (seed ^ (0x9E3779B9 * (s + 1))) & 0xFFFFFFFF
+            self.rng[s] = v or 1
+
+    def update(self, dac: list[int], disturbance: list[int], noise: bool) -> None:
+        sat = lambda v: min(max(v, -(1 << 23)), (1 << 23) - 1)  # noqa: E731
+        ic = self.line[-1]
+        self.line = [[self.convert(w, self.dac["bits"], self.dac["shift"])[0] for w in dac]] + self.line[:-1]
+        if noise:
+            for s in range(4):
+                self.rng[s] = self.xorshift(self.rng[s])
+                self.meas[s] = self.noise_word(self.rng[s], self.noise["measurement_scale"])
+            if self.hold == 0:
+                for s in range(4):
+                    self.rng[4 + s] = self.xorshift(self.rng[4 + s])
+                    self.proc[s] = self.noise_word(self.rng[4 + s], self.noise["process_scale"])
+            self.hold = 0 if self.hold == self.noise["process_hold_updates"] - 1 else self.hold + 1
+        else:
+            self.meas, self.proc = [0] * 4, [0] * 4
+        u = list(ic) + list(disturbance) + [sat(r + p) for r, p in zip(self.r_held, self.proc)]
+        self.x, self.outputs, _ = self.program.step(self.x, u)
+        self.adc_words = [self.convert(sat(self.outputs[j] + self.meas[j]), self.adc["bits"], self.adc["shift"])[0]
+                          for j in range(4)]
+        r, _, _ = evaluate_bilinear(self.image, np.array(self.outputs[8:12]), np.array(self.outputs[4:8]))
+        self.r_held = [int(v) for v in r]
+
+
 def write_artefacts(out_dir: Path, config_dir: Path) -> list[Path]:
     root = Path(out_dir) / FOLDER
     try:

@@ -23,7 +23,7 @@ module hil_top #(
   parameter EMU_IMAGE_DIR = "plant_emulator_nonlinear/lanes4",
   parameter EMU_TABLE_DIR = "plant_emulator_nonlinear/table",
   parameter int UPDATES = 10,            // emulator updates a sample
-  parameter int LEAD = 50,
+  parameter int LEAD = 60,              // > load (10) + the last output row (gen: outputs_ready_cycle) + 2
   parameter int DELAY = 5,
   parameter int DAC_BITS = 16,
   parameter int DAC_SHIFT = 7,

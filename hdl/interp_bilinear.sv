@@ -46,7 +46,9 @@ module interp_bilinear #(
   parameter int X_BREAKS = 30,   // position breakpoints (rows)
   parameter int F_BREAKS = 50,   // force breakpoints (columns)
   parameter int TAG_BITS = 3,    // request tag carried to the result (e.g. the bearing axis)
-  parameter int TABLE_PLUSARG = 1  // 0: always TABLE_DIR (a second instance with its own table)
+  // simulation only: 1 = +interp_bilinear_dir=DIR overrides TABLE_DIR, 2 = +emulator_table_dir=DIR
+  // (the plant emulator's forward table, a second instance beside the controller's), 0 = none
+  parameter int TABLE_PLUSARG = 1
 ) (
   input  logic                clk_i,
   input  logic                rst_ni,
@@ -95,8 +97,11 @@ module interp_bilinear #(
   initial begin : load_tables
 `ifndef SYNTHESIS
     string dir;
-    if (TABLE_PLUSARG == 0 || !$value$plusargs("interp_bilinear_dir=%s", dir)) begin
-      dir = TABLE_DIR;
+    dir = TABLE_DIR;
+    if (TABLE_PLUSARG == 1) begin
+      if (!$value$plusargs("interp_bilinear_dir=%s", dir)) dir = TABLE_DIR;
+    end else if (TABLE_PLUSARG == 2) begin
+      if (!$value$plusargs("emulator_table_dir=%s", dir)) dir = TABLE_DIR;
     end
     $readmemh({dir, "/geometry.memh"}, geometry);
     $readmemh({dir, "/rows_even.memh"}, rows_even);

@@ -52,6 +52,24 @@ endforeach()
 add_custom_target(hdl_resources_mac DEPENDS ${AMB_MAC_RESOURCE_FILES})
 add_dependencies(hdl_resources_mac model)
 
+# The nonlinear plant emulator (hdl/plant_emulator_nonlinear.sv, docs/plant_emulator.md): its xc2vp
+# estimate beside Table IV, for the FPGA flow's report (not a Table IV gate: another model).
+set(AMB_EMULATOR_NL_XC2VP "${AMB_MAC_YOSYS_DIR}/plant_emulator_nonlinear.json")
+set(amb_emulator_nl_yosys_params "")
+foreach(p IN LISTS AMB_EMULATOR_NL_FLOW_PARAMS)
+  list(APPEND amb_emulator_nl_yosys_params --param "${p}")
+endforeach()
+add_custom_command(
+  OUTPUT "${AMB_EMULATOR_NL_XC2VP}"
+  COMMAND ${AMB_PYTHON} "${AMB_YOSYS_RESOURCES}" --top plant_emulator_nonlinear --out "${AMB_EMULATOR_NL_XC2VP}"
+          ${amb_emulator_nl_yosys_params} --param "IMAGE_DIR=\"${AMB_EMULATOR_NL_DIR}/lanes4\""
+          --param "TABLE_DIR=\"${AMB_EMULATOR_NL_DIR}/table\"" ${AMB_HDL_PLANT_EMULATOR_NONLINEAR}
+  DEPENDS ${AMB_HDL_PLANT_EMULATOR_NONLINEAR} "${AMB_YOSYS_RESOURCES}" "${AMB_MODEL_DIR}/manifest.json"
+  COMMENT "yosys: plant_emulator_nonlinear (synth_xilinx -family xc2vp)"
+  VERBATIM)
+add_custom_target(hdl_resources_emulator DEPENDS "${AMB_EMULATOR_NL_XC2VP}")
+add_dependencies(hdl_resources_emulator model)
+
 set(AMB_MAC_LATENCY "${AMB_REPORT_DIR}/mac_latency.json")
 add_custom_command(
   OUTPUT "${AMB_MAC_LATENCY}"

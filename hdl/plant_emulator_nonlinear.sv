@@ -3,7 +3,8 @@
 // reads are compiled by gen/plant_emulator.py into build/model/plant_emulator_nonlinear/:
 //   IMAGE_DIR/prog_lane<n>.memh   the ZOH state space at h = UPDATE period (plant_emulator, 4 lanes)
 //   TABLE_DIR/*.memh              the forward force table r(i, x) = F(i, x) - (k_i i + k_x x)
-//                                 (interp_bilinear, its own table: TABLE_PLUSARG = 0)
+//                                 (interp_bilinear, its own table; in simulation the plusarg
+//                                 +emulator_table_dir=DIR overrides TABLE_DIR)
 // Words are 24-bit signed Q1.22 per unit everywhere (Table IV variables).
 //
 // ---- One update (update_i, taken while idle; edges counted from the update edge U) -----------
@@ -256,7 +257,7 @@ module plant_emulator_nonlinear #(
   interp_bilinear #(
     .TABLE_DIR     (TABLE_DIR),
     .TAG_BITS      (2),
-    .TABLE_PLUSARG (0)
+    .TABLE_PLUSARG (2)
   ) u_table (
     .clk_i            (clk_i),
     .rst_ni           (rst_ni),

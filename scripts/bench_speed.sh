@@ -10,8 +10,12 @@
 #    simulators must be the same (same clocks, same words); the Icarus rate is timed (the run
 #    of K samples minus a run of 1 sample: start-up and table loading left out) and divided
 #    into the Verilator clock-by-clock rate measured in step 1.
-# 3. --callgrind: instructions per simulated clock (valgrind --tool=callgrind; the difference of
-#    a 10 ms and a 5 ms run, so start-up cancels), per configuration. Does not drift with load.
+# 3. The plant emulator on the chip (hil_bench --plant emulator, hdl/hil_top.sv) beside the C++
+#    plant (--plant reduced, the same controller HDL clock by clock): the disturbance scenario,
+#    --noise off, S simulated seconds each, in the same run: real-time factor and clocks/s.
+# 4. --callgrind: instructions per simulated clock (valgrind --tool=callgrind; the difference of
+#    a 10 ms and a 5 ms run, so start-up cancels), per configuration, and of both plants of 3.
+#    Does not drift with load.
 # Output: the tables on stdout and DIR/reports/bench_speed.json.
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
@@ -28,7 +32,7 @@ while [ $# -gt 0 ]; do
     --samples) samples="$2"; shift 2 ;;
     --callgrind) callgrind=1; shift ;;
     --build) build=$(cd "$2" 2>/dev/null && pwd) || { echo "$(basename "$0"): --build $2: not a folder" >&2; exit 2; }; shift 2 ;;
-    -h|--help) sed -n 2,15p "$0"; exit 0 ;;
+    -h|--help) sed -n 2,19p "$0"; exit 0 ;;
     *) echo "bench_speed.sh: unknown option $1 (see --help)" >&2; exit 2 ;;
   esac
 done
@@ -78,6 +82,23 @@ else
 fi
 writes=$(wc -l < "$work/dac_verilator.txt")
 
+# ---- the plant emulator beside the C++ plant (hil_bench, the same controller HDL, every clock)
+bench="$build/hil_bench"
+[ -x "$bench" ] || { echo "bench_speed.sh: $bench is missing (cmake --build $build --target hil_bench)" >&2; exit 2; }
+plant_run() {  # $1 plant, $2 duration, $3 report
+  "$bench" --scenario disturbance --noise off --no-skip-idle --plant "$1" --duration "$2" --model "$model" \
+    --report "$3" >/dev/null
+}
+for p in emulator reduced; do plant_run "$p" "$duration" "$work/plant_$p.json"; done
+"$root/.venv/bin/python" - "$work/plant_emulator.json" "$work/plant_reduced.json" <<'PY'
+import json, sys
+e, r = (json.load(open(f)) for f in sys.argv[1:3])
+for name, x in (("--plant emulator", e), ("--plant reduced", r)):
+    print(f"{name:17s} real-time factor {x['real_time_factor']:.4g}, {x['clocks_per_s']:.4g} clocks/s "
+          f"({x['simulated_s']:g} s simulated)")
+print(f"emulator / C++ plant wall time: {e['wall_s'] / r['wall_s']:.2f}x")
+PY
+
 cg_json="null"
 if [ "$callgrind" = 1 ]; then
   command -v valgrind >/dev/null || { echo "bench_speed.sh: valgrind is missing" >&2; exit 2; }
@@ -95,6 +116,18 @@ if [ "$callgrind" = 1 ]; then
     printf "callgrind %-22s %.1f instructions per simulated clock\n" "$cfg" "$per_clock"
     cg_json="$cg_json$sep\"$cfg\": $per_clock"
     sep=", "
+  done
+  for p in emulator reduced; do
+    ir=()
+    for d in 0.005 0.01; do
+      out="$work/callgrind.plant_$p.$d.out"
+      valgrind --tool=callgrind --callgrind-out-file="$out" "$bench" --scenario disturbance --noise off \
+        --no-skip-idle --plant "$p" --duration "$d" --model "$model" >/dev/null 2>"$work/callgrind.plant_$p.$d.log"
+      ir+=("$(grep -E '^summary:' "$out" | awk '{print $2}')")
+    done
+    per_clock=$(echo "(${ir[1]} - ${ir[0]}) / 500000" | bc -l)
+    printf "callgrind %-22s %.1f instructions per simulated clock\n" "plant_$p" "$per_clock"
+    cg_json="$cg_json$sep\"plant_$p\": $per_clock"
   done
   cg_json="$cg_json}"
 fi
@@ -117,6 +150,11 @@ out = dict(ver)
 out["icarus"] = {"clocks_per_s": icarus, "samples": samples, "dac_writes": writes, "dac_identical": same,
                  "verilator_cycle_over_icarus": by_clock / icarus}
 out["callgrind_instructions_per_clock"] = json.loads(sys.argv[7])
+plants = {}
+for p in ("emulator", "reduced"):
+    x = json.load(open(sys.argv[8].replace("bench_speed.json", f"bench_speed.d/plant_{p}.json")))
+    plants[p] = {k: x[k] for k in ("real_time_factor", "clocks_per_s", "wall_s", "simulated_s")}
+out["plants"] = plants
 out["load_after"] = sys.argv[9]
 json.dump(out, open(sys.argv[8], "w"), indent=2)
 print(f"load after: {sys.argv[9]}; written {sys.argv[8]}")

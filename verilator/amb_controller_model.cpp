@@ -508,6 +508,7 @@ AmbControllerModel::AmbControllerModel(const Options& options) : options_(option
     args.push_back("+interp_bilinear_dir=" + options_.table_dir + "/bilinear");
     args.push_back("+interp_quadratic_dir=" + options_.table_dir + "/quadratic");
   }
+  if (!options_.emulator_table_dir.empty()) args.push_back("+emulator_table_dir=" + options_.emulator_table_dir);
   if (!has_build(options_.interpolator, options_.lanes))
     throw std::invalid_argument("amb_controller: no Verilated build with " + std::to_string(options_.lanes) +
                                 " MAC lanes for this interpolator (lanes 1, or 4 with the sum of areas)");

@@ -88,6 +88,7 @@ class AmbControllerModel {
     // true: the closed chip hdl/hil_top.sv (this controller, 1 lane, sum of areas, with the nonlinear
     // plant emulator behind its DAC and ADC); the emulator_* calls below need it.
     bool emulator = false;
+    std::string emulator_table_dir;  // non-empty: the emulator's forward table from this folder (its program: through its port)
     std::string fst_path;   // non-empty: trace every clock to this FST file
     std::string table_dir;  // non-empty: read the interpolator tables from <table_dir>/{bilinear,quadratic}
     int lanes = kLanes;     // MAC lanes of the Verilated build (has_build); programs for as many lanes

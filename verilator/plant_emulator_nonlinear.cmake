@@ -1,28 +1,10 @@
 # Verilated nonlinear plant emulator (hdl/plant_emulator_nonlinear.sv, docs/plant_emulator.md):
 # amb_v_plant_emulator_nonlinear, class Vplant_emulator_nonlinear, 4 lanes, reading the program and
 # the forward force table of build/model/plant_emulator_nonlinear/ at construction ($readmemh).
-# Its converter, delay and noise parameters come from the configs through gen/plant_emulator.py
-# (`python -m gen.plant_emulator --hdl-parameters`, run at configure time; emulator.json holds
-# the same numbers for the C++ side, and tests/hdl_mac/test_plant_emulator_nonlinear.cpp checks
-# they agree). Sources: AMB_HDL_PLANT_EMULATOR_NONLINEAR (hdl/sources.json).
-set(AMB_EMULATOR_NL_DIR "${AMB_MODEL_DIR}/plant_emulator_nonlinear")
-execute_process(
-  COMMAND ${CMAKE_COMMAND} -E env PYTHONPATH=${CMAKE_SOURCE_DIR} PYTHONDONTWRITEBYTECODE=1
-          ${AMB_PYTHON} -m gen.plant_emulator --hdl-parameters
-  WORKING_DIRECTORY "${CMAKE_SOURCE_DIR}"
-  OUTPUT_VARIABLE amb_emulator_nl_params
-  ERROR_VARIABLE amb_emulator_nl_err
-  RESULT_VARIABLE amb_emulator_nl_rc
-  OUTPUT_STRIP_TRAILING_WHITESPACE)
-if(NOT amb_emulator_nl_rc EQUAL 0)
-  message(FATAL_ERROR "gen.plant_emulator --hdl-parameters failed: ${amb_emulator_nl_err}")
-endif()
-string(REPLACE "\n" ";" amb_emulator_nl_params "${amb_emulator_nl_params}")
-set(AMB_EMULATOR_NL_PARAMS "${amb_emulator_nl_params}" CACHE INTERNAL "the -G parameters of plant_emulator_nonlinear")
-set_property(DIRECTORY "${CMAKE_SOURCE_DIR}" APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS
-             "${CMAKE_SOURCE_DIR}/config/bench_plant.toml" "${CMAKE_SOURCE_DIR}/config/actuator.toml"
-             "${CMAKE_SOURCE_DIR}/config/plant.toml" "${CMAKE_SOURCE_DIR}/gen/plant_emulator.py")
-
+# Its converter, delay and noise parameters are AMB_EMULATOR_NL_PARAMS (cmake/EmulatorParameters.cmake;
+# emulator.json holds the same numbers for the C++ side, and
+# tests/hdl_mac/test_plant_emulator_nonlinear.cpp checks they agree).
+# Sources: AMB_HDL_PLANT_EMULATOR_NONLINEAR (hdl/sources.json).
 add_library(amb_v_plant_emulator_nonlinear STATIC)
 verilate(amb_v_plant_emulator_nonlinear
   SOURCES ${AMB_HDL_PLANT_EMULATOR_NONLINEAR}
@@ -37,7 +19,7 @@ add_dependencies(amb_v_plant_emulator_nonlinear model)
 # The closed chip hdl/hil_top.sv (controller + this emulator, one clock), class Vhil_top in the
 # controller's wrapper library (AmbControllerModel::Options::emulator): amb_controller's build
 # parameters (1 lane, sum of areas, the tables of build/model/interp) and the emulator's above. Here,
-# not in amb_controller.cmake, because it needs AMB_EMULATOR_NL_PARAMS (this file runs later).
+# not in amb_controller.cmake, because it needs AMB_CONTROLLER_TABLES (this file runs later).
 verilate(amb_v_amb_controller
   SOURCES ${AMB_HDL_HIL_TOP}
   TOP_MODULE hil_top

@@ -6,6 +6,7 @@
 #include <nlohmann/json.hpp>
 
 #include "golden/fixed_point.h"
+#include "golden/mac_engine_model.h"
 
 namespace amb::bench {
 
@@ -41,6 +42,14 @@ EmulatorPlant::EmulatorPlant(HdlLoop& loop, const plant::PlantModel& model, int 
     throw std::runtime_error(file + ": the emulator has " + std::to_string(modes_) + " modes, the plant model " +
                              std::to_string(model.n_modes) + " (--plant emulator runs plant.json's model)");
   verilated::AmbControllerModel& m = loop_.model();
+  // the model's program through the emulator's program port, one word a clock, before the
+  // controller starts (the image the build baked in is overwritten: --model's folder counts)
+  const int lanes = j.at("lanes").get<int>();
+  for (int lane = 0; lane < lanes; ++lane) {
+    const std::string memh = emulator_dir + "/lanes" + std::to_string(lanes) + "/prog_lane" + std::to_string(lane) + ".memh";
+    const std::vector<uint64_t> words = golden::read_memh(memh, contract::kInstructionBits, contract::kPlantProgramDepth);
+    for (int a = 0; a < contract::kPlantProgramDepth; ++a) m.write_emulator_program_word(lane, a, words[static_cast<size_t>(a)]);
+  }
   m.set_emulator_noise(noise);
   m.load_emulator_seed(static_cast<uint32_t>(seed ^ (seed >> 32)));
 }

@@ -19,6 +19,7 @@ HdlLoop::HdlLoop(const HdlLoopOptions& options) : options_(options) {
   o.table_dir = tables;
   o.lanes = options_.lanes;
   o.emulator = options_.emulator;
+  if (options_.emulator) o.emulator_table_dir = options_.emulator_dir + "/table";
   model_ = std::make_unique<verilated::AmbControllerModel>(o);
   model_->load_program(*options_.program, true);
   if (options_.compensation && !model_->program().compensated)

@@ -25,6 +25,7 @@ struct HdlLoopOptions {
   bool skip_idle = false;          // advance_fast: skip the evaluation of idle clocks (same bits)
   int lanes = verilated::AmbControllerModel::kLanes;  // MAC lanes (1, or 4 with the sum of areas)
   bool emulator = false;           // the hil_top build: the plant emulator on the chip (bench/emulator_plant.h)
+  std::string emulator_dir;        // its files (ModelBundle dir + /plant_emulator_nonlinear): the table is read from here
 };
 
 class HdlLoop final : public LoopController, public DesignFollower {

@@ -191,12 +191,12 @@ RunResult run_once(const model::ModelBundle& bundle, const Scenario& scenario, c
     o.skip_idle = request.skip_idle;
     o.lanes = request.lanes;
     o.emulator = emulator;
+    o.emulator_dir = bundle.dir() + "/plant_emulator_nonlinear";
     auto h = std::make_unique<HdlLoop>(o);
     hdl_loop = h.get();
     loop = std::move(h);
     if (emulator) {
-      emulator_plant = std::make_unique<EmulatorPlant>(*hdl_loop, model, plant.step_clocks(),
-                                                       bundle.dir() + "/plant_emulator_nonlinear",
+      emulator_plant = std::make_unique<EmulatorPlant>(*hdl_loop, model, plant.step_clocks(), o.emulator_dir,
                                                        on_off("--noise", request.noise, true), po.seed);
       plant.use_external(emulator_plant.get());
     }

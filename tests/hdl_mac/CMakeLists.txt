@@ -88,3 +88,4 @@ target_compile_definitions(plant_emulator_nonlinear_tests PRIVATE
 add_test(NAME hdl.emulator.bitexact COMMAND plant_emulator_nonlinear_tests)
 set_tests_properties(hdl.emulator.bitexact PROPERTIES LABELS "unit;emulator")
 amb_gtest_at_least(hdl.emulator.bitexact 2)
+amb_add_pytest(NAME hdl.emulator.iverilog_sim FILE tests/hdl_mac/test_iverilog_emulator.py MARK unit LABELS "unit;emulator")

@@ -51,6 +51,8 @@ EmulatorFormats formats(const nlohmann::json& j) {
 class Hdl {
  public:
   Hdl() : ctx_(std::make_unique<VerilatedContext>()) {
+    const char* argv[] = {"emu"};   // no +emulator_table_dir: the table of the build's TABLE_DIR
+    ctx_->commandArgs(1, argv);
     top_ = std::make_unique<Vplant_emulator_nonlinear>(ctx_.get(), "emu");
     top_->clk_i = 0;
     top_->update_i = 0;
@@ -71,7 +73,7 @@ class Hdl {
   void tick() {
     top_->clk_i = 1;
     top_->eval();
-    if (top_->output_valid_o) outputs_[top_->output_index_o % 16] = fx::sign_extend(top_->output_word_o, 24);
+    if (top_->output_valid_o) outputs_[top_->output_index_o % 64] = fx::sign_extend(top_->output_word_o, 24);
     top_->clk_i = 0;
     top_->eval();
   }
@@ -132,7 +134,7 @@ class Hdl {
   }
   std::unique_ptr<VerilatedContext> ctx_;
   std::unique_ptr<Vplant_emulator_nonlinear> top_;
-  int64_t outputs_[16] = {};
+  int64_t outputs_[64] = {};
 };
 
 TEST(PlantEmulatorNonlinear, BuiltWithTheParametersOfEmulatorJson) {
