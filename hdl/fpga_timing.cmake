@@ -76,19 +76,21 @@ function(amb_fpga_timing_define)
   endforeach()
 
   # the closed chip (hdl/hil_top.sv: the 1-lane controller and the nonlinear plant emulator) and the
-  # emulator alone, with the generated tables and programs (docs/plant_emulator.md)
-  set(emu_data "${AMB_EMULATOR_NL_DIR}/lanes4=model/plant_emulator_nonlinear/lanes4"
-               "${AMB_EMULATOR_NL_DIR}/table=model/plant_emulator_nonlinear/table")
+  # emulator alone, with the generated tables and programs (docs/plant_emulator.md). Yosys elaborates
+  # every module with its default parameters when it reads it ($readmemh included), so the files are
+  # staged at the default paths (plant_emulator_nonlinear/..., interp/...), the ones passed too.
+  set(emu_data "${AMB_EMULATOR_NL_DIR}/lanes4=plant_emulator_nonlinear/lanes4"
+               "${AMB_EMULATOR_NL_DIR}/table=plant_emulator_nonlinear/table"
+               "${AMB_MODEL_DIR}/interp/bilinear=interp/bilinear")
   amb_fpga_timing_top(hil_top hil_top
     PARAMS LANES=1 INTERP_QUADRATIC=0 ${AMB_EMULATOR_NL_FLOW_PARAMS}
            "BILINEAR_TABLE_DIR=\"interp/bilinear\"" "QUADRATIC_TABLE_DIR=\"interp/quadratic\""
-           "EMU_IMAGE_DIR=\"model/plant_emulator_nonlinear/lanes4\"" "EMU_TABLE_DIR=\"model/plant_emulator_nonlinear/table\""
+           "EMU_IMAGE_DIR=\"plant_emulator_nonlinear/lanes4\"" "EMU_TABLE_DIR=\"plant_emulator_nonlinear/table\""
     FILES ${AMB_HDL_HIL_TOP}
-    DATA "${AMB_MODEL_DIR}/interp/bilinear=interp/bilinear" "${AMB_MODEL_DIR}/interp/quadratic=interp/quadratic"
-         ${emu_data})
+    DATA ${emu_data} "${AMB_MODEL_DIR}/interp/quadratic=interp/quadratic")
   amb_fpga_timing_top(plant_emulator_nonlinear plant_emulator_nonlinear
     PARAMS ${AMB_EMULATOR_NL_FLOW_PARAMS}
-           "IMAGE_DIR=\"model/plant_emulator_nonlinear/lanes4\"" "TABLE_DIR=\"model/plant_emulator_nonlinear/table\""
+           "IMAGE_DIR=\"plant_emulator_nonlinear/lanes4\"" "TABLE_DIR=\"plant_emulator_nonlinear/table\""
     FILES ${AMB_HDL_PLANT_EMULATOR_NONLINEAR}
     DATA ${emu_data}
     XC2VP "${yosys_dir}/plant_emulator_nonlinear.json")

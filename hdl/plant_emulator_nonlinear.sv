@@ -92,17 +92,18 @@ module plant_emulator_nonlinear #(
 
   typedef enum logic [1:0] {StIdle, StLoad, StRun} state_e;
 
-  // ---- helpers -------------------------------------------------------------------------------
+  // ---- helpers (no `return`: every tool here takes the function-name assignment) ---------------
   function automatic logic signed [VarBits-1:0] sat_add(input logic signed [VarBits-1:0] a,
                                                        input logic signed [VarBits-1:0] b);
     logic signed [VarBits:0] s;
     s = {a[VarBits-1], a} + {b[VarBits-1], b};
-    if (s > $signed({1'b0, VarMax})) return VarMax;
-    if (s < $signed({1'b1, VarMin})) return VarMin;
-    return s[VarBits-1:0];
+    if (s > $signed({1'b0, VarMax}))      sat_add = VarMax;
+    else if (s < $signed({1'b1, VarMin})) sat_add = VarMin;
+    else                                  sat_add = s[VarBits-1:0];
   endfunction
 
-  // a converter: nearest code at 2^SHIFT (halves up), clipped to BITS, as a word again
+  // a converter: nearest code at 2^shift (halves up), clipped to bits, as a word again; the top bit
+  // says it clipped
   function automatic logic [VarBits:0] convert(input logic signed [VarBits-1:0] v, input int bits,
                                                input int shift);
     logic signed [VarBits:0] code, hi, lo;
@@ -113,14 +114,14 @@ module plant_emulator_nonlinear #(
     clip = 1'b0;
     if (code > hi) begin code = hi; clip = 1'b1; end
     if (code < lo) begin code = lo; clip = 1'b1; end
-    return {clip, VarBits'(code <<< shift)};
+    convert = {clip, VarBits'(code <<< shift)};
   endfunction
 
   function automatic logic [31:0] xorshift(input logic [31:0] x);
     logic [31:0] y;
     y = x ^ (x << 13);
     y = y ^ (y >> 17);
-    return y ^ (y << 5);
+    xorshift = y ^ (y << 5);
   endfunction
 
   // one noise word: (sum of 4 bytes - 510) x scale / 2^16, round half up, saturated
@@ -131,9 +132,9 @@ module plant_emulator_nonlinear #(
     centred = 12'(x[7:0]) + 12'(x[15:8]) + 12'(x[23:16]) + 12'(x[31:24]) - 12'sd510;
     product = 48'(centred) * 48'(scale) + 48'sd32768;
     w = 32'(product >>> 16);
-    if (w > 32'(VarMax)) return VarMax;
-    if (w < -32'sd8388608) return VarMin;
-    return w[VarBits-1:0];
+    if (w > 32'(VarMax))            noise_word = VarMax;
+    else if (w < -32'sd8388608)     noise_word = VarMin;
+    else                            noise_word = w[VarBits-1:0];
   endfunction
 
   // ---- state ---------------------------------------------------------------------------------
@@ -278,6 +279,12 @@ module plant_emulator_nonlinear #(
     .batch_clamps_o   (unused_batch_clamps)
   );
 
+  // the ADC of the sensor output on the strobe now (+ its measurement noise)
+  logic [VarBits:0] adc_code;
+  logic [VarBits-1:0] adc_in;
+  assign adc_in   = sat_add(out_word, meas_q[out_index[1:0]]);
+  assign adc_code = convert(adc_in, ADC_BITS, ADC_SHIFT);
+
   logic update_end;
   assign update_end = (state_q == StRun) && (engine_done_q || engine_done) && (res_q == 3'd4);
 
@@ -365,10 +372,8 @@ module plant_emulator_nonlinear #(
         if (engine_done) engine_done_q <= 1'b1;
         if (out_valid) begin
           if (out_index < 6'd4) begin
-            logic [VarBits:0] c;
-            c = convert(sat_add(out_word, meas_q[out_index[1:0]]), ADC_BITS, ADC_SHIFT);
-            adc_q[out_index[1:0]*VarBits +: VarBits] <= c[VarBits-1:0];
-            adc_clip_q <= adc_clip_q + 32'(c[VarBits]);
+            adc_q[out_index[1:0]*VarBits +: VarBits] <= adc_code[VarBits-1:0];
+            adc_clip_q <= adc_clip_q + 32'(adc_code[VarBits]);
           end else if (out_index < 6'd8) begin
             im_q[out_index[1:0]] <= out_word;
             have_q[{1'b0, out_index[1:0]}] <= 1'b1;

@@ -14,7 +14,8 @@
 #    plant (--plant reduced, the same controller HDL clock by clock): the disturbance scenario,
 #    --noise off, S simulated seconds each, in the same run: real-time factor and clocks/s.
 # 4. --callgrind: instructions per simulated clock (valgrind --tool=callgrind; the difference of
-#    a 10 ms and a 5 ms run, so start-up cancels), per configuration, and of both plants of 3.
+#    a 10 ms and a 5 ms run, so start-up cancels), per configuration, and of both plants of 3
+#    (a 20 ms and a 10 ms run).
 #    Does not drift with load.
 # Output: the tables on stdout and DIR/reports/bench_speed.json.
 set -euo pipefail
@@ -117,15 +118,15 @@ if [ "$callgrind" = 1 ]; then
     cg_json="$cg_json$sep\"$cfg\": $per_clock"
     sep=", "
   done
-  for p in emulator reduced; do
+  for p in emulator reduced; do   # 10 ms and 20 ms: the disturbance scenario's step is at 5 ms
     ir=()
-    for d in 0.005 0.01; do
+    for d in 0.01 0.02; do
       out="$work/callgrind.plant_$p.$d.out"
       valgrind --tool=callgrind --callgrind-out-file="$out" "$bench" --scenario disturbance --noise off \
         --no-skip-idle --plant "$p" --duration "$d" --model "$model" >/dev/null 2>"$work/callgrind.plant_$p.$d.log"
       ir+=("$(grep -E '^summary:' "$out" | awk '{print $2}')")
     done
-    per_clock=$(echo "(${ir[1]} - ${ir[0]}) / 500000" | bc -l)
+    per_clock=$(echo "(${ir[1]} - ${ir[0]}) / 1000000" | bc -l)
     printf "callgrind %-22s %.1f instructions per simulated clock\n" "plant_$p" "$per_clock"
     cg_json="$cg_json$sep\"plant_$p\": $per_clock"
   done
