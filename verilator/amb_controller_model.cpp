@@ -237,16 +237,8 @@ class CoreImpl final : public AmbControllerModel::Core {
   }
 
   void write_program(int lane, int address, uint64_t word) override {
-    top_->prog_en_i = 1;
-    top_->prog_we_i = 1;
-    top_->prog_lane_i = static_cast<uint8_t>(lane);
-    top_->prog_addr_i = static_cast<uint16_t>(address);
-    top_->prog_wdata_i = word;
-    inputs_changed_ = true;
-    clock(0);
-    top_->prog_en_i = 0;
-    top_->prog_we_i = 0;
-    inputs_changed_ = true;
+    program_port_write(top_->prog_en_i, top_->prog_we_i, top_->prog_lane_i, top_->prog_addr_i, top_->prog_wdata_i,
+                       lane, address, word);
   }
 
   uint64_t read_program(int lane, int address) override {
@@ -321,16 +313,8 @@ class CoreImpl final : public AmbControllerModel::Core {
   }
   void write_emulator_program(int lane, int address, uint64_t word) override {
     if constexpr (kHil) {
-      top_->emu_prog_en_i = 1;
-      top_->emu_prog_we_i = 1;
-      top_->emu_prog_lane_i = static_cast<uint8_t>(lane);
-      top_->emu_prog_addr_i = static_cast<uint16_t>(address);
-      top_->emu_prog_wdata_i = word;
-      inputs_changed_ = true;
-      clock(0);
-      top_->emu_prog_en_i = 0;
-      top_->emu_prog_we_i = 0;
-      inputs_changed_ = true;
+      program_port_write(top_->emu_prog_en_i, top_->emu_prog_we_i, top_->emu_prog_lane_i, top_->emu_prog_addr_i,
+                         top_->emu_prog_wdata_i, lane, address, word);
     } else {
       no_emulator();
     }
@@ -359,6 +343,22 @@ class CoreImpl final : public AmbControllerModel::Core {
   uint64_t evaluations() const override { return evaluations_; }
 
  private:
+  // One word through a program port (the controller's, or the emulator's in hil_top): one clock.
+  template <class En, class We, class Lane, class Addr, class Data>
+  void program_port_write(En& en, We& we, Lane& lane_port, Addr& addr_port, Data& data_port, int lane, int address,
+                          uint64_t word) {
+    en = 1;
+    we = 1;
+    lane_port = static_cast<Lane>(lane);
+    addr_port = static_cast<Addr>(address);
+    data_port = static_cast<Data>(word);
+    inputs_changed_ = true;
+    clock(0);
+    en = 0;
+    we = 0;
+    inputs_changed_ = true;
+  }
+
   template <class T>
   void set_input(T& port, bool on) {
     if (port != static_cast<T>(on)) {
