@@ -65,6 +65,7 @@ add_custom_command(
           ${amb_emulator_nl_yosys_params} --param "IMAGE_DIR=\"${AMB_EMULATOR_NL_DIR}/lanes4\""
           --param "TABLE_DIR=\"${AMB_EMULATOR_NL_DIR}/table\"" ${AMB_HDL_PLANT_EMULATOR_NONLINEAR}
   DEPENDS ${AMB_HDL_PLANT_EMULATOR_NONLINEAR} "${AMB_YOSYS_RESOURCES}" "${AMB_MODEL_DIR}/manifest.json"
+  WORKING_DIRECTORY "${AMB_MODEL_DIR}"   # Yosys elaborates the default parameters too: interp/, plant_emulator_nonlinear/
   COMMENT "yosys: plant_emulator_nonlinear (synth_xilinx -family xc2vp)"
   VERBATIM)
 add_custom_target(hdl_resources_emulator DEPENDS "${AMB_EMULATOR_NL_XC2VP}")

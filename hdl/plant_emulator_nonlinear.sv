@@ -10,12 +10,14 @@
 // ---- One update (update_i, taken while idle; edges counted from the update edge U) -----------
 //   U        DAC: every channel of dac_i to its DAC code (round half up at DAC_SHIFT, clipped to
 //            DAC_BITS: the amplifiers' current limit) and back to a word; into the delay line of
-//            DELAY updates (the modulation delay); process noise drawn when its hold ends
+//            DELAY updates (the modulation delay); the noise generators step (process noise when
+//            its hold ends); their words are formed in U+1 .. U+3, the remainder inputs at U+4
 //   U+1..10  the 10 inputs written into the engine: i_c (the word DELAY updates old), f = the
 //            disturbance_i words + 0, r = the held remainder + process noise (saturated)
 //   U+10     the engine starts (the last write and the start share the edge)
 //   output   x_m[j] (rows 0..3): + measurement noise, ADC: code at ADC_SHIFT (round half up,
-//            clipped to ADC_BITS) -> adc_o[j]; i_m[j], x_b[j] (rows 4..11) are collected
+//            clipped to ADC_BITS) -> adc_o[j] two clocks after the strobe; i_m[j], x_b[j]
+//            (rows 4..11) are collected
 //   then     the 4 remainders r(i_m[j], x_b[j]) by the interpolator (tag j), one request every
 //            other clock once all 8 words are in
 //   end      engine done and 4 results in: they become the held remainder of the next update;
@@ -87,6 +89,8 @@ module plant_emulator_nonlinear #(
   localparam int Inputs = 10;                  // i_c (4), f (2), r (4)
   localparam logic [AddrBits-1:0] InputBase = AddrBits'(2) << (AddrBits - 2);
   localparam int Streams = 8;
+  localparam logic signed [47:0] MeasScale = 48'(MEAS_SCALE);
+  localparam logic signed [47:0] ProcScale = 48'(PROC_SCALE);
   localparam logic signed [VarBits-1:0] VarMax = {1'b0, {(VarBits-1){1'b1}}};
   localparam logic signed [VarBits-1:0] VarMin = {1'b1, {(VarBits-1){1'b0}}};
 
@@ -124,17 +128,18 @@ module plant_emulator_nonlinear #(
     xorshift = y ^ (y << 5);
   endfunction
 
-  // one noise word: (sum of 4 bytes - 510) x scale / 2^16, round half up, saturated
-  function automatic logic signed [VarBits-1:0] noise_word(input logic [31:0] x, input int scale);
-    logic signed [11:0] centred;
-    logic signed [47:0] product;
+  // one noise word: (sum of 4 bytes - 510) x scale / 2^16, round half up, saturated; in two
+  // functions around the (registered) product
+  function automatic logic signed [11:0] noise_centred(input logic [31:0] x);
+    noise_centred = 12'(x[7:0]) + 12'(x[15:8]) + 12'(x[23:16]) + 12'(x[31:24]) - 12'sd510;
+  endfunction
+
+  function automatic logic signed [VarBits-1:0] noise_round(input logic signed [47:0] product);
     logic signed [31:0] w;
-    centred = 12'(x[7:0]) + 12'(x[15:8]) + 12'(x[23:16]) + 12'(x[31:24]) - 12'sd510;
-    product = 48'(centred) * 48'(scale) + 48'sd32768;
-    w = 32'(product >>> 16);
-    if (w > 32'(VarMax))            noise_word = VarMax;
-    else if (w < -32'sd8388608)     noise_word = VarMin;
-    else                            noise_word = w[VarBits-1:0];
+    w = 32'((product + 48'sd32768) >>> 16);
+    if (w > 32'(VarMax))            noise_round = VarMax;
+    else if (w < -32'sd8388608)     noise_round = VarMin;
+    else                            noise_round = w[VarBits-1:0];
   endfunction
 
   // ---- state ---------------------------------------------------------------------------------
@@ -153,6 +158,9 @@ module plant_emulator_nonlinear #(
   logic [31:0] rng_q [Streams];
   logic [VarBits-1:0] meas_q [Axes], proc_q [Axes];
   logic [$clog2(PROCESS_HOLD + 1)-1:0] hold_q;
+  logic draw_meas_q, draw_proc_q;
+  logic signed [11:0] centred_q [Streams];
+  logic signed [47:0] product_q [Streams];
   logic [Axes*VarBits-1:0] adc_q;
   logic [31:0] dac_clip_q, adc_clip_q, clamp_q;
   logic done_q;
@@ -279,11 +287,12 @@ module plant_emulator_nonlinear #(
     .batch_clamps_o   (unused_batch_clamps)
   );
 
-  // the ADC of the sensor output on the strobe now (+ its measurement noise)
+  // the ADC of a sensor output: + its measurement noise at the strobe, the code one clock later
   logic [VarBits:0] adc_code;
-  logic [VarBits-1:0] adc_in;
-  assign adc_in   = sat_add(out_word, meas_q[out_index[1:0]]);
-  assign adc_code = convert(adc_in, ADC_BITS, ADC_SHIFT);
+  logic [VarBits-1:0] adc_in_q;
+  logic [1:0] adc_ch_q;
+  logic adc_valid_q;
+  assign adc_code = convert(adc_in_q, ADC_BITS, ADC_SHIFT);
 
   logic update_end;
   assign update_end = (state_q == StRun) && (engine_done_q || engine_done) && (res_q == 3'd4);
@@ -299,7 +308,12 @@ module plant_emulator_nonlinear #(
       res_q           <= '0;
       engine_done_q   <= 1'b0;
       hold_q          <= '0;
+      draw_meas_q     <= 1'b0;
+      draw_proc_q     <= 1'b0;
       adc_q           <= '0;
+      adc_in_q        <= '0;
+      adc_ch_q        <= '0;
+      adc_valid_q     <= 1'b0;
       dac_clip_q      <= '0;
       adc_clip_q      <= '0;
       clamp_q         <= '0;
@@ -312,7 +326,11 @@ module plant_emulator_nonlinear #(
       end
       f_q[0] <= '0;
       f_q[1] <= '0;
-      for (int s = 0; s < Streams; s++) rng_q[s] <= 32'(s + 1);
+      for (int s = 0; s < Streams; s++) begin
+        rng_q[s] <= 32'(s + 1);
+        centred_q[s] <= '0;
+        product_q[s] <= '0;
+      end
     end else begin
       done_q <= update_end;
       if (seed_load_i) begin
@@ -336,32 +354,39 @@ module plant_emulator_nonlinear #(
           dline_q[0][j] <= dac_word[j];
           ic_q[j] <= dline_q[DELAY-1][j];
         end
-        // noise draws: measurement every update, process every PROCESS_HOLD updates
+        // noise draws: measurement every update, process every PROCESS_HOLD updates; the
+        // generators step here, their words follow in the load clocks (below)
+        draw_meas_q <= noise_en_i;
+        draw_proc_q <= noise_en_i && (hold_q == '0);
         if (noise_en_i) begin
-          for (int s = 0; s < Axes; s++) begin
-            rng_q[s] <= xorshift(rng_q[s]);
-            meas_q[s] <= noise_word(xorshift(rng_q[s]), MEAS_SCALE);
-          end
+          for (int s = 0; s < Axes; s++) rng_q[s] <= xorshift(rng_q[s]);
           if (hold_q == '0) begin
-            for (int s = 0; s < Axes; s++) begin
-              rng_q[Axes + s] <= xorshift(rng_q[Axes + s]);
-              proc_q[s] <= noise_word(xorshift(rng_q[Axes + s]), PROC_SCALE);
-            end
+            for (int s = 0; s < Axes; s++) rng_q[Axes + s] <= xorshift(rng_q[Axes + s]);
           end
           hold_q <= (hold_q == $bits(hold_q)'(PROCESS_HOLD - 1)) ? '0 : hold_q + 1'b1;
-        end else begin
-          for (int s = 0; s < Axes; s++) begin
-            meas_q[s] <= '0;
-            proc_q[s] <= '0;
-          end
         end
         f_q[0] <= disturbance_i[0 +: VarBits];
         f_q[1] <= disturbance_i[VarBits +: VarBits];
       end else if (state_q != StIdle) begin
         elapsed_q <= elapsed_q + 1'b1;
       end
-      // the remainder inputs are formed one clock after the update edge (process noise drawn)
+      // the noise words, one stage a load clock: byte sums, products, rounded and saturated words
+      // (0 with the noise off); then the remainder inputs (written into the engine from load 6 on)
       if (state_q == StLoad && load_q == 4'd0) begin
+        for (int s = 0; s < Streams; s++) centred_q[s] <= noise_centred(rng_q[s]);
+      end
+      if (state_q == StLoad && load_q == 4'd1) begin
+        for (int s = 0; s < Streams; s++) product_q[s] <= 48'(centred_q[s]) * ((s < Axes) ? MeasScale : ProcScale);
+      end
+      if (state_q == StLoad && load_q == 4'd2) begin
+        for (int s = 0; s < Axes; s++) begin
+          if (!draw_meas_q) meas_q[s] <= '0;
+          else meas_q[s] <= noise_round(product_q[s]);
+          if (!draw_meas_q) proc_q[s] <= '0;          // noise off: no process force either
+          else if (draw_proc_q) proc_q[s] <= noise_round(product_q[Axes + s]);
+        end
+      end
+      if (state_q == StLoad && load_q == 4'd3) begin
         for (int j = 0; j < Axes; j++) r_in_q[j] <= sat_add(r_held_q[j], proc_q[j]);
       end
       if (state_q == StLoad) begin
@@ -370,10 +395,15 @@ module plant_emulator_nonlinear #(
       end
       if (state_q == StRun) begin
         if (engine_done) engine_done_q <= 1'b1;
+        adc_valid_q <= out_valid && (out_index < 6'd4);
+        if (adc_valid_q) begin
+          adc_q[adc_ch_q*VarBits +: VarBits] <= adc_code[VarBits-1:0];
+          adc_clip_q <= adc_clip_q + 32'(adc_code[VarBits]);
+        end
         if (out_valid) begin
           if (out_index < 6'd4) begin
-            adc_q[out_index[1:0]*VarBits +: VarBits] <= adc_code[VarBits-1:0];
-            adc_clip_q <= adc_clip_q + 32'(adc_code[VarBits]);
+            adc_in_q <= sat_add(out_word, meas_q[out_index[1:0]]);
+            adc_ch_q <= out_index[1:0];
           end else if (out_index < 6'd8) begin
             im_q[out_index[1:0]] <= out_word;
             have_q[{1'b0, out_index[1:0]}] <= 1'b1;
