@@ -127,14 +127,20 @@ module hil_top #(
 
   assign adc_to_controller = external_adc_i ? adc_i : emu_adc_o;
 
-  // the update edges: timer = m UpdateClocks - LEAD, m = 1 .. UPDATES
+  // the update edges: timer = m UpdateClocks - LEAD, m = 1 .. UPDATES; the compare one clock
+  // earlier, registered (off the 100 MHz path)
+  logic update_next, update_q;
   always_comb begin
-    update = 1'b0;
+    update_next = 1'b0;
     for (int m = 1; m <= UPDATES; m++) begin
-      if (timer == TimerBits'(m * UpdateClocks - LEAD)) update = 1'b1;
+      if (timer == TimerBits'(m * UpdateClocks - LEAD - 1)) update_next = 1'b1;
     end
-    update = update && enable_i;
   end
+  always_ff @(posedge clk_i or negedge rst_ni) begin
+    if (!rst_ni) update_q <= 1'b0;
+    else         update_q <= update_next && enable_i;
+  end
+  assign update = update_q && enable_i;
 
   amb_controller #(
     .LANES               (LANES),

@@ -16,7 +16,7 @@
 //            disturbance_i words + 0, r = the held remainder + process noise (saturated)
 //   U+10     the engine starts (the last write and the start share the edge)
 //   output   x_m[j] (rows 0..3): + measurement noise, ADC: code at ADC_SHIFT (round half up,
-//            clipped to ADC_BITS) -> adc_o[j] two clocks after the strobe; i_m[j], x_b[j]
+//            clipped to ADC_BITS) -> adc_o[j] three clocks after the strobe; i_m[j], x_b[j]
 //            (rows 4..11) are collected
 //   then     the 4 remainders r(i_m[j], x_b[j]) by the interpolator (tag j), one request every
 //            other clock once all 8 words are in
@@ -108,17 +108,26 @@ module plant_emulator_nonlinear #(
 
   // a converter: nearest code at 2^shift (halves up), clipped to bits, as a word again; the top bit
   // says it clipped
-  function automatic logic [VarBits:0] convert(input logic signed [VarBits-1:0] v, input int bits,
-                                               input int shift);
+  function automatic logic signed [VarBits:0] convert_round(input logic signed [VarBits-1:0] v, input int shift);
+    convert_round = ($signed({v[VarBits-1], v}) + $signed((VarBits+1)'(1 << (shift - 1)))) >>> shift;
+  endfunction
+
+  function automatic logic [VarBits:0] convert_clip(input logic signed [VarBits:0] rounded, input int bits,
+                                                    input int shift);
     logic signed [VarBits:0] code, hi, lo;
     logic clip;
-    code = ($signed({v[VarBits-1], v}) + $signed((VarBits+1)'(1 << (shift - 1)))) >>> shift;
+    code = rounded;
     hi = (VarBits+1)'((1 << (bits - 1)) - 1);
     lo = -(VarBits+1)'(1 << (bits - 1));
     clip = 1'b0;
     if (code > hi) begin code = hi; clip = 1'b1; end
     if (code < lo) begin code = lo; clip = 1'b1; end
-    convert = {clip, VarBits'(code <<< shift)};
+    convert_clip = {clip, VarBits'(code <<< shift)};
+  endfunction
+
+  function automatic logic [VarBits:0] convert(input logic signed [VarBits-1:0] v, input int bits,
+                                               input int shift);
+    convert = convert_clip(convert_round(v, shift), bits, shift);
   endfunction
 
   function automatic logic [31:0] xorshift(input logic [31:0] x);
@@ -287,12 +296,14 @@ module plant_emulator_nonlinear #(
     .batch_clamps_o   (unused_batch_clamps)
   );
 
-  // the ADC of a sensor output: + its measurement noise at the strobe, the code one clock later
+  // the ADC of a sensor output in three registered steps: + its measurement noise at the strobe,
+  // the rounded code, the clipped code as a word (convert() split in two)
   logic [VarBits:0] adc_code;
   logic [VarBits-1:0] adc_in_q;
-  logic [1:0] adc_ch_q;
-  logic adc_valid_q;
-  assign adc_code = convert(adc_in_q, ADC_BITS, ADC_SHIFT);
+  logic signed [VarBits:0] adc_round_q;
+  logic [1:0] adc_ch_q, adc_ch2_q;
+  logic adc_valid_q, adc_valid2_q;
+  assign adc_code = convert_clip(adc_round_q, ADC_BITS, ADC_SHIFT);
 
   logic update_end;
   assign update_end = (state_q == StRun) && (engine_done_q || engine_done) && (res_q == 3'd4);
@@ -314,6 +325,9 @@ module plant_emulator_nonlinear #(
       adc_in_q        <= '0;
       adc_ch_q        <= '0;
       adc_valid_q     <= 1'b0;
+      adc_valid2_q    <= 1'b0;
+      adc_round_q     <= '0;
+      adc_ch2_q       <= '0;
       dac_clip_q      <= '0;
       adc_clip_q      <= '0;
       clamp_q         <= '0;
@@ -395,9 +409,12 @@ module plant_emulator_nonlinear #(
       end
       if (state_q == StRun) begin
         if (engine_done) engine_done_q <= 1'b1;
-        adc_valid_q <= out_valid && (out_index < 6'd4);
-        if (adc_valid_q) begin
-          adc_q[adc_ch_q*VarBits +: VarBits] <= adc_code[VarBits-1:0];
+        adc_valid_q  <= out_valid && (out_index < 6'd4);
+        adc_valid2_q <= adc_valid_q;
+        adc_round_q  <= convert_round(adc_in_q, ADC_SHIFT);
+        adc_ch2_q    <= adc_ch_q;
+        if (adc_valid2_q) begin
+          adc_q[adc_ch2_q*VarBits +: VarBits] <= adc_code[VarBits-1:0];
           adc_clip_q <= adc_clip_q + 32'(adc_code[VarBits]);
         end
         if (out_valid) begin
