@@ -106,28 +106,31 @@ module plant_emulator_nonlinear #(
     else                                  sat_add = s[VarBits-1:0];
   endfunction
 
-  // a converter: nearest code at 2^shift (halves up), clipped to bits, as a word again; the top bit
-  // says it clipped
-  function automatic logic signed [VarBits:0] convert_round(input logic signed [VarBits-1:0] v, input int shift);
-    convert_round = ($signed({v[VarBits-1], v}) + $signed((VarBits+1)'(1 << (shift - 1)))) >>> shift;
+  // the converters: nearest code at 2^SHIFT (halves up), clipped to BITS, as a word again (the top
+  // bit says it clipped); the parameters are constants here, so every shift is wiring
+  localparam logic signed [VarBits:0] AdcHalf = (VarBits+1)'(1 << (ADC_SHIFT - 1));
+  localparam logic signed [VarBits:0] AdcHi = (VarBits+1)'((1 << (ADC_BITS - 1)) - 1);
+  localparam logic signed [VarBits:0] AdcLo = -(VarBits+1)'(1 << (ADC_BITS - 1));
+  localparam logic signed [VarBits:0] DacHalf = (VarBits+1)'(1 << (DAC_SHIFT - 1));
+  localparam logic signed [VarBits:0] DacHi = (VarBits+1)'((1 << (DAC_BITS - 1)) - 1);
+  localparam logic signed [VarBits:0] DacLo = -(VarBits+1)'(1 << (DAC_BITS - 1));
+
+  function automatic logic signed [VarBits:0] adc_round(input logic signed [VarBits-1:0] v);
+    adc_round = ($signed({v[VarBits-1], v}) + AdcHalf) >>> ADC_SHIFT;
   endfunction
 
-  function automatic logic [VarBits:0] convert_clip(input logic signed [VarBits:0] rounded, input int bits,
-                                                    input int shift);
-    logic signed [VarBits:0] code, hi, lo;
-    logic clip;
-    code = rounded;
-    hi = (VarBits+1)'((1 << (bits - 1)) - 1);
-    lo = -(VarBits+1)'(1 << (bits - 1));
-    clip = 1'b0;
-    if (code > hi) begin code = hi; clip = 1'b1; end
-    if (code < lo) begin code = lo; clip = 1'b1; end
-    convert_clip = {clip, VarBits'(code <<< shift)};
+  function automatic logic [VarBits:0] adc_clip(input logic signed [VarBits:0] code);
+    if (code > AdcHi)      adc_clip = {1'b1, VarBits'(AdcHi <<< ADC_SHIFT)};
+    else if (code < AdcLo) adc_clip = {1'b1, VarBits'(AdcLo <<< ADC_SHIFT)};
+    else                   adc_clip = {1'b0, VarBits'(code <<< ADC_SHIFT)};
   endfunction
 
-  function automatic logic [VarBits:0] convert(input logic signed [VarBits-1:0] v, input int bits,
-                                               input int shift);
-    convert = convert_clip(convert_round(v, shift), bits, shift);
+  function automatic logic [VarBits:0] dac_convert(input logic signed [VarBits-1:0] v);
+    logic signed [VarBits:0] code;
+    code = ($signed({v[VarBits-1], v}) + DacHalf) >>> DAC_SHIFT;
+    if (code > DacHi)      dac_convert = {1'b1, VarBits'(DacHi <<< DAC_SHIFT)};
+    else if (code < DacLo) dac_convert = {1'b1, VarBits'(DacLo <<< DAC_SHIFT)};
+    else                   dac_convert = {1'b0, VarBits'(code <<< DAC_SHIFT)};
   endfunction
 
   function automatic logic [31:0] xorshift(input logic [31:0] x);
@@ -199,7 +202,7 @@ module plant_emulator_nonlinear #(
   logic [2:0] dac_clips;
   for (genvar j = 0; j < Axes; j++) begin : g_dac
     logic [VarBits:0] code;
-    assign code        = convert(dac_i[j*VarBits +: VarBits], DAC_BITS, DAC_SHIFT);
+    assign code        = dac_convert(dac_i[j*VarBits +: VarBits]);
     assign dac_word[j] = code[VarBits-1:0];
     assign dac_clip[j] = code[VarBits];
   end
@@ -297,13 +300,13 @@ module plant_emulator_nonlinear #(
   );
 
   // the ADC of a sensor output in three registered steps: + its measurement noise at the strobe,
-  // the rounded code, the clipped code as a word (convert() split in two)
+  // the rounded code, the clipped code as a word
   logic [VarBits:0] adc_code;
   logic [VarBits-1:0] adc_in_q;
   logic signed [VarBits:0] adc_round_q;
   logic [1:0] adc_ch_q, adc_ch2_q;
   logic adc_valid_q, adc_valid2_q;
-  assign adc_code = convert_clip(adc_round_q, ADC_BITS, ADC_SHIFT);
+  assign adc_code = adc_clip(adc_round_q);
 
   logic update_end;
   assign update_end = (state_q == StRun) && (engine_done_q || engine_done) && (res_q == 3'd4);
@@ -411,10 +414,12 @@ module plant_emulator_nonlinear #(
         if (engine_done) engine_done_q <= 1'b1;
         adc_valid_q  <= out_valid && (out_index < 6'd4);
         adc_valid2_q <= adc_valid_q;
-        adc_round_q  <= convert_round(adc_in_q, ADC_SHIFT);
+        adc_round_q  <= adc_round(adc_in_q);
         adc_ch2_q    <= adc_ch_q;
         if (adc_valid2_q) begin
-          adc_q[adc_ch2_q*VarBits +: VarBits] <= adc_code[VarBits-1:0];
+          for (int j = 0; j < Axes; j++) begin   // constant part-selects (no index multiply)
+            if (adc_ch2_q == 2'(j)) adc_q[j*VarBits +: VarBits] <= adc_code[VarBits-1:0];
+          end
           adc_clip_q <= adc_clip_q + 32'(adc_code[VarBits]);
         end
         if (out_valid) begin
