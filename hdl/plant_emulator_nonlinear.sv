@@ -171,6 +171,7 @@ module plant_emulator_nonlinear #(
   logic [VarBits-1:0] meas_q [Axes], proc_q [Axes];
   logic [$clog2(PROCESS_HOLD + 1)-1:0] hold_q;
   logic draw_meas_q, draw_proc_q;
+  logic [2:0] dac_clip_now_q;
   logic signed [11:0] centred_q [Streams];
   logic signed [47:0] product_q [Streams];
   logic [Axes*VarBits-1:0] adc_q;
@@ -323,6 +324,7 @@ module plant_emulator_nonlinear #(
       engine_done_q   <= 1'b0;
       hold_q          <= '0;
       draw_meas_q     <= 1'b0;
+      dac_clip_now_q  <= '0;
       draw_proc_q     <= 1'b0;
       adc_q           <= '0;
       adc_in_q        <= '0;
@@ -350,6 +352,8 @@ module plant_emulator_nonlinear #(
       end
     end else begin
       done_q <= update_end;
+      dac_clip_q <= dac_clip_q + 32'(dac_clip_now_q);
+      if (!start_update) dac_clip_now_q <= '0;   // set at an update edge (below), counted the clock after
       if (seed_load_i) begin
         for (int s = 0; s < Streams; s++) begin
           rng_q[s] <= ((seed_i ^ (32'h9E3779B9 * 32'(s + 1))) == 32'd0) ? 32'd1
@@ -365,7 +369,7 @@ module plant_emulator_nonlinear #(
         res_q     <= '0;
         engine_done_q <= 1'b0;
         // DAC -> delay line; i_c = the oldest entry
-        dac_clip_q <= dac_clip_q + 32'(dac_clips);
+        dac_clip_now_q <= dac_clips;   // counted in the next clock (off the DAC's path)
         for (int j = 0; j < Axes; j++) begin
           for (int d = DELAY - 1; d > 0; d--) dline_q[d][j] <= dline_q[d-1][j];
           dline_q[0][j] <= dac_word[j];
