@@ -179,6 +179,11 @@ Job resolve_request(const BenchRequest& rq, ojson& report) {
   const double duration = rq.duration_s.value_or(sc->duration_s);
   if (!(duration > 0.0 && duration <= kMaxDurationS))
     throw UsageError("--duration " + fmt(duration) + ": must be in (0, " + fmt(kMaxDurationS) + "] s");
+  // The run lasts whole samples from the first clock on: a duration that rounds to no clock would be
+  // no run at all (and a run-up would have to reach its end speed at t = 0).
+  if (sample_clock_at_or_after(duration) < kSampleClocks)
+    throw UsageError("--duration " + fmt(duration) + ": rounds to no clock (the bench runs whole samples of " +
+                     fmt(seconds_of_clock(kSampleClocks)) + " s); give at least that");
   const bool has_event = sc->reference_step_pu != 0.0 || sc->disturbance_pu != 0.0;
   if (has_event && sample_clock_at_or_after(duration) <= sample_clock_at_or_after(sc->event_time_s) + kSampleClocks)
     throw UsageError("--duration " + fmt(duration) + ": ends before the scenario's step at " + fmt(sc->event_time_s) +
