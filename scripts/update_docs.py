@@ -17,7 +17,6 @@ The marked text is rendered as it stands: the comments are invisible.
 """
 from __future__ import annotations
 
-import argparse
 import json
 import re
 import shlex
@@ -27,6 +26,8 @@ import tempfile
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(1, str(ROOT))
+from gen.cli_args import OneLineParser, PathArg, os_error_line, write_output  # noqa: E402
 MARK = re.compile(r"<!-- fig (?P<spec>[^>]*?) -->(?P<value>.*?)<!-- /fig -->", re.S)
 
 
@@ -111,13 +112,19 @@ def parse_spec(spec: str) -> tuple[str, str, float | None, str | None]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap = OneLineParser(prog="update_docs.py", description=__doc__.split("\n\n")[0])
     ap.add_argument("--check", action="store_true", help="change nothing; exit 1 when a figure differs")
-    ap.add_argument("--root", type=Path, default=ROOT, help="the checkout whose docs to read (default this one)")
-    ap.add_argument("--build", type=Path, default=None, help="the build folder (default ROOT/build)")
+    ap.add_argument("--root", type=PathArg("in", folder=True), default=ROOT,
+                    help="the checkout whose docs to read (default this one)")
+    ap.add_argument("--build", type=PathArg("in", folder=True), default=None,
+                    help="the build folder (default ROOT/build)")
     args = ap.parse_args(argv)
     root = args.root.resolve()
     build = (args.build or root / "build").resolve()
+    if not (root / "README.md").is_file() or not (root / "docs").is_dir():
+        ap.error(f"--root {args.root}: no README.md and docs/ there (give the checkout's folder)")
+    if args.build is not None and not build.is_dir():
+        ap.error(f"--build {args.build}: not a folder (give the build folder)")
     bad = figures = 0
     with tempfile.TemporaryDirectory(prefix="amb-docs-") as tmp:
         sources = Sources(root, build, Path(tmp))
@@ -144,7 +151,11 @@ def main(argv: list[str] | None = None) -> int:
                     pos = m.end("value")
             if pos and not args.check:
                 out.append(text[pos:])
-                doc.write_text("".join(out))
+                try:
+                    write_output(doc, "".join(out))   # whole or not at all
+                except OSError as e:
+                    print(f"update_docs.py: {os_error_line(e)}", file=sys.stderr)
+                    return 2
     if figures == 0:
         print("update_docs.py: no marked figure in README.md or docs/*.md", file=sys.stderr)
         return 1

@@ -102,8 +102,11 @@ def directive_before(text: str, start: int) -> dict:
     return parse_directive(m.group(1)) if m else {}
 
 
+DIRECTIVE_AFTER = re.compile(r"\s*" + DIRECTIVE.pattern)
+
+
 def directive_after(text: str, end: int) -> dict:
-    m = DIRECTIVE.match(text, end) or re.compile(r"\s*" + DIRECTIVE.pattern).match(text, end)
+    m = DIRECTIVE_AFTER.match(text, end)
     return parse_directive(m.group(1)) if m else {}
 
 
