@@ -181,6 +181,12 @@ def logical_lines(script: str) -> list[str]:
     return [ln.strip() for ln in joined.splitlines() if ln.strip() and not ln.strip().startswith("#")]
 
 
+def bare_ctest(script: str) -> list[str]:
+    """The ctest lines that could pass vacuously: without ``--test-dir`` and ``--no-tests=error``."""
+    return [line for line in logical_lines(script)
+            if re.match(r"^ctest\b", line) and not ("--test-dir" in line and "--no-tests=error" in line)]
+
+
 def named_outputs(script: str) -> list[Path]:
     outs = []
     for line in logical_lines(script):
@@ -245,6 +251,10 @@ _passed: dict[str, str] = {}   # command -> where it passed first in this sessio
 def evaluate(example):
     cmd: Command = example.parsed
     what, why = classify(cmd)
+    if "skip" not in cmd.directive:
+        assert not bare_ctest(cmd.script), (
+            f"{bare_ctest(cmd.script)[0]!r}: run from the root without --test-dir build it finds no tests, and without "
+            "--no-tests=error it exits 0 then: write ctest --test-dir build --no-tests=error ...")
     if what == "skip":
         pytest.skip(why)
     if what == "long" and not ALL:

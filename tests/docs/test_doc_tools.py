@@ -55,6 +55,13 @@ def test_directives_and_classes():
         ROOT / "build/r.json", ROOT / "build/r.csv"]
 
 
+def test_a_ctest_line_that_could_pass_vacuously_is_found():
+    assert dc.bare_ctest("ctest -L emulator") == ["ctest -L emulator"]
+    assert dc.bare_ctest("cd build\nctest --test-dir build -L rotors") == ["ctest --test-dir build -L rotors"]
+    assert dc.bare_ctest("ctest --test-dir build --no-tests=error -L unit") == []
+    assert dc.bare_ctest("build/hil_bench --scenario step  # not ctest -L x") == []
+
+
 def _scratch_root(tmp_path: Path, report: dict) -> Path:
     """A checkout of two files: one doc quoting a report's figure."""
     root = tmp_path / "root"
