@@ -21,7 +21,8 @@ killed), and passes when
 A directive in an HTML comment changes that: on the line before a fenced block, or right after an
 inline span, ``<!-- docs: long -->`` (minutes: only ``scripts/check_docs.sh --all`` runs it),
 ``<!-- docs: skip "why" -->`` (never run: a GUI, a lab network, a second machine),
-``<!-- docs: exit=2 -->``, ``<!-- docs: timeout=S -->``. Without one, the rules of LONG below
+``<!-- docs: exit=2 -->``, ``<!-- docs: timeout=S -->``; ``<!-- docs: not-measured -->`` before a
+paragraph says that its wall-clock figure is an example (wall_clock_gaps). Without one, the rules of LONG below
 mark the commands known to take minutes, and a span with a placeholder (``DIR``, ``N``,
 ``[--json]``, ``...``) is a synopsis, reported as skipped with the placeholder named.
 """
@@ -78,10 +79,10 @@ class Command:
 
 
 def parse_directive(text: str) -> dict:
-    """``long``, ``skip "why"``, ``exit=N``, ``timeout=S`` from a directive's body."""
+    """``long``, ``skip "why"``, ``exit=N``, ``timeout=S``, ``not-measured`` from a directive's body."""
     out: dict = {}
     for word in shlex.split(text):
-        if word in ("long", "skip"):
+        if word in ("long", "skip", "not-measured"):
             out[word] = True
         elif "=" in word and word.split("=", 1)[0] in ("exit", "timeout"):
             key, value = word.split("=", 1)
@@ -89,7 +90,7 @@ def parse_directive(text: str) -> dict:
         elif out.get("skip") is True:
             out["skip"] = word
         else:
-            raise ValueError(f"unknown docs directive word {word!r} (long, skip \"why\", exit=N, timeout=S)")
+            raise ValueError(f"unknown docs directive word {word!r} (long, skip \"why\", exit=N, timeout=S, not-measured)")
     if out.get("skip") is True:
         raise ValueError("a docs: skip directive needs its reason in quotes")
     return out
@@ -179,6 +180,41 @@ def classify(cmd: Command) -> tuple[str, str]:
 def logical_lines(script: str) -> list[str]:
     joined = re.sub(r"\\\n\s*", " ", script)
     return [ln.strip() for ln in joined.splitlines() if ln.strip() and not ln.strip().startswith("#")]
+
+
+# Wall-clock figures: measured times and real-time factors. Each paragraph that quotes one says
+# when (a date), where (this machine) and under what load (a load figure, or "idle"); a paragraph
+# whose figure is an example, not a measurement, says so with <!-- docs: not-measured -->.
+WALL_FIGURE = re.compile(r"\d[\d.]*\s*(?:s|ms|min|h|minutes|seconds)\b[^.|\n]{0,12}\bwall\b"
+                         r"|\bwall[- ]clock[^.\n]{0,40}\d|\d[\d.]*\s*[×x]\s*real[- ]time|real-time factor[^.\n]{0,30}\d", re.I)
+WALL_CONTEXT = {"a date": re.compile(r"\b20\d\d-\d\d-\d\d\b"),
+                "the load": re.compile(r"\bload\b|\bidle\b", re.I),
+                "the machine": re.compile(r"this\s+machine|\b2-core\b|two\s+cores|\bEPYC\b", re.I)}
+NOT_MEASURED = "<!-- docs: not-measured -->"
+
+
+def wall_clock_gaps(text: str) -> list[tuple[int, str, list[str]]]:
+    """(line, figure, what is missing) for each paragraph of a Markdown text that quotes a
+    wall-clock figure without its date, machine and load. Code blocks and comments are left out;
+    a table or an indented block counts with the paragraph before it (its caption)."""
+    blank = re.sub(r"```.*?```|<!--(?!\s*docs: not-measured).*?-->", lambda m: re.sub(r"[^\n]", " ", m.group(0)),
+                   text, flags=re.S)
+    gaps, previous = [], ""
+    for block in re.finditer(r"(?:[^\n]|\n(?![ \t]*\n))+", blank):
+        para = block.group(0).lstrip("\n")
+        start = block.end() - len(para)
+        if not para.strip():
+            continue
+        follows = para.lstrip().startswith("|") or para.startswith("    ")     # a table, an indented output
+        context = previous + "\n" + para if follows else para
+        previous = para
+        m = WALL_FIGURE.search(para)
+        if m is None or NOT_MEASURED in context:
+            continue
+        missing = [what for what, rule in WALL_CONTEXT.items() if not rule.search(context)]
+        if missing:
+            gaps.append((text.count("\n", 0, start + m.start()) + 1, m.group(0), missing))
+    return gaps
 
 
 def bare_ctest(script: str) -> list[str]:

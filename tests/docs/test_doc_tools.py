@@ -62,6 +62,24 @@ def test_a_ctest_line_that_could_pass_vacuously_is_found():
     assert dc.bare_ctest("build/hil_bench --scenario step  # not ctest -L x") == []
 
 
+def test_a_wall_clock_figure_needs_its_date_machine_and_load():
+    good = "The run took 86.4 s wall on this machine at load 5 (2026-12-17).\n"
+    assert dc.wall_clock_gaps(good) == []
+    assert [g[2] for g in dc.wall_clock_gaps("The run took 86.4 s wall.\n")] == [["a date", "the load", "the machine"]]
+    assert dc.wall_clock_gaps("x\n\nIt ran at 0.24 × real time at load ~1, this machine.\n")[0][:2] == (3, "0.24 × real time")
+    # a table with its caption; an example marked as one; a figure inside a code block or comment
+    assert dc.wall_clock_gaps("On this machine, idle, 2026-12-25:\n\n| a | b |\n|---|---|\n| run | 12 s wall |\n") == []
+    assert dc.wall_clock_gaps("<!-- docs: not-measured -->\nA run at 0.4× real time shows 400 messages.\n") == []
+    assert dc.wall_clock_gaps("```\nreal 12 s wall\n```\n<!-- docs: skip \"30 s at wall pace\" -->\n") == []
+
+
+def test_every_wall_clock_figure_in_the_docs_says_when_where_and_the_load():
+    gaps = [f"{path.relative_to(ROOT)}:{line}: {figure!r} without {', '.join(missing)}"
+            for path in [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
+            for line, figure, missing in dc.wall_clock_gaps(path.read_text())]
+    assert not gaps, "wall-clock figures need their date, machine and load:\n" + "\n".join(gaps)
+
+
 def _scratch_root(tmp_path: Path, report: dict) -> Path:
     """A checkout of two files: one doc quoting a report's figure."""
     root = tmp_path / "root"
