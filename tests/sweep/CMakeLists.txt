@@ -27,7 +27,8 @@ set(AMB_SWEEP_VARIANTS rigid flexible_balanced flexible_attenuating flexible_com
 file(MAKE_DIRECTORY "${AMB_SWEEP_DIR}")
 set(outputs "")
 foreach(variant IN LISTS AMB_SWEEP_VARIANTS)
-  list(APPEND outputs "${AMB_SWEEP_DIR}/${variant}.json" "${AMB_SWEEP_DIR}/${variant}.csv")
+  list(APPEND outputs "${AMB_SWEEP_DIR}/${variant}.json" "${AMB_SWEEP_DIR}/${variant}.csv"
+                      "${AMB_SWEEP_DIR}/${variant}.gate.json")
 endforeach()
 # A run that fails before it writes leaves no report of an earlier run behind.
 add_test(NAME sweep.clean COMMAND ${CMAKE_COMMAND} -E rm -f ${outputs})
@@ -48,7 +49,8 @@ foreach(variant IN LISTS AMB_SWEEP_VARIANTS)
 endforeach()
 amb_add_pytest(NAME sweep.accuracy FILE tests/sweep/test_sweep_gate.py MARK accuracy LABELS accuracy
                DEPENDS_FIXTURES ${fixtures})
-set_tests_properties(sweep.accuracy PROPERTIES TIMEOUT 300)
+# It also writes reports/sweep/VARIANT.gate.json, which docs.figures reads: fixture sweep_gate.
+set_tests_properties(sweep.accuracy PROPERTIES TIMEOUT 300 FIXTURES_SETUP sweep_gate)
 
 # sweep.spoiled  pytest -m accuracy: docs/commissioning.md's recipe, run: the sweep of rigid on a program
 #                image with one coefficient scaled 1.5x (spoil_program.py), judged by the gate from a

@@ -15,9 +15,14 @@ $AMB_REPORT_DIR/sweep/<variant>.json; this file reads them. For each variant and
 - the gate fails a spoiled controller: the prediction of the same design with its output gain
   scaled by SPOIL_GAIN (1 dB; the upper gain margins are 2.4 dB for rigid, 6.3-7.5 dB for the
   flexible variants: every loop stays stable) against the same measurement.
+
+The comparison is also written, per variant, to $AMB_REPORT_DIR/sweep/<variant>.gate.json (each
+axis: the verdict's figures and the prediction on the dense grid), from which
+docs/commissioning.md's table "Measured against predicted" is filled (scripts/update_docs.py).
 """
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import os
@@ -85,6 +90,20 @@ def gate_line(name: str, target: str, ours: str, margin: str) -> None:
     print(f"GATE {name}: target {target} | ours {ours} | margin {margin}")
 
 
+def write_gate_summary(variant: str, verdicts, dense: dict, limits: dict) -> None:
+    """<variant>.gate.json beside the sweep report: what the gate compared, axis by axis, whole or
+    not at all (written to a temporary name, then renamed)."""
+    axes = {}
+    for v in verdicts:
+        d = dense[v.axis]
+        axes[v.axis] = {**dataclasses.asdict(v), "dense_peak_db": d["peak_db"], "dense_peak_hz": d["peak_hz"],
+                        "dense_zone": sens.zone(10 ** (d["peak_db"] / 20), limits)}
+    path = REPORT_DIR / f"{variant}.gate.json"
+    tmp = path.with_suffix(".json.tmp")
+    tmp.write_text(json.dumps({"variant": variant, "axes": axes}, indent=1) + "\n")
+    tmp.replace(path)
+
+
 @pytest.mark.parametrize("variant", VARIANTS)
 def test_measured_sensitivity_matches_the_prediction(parts, variant):
     rep = report(variant)
@@ -96,6 +115,7 @@ def test_measured_sensitivity_matches_the_prediction(parts, variant):
           f"{n_cmp} lines (family-wise false alarm {gate.ALPHA}), model term (i/i0)^2 + {gate.MODEL_FLOOR} of the "
           f"loop gain; design's disk margin {loop.margins.get('disk_phase_margin_deg', math.nan):.1f} deg, min |I - KP| "
           f"{loop.margins.get('min_return_difference', math.nan):.3f}")
+    write_gate_summary(variant, verdicts, sens.predicted_peaks(loop), rep["sweep"]["zone_limits"])
     bad = []
     for v in verdicts:
         print("  " + v.line(variant))
