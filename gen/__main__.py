@@ -21,6 +21,8 @@ SUBCOMMANDS = {
     "actuator": ("gen.actuator_cli", "AMB actuator: force law, linearisation, force and inverse tables"),
     "statespace": ("gen.statespace_cli", "overall state-space model, ZOH, per-unit: prints its summary (build writes plant.json)"),
     "control": ("gen.control_cli", "LQ controllers (section V): design, closed-loop analysis: prints them (build writes controller.json)"),
+    "design": ("gen.design", "search the LQ weights and prefilter of every variant for this rotor against "
+               "controller.toml [design] (--write: into controller.toml)"),
     "build": ("gen.build", "write every model artefact into a folder (CMake runs this)"),
     "sensitivity": ("gen.sensitivity", "input sensitivity S and open loop L per bearing axis, predicted and "
                     "against a sweep report"),

@@ -64,7 +64,8 @@ from gen.closed_loop import (  # noqa: F401  (re-exported)
     simulate_steps)
 from gen.control_budget import (  # noqa: F401  (re-exported)
     REFERENCE_STEP_PU, DISTURBANCE_STEP_PU, RIGID_DISTURBANCE_FRACTION, STATE_PEAK_TARGET_PU, BudgetError, disturbance_test_pu,
-    scenario_inputs, SCENARIO_STEPS, fit_state_scaling, quantised_system, Program, MAX_STATES,
+    scenario_inputs, SCENARIO_STEPS, fit_state_scaling, quantised_system, quantisation_report,
+    coefficient_fitting_shifts, COEFFICIENT_LIMIT, Program, MAX_STATES,
     MAX_IO, compile_program, check_budget)
 
 
@@ -128,8 +129,20 @@ def input_delay_s(actuator, cc: ControlConfig) -> float:
     return cc.dac_to_plant_s + actuator.params.modulation_delay_s
 
 
+def notches_from_rotor(spec: VariantSpec, parts: Parts) -> VariantSpec:
+    """The variant with its notches given by bending-mode index (``prefilter_notch_modes``) placed
+    at the rotor model's free-free frequencies of those modes (the frequencies the plant's modal
+    model has at standstill) times ``prefilter_notch_scale``; a variant with notches in Hz, or already placed, is returned as is."""
+    if not spec.prefilter_notch_modes or spec.prefilter_notch_hz:
+        return spec
+    freqs = parts.rotor.free_free_hz(max(spec.prefilter_notch_modes))
+    return replace(spec, prefilter_notch_hz=tuple(spec.prefilter_notch_scale * float(freqs[k - 1])
+                                                  for k in spec.prefilter_notch_modes))
+
+
 def design_controller(name: str, spec: VariantSpec, parts: Parts, scale: bool = True) -> Controller:
     """Design model, LQ + integral action, Kalman gains, observer + regulator, state scaling."""
+    spec = notches_from_rotor(spec, parts)
     modal = parts.modal(spec.flexible_modes_per_plane)
     model = design_model(modal, parts.actuator, parts.rotor.stations, parts.cfg, spec, parts.input_delay_s)
     lq = lq_design(model, spec, parts.cfg.ts_s)
@@ -196,7 +209,8 @@ def analyse_controller(ctrl: Controller, parts: Parts) -> dict:
     rho_q = spectral_radius(clq.A)
     out["quantised"] = {"closed_loop_stable": bool(rho_q < 1.0), "spectral_radius": rho_q,
                         "nonzero_coefficients": q.nonzero_coefficients(),
-                        "max_abs_coefficient": float(max(np.max(np.abs(m)) for m in (q.A, q.B, q.C, q.D)))}
+                        "max_abs_coefficient": float(max(np.max(np.abs(m)) for m in (q.A, q.B, q.C, q.D))),
+                        **quantisation_report(ctrl.system, q, out["spectral_radius"], rho_q)}
     # The paper's tests (section VII), linear.
     U, names = scenario_inputs(ctrl.spec, plant.system.B.shape[1] - 4)
     ys, peak = simulate_steps(cl, U, SCENARIO_STEPS)
@@ -248,6 +262,7 @@ def spec_at_speed(spec: VariantSpec, parts: Parts, follow_whirl: bool) -> Varian
     At 6000 rpm the 5th bending mode (1704 Hz at standstill, the flexible variants' notch) whirls
     at 1681 / 1727 Hz; with the notch left at 1704 Hz flexible_balanced keeps only +0.35 dB of
     upper gain margin and a damping of 2e-5 there, with it at 1727 Hz +6.5 dB and 6e-4."""
+    spec = notches_from_rotor(spec, parts)
     if not follow_whirl or spec.prefilter != "notch_lowpass" or parts.design_speed_rpm == 0.0:
         return spec
     freqs = whirl_frequencies_hz(parts)
@@ -274,7 +289,8 @@ def analyse_at_speed(ctrl: Controller, parts: Parts) -> dict:
     rho_q = spectral_radius(closed_loop(plant.system, q, G).A)
     out["quantised"] = {"closed_loop_stable": bool(rho_q < 1.0), "spectral_radius": rho_q,
                         "nonzero_coefficients": q.nonzero_coefficients(),
-                        "max_abs_coefficient": float(max(np.max(np.abs(m)) for m in (q.A, q.B, q.C, q.D)))}
+                        "max_abs_coefficient": float(max(np.max(np.abs(m)) for m in (q.A, q.B, q.C, q.D))),
+                        **quantisation_report(ctrl.system, q, out["spectral_radius"], rho_q)}
     if out["closed_loop_stable"]:
         U, _ = scenario_inputs(ctrl.spec, plant.system.B.shape[1] - 4)
         _, peak = simulate_steps(closed_loop(plant.system, ctrl.system, G), U, SCENARIO_STEPS)

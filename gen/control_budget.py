@@ -64,7 +64,13 @@ SCENARIO_STEPS = 3000   # 150 ms at Ts = 50 us: the step responses have settled
 
 def fit_state_scaling(ctrl: Controller, plant: StateSpace) -> Controller:
     """Scale every controller state whose peak in the test scenarios exceeds STATE_PEAK_TARGET_PU
-    by a power of two (exact in fixed point), so that all stay within half the +-2 pu range."""
+    by a power of two (exact in fixed point), so that all stay within half the +-2 pu range.
+
+    When the coefficients of that system do not all fit Q5.22 (a rotor whose per-unit model has
+    larger gains than the paper's: a softer shaft, an off-centre disc), the powers of two are
+    chosen from the model instead (:func:`coefficient_fitting_shifts`): the scaling that keeps
+    every state within STATE_PEAK_TARGET_PU *and* every coefficient within COEFFICIENT_LIMIT.
+    A system that already fits keeps the first scaling (the paper rotor's controllers, bit for bit)."""
     cl = closed_loop(plant, ctrl.system, input_map(ctrl))
     U, _ = scenario_inputs(ctrl.spec, plant.B.shape[1] - 4)
     _, peak = simulate_steps(cl, U, SCENARIO_STEPS)
@@ -72,7 +78,98 @@ def fit_state_scaling(ctrl: Controller, plant: StateSpace) -> Controller:
     over = peak_c > STATE_PEAK_TARGET_PU
     shift = np.zeros(len(peak_c))
     shift[over] = np.ceil(np.log2(peak_c[over] / STATE_PEAK_TARGET_PU))
-    return scale_states(ctrl, 2.0 ** -shift)
+    scaled = scale_states(ctrl, 2.0 ** -shift)
+    if _largest_coefficient(scaled.system) <= COEFFICIENT_LIMIT:
+        return scaled
+    return scale_states(ctrl, 2.0 ** coefficient_fitting_shifts(ctrl.system, peak_c, ctrl.name))
+
+
+# Coefficients are kept this far inside Q5.22's +-32 by the model-chosen scaling (a headroom of
+# 1: rounding, and a design a little stiffer than the one scaled, stay inside the format).
+COEFFICIENT_LIMIT = Q_COEFFICIENT.max_value - 1.0
+UNBOUNDED_SHIFT = 30   # a state with no upper bound (never driven in the tests, no input): 2^30
+
+
+def _largest_coefficient(sys: StateSpace) -> float:
+    return float(max(np.max(np.abs(m), initial=0.0) for m in (sys.A, sys.B, sys.C, sys.D)))
+
+
+def coefficient_fitting_shifts(sys: StateSpace, peak: np.ndarray, what: str,
+                               limit: float = COEFFICIENT_LIMIT) -> np.ndarray:
+    """Integer exponents s (stored state = 2^s x state) under which every coefficient of ``sys``
+    is within ``limit`` and every state's test peak within STATE_PEAK_TARGET_PU.
+
+    With x_s = T x, T = diag(2^s): A'_jk = A_jk 2^(s_j - s_k), B'_j = B_j 2^s_j, C'_j = C_j 2^-s_j,
+    D unchanged, peak'_j = peak_j 2^s_j. Every bound is a *difference constraint* on the integers
+    s (s_j - s_k <= w, s_j <= u, -s_j <= -l), so a solution is a shortest-path potential of the
+    constraint graph (Bellman-Ford, exact over the integers); the largest solution is taken (the
+    states use as much of Q1.22 as the peaks allow: the finest resolution). No solution (a
+    negative cycle, or a diagonal A, or a D entry beyond the limit) is a BudgetError naming the
+    coefficient and what to change.
+
+    >>> A = np.array([[0.5, 40.0], [0.0, 0.5]]); B = np.array([[0.0], [1.0]]); C = np.array([[1.0, 0.0]])
+    >>> sys = StateSpace(A, B, C, np.zeros((1, 1)), ["a", "b"], ["u"], ["y"], 1.0)
+    >>> coefficient_fitting_shifts(sys, np.array([0.1, 0.01]), "demo").tolist()
+    [3.0, 4.0]
+    """
+    A, B, C, D = (np.abs(np.asarray(m, dtype=float)) for m in (sys.A, sys.B, sys.C, sys.D))
+    n = A.shape[0]
+    fix = "the design is too stiff for the fixed-point formats: soften its weights (python -m gen design)"
+    for label, m in (("A (diagonal)", np.diag(A)), ("D", D.ravel())):
+        if m.size and np.max(m) > limit:
+            raise BudgetError("controller.toml", what, f"coefficient {label} = {np.max(m):.4g} is beyond "
+                              f"+-{limit:g} whatever the state scaling; {fix}")
+
+    def floor_log2(x):
+        with np.errstate(divide="ignore"):
+            return np.floor(np.log2(x))
+
+    # W[u, v]: the weight of edge u -> v (constraint s_v - s_u <= W[u, v]); node n is s = 0.
+    W = np.full((n + 1, n + 1), np.inf)
+    off = A > 0
+    np.fill_diagonal(off, False)
+    k, j = np.nonzero(off.T)          # A_jk != 0: s_j - s_k <= floor(log2(limit / A_jk))
+    W[k, j] = floor_log2(limit / A[j, k])
+    upper = np.full(n, float(UNBOUNDED_SHIFT))
+    b_max = np.max(B, axis=1, initial=0.0)
+    upper = np.where(b_max > 0, np.minimum(upper, floor_log2(limit / np.where(b_max > 0, b_max, 1.0))), upper)
+    peak = np.asarray(peak, dtype=float)
+    upper = np.where(peak > 0, np.minimum(upper, floor_log2(STATE_PEAK_TARGET_PU / np.where(peak > 0, peak, 1.0))),
+                     upper)
+    c_max = np.max(C, axis=0, initial=0.0)
+    lower = np.where(c_max > limit, np.ceil(np.log2(np.where(c_max > 0, c_max, 1.0) / limit)), -np.inf)
+    W[n, :n] = upper
+    W[:n, n] = np.where(np.isfinite(lower), -lower, np.inf)
+    dist = np.full(n + 1, np.inf)
+    dist[n] = 0.0
+    for _ in range(n + 1):
+        new = np.minimum(dist, np.min(dist[:, None] + W, axis=0))
+        if np.array_equal(new, dist):
+            break
+        dist = new
+    else:
+        worst = int(np.argmax(c_max * np.where(peak > 0, peak, 0.0)))
+        raise BudgetError("controller.toml", what, f"no power-of-two state scaling keeps every coefficient "
+                          f"within +-{limit:g} (Q5.22) and every state within {STATE_PEAK_TARGET_PU:g} pu (Q1.22) "
+                          f"in the step tests (state {sys.states[worst]!r}: output gain {c_max[worst]:.3g} at a "
+                          f"peak of {peak[worst]:.3g} pu); {fix}")
+    return dist[:n] - dist[n]
+
+
+def quantisation_report(sys: StateSpace, q: StateSpace, rho: float, rho_q: float) -> dict:
+    """What rounding the coefficients to Q5.22 did: the largest rounding error (absolute and
+    relative to its coefficient), the non-zero coefficients that rounded to 0, and the change of
+    the closed loop's spectral radius."""
+    errors, relative, dropped = [], [], 0
+    for key in "ABCD":
+        f, r = getattr(sys, key), getattr(q, key)
+        errors.append(float(np.max(np.abs(r - f), initial=0.0)))
+        nz = f != 0
+        if np.any(nz & (r != 0)):
+            relative.append(float(np.max(np.abs((r - f)[nz & (r != 0)] / f[nz & (r != 0)]))))
+        dropped += int(np.count_nonzero(nz & (r == 0)))
+    return {"max_rounding_error": max(errors), "max_relative_rounding_error": max(relative, default=0.0),
+            "dropped_small_coefficients": dropped, "spectral_radius_change": float(rho_q - rho)}
 
 
 def quantised_system(sys: StateSpace, what: str, path: str = "controller.toml") -> StateSpace:

@@ -94,7 +94,7 @@ def build_controllers(config_dir: Path = CONFIG_DIR, only: str | None = None, sp
             analysis = ctl.analyse_controller(ctrl, parts)
         else:
             analysis = ctl.analyse_at_speed(ctrl, parts)
-            _check_scheduled(cc, name, speed_rpm, analysis)
+        _check_accepted(cc, name, parts.design_speed_rpm, analysis)
         entry = ctrl.system.to_json()
         entry["nonzero_coefficients"] = q.nonzero_coefficients()
         entry.update({
@@ -115,25 +115,30 @@ def build_controllers(config_dir: Path = CONFIG_DIR, only: str | None = None, sp
     return doc
 
 
-def _check_scheduled(cc, name: str, speed_rpm: float, analysis: dict) -> None:
-    """A scheduled design must hold the plant at its own speed, in float and quantised, with its
-    states inside Q1.22: else one ConfigError line naming the variant, the speed and the fix."""
-    fix = (f"leave it out ([schedule.leave_out] {name} = [..., {speed_rpm:g}]) or change the "
-           f"variant's weights")
+def _check_accepted(cc, name: str, speed_rpm: float, analysis: dict) -> None:
+    """A design (the standstill one or a scheduled one) must hold the plant at its own speed, in
+    float and quantised, with its states inside Q1.22: else one ConfigError line naming the
+    variant, the speed and the fix. What the bench would run unstable is not built."""
+    fix = ("change the variant's weights or prefilter (python -m gen design --config-dir DIR --write "
+           "searches them)")
+    where = name if speed_rpm == 0.0 else "schedule.speeds_rpm"
+    if speed_rpm != 0.0:
+        fix = f"leave it out ([schedule.leave_out] {name} = [..., {speed_rpm:g}]) or {fix}"
     if not analysis["closed_loop_stable"]:
         worst = min(analysis["flexible_mode_damping"], key=lambda d: d["damping_ratio"], default=None)
         mode = "" if worst is None else (f"; least damped flexible mode {worst['plane']}{worst['mode']} at "
                                          f"{worst['closed_loop_hz']:.1f} Hz, damping {worst['damping_ratio']:.5f}")
-        raise ConfigError(cc.path, "schedule.speeds_rpm", f"{name} designed at {speed_rpm:g} rpm: the closed loop "
-                          f"with the plant at that speed is unstable (spectral radius "
+        raise ConfigError(cc.path, where, f"{name} designed at {speed_rpm:g} rpm: "
+                          f"the closed loop with the plant at that speed is unstable (spectral radius "
                           f"{analysis['spectral_radius']:.6f}{mode}); {fix}")
     if not analysis["quantised"]["closed_loop_stable"]:
-        raise ConfigError(cc.path, "schedule.speeds_rpm", f"{name} designed at {speed_rpm:g} rpm: unstable with "
-                          f"its coefficients rounded to Q5.22; {fix}")
+        raise ConfigError(cc.path, where, f"{name} designed at {speed_rpm:g} rpm: "
+                          f"unstable with its coefficients rounded to Q5.22; {fix}")
     peak = analysis["scenarios"]["controller_state_peak_pu"]
     if peak >= 2.0:
-        raise ConfigError(cc.path, "schedule.speeds_rpm", f"{name} designed at {speed_rpm:g} rpm: a controller "
-                          f"state reaches {peak:.3g} pu in the step tests, beyond the +-2 pu of Q1.22; {fix}")
+        raise ConfigError(cc.path, where, f"{name} designed at {speed_rpm:g} rpm: "
+                          f"a controller state reaches {peak:.3g} pu in the step tests, beyond the +-2 pu of "
+                          f"Q1.22; {fix}")
 
 
 def speed_folder(speed_rpm: float) -> str:

@@ -51,6 +51,13 @@ class VariantSpec:
     max_rigid_velocity_pu: float   # Bryson: maximum rigid-body modal velocity
     max_flexible_mode_pu: float    # Bryson: maximum flexible modal amplitude (0 = not weighted)
     noise: NoiseSpec
+    # Notches by bending-mode index (1 = the first bending mode of the rotor), from
+    # ``prefilter_notch_modes``; gen.control.notches_from_rotor turns them into prefilter_notch_hz
+    # (the rotor model's free-free frequencies) before the design. Empty: the Hz form is used.
+    prefilter_notch_modes: tuple[int, ...] = ()
+    # ``prefilter_notch_scale``: the mode-indexed notches sit at this factor times the free-free
+    # frequency (the bearings' negative stiffness lowers a mode a little in the plant)
+    prefilter_notch_scale: float = 1.0
 
 
 @dataclass(frozen=True)
@@ -65,15 +72,45 @@ class ControlConfig:
     schedule_speeds_rpm: tuple[float, ...] = (0.0,)
     schedule_leave_out: dict[str, tuple[float, ...]] = field(default_factory=dict)
     schedule_notch_follows_whirl: tuple[str, ...] = ()   # [schedule] notch_follows_whirl (spec_at_speed)
+    design: "DesignSpecs" = field(default_factory=lambda: DesignSpecs())   # [design]: gen/design.py's specs
 
     def scheduled(self, variant: str, speed_rpm: float) -> bool:
         """Is ``variant`` designed at ``speed_rpm`` (a schedule speed, not left out)?"""
         return speed_rpm in self.schedule_speeds_rpm and speed_rpm not in self.schedule_leave_out.get(variant, ())
 
 
+@dataclass(frozen=True)
+class DesignSpecs:
+    """What ``python -m gen design`` requires of every variant ([design] of controller.toml)."""
+
+    spectral_radius_max: float = 0.99995    # closed loop, quantised, reduced and full plant, every speed
+    sensitivity_zone: str = "B"             # ISO 14839-3 zone the input sensitivity peak must be in (A or B)
+    peak_current_pu: float = 1.0            # predicted coil current peak in the paper's step tests
+    attenuating_damping_ratio: float = 1.0  # flexible_attenuating's least flexible damping / balanced's, at least
+    evaluations: int = 24                   # candidates tried per variant (the search's budget)
+    seed: int = 1                           # of the search's random candidates (same seed, same design)
+
+
+DESIGN_KEYS = ("spectral_radius_max", "sensitivity_zone", "peak_current_pu", "attenuating_damping_ratio",
+               "evaluations", "seed")
+
+
+def _design(t: Table) -> DesignSpecs:
+    _only_known(t, DESIGN_KEYS)
+    d = DesignSpecs()
+    return DesignSpecs(
+        spectral_radius_max=t.number("spectral_radius_max", d.spectral_radius_max, positive=True, hi=1.0),
+        sensitivity_zone=t.string("sensitivity_zone", d.sensitivity_zone, choices=("A", "B")),
+        peak_current_pu=t.number("peak_current_pu", d.peak_current_pu, positive=True, hi=1.0),
+        attenuating_damping_ratio=t.number("attenuating_damping_ratio", d.attenuating_damping_ratio,
+                                           nonnegative=True, hi=100.0),
+        evaluations=t.integer("evaluations", d.evaluations, lo=1, hi=10000),
+        seed=t.integer("seed", d.seed, lo=0, hi=2**31 - 1))
+
+
 NOISE_KEYS = ("measurement_rms_pu", "control_input_rms_pu", "disturbance_rms_pu", "flexible_mode_rms_pu")
 VARIANT_KEYS = ("flexible_modes_per_plane", "regulator", "control_input", "prefilter", "prefilter_order",
-                "prefilter_cutoff_hz", "prefilter_notch_hz", "prefilter_notch_damping",
+                "prefilter_cutoff_hz", "prefilter_notch_hz", "prefilter_notch_modes", "prefilter_notch_scale", "prefilter_notch_damping",
                 "prefilter_notch_depth_damping", "max_displacement_pu", "max_control_pu", "integral_time_s",
                 "max_rigid_velocity_pu", "max_flexible_mode_pu", "noise")
 
@@ -87,11 +124,11 @@ def _only_known(t: Table, known) -> None:
 def load_controller_config(path: Path | str) -> ControlConfig:
     """Read config/controller.toml; ConfigError (one line, naming the field) on bad input."""
     root = Table(load_toml(path), path)
-    known = set(VARIANTS) | {"noise", "budget", "input_delay", "schedule"}
+    known = set(VARIANTS) | {"noise", "budget", "input_delay", "schedule", "design"}
     for key in root.data:
         if key not in known:
             raise ConfigError(path, key, f"unknown variant or table {key!r} "
-                              f"(known variants: {', '.join(VARIANTS)}; tables: noise, budget, input_delay, schedule)")
+                              f"(known variants: {', '.join(VARIANTS)}; tables: noise, budget, input_delay, schedule, design)")
     noise = _noise(root.table("noise"))
     budget = root.table("budget")
     _only_known(budget, ("lanes", "program_depth"))
@@ -110,7 +147,8 @@ def load_controller_config(path: Path | str) -> ControlConfig:
     speeds, leave_out, tracking = (0.0,), {}, ()
     if root.has("schedule"):
         speeds, leave_out, tracking = _schedule(root.table("schedule"), variants)
-    return ControlConfig(variants, lanes, depth, str(path), dac_to_plant, speeds, leave_out, tracking)
+    design = _design(root.table("design")) if root.has("design") else DesignSpecs()
+    return ControlConfig(variants, lanes, depth, str(path), dac_to_plant, speeds, leave_out, tracking, design)
 
 
 MAX_DESIGN_SPEED_RPM = 30000.0    # hil_bench's --speed limit (host/bench/run.cpp kMaxSpeedRpm)
@@ -178,12 +216,18 @@ def _variant(name: str, t: Table, noise: NoiseSpec) -> VariantSpec:
     order = t.integer("prefilter_order", 0, lo=0, hi=8)
     cutoff = t.number("prefilter_cutoff_hz", 0.0, nonnegative=True, hi=9.9e3)   # below Nyquist (10 kHz)
     notches = t.numbers("prefilter_notch_hz", [], positive=True)
+    n_flexible = t.integer("flexible_modes_per_plane", lo=0, hi=12)
+    modes = _notch_modes(t, n_flexible)
+    if modes and notches:
+        raise ConfigError(t.path, t.field("prefilter_notch_modes"), "give the notches either by bending mode "
+                          "(prefilter_notch_modes) or in Hz (prefilter_notch_hz), not both")
     if prefilter != "none":
         if order < 1:
             raise ConfigError(t.path, t.field("prefilter_order"), "a prefilter needs order >= 1")
-        rest = order - 2 * len(notches) if prefilter == "notch_lowpass" else order
-        if prefilter == "notch_lowpass" and (not notches or rest < 0):
-            raise ConfigError(t.path, t.field("prefilter_notch_hz"),
+        count = len(notches) + len(modes)
+        rest = order - 2 * count if prefilter == "notch_lowpass" else order
+        if prefilter == "notch_lowpass" and (not count or rest < 0):
+            raise ConfigError(t.path, t.field("prefilter_notch_modes" if modes else "prefilter_notch_hz"),
                               f"notch_lowpass needs 1 to {order // 2} notches (2 orders each) for order {order}")
         if any(f >= 9.9e3 for f in notches):
             raise ConfigError(t.path, t.field("prefilter_notch_hz"), "notches must be below Nyquist (10 kHz)")
@@ -191,7 +235,7 @@ def _variant(name: str, t: Table, noise: NoiseSpec) -> VariantSpec:
             raise ConfigError(t.path, t.field("prefilter_cutoff_hz"), "the low-pass part needs a positive cut-off")
     return VariantSpec(
         name=name,
-        flexible_modes_per_plane=t.integer("flexible_modes_per_plane", lo=0, hi=12),
+        flexible_modes_per_plane=n_flexible,
         regulator=t.string("regulator", choices=REGULATORS),
         control_input=t.string("control_input", "current", choices=CONTROL_INPUTS),
         prefilter=prefilter, prefilter_order=order, prefilter_cutoff_hz=cutoff,
@@ -203,7 +247,29 @@ def _variant(name: str, t: Table, noise: NoiseSpec) -> VariantSpec:
         integral_time_s=t.number("integral_time_s", positive=True, hi=10.0),
         max_rigid_velocity_pu=t.number("max_rigid_velocity_pu", positive=True, hi=1000.0),
         max_flexible_mode_pu=t.number("max_flexible_mode_pu", 0.0, nonnegative=True, hi=100.0),
-        noise=_noise(t.table("noise"), noise) if t.has("noise") else noise)
+        noise=_noise(t.table("noise"), noise) if t.has("noise") else noise,
+        prefilter_notch_modes=modes,
+        prefilter_notch_scale=t.number("prefilter_notch_scale", 1.0, lo=0.5, hi=2.0))
+
+
+FIRST_UNOBSERVED = "first_unobserved"   # prefilter_notch_modes: the first bending mode the observer leaves out
+MAX_NOTCH_MODE = 12
+
+
+def _notch_modes(t: Table, n_flexible: int) -> tuple[int, ...]:
+    """``prefilter_notch_modes``: bending-mode indices (1 = first bending mode), or the string
+    "first_unobserved" (mode flexible_modes_per_plane + 1: the first one the observer does not model)."""
+    if not t.has("prefilter_notch_modes"):
+        return ()
+    value = t.data["prefilter_notch_modes"]
+    if value == FIRST_UNOBSERVED:
+        return (n_flexible + 1,)
+    if (not isinstance(value, list) or not value
+            or any(isinstance(v, bool) or not isinstance(v, int) or not 1 <= v <= MAX_NOTCH_MODE for v in value)):
+        raise ConfigError(t.path, t.field("prefilter_notch_modes"),
+                          f"must be a list of bending-mode indices 1..{MAX_NOTCH_MODE} (1 = the first bending mode) "
+                          f"or \"{FIRST_UNOBSERVED}\", got {value!r}")
+    return tuple(value)
 
 
 def bryson_weight(maximum) -> np.ndarray:
