@@ -110,7 +110,7 @@ def _pair_of_integers(t: Table, key: str, lo: int, hi: int = MAX_TABLE_AXIS) -> 
 
 # Every key of config/actuator.toml, by table: any other key is a typo (ConfigError, Table.only_known).
 ACTUATOR_KEYS = {
-    "rotor_load": ("rotor_mass_kg", "radial_bearings", "gravity_m_s2"),
+    "rotor_load": ("radial_bearings", "gravity_m_s2"),
     "geometry": ("air_gap_m", "touchdown_clearance_m", "pole_area_m2", "pole_angle_deg", "turns"),
     "magnetic": ("leakage_factor", "slot_leakage_ratio", "iron_model", "iron_path_length_m", "iron_area_m2",
                  "saturation_polarisation_t", "initial_relative_permeability"),
@@ -121,8 +121,11 @@ ACTUATOR_KEYS = {
 }
 
 
-def _parse(path: Path) -> ActuatorParameters:
+def _parse(path: Path, rotor_mass_kg: float) -> ActuatorParameters:
     root = Table(load_toml(path), path).only_known(tuple(ACTUATOR_KEYS))
+    if root.has("rotor_load") and "rotor_mass_kg" in root.table("rotor_load").data:
+        raise ConfigError(path, "rotor_load.rotor_mass_kg", "the rotor mass is the rotor model's (rotor.toml); "
+                          "remove it here")
     load, geo, mag = (root.table(k).only_known(ACTUATOR_KEYS[k]) for k in ("rotor_load", "geometry", "magnetic"))
     cur, loop, tab = (root.table(k).only_known(ACTUATOR_KEYS[k]) for k in ("currents", "current_loop", "tables"))
 
@@ -140,7 +143,7 @@ def _parse(path: Path) -> ActuatorParameters:
                           "amplifiers the weaker coil would need a negative current (lower it to <= i0)")
     clearance_pu = clearance / air_gap
     p = ActuatorParameters(
-        rotor_mass_kg=load.number("rotor_mass_kg", positive=True),
+        rotor_mass_kg=rotor_mass_kg,
         radial_bearings=load.integer("radial_bearings", lo=1),
         gravity_m_s2=load.number("gravity_m_s2", nonnegative=True),
         air_gap_m=air_gap,
@@ -173,10 +176,23 @@ def _parse(path: Path) -> ActuatorParameters:
     return p
 
 
-def load_actuator(path: Path | str = DEFAULT_CONFIG) -> "Actuator":
-    """Read and validate an actuator config; ConfigError (one line, names the field) if it is bad."""
+def rotor_config_for(path: Path) -> Path:
+    """The rotor model an actuator config belongs to: rotor.toml in the same folder, else (an
+    actuator.toml on its own, as the tests write them) the project's config/rotor.toml."""
+    here = Path(path).parent / "rotor.toml"
+    return here if here.is_file() else DEFAULT_CONFIG.parent / "rotor.toml"
+
+
+def load_actuator(path: Path | str = DEFAULT_CONFIG, rotor_mass_kg: float | None = None) -> "Actuator":
+    """Read and validate an actuator config; ConfigError (one line, names the field) if it is bad.
+
+    The rotor mass (the weight each bearing lifts) is the rotor model's, ``rotor_mass_kg`` or that
+    of :func:`rotor_config_for`'s rotor.toml: never a number of actuator.toml."""
     path = Path(path)
-    act = Actuator(_parse(path))
+    if rotor_mass_kg is None:
+        from gen.rotor import load_rotor
+        rotor_mass_kg = load_rotor(rotor_config_for(path)).mass_kg
+    act = Actuator(_parse(path, rotor_mass_kg))
     # Each value is in range, yet extreme ones together can overflow the force law (a NaN would
     # also slip through the lift check below, NaN <= x being false).
     for what, value in (("1 pu force (N)", act.force_1pu_n), ("current stiffness k_i (N/A)", act.current_stiffness),

@@ -115,10 +115,10 @@ def coefficient_fitting_shifts(sys: StateSpace, peak: np.ndarray, what: str,
     A, B, C, D = (np.abs(np.asarray(m, dtype=float)) for m in (sys.A, sys.B, sys.C, sys.D))
     n = A.shape[0]
     fix = "the design is too stiff for the fixed-point formats: soften its weights (python -m gen design)"
-    for label, m in (("A (diagonal)", np.diag(A)), ("D", D.ravel())):
-        if m.size and np.max(m) > limit:
-            raise BudgetError("controller.toml", what, f"coefficient {label} = {np.max(m):.4g} is beyond "
-                              f"+-{limit:g} whatever the state scaling; {fix}")
+    for label, m in (("A (diagonal)", np.diag(A)), ("D", D.ravel())):   # no scaling changes these
+        if m.size and np.max(m) >= Q_COEFFICIENT.max_value:
+            raise BudgetError("controller.toml", what, f"coefficient {label} = {np.max(m):.4g} is outside "
+                              f"{Q_COEFFICIENT.name} whatever the state scaling; {fix}")
 
     def floor_log2(x):
         with np.errstate(divide="ignore"):

@@ -87,7 +87,7 @@ class DesignSpecs:
     sensitivity_zone: str = "B"             # ISO 14839-3 zone the input sensitivity peak must be in (A or B)
     peak_current_pu: float = 1.0            # predicted coil current peak in the paper's step tests
     attenuating_damping_ratio: float = 1.0  # flexible_attenuating's least flexible damping / balanced's, at least
-    evaluations: int = 24                   # candidates tried per variant (the search's budget)
+    evaluations: int = 60                   # candidates tried per variant (the search's budget)
     seed: int = 1                           # of the search's random candidates (same seed, same design)
 
 

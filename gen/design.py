@@ -17,10 +17,10 @@ notch width, the low-pass cut-off) until the variant meets the specs of ``[desig
   this times flexible_balanced's.
 
 The search starts at the configured values (a variant that meets every spec with them is kept as
-it is) and then tries ``evaluations`` random candidates (log-uniform factors on each searched value,
-drawn from ``seed``: same config, same design), screening each at standstill before the other
-speeds. Among the candidates that meet every spec it takes the stiffest (the lowest displacement
-peak per pu of the step force). It prints a table per variant while it searches; with ``--write`` it
+it is), then tries random candidates (log-uniform factors on each searched value, drawn from
+``seed``: same config, same design) and then a pattern search from the best of them, up to
+``evaluations`` candidates in all; each is screened at standstill before the other speeds. It
+stops at the first candidate that meets every spec. It prints a table per variant while it searches; with ``--write`` it
 writes the chosen values into DIR/controller.toml (only the searched keys change). A spec no
 candidate meets is one line naming the spec, the best value reached and what to relax (exit 2).
 """
@@ -46,6 +46,8 @@ LIMITS = {"max_displacement_pu": (1e-3, 1.0), "max_rigid_velocity_pu": (1e-3, 10
           "integral_time_s": (1e-4, 10.0), "max_flexible_mode_pu": (1e-3, 100.0),
           "prefilter_notch_damping": (0.02, 0.9), "prefilter_cutoff_hz": (10.0, 5000.0),
           "prefilter_notch_scale": (0.5, 2.0)}
+# First step factors of the pattern search (1.5 for the others): a notch moves by a few per cent.
+PATTERN_STEPS = {"prefilter_notch_scale": 1.03}
 ZONE_PEAK = {"A": "A_B", "B": "B_C"}     # the zone's upper limit in gen.sensitivity.ZONE_LIMITS
 
 
@@ -93,7 +95,8 @@ class Evaluation:
         total = 0.0
         for name, (value, limit) in (self.violations or {}).items():
             if name == "spectral_radius_max":
-                total += 1000.0 * max(0.0, value - limit)      # 1e-3 of radius counts as 1
+                # 1e-3 of radius counts as 1, and an unstable loop is worse than any stable one
+                total += 1000.0 * max(0.0, value - limit) + (1.0 if value >= 1.0 else 0.0)
             else:
                 total += max(0.0, value / limit - 1.0) if limit > 0 else 1.0
             if name != "spectral_radius_max" and value <= limit:
@@ -207,22 +210,18 @@ class Designer:
                                                        specs.attenuating_damping_ratio)
 
     # -- the search ---------------------------------------------------------------------------
-    def candidates(self, name: str, spec):
-        """The configured values, then ``evaluations - 1`` random ones around them."""
-        keys = searched_keys(spec)
-        rng = np.random.default_rng([self.specs.seed, list(self.cc.variants).index(name)])
-        yield spec
-        for _ in range(self.specs.evaluations - 1):
-            change = {}
-            for k in keys:
-                lo, hi = {**WEIGHT_FACTORS, **PREFILTER_FACTORS}[k]
-                f = math.exp(rng.uniform(math.log(lo), math.log(hi)))
-                a, b = LIMITS[k]
-                # 4 significant digits: the value evaluated is the value --write writes
-                change[k] = float(f"{min(b, max(a, getattr(spec, k) * f)):.4g}")
-            yield replace(spec, **change)
+    def random_candidate(self, spec, keys, rng):
+        change = {}
+        for k in keys:
+            lo, hi = {**WEIGHT_FACTORS, **PREFILTER_FACTORS}[k]
+            change[k] = _clipped(k, getattr(spec, k) * math.exp(rng.uniform(math.log(lo), math.log(hi))))
+        return replace(spec, **change)
 
     def design_variant(self, name: str, balanced_damping: float | None) -> Evaluation:
+        """The configured values first; then random candidates around them (half the budget);
+        then a pattern search from the best so far: each searched value up and down by a factor
+        (halved towards 1 when no step helps), a step kept when it brings the candidate closer to
+        the specs (or, once every spec is met, lowers the displacement per pu force)."""
         spec = self.cc.variants[name]
         keys = searched_keys(spec)
         specs = self.specs
@@ -230,22 +229,54 @@ class Designer:
               f"{', '.join(f'{s:g}' for s in self.speeds(name))} rpm)", file=self.out, flush=True)
         print("   #  " + "  ".join(f"{_short(k):>8}" for k in keys)
               + "   radius (where)                  |S| zone  i peak  x/F     verdict", file=self.out)
-        best, best_ok = None, None
-        for n, cand in enumerate(self.candidates(name, spec)):
+        rng = np.random.default_rng([self.specs.seed, list(self.cc.variants).index(name)])
+        tried: list[Evaluation] = []
+
+        def run(cand) -> Evaluation:
             ev = self.evaluate(name, cand, balanced_damping)
-            print(f"  {n:>2}  " + "  ".join(f"{getattr(cand, k):>8.4g}" for k in keys) + "   " + _row(ev),
+            print(f"  {len(tried):>2}  " + "  ".join(f"{getattr(cand, k):>8.4g}" for k in keys) + "   " + _row(ev),
                   file=self.out, flush=True)
-            if ev.feasible:
-                if best_ok is None or ev.peak_per_pu_force < best_ok.peak_per_pu_force:
-                    best_ok = ev
-                if n == 0:
-                    break     # the configured values meet every spec: keep them
-            if best is None or ev.badness(specs) < best.badness(specs):
-                best = ev
-        if best_ok is None:
+            tried.append(ev)
+            return ev
+
+        def better(a: Evaluation, b: Evaluation | None) -> bool:
+            if b is None:
+                return True
+            if a.feasible and b.feasible:
+                return a.peak_per_pu_force < b.peak_per_pu_force
+            return a.badness(specs) < b.badness(specs)
+
+        best = run(spec)
+        if not best.feasible:
+            for _ in range(specs.evaluations // 2 - 1):
+                ev = run(self.random_candidate(spec, keys, rng))
+                if better(ev, best):
+                    best = ev
+                if best.feasible:
+                    break
+            steps = {k: PATTERN_STEPS.get(k, 1.5) for k in keys}
+            while len(tried) < specs.evaluations and max(steps.values()) > 1.01 and not best.feasible:
+                improved = False
+                for k in keys:
+                    if improved:
+                        break
+                    for f in (steps[k], 1.0 / steps[k]):
+                        if len(tried) >= specs.evaluations:
+                            break
+                        value = _clipped(k, getattr(best.spec, k) * f)
+                        if value == getattr(best.spec, k):
+                            continue
+                        ev = run(replace(best.spec, **{k: value}))
+                        if better(ev, best):
+                            best, improved = ev, True
+                            break
+                if not improved:
+                    steps = {k: math.sqrt(v) for k, v in steps.items()}
+        if not best.feasible:
             raise ConfigError(self.cc.path, f"design.{_failed_spec(best)}", _failure(name, best, specs))
-        print(f"  chosen: {', '.join(f'{k} = {getattr(best_ok.spec, k):.4g}' for k in keys)}", file=self.out)
-        return best_ok
+        print(f"  chosen #{tried.index(best)}: {', '.join(f'{k} = {getattr(best.spec, k):.4g}' for k in keys)}",
+              file=self.out)
+        return best
 
     def design(self, only: str | None = None) -> dict:
         from gen.control_config import VARIANTS
@@ -266,6 +297,13 @@ class Designer:
             if name == "flexible_balanced":
                 balanced = ev.min_flexible_damping
         return chosen
+
+
+def _clipped(key: str, value: float) -> float:
+    """A searched value inside its limits, to 4 significant digits (what --write writes is what
+    was evaluated)."""
+    a, b = LIMITS[key]
+    return float(f"{min(b, max(a, value)):.4g}")
 
 
 def _short(key: str) -> str:

@@ -48,6 +48,10 @@ from gen.config import ConfigError, Table, load_toml
 
 DOF_PER_NODE = 4
 DIRECTIONS = {"x": 0, "y": 1, "rot_x": 2, "rot_y": 3}
+# [fit] targets of rotor.toml: totals (mass, inertias about the centre of mass, length, largest
+# shaft diameter) and free-free bending frequencies, computed and measured.
+FIT_TOTALS = ("mass_kg", "ip_kgm2", "id_kgm2", "length_mm", "largest_diameter_mm")
+FIT_FREQUENCIES = ("frequencies_calculated_hz", "frequencies_measured_hz")
 REQUIRED_STATIONS = ("sensor_a", "bearing_a", "bearing_b", "sensor_b")
 MM = 1e-3
 GPA = 1e9
@@ -282,6 +286,10 @@ class RotorSpec:
     unknowns: tuple[Unknown, ...]
     frequency_target: str                     # "calculated" | "measured": what the fit aims at
     parameters: dict = field(default_factory=dict)   # name -> value actually used
+    # [fit] targets: what the rotor should have (totals, free-free frequencies), from a drawing, a
+    # paper or a measurement; gen rotor compares with them and the calibration fits them.
+    fit_targets: dict = field(default_factory=dict)
+    fit_source: str = ""                      # [fit] source: where the targets come from (a heading)
 
 
 class _Resolver:
@@ -506,10 +514,21 @@ def parse_rotor_config(data: dict, path: Path | str, overrides: dict[str, float]
         raise ConfigError(path, damp.field("measured_bending_ratio_percent"), "ratios are in % and must be below 100")
     higher = damp.number("higher_modes_ratio_percent", positive=True, hi=100)
 
-    target = "calculated"
+    target, targets, source = "calculated", {}, ""
     if root.has("fit"):
-        _only_known(root.table("fit"), ("frequency_target",))
-        target = root.table("fit").string("frequency_target", "calculated", choices=("calculated", "measured"))
+        ft = root.table("fit")
+        _only_known(ft, ("frequency_target", "source") + FIT_TOTALS + FIT_FREQUENCIES)
+        target = ft.string("frequency_target", "calculated", choices=("calculated", "measured"))
+        source = ft.string("source", "")
+        for key in FIT_TOTALS:
+            if ft.has(key):
+                targets[key] = ft.number(key, positive=True, hi=1e5)
+        for key in FIT_FREQUENCIES:
+            if ft.has(key):
+                targets[key] = tuple(ft.numbers(key, positive=True))
+    if unknowns and f"frequencies_{target}_hz" not in targets and not any(k in targets for k in FIT_TOTALS):
+        raise ConfigError(path, "fit", f"parameters are marked fit = true but [fit] gives no target to fit them "
+                          f"to (add mass_kg, ip_kgm2, id_kgm2 or frequencies_{target}_hz)")
     unused = [u.name for u in unknowns if u.name not in res.used]
     if unused:
         raise ConfigError(path, f"parameters.{unused[0]}", "marked fit = true but used nowhere (use it or drop it)")
@@ -518,7 +537,7 @@ def parse_rotor_config(data: dict, path: Path | str, overrides: dict[str, float]
         raise ConfigError(path, f"parameters.{unused[0]}", "defined but used nowhere (use it or drop it)")
     return RotorSpec(path, length, tuple(sections), tuple(discs), tuple(stations),
                      tuple(v / 100 for v in measured), higher / 100, tuple(unknowns), target,
-                     {k: params[k] for k in sorted(params)})
+                     {k: params[k] for k in sorted(params)}, targets, source)
 
 
 # --------------------------------------------------------------------------------------------

@@ -1,10 +1,12 @@
-"""``python -m gen rotor``: the rotor's totals and free-free frequencies against the paper.
+"""``python -m gen rotor``: the rotor's totals and free-free frequencies against its config's [fit] targets.
 
 ``--json`` prints the same figures as JSON: ``nodes``, ``dof``, ``mass_kg``, ``ip_kgm2``,
 ``id_kgm2``, ``length_mm``, ``largest_diameter_mm``, ``z_centre_of_mass_mm``, ``free_free_hz``
-(the four lowest bending frequencies, one per pair of planes), ``stations``, ``paper`` (the same
-keys, with ``free_free_calculated_hz`` and ``free_free_measured_hz``), ``difference_percent``
-(ours against the paper; frequencies against the calculated and the measured ones) and
+(the four lowest bending frequencies, one per pair of planes), ``stations``, ``targets`` (the
+rotor.toml [fit] targets given: the same keys, with ``free_free_calculated_hz`` and
+``free_free_measured_hz``; the paper's for config/rotor.toml), ``targets_source`` ([fit] source),
+``difference_percent`` (ours against the targets given; frequencies against the calculated and the
+measured ones) and
 ``calibration`` (what the fit moved, its residuals).
 
 Artefacts (``write_artefacts``, run by ``python -m gen build``):
@@ -26,7 +28,6 @@ from pathlib import Path
 import numpy as np
 
 from gen.cli_args import PathArg
-from gen import rotor_fit as paper
 from gen.config import CONFIG_DIR
 from gen.rotor import MM, RotorModel, load_rotor
 
@@ -48,49 +49,58 @@ def _display_path(path: str) -> str:
 
 
 def report_data(rotor: RotorModel) -> dict:
-    """The figures of the report, ours against the paper."""
+    """The figures of the report, ours against the targets of the rotor config's [fit] (none: ours only)."""
     s = rotor.summary(4)
-    ref = {"mass_kg": paper.PAPER_MASS_KG, "ip_kgm2": paper.PAPER_IP_KGM2, "id_kgm2": paper.PAPER_ID_KGM2,
-           "length_mm": paper.PAPER_LENGTH_MM, "largest_diameter_mm": paper.PAPER_LARGEST_DIAMETER_MM,
-           "free_free_calculated_hz": list(paper.PAPER_FREQUENCIES_CALCULATED_HZ),
-           "free_free_measured_hz": list(paper.PAPER_FREQUENCIES_MEASURED_HZ)}
-    diff = {k: _percent(s[k], ref[k]) for k in ("mass_kg", "ip_kgm2", "id_kgm2", "length_mm", "largest_diameter_mm")}
-    diff["free_free_vs_calculated"] = [_percent(o, p) for o, p in zip(s["free_free_hz"], ref["free_free_calculated_hz"])]
-    diff["free_free_vs_measured"] = [_percent(o, p) for o, p in zip(s["free_free_hz"], ref["free_free_measured_hz"])]
+    t = rotor.spec.fit_targets
+    ref = {k: t[k] for k in ("mass_kg", "ip_kgm2", "id_kgm2", "length_mm", "largest_diameter_mm") if k in t}
+    for kind in ("calculated", "measured"):
+        if f"frequencies_{kind}_hz" in t:
+            ref[f"free_free_{kind}_hz"] = list(t[f"frequencies_{kind}_hz"])
+    diff = {k: _percent(s[k], ref[k]) for k in ("mass_kg", "ip_kgm2", "id_kgm2", "length_mm", "largest_diameter_mm")
+            if k in ref}
+    for kind in ("calculated", "measured"):
+        if f"free_free_{kind}_hz" in ref:
+            diff[f"free_free_vs_{kind}"] = [_percent(o, p) for o, p in zip(s["free_free_hz"], ref[f"free_free_{kind}_hz"])]
     s["z_centre_of_mass_mm"] = s.pop("z_centre_of_mass_m") / MM
-    out = {"config": _display_path(rotor.spec.path), **s, "stations": dict(rotor.stations), "paper": ref,
-           "difference_percent": diff}
+    out = {"config": _display_path(rotor.spec.path), **s, "stations": dict(rotor.stations),
+           "targets_source": rotor.spec.fit_source or None, "targets": ref, "difference_percent": diff}
     if rotor.calibration is not None:
         out["calibration"] = rotor.calibration.to_json()
     return out
 
 
 def format_report(data: dict) -> str:
-    p, d = data["paper"], data["difference_percent"]
+    p, d = data["targets"], data["difference_percent"]
+    heading = (data["targets_source"] or "target")[:10]
     lines = [f"Rotor FE model ({data['nodes']} nodes, {data['dof']} DOF, Timoshenko beams + rigid discs), "
              f"{data['config']}",
-             f"  {'quantity':34s} {'paper':>10s} {'ours':>10s} {'difference':>11s}"]
+             f"  {'quantity':34s} {heading:>10s} {'ours':>10s} {'difference':>11s}"]
 
-    def row(name, ref, ours, diff, fmt):
-        lines.append(f"  {name:34s} {ref:>10{fmt}} {ours:>10{fmt}} {diff:>+10.3f}%")
+    def row(name, key, ours, fmt, ref=None, diff=None):
+        ref = p.get(key) if ref is None else ref
+        diff = d.get(key) if diff is None else diff
+        if ref is None:
+            lines.append(f"  {name:34s} {'-':>10s} {ours:>10{fmt}} {'-':>11s}")
+        else:
+            lines.append(f"  {name:34s} {ref:>10{fmt}} {ours:>10{fmt}} {diff:>+10.3f}%")
 
-    row("mass (kg)", p["mass_kg"], data["mass_kg"], d["mass_kg"], ".3f")
-    row("length (mm)", p["length_mm"], data["length_mm"], d["length_mm"], ".1f")
-    row("largest shaft diameter (mm)", p["largest_diameter_mm"], data["largest_diameter_mm"],
-        d["largest_diameter_mm"], ".1f")
-    row("Ip, polar (kg m^2)", p["ip_kgm2"], data["ip_kgm2"], d["ip_kgm2"], ".5f")
-    row("Id, diametral about CoM (kg m^2)", p["id_kgm2"], data["id_kgm2"], d["id_kgm2"], ".4f")
-    for k, (f, fc, dc) in enumerate(zip(data["free_free_hz"], p["free_free_calculated_hz"],
-                                        d["free_free_vs_calculated"])):
-        row(f"bending mode {k + 1} vs calculated (Hz)", fc, f, dc, ".2f")
-    for k, (f, fm, dm) in enumerate(zip(data["free_free_hz"], p["free_free_measured_hz"],
-                                        d["free_free_vs_measured"])):
-        row(f"bending mode {k + 1} vs measured (Hz)", fm, f, dm, ".2f")
+    row("mass (kg)", "mass_kg", data["mass_kg"], ".3f")
+    row("length (mm)", "length_mm", data["length_mm"], ".1f")
+    row("largest shaft diameter (mm)", "largest_diameter_mm", data["largest_diameter_mm"], ".1f")
+    row("Ip, polar (kg m^2)", "ip_kgm2", data["ip_kgm2"], ".5f")
+    row("Id, diametral about CoM (kg m^2)", "id_kgm2", data["id_kgm2"], ".4f")
+    kinds = [k for k in ("calculated", "measured") if f"free_free_{k}_hz" in p]
+    for kind in kinds:
+        for k, (f, fr, df) in enumerate(zip(data["free_free_hz"], p[f"free_free_{kind}_hz"], d[f"free_free_vs_{kind}"])):
+            row(f"bending mode {k + 1} vs {kind} (Hz)", None, f, ".2f", fr, df)
+    if not kinds:
+        for k, f in enumerate(data["free_free_hz"]):
+            row(f"bending mode {k + 1} (Hz)", f"free_free_{k + 1}", f, ".2f")
     lines.append("  stations (node): " + ", ".join(f"{k} {v}" for k, v in data["stations"].items()))
     cal = data.get("calibration")
     if cal:
         if cal["unknowns"]:
-            lines.append(f"  calibration (gen/rotor_fit.py, targets: totals + {cal['frequency_target']} "
+            lines.append(f"  calibration (gen/rotor_fit.py, targets: [fit] totals + {cal['frequency_target']} "
                          f"frequencies; {cal['evaluations']} FE builds):")
             for u in cal["unknowns"]:
                 flag = "  AT BOUND" if u["at_bound"] else ""
@@ -173,9 +183,10 @@ def plot_modes(rotor: RotorModel, path: Path, n_modes: int = 4) -> Path:
                         fontsize=7, color=color)
         ax.set_ylim(-1.25, 1.25)
         ax.set_ylabel("shape")
+        target = rotor.spec.fit_targets.get("frequencies_calculated_hz", ())
         ax.set_title(f"bending mode {k + 1}: {red.frequency_hz[col]:.1f} Hz "
-                     f"(paper calc. {paper.PAPER_FREQUENCIES_CALCULATED_HZ[k]:.1f} Hz)"
-                     if k < len(paper.PAPER_FREQUENCIES_CALCULATED_HZ) else
+                     f"({rotor.spec.fit_source or 'target'} calc. {target[k]:.1f} Hz)"
+                     if k < len(target) else
                      f"bending mode {k + 1}: {red.frequency_hz[col]:.1f} Hz", fontsize=9)
     axes = np.atleast_1d(axes)
     axes[0].legend(loc="lower right", fontsize=7)

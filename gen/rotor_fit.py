@@ -1,19 +1,21 @@
-"""Calibration of the rotor's unknowns against the paper's totals and free-free frequencies.
+"""Calibration of the rotor's unknowns against its config's targets: totals and free-free frequencies.
 
-The paper gives the rotor's totals (section III) and its calculated and measured free-free
-frequencies (Table II), not its drawing. The config marks the few geometry values it cannot know
-with ``fit = true`` (a ``[parameters]`` entry with ``value``, ``lo``, ``hi``); :func:`calibrate`
-moves them, inside their bounds, to minimise the relative errors of
+The targets are the rotor config's own (``[fit]`` of rotor.toml: for the paper rotor its totals,
+section III, and its calculated and measured free-free frequencies, Table II). The config marks
+the few geometry values it cannot know with ``fit = true`` (a ``[parameters]`` entry with
+``value``, ``lo``, ``hi``); :func:`calibrate` moves them, inside their bounds, to minimise the
+relative errors of
 
-    mass, Ip, Id (about the centre of mass), and the first four bending frequencies
+    mass, Ip, Id (about the centre of mass), and the bending frequencies
 
-against the paper (the calculated frequencies by default, ``[fit] frequency_target = "measured"``
-for the measured ones). It is a bounded least-squares problem (scipy ``least_squares``, trust
+that ``[fit]`` gives (the calculated frequencies by default, ``[fit] frequency_target =
+"measured"`` for the measured ones). It is a bounded least-squares problem (scipy ``least_squares``, trust
 region reflective, finite-difference Jacobian) in unknowns scaled to [0, 1]; it starts from the
 config's values, so the same config gives the same bits. One model build is ~3 ms, a fit ~0.1-0.5 s.
 
->>> PAPER_FREQUENCIES_CALCULATED_HZ
-(193.6, 402.6, 762.1, 1206.6)
+>>> from gen.rotor import load_rotor
+>>> [name for name, _ in target_values(load_rotor("config/rotor.toml").spec)][:4]
+['mass_kg', 'ip_kgm2', 'id_kgm2', 'free_free_1_hz']
 """
 from __future__ import annotations
 
@@ -25,16 +27,8 @@ import scipy.optimize
 
 from gen.config import ConfigError
 
-# Paper, section III: totals of the rotor.
-PAPER_MASS_KG = 54.0
-PAPER_LENGTH_MM = 1185.0
-PAPER_LARGEST_DIAMETER_MM = 85.0
-PAPER_IP_KGM2 = 0.06
-PAPER_ID_KGM2 = 7.24
-# Paper, Table II: free-free bending frequencies and measured modal damping.
-PAPER_FREQUENCIES_CALCULATED_HZ = (193.6, 402.6, 762.1, 1206.6)
-PAPER_FREQUENCIES_MEASURED_HZ = (193.5, 397.0, 767.5, 1238.0)
-PAPER_DAMPING_PERCENT = (0.1635, 0.0549, 0.0641, 0.1157)
+# The totals a fit can aim at (rotor.toml [fit]); length and largest diameter are geometry, not fitted.
+FITTED_TOTALS = ("mass_kg", "ip_kgm2", "id_kgm2")
 
 
 @dataclass(frozen=True)
@@ -54,12 +48,12 @@ class FittedUnknown:
 @dataclass(frozen=True)
 class TargetFit:
     name: str
-    paper: float
+    target: float
     ours: float
 
     @property
     def relative_error(self) -> float:
-        return self.ours / self.paper - 1.0
+        return self.ours / self.target - 1.0
 
 
 @dataclass(frozen=True)
@@ -76,18 +70,18 @@ class CalibrationResult:
 
     @property
     def max_relative_error(self) -> float:
-        return max(abs(t.relative_error) for t in self.targets)
+        return max((abs(t.relative_error) for t in self.targets), default=0.0)
 
     @property
     def rms_relative_error(self) -> float:
-        return float(np.sqrt(np.mean([t.relative_error ** 2 for t in self.targets])))
+        return float(np.sqrt(np.mean([t.relative_error ** 2 for t in self.targets]))) if self.targets else 0.0
 
     def to_json(self) -> dict:
         return {
             "frequency_target": self.frequency_target,
             "unknowns": [{"name": u.name, "start": u.start, "value": u.value, "lo": u.lo, "hi": u.hi,
                           "at_bound": u.at_bound} for u in self.unknowns],
-            "targets": [{"name": t.name, "paper": t.paper, "start": s.ours, "ours": t.ours,
+            "targets": [{"name": t.name, "target": t.target, "start": s.ours, "ours": t.ours,
                          "relative_error": t.relative_error} for t, s in zip(self.targets, self.start)],
             "rms_relative_error": self.rms_relative_error,
             "max_relative_error": self.max_relative_error,
@@ -95,16 +89,18 @@ class CalibrationResult:
         }
 
 
-def target_values(frequency_target: str = "calculated") -> list[tuple[str, float]]:
-    """(name, paper value) of every fit target, in residual order."""
-    freqs = PAPER_FREQUENCIES_CALCULATED_HZ if frequency_target == "calculated" else PAPER_FREQUENCIES_MEASURED_HZ
-    return ([("mass_kg", PAPER_MASS_KG), ("ip_kgm2", PAPER_IP_KGM2), ("id_kgm2", PAPER_ID_KGM2)]
+def target_values(spec) -> list[tuple[str, float]]:
+    """(name, target) of every fit target of the rotor config ``spec`` ([fit]), in residual order."""
+    t = spec.fit_targets
+    freqs = t.get(f"frequencies_{spec.frequency_target}_hz", ())
+    return ([(k, t[k]) for k in FITTED_TOTALS if k in t]
             + [(f"free_free_{k + 1}_hz", f) for k, f in enumerate(freqs)])
 
 
-def model_figures(rotor) -> list[float]:
-    """Our values of the targets (same order as :func:`target_values`)."""
-    return [rotor.mass_kg, rotor.ip_kgm2, rotor.id_kgm2] + rotor.free_free_hz(4).tolist()
+def model_figures(rotor, targets: list[tuple[str, float]]) -> list[float]:
+    """Our values of ``targets`` (same order)."""
+    freqs = rotor.free_free_hz(max(1, sum(n.startswith("free_free_") for n, _ in targets)))
+    return [getattr(rotor, n) if n in FITTED_TOTALS else float(freqs[int(n.split("_")[2]) - 1]) for n, _ in targets]
 
 
 def calibrate(spec, data: dict) -> tuple[dict[str, float], CalibrationResult]:
@@ -112,8 +108,8 @@ def calibrate(spec, data: dict) -> tuple[dict[str, float], CalibrationResult]:
     from gen.rotor import RotorModel, parse_rotor_config
 
     t0 = time.perf_counter()
-    targets = target_values(spec.frequency_target)
-    paper = np.array([v for _, v in targets])
+    targets = target_values(spec)
+    goal = np.array([v for _, v in targets])
     unknowns = spec.unknowns
     lo = np.array([u.lo for u in unknowns])
     hi = np.array([u.hi for u in unknowns])
@@ -126,13 +122,13 @@ def calibrate(spec, data: dict) -> tuple[dict[str, float], CalibrationResult]:
         nonlocal evaluations
         evaluations += 1
         s = spec if u is None else parse_rotor_config(data, spec.path, overrides(u))
-        return np.array(model_figures(RotorModel(s, validate_stations=False)))
+        return np.array(model_figures(RotorModel(s, validate_stations=False), targets))
 
     start = figures(None)
     if unknowns:
         u0 = np.array([(k.value - k.lo) / (k.hi - k.lo) for k in unknowns])
         try:
-            sol = scipy.optimize.least_squares(lambda u: figures(u) / paper - 1.0, u0, bounds=(0.0, 1.0),
+            sol = scipy.optimize.least_squares(lambda u: figures(u) / goal - 1.0, u0, bounds=(0.0, 1.0),
                                                method="trf", x_scale=1.0, diff_step=1e-6,
                                                xtol=1e-12, ftol=1e-12, gtol=1e-12, max_nfev=200)
         except ConfigError as exc:

@@ -141,7 +141,10 @@ def test_per_unit_bases_and_lift(act):
     share = act.weight_per_bearing_n / act.force_1pu_n
     print(f"1 pu force {act.force_1pu_n:.1f} N; weight per bearing {act.weight_per_bearing_n:.1f} N = {share:.3f} pu; "
           f"left after the paper's 0.6 pu disturbance: {act.lift_margin_pu:+.3f} pu")
-    assert act.weight_per_bearing_n == pytest.approx(54.0 * 9.81 / 2)
+    from gen.rotor import load_rotor
+    mass = load_rotor(CONFIG.parent / "rotor.toml").mass_kg          # the rotor model's, not actuator.toml's
+    assert mass == pytest.approx(54.0, rel=1e-3)                     # the paper's 54 kg (section III)
+    assert act.weight_per_bearing_n == pytest.approx(mass * 9.81 / 2, rel=1e-15)
     assert act.lift_margin_pu > 0.1
 
 

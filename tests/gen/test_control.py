@@ -515,7 +515,7 @@ def test_scheduled_designs_stable_at_their_own_speed(schedule, parts, config):
                   f"+{gm[1]:.2f} dB, disk margin {r['disk_phase_margin_deg']:.1f} deg, state peak "
                   f"{r['controller_state_peak_pu']:.3f} pu (limit 2)")
             # build_schedule refuses a design that is unstable (float or Q5.22) or whose states leave
-            # Q1.22 (control_cli._check_scheduled): asserting those figures here could not fail.
+            # Q1.22 (control_cli._check_accepted): asserting those figures here could not fail.
             # Independent of that analysis: the loop closed anew from the written matrices.
             rho = _written_loop_radius(docs, name, r["speed_rpm"], parts)
             print(f"  written controller.json matrices, loop closed here: spectral radius {rho:.6f} "

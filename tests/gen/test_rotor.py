@@ -528,7 +528,7 @@ def test_bad_config_real_process(tmp_path):
 def test_cli_json_and_table(capsys):
     assert gen_main(["rotor", "--json"]) == 0
     data = json.loads(capsys.readouterr().out)
-    for key in ("mass_kg", "ip_kgm2", "id_kgm2", "free_free_hz", "nodes", "stations", "paper",
+    for key in ("mass_kg", "ip_kgm2", "id_kgm2", "free_free_hz", "nodes", "stations", "targets",
                 "difference_percent", "calibration"):
         assert key in data
     assert data["nodes"] == 21 and len(data["free_free_hz"]) == 4
