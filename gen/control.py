@@ -210,6 +210,7 @@ def analyse_controller(ctrl: Controller, parts: Parts) -> dict:
     out["quantised"] = {"closed_loop_stable": bool(rho_q < 1.0), "spectral_radius": rho_q,
                         "nonzero_coefficients": q.nonzero_coefficients(),
                         "max_abs_coefficient": float(max(np.max(np.abs(m)) for m in (q.A, q.B, q.C, q.D))),
+                        "state_scaling": ctrl.state_scaling,
                         **quantisation_report(ctrl.system, q, out["spectral_radius"], rho_q)}
     # The paper's tests (section VII), linear.
     U, names = scenario_inputs(ctrl.spec, plant.system.B.shape[1] - 4)
@@ -290,6 +291,7 @@ def analyse_at_speed(ctrl: Controller, parts: Parts) -> dict:
     out["quantised"] = {"closed_loop_stable": bool(rho_q < 1.0), "spectral_radius": rho_q,
                         "nonzero_coefficients": q.nonzero_coefficients(),
                         "max_abs_coefficient": float(max(np.max(np.abs(m)) for m in (q.A, q.B, q.C, q.D))),
+                        "state_scaling": ctrl.state_scaling,
                         **quantisation_report(ctrl.system, q, out["spectral_radius"], rho_q)}
     if out["closed_loop_stable"]:
         U, _ = scenario_inputs(ctrl.spec, plant.system.B.shape[1] - 4)

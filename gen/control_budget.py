@@ -4,7 +4,7 @@ the sample. Part of the controller design (gen/control.py)."""
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -78,10 +78,11 @@ def fit_state_scaling(ctrl: Controller, plant: StateSpace) -> Controller:
     over = peak_c > STATE_PEAK_TARGET_PU
     shift = np.zeros(len(peak_c))
     shift[over] = np.ceil(np.log2(peak_c[over] / STATE_PEAK_TARGET_PU))
-    scaled = scale_states(ctrl, 2.0 ** -shift)
+    scaled = replace(scale_states(ctrl, 2.0 ** -shift), state_scaling="test peaks")
     if _largest_coefficient(scaled.system) <= COEFFICIENT_LIMIT:
         return scaled
-    return scale_states(ctrl, 2.0 ** coefficient_fitting_shifts(ctrl.system, peak_c, ctrl.name))
+    return replace(scale_states(ctrl, 2.0 ** coefficient_fitting_shifts(ctrl.system, peak_c, ctrl.name)),
+                   state_scaling="coefficient fit")
 
 
 # Coefficients are kept this far inside Q5.22's +-32 by the model-chosen scaling (a headroom of
@@ -114,7 +115,8 @@ def coefficient_fitting_shifts(sys: StateSpace, peak: np.ndarray, what: str,
     """
     A, B, C, D = (np.abs(np.asarray(m, dtype=float)) for m in (sys.A, sys.B, sys.C, sys.D))
     n = A.shape[0]
-    fix = "the design is too stiff for the fixed-point formats: soften its weights (python -m gen design)"
+    fix = ("the design is unstable or too stiff for the fixed-point formats: soften its weights "
+           "(python -m gen design searches them)")
     for label, m in (("A (diagonal)", np.diag(A)), ("D", D.ravel())):   # no scaling changes these
         if m.size and np.max(m) >= Q_COEFFICIENT.max_value:
             raise BudgetError("controller.toml", what, f"coefficient {label} = {np.max(m):.4g} is outside "
@@ -137,7 +139,8 @@ def coefficient_fitting_shifts(sys: StateSpace, peak: np.ndarray, what: str,
     upper = np.where(peak > 0, np.minimum(upper, floor_log2(STATE_PEAK_TARGET_PU / np.where(peak > 0, peak, 1.0))),
                      upper)
     c_max = np.max(C, axis=0, initial=0.0)
-    lower = np.where(c_max > limit, np.ceil(np.log2(np.where(c_max > 0, c_max, 1.0) / limit)), -np.inf)
+    # |C_j| 2^-s_j <= limit for every s_j: a lower bound on each state with an output coefficient
+    lower = np.where(c_max > 0, np.ceil(np.log2(np.where(c_max > 0, c_max, 1.0) / limit)), -np.inf)
     W[n, :n] = upper
     W[:n, n] = np.where(np.isfinite(lower), -lower, np.inf)
     dist = np.full(n + 1, np.inf)

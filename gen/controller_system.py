@@ -26,6 +26,9 @@ class Controller:
     output_base: np.ndarray
     compensation: dict | None = None   # linearised inverse: i_c = force_gain F_r - position_gain x_b
     prefilter_states: int = 0
+    # how state_scale was chosen (gen.control_budget.fit_state_scaling): "test peaks" (states within
+    # 1 pu in the step tests) or "coefficient fit" (also every coefficient within Q5.22)
+    state_scaling: str = "none"
 
 
 def regulator_substitution(model: DesignModel, regulator: str) -> tuple[np.ndarray, np.ndarray]:
