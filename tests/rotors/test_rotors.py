@@ -27,7 +27,7 @@ import pytest
 ROOT = Path(__file__).resolve().parents[2]
 ROTOR = os.environ.get("AMB_ROTOR", "long_soft")
 WORK = Path(os.environ.get("AMB_ROTORS_WORK", ROOT / "build" / "rotors")) / ROTOR
-HIL_BENCH = os.environ.get("AMB_HIL_BENCH", str(ROOT / "build" / "host" / "bench" / "hil_bench"))
+HIL_BENCH = os.environ.get("AMB_HIL_BENCH", str(ROOT / "build" / "hil_bench"))
 FLEXIBLE = ("flexible_balanced", "flexible_attenuating", "flexible_compensated")
 # (scenario, controller or None for the scenario's own)
 RUNS = [("step", None), ("disturbance", None), ("rigid", None), ("compensation", None)] + \
@@ -67,12 +67,9 @@ def bench(model: Path, scenario: str, controller: str | None) -> dict:
 
 
 def runs_of(report: dict) -> list[dict]:
-    """The report and, for `compensation`, its uncompensated half too."""
-    out = [report]
-    for key in ("uncompensated", "compensation_off"):
-        if isinstance(report.get(key), dict) and "stable" in report[key]:
-            out.append(report[key])
-    return out
+    """The runs of a report: `compensation` holds two (``runs``: compensated and uncompensated)."""
+    runs = report.get("runs")
+    return list(runs.values()) if isinstance(runs, dict) and runs else [report]
 
 
 def accepted(model: Path, variant: str) -> dict:
@@ -91,7 +88,7 @@ def accepted(model: Path, variant: str) -> dict:
 def test_bench_runs_what_gen_accepts(model, scenario, controller):
     report = bench(model, scenario, controller)
     for run in runs_of(report):
-        variant = run.get("controller") or run.get("variant")
+        variant = run["variant"]
         acc = accepted(model, variant)
         print(f"GATE rotor {ROTOR}, {scenario}, {variant}: gen accepts {acc['stable_with_margin']} (worst "
               f"spectral radius {acc['worst_radius']:.6f} <= {acc['margin']}); bench stable {run['stable']}, "
