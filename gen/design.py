@@ -21,7 +21,7 @@ it is), then tries random candidates (log-uniform factors on each searched value
 ``seed``: same config, same design) and then a pattern search from the best of them, up to
 ``evaluations`` candidates in all; each is screened at standstill before the other speeds. It
 stops at the first candidate that meets every spec. It prints a table per variant while it searches; with ``--write`` it
-writes the chosen values into DIR/controller.toml (only the searched keys change). A spec no
+writes the chosen values into DIR/controller.toml (only the values that changed). A spec no
 candidate meets is one line naming the spec, the best value reached and what to relax (exit 2).
 """
 from __future__ import annotations
@@ -371,8 +371,13 @@ def rewrite_variant(text: str, variant: str, values: dict) -> str:
         pat = re.compile(rf"^(\s*{re.escape(key)}\s*=\s*)([^#]*?)(\s*(#.*)?)$")
         for i in range(start + 1, end):
             m = pat.match(lines[i])
-            if m:
-                lines[i] = m.group(1) + new + (("  " + m.group(4)) if m.group(4) else "")
+            if m:   # the comment stays where it was (the value padded to the old one's width)
+                comment = m.group(4) or ""
+                width = len(m.group(2)) + len(m.group(3)) - len(comment)
+                if comment:
+                    lines[i] = m.group(1) + (new.ljust(width) if len(new) < width else new + " ") + comment
+                else:
+                    lines[i] = m.group(1) + new
                 break
         else:
             last = max(i for i in range(start, end) if lines[i].strip())
@@ -394,7 +399,10 @@ def run(args) -> int:
         path = Path(args.config_dir) / "controller.toml"
         text = path.read_text()
         for name, ev in chosen.items():
-            text = rewrite_variant(text, name, {k: float(getattr(ev.spec, k)) for k in searched_keys(ev.spec)})
+            configured = designer.cc.variants[name]
+            changed = {k: float(getattr(ev.spec, k)) for k in searched_keys(ev.spec)
+                       if getattr(ev.spec, k) != getattr(configured, k)}
+            text = rewrite_variant(text, name, changed)
         write_output(path, text)
         print(f"gen design: wrote {', '.join(chosen)} into {path}")
     return 0
