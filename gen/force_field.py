@@ -26,6 +26,7 @@ Both x and y axes of both bearings use the same law (differential pairs, no cros
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 
 import numpy as np
@@ -60,9 +61,29 @@ BENCH_PLANT_KEYS = {
     "current_loop": ("modulation_delay",),
     "touchdown": ("enabled", "stiffness_n_per_m", "damping_n_s_per_m"),
     "gravity": ("enabled", "acceleration_m_s2"),
-    "unbalance": ("station", "mass_eccentricity_kg_m", "phase_deg"),
+    "unbalance": ("station", "mass_eccentricity_kg_m", "balance_grade_mm_s", "reference_speed_rpm", "mass_share",
+                  "phase_deg"),
     "force_field": ("points", "current_range_pu", "position_range_pu"),
 }
+
+
+GRADE_KEYS = ("balance_grade_mm_s", "reference_speed_rpm", "mass_share")
+
+
+def _mass_eccentricity(t: Table, act) -> float:
+    """An [[unbalance]] entry's U (kg m): given as ``mass_eccentricity_kg_m``, or from a balance
+    grade (ISO 21940: e Omega = G at the reference speed) and the share of the rotor's mass (the
+    rotor model's, through the actuator): U = share x m x G / Omega_ref."""
+    grade = [k for k in GRADE_KEYS if t.has(k)]
+    if t.has("mass_eccentricity_kg_m"):
+        if grade:
+            raise ConfigError(t.path, t.field(grade[0]), "give mass_eccentricity_kg_m or a balance grade "
+                              f"({', '.join(GRADE_KEYS)}), not both")
+        return t.number("mass_eccentricity_kg_m", nonnegative=True, hi=1.0)
+    g = t.number("balance_grade_mm_s", nonnegative=True, hi=1000.0) * 1e-3
+    omega = t.number("reference_speed_rpm", positive=True, hi=1e5) * 2.0 * math.pi / 60.0
+    share = t.number("mass_share", nonnegative=True, hi=1.0)
+    return share * act.params.rotor_mass_kg * g / omega
 
 
 def load_bench_plant(path: Path | str, act, clock_hz: float) -> dict:
@@ -102,8 +123,7 @@ def load_bench_plant(path: Path | str, act, clock_hz: float) -> dict:
     for t in root.tables("unbalance"):
         t.only_known(BENCH_PLANT_KEYS["unbalance"])
         station = t.string("station", choices=STATIONS)
-        unbalance.append({"station": station,
-                          "mass_eccentricity_kg_m": t.number("mass_eccentricity_kg_m", nonnegative=True, hi=1.0),
+        unbalance.append({"station": station, "mass_eccentricity_kg_m": _mass_eccentricity(t, act),
                           "phase_deg": t.number("phase_deg", lo=-360.0, hi=360.0)})
     if len(unbalance) > 4:
         raise ConfigError(path, "unbalance", f"{len(unbalance)} entries; at most 4 (one per station)")

@@ -220,3 +220,23 @@ def test_design_that_cannot_meet_a_spec_names_it_and_writes_nothing(tmp_path):
     assert "raise design.spectral_radius_max" in r.stderr
     assert (d / "controller.toml").read_text() == text
     assert "rigid: searching" in r.stdout and "fails spectral_radius_max" in r.stdout
+
+
+@pytest.mark.unit
+def test_unbalance_from_the_balance_grade_and_the_rotors_mass(tmp_path):
+    """bench_plant.toml gives the unbalance as a balance grade: U follows the rotor model's mass."""
+    import math
+    from gen.actuator import load_actuator
+    from gen.force_field import load_bench_plant
+
+    d = own_config(tmp_path, "overhung_disc")
+    act = load_actuator(d / "actuator.toml")
+    got = load_bench_plant(d / "bench_plant.toml", act, 1e8)["unbalance"]
+    want = 0.5 * act.params.rotor_mass_kg * 2.5e-3 / (3000.0 * 2 * math.pi / 60)
+    assert [u["mass_eccentricity_kg_m"] for u in got] == [pytest.approx(want, rel=1e-15)] * 2
+    assert abs(act.params.rotor_mass_kg - 63.0) < 0.1
+    text = (d / "bench_plant.toml").read_text().replace("mass_share = 0.5\n", "mass_share = 0.5\nmass_eccentricity_kg_m = 1e-4\n", 1)
+    (d / "bench_plant.toml").write_text(text)
+    with pytest.raises(ConfigError) as err:
+        load_bench_plant(d / "bench_plant.toml", act, 1e8)
+    assert "not both" in str(err.value) and err.value.field.startswith("unbalance")
