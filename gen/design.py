@@ -80,7 +80,6 @@ class Evaluation:
     peak_current_pu: float | None = None
     peak_per_pu_force: float | None = None
     min_flexible_damping: float | None = None
-    speeds_checked: int = 0
     error: str = ""                     # a design that failed outright (budget, numerics)
     violations: dict | None = None
 
@@ -99,8 +98,6 @@ class Evaluation:
                 total += 1000.0 * max(0.0, value - limit) + (1.0 if value >= 1.0 else 0.0)
             else:
                 total += max(0.0, value / limit - 1.0) if limit > 0 else 1.0
-            if name != "spectral_radius_max" and value <= limit:
-                total += 1e-3
         return total
 
 
@@ -139,7 +136,7 @@ class Designer:
         from gen import sensitivity as sens
         from gen.config import ConfigError as CE
 
-        ctl, specs = self.ctl, self.specs
+        ctl = self.ctl
         ev = Evaluation(spec)
         violations: dict = {}
         worst = (-1.0, "")
@@ -159,7 +156,6 @@ class Designer:
                 rho = ctl.spectral_radius(ctl.closed_loop(plant, q, G).A)
                 if rho > worst[0]:
                     worst = (rho, f"{plant_name} plant, {speed:g} rpm")
-            ev.speeds_checked += 1
             if speed == 0.0:
                 cl = ctl.closed_loop(parts.plant.system, ctrl.system, G)
                 U, _ = ctl.scenario_inputs(ctrl.spec, parts.plant.system.B.shape[1] - 4)

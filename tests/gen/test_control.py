@@ -258,10 +258,10 @@ def test_determinism(parts, config):
      "rigid.prefilter_notch_modes"),
     ("prefilter_notch_modes = [1]", "prefilter_notch_scale = 0.1\nprefilter_notch_modes = [1]",
      "rigid.prefilter_notch_scale"),
-    ("[schedule]", "[design]\nsensitivity_zone = \"C\"\n\n[schedule]", "design.sensitivity_zone"),
-    ("[schedule]", "[design]\nevaluations = 0\n\n[schedule]", "design.evaluations"),
-    ("[schedule]", "[design]\nspectral_radius_max = 1.5\n\n[schedule]", "design.spectral_radius_max"),
-    ("[schedule]", "[design]\nmargin = 1\n\n[schedule]", "design.margin"),
+    ('sensitivity_zone = "B"', 'sensitivity_zone = "C"', "design.sensitivity_zone"),
+    ("evaluations = 60", "evaluations = 0", "design.evaluations"),
+    ("spectral_radius_max = 0.99995", "spectral_radius_max = 1.5", "design.spectral_radius_max"),
+    ("seed = 1 ", "margin = 1 ", "design.margin"),
     ("flexible_modes_per_plane = 4", "flexible_modes_per_plane = 4.5", "flexible_balanced.flexible_modes_per_plane"),
 ])
 def test_bad_config_names_the_field(tmp_path, old, new, field):

@@ -200,7 +200,7 @@ def test_design_bad_input_is_one_line_and_exit_2(tmp_path):
     assert r.returncode == 2 and r.stderr.count("\n") == 1 and "flexible_nonsense" in r.stderr
     d = own_config(tmp_path, "long_soft")
     before = (d / "controller.toml").read_text()
-    (d / "controller.toml").write_text(before + "\n[design]\nevaluations = -3\n")
+    (d / "controller.toml").write_text(before.replace("evaluations = 60", "evaluations = -3"))
     r = gen("design", "--config-dir", str(d), "--write")
     assert r.returncode == 2 and "design.evaluations" in r.stderr and r.stderr.count("\n") == 1
 
@@ -211,7 +211,7 @@ def test_design_that_cannot_meet_a_spec_names_it_and_writes_nothing(tmp_path):
     closed loop is unstable (mode 1 at 168 Hz), so the spec named is the spectral radius, with the
     best value reached and what to relax; --write leaves controller.toml alone."""
     d = own_config(tmp_path, "long_soft")
-    text = (d / "controller.toml").read_text() + "\n[design]\nevaluations = 1\n"
+    text = (d / "controller.toml").read_text().replace("evaluations = 60", "evaluations = 1")
     (d / "controller.toml").write_text(text)
     r = gen("design", "--config-dir", str(d), "--variant", "rigid", "--write")
     print(r.stdout, r.stderr)
