@@ -526,9 +526,11 @@ def parse_rotor_config(data: dict, path: Path | str, overrides: dict[str, float]
         for key in FIT_FREQUENCIES:
             if ft.has(key):
                 targets[key] = tuple(ft.numbers(key, positive=True))
-    if unknowns and f"frequencies_{target}_hz" not in targets and not any(k in targets for k in FIT_TOTALS):
-        raise ConfigError(path, "fit", f"parameters are marked fit = true but [fit] gives no target to fit them "
-                          f"to (add mass_kg, ip_kgm2, id_kgm2 or frequencies_{target}_hz)")
+    fitted = sum(k in targets for k in ("mass_kg", "ip_kgm2", "id_kgm2")) + len(targets.get(f"frequencies_{target}_hz", ()))
+    if unknowns and fitted < len(unknowns):
+        raise ConfigError(path, "fit", f"{len(unknowns)} parameters are marked fit = true but [fit] gives "
+                          f"only {fitted} target(s) to fit them to; "
+                          f"add mass_kg, ip_kgm2, id_kgm2 or frequencies_{target}_hz, or fix some parameters")
     unused = [u.name for u in unknowns if u.name not in res.used]
     if unused:
         raise ConfigError(path, f"parameters.{unused[0]}", "marked fit = true but used nowhere (use it or drop it)")

@@ -494,7 +494,8 @@ def _written_loop_radius(docs: dict, name: str, speed_rpm: float, parts) -> floa
     u = C_c x_c + D_c y, x_c' = A_c x_c + B_c y, y = C_p x_p (G: the compensation's input map)."""
     if speed_rpm == 0.0:   # designed again, without its analysis (the figures checked against)
         from unittest import mock
-        with mock.patch.object(ctl, "analyse_controller", lambda ctrl, parts: {}):
+        with mock.patch.object(ctl, "analyse_controller", lambda ctrl, parts: {}), \
+                mock.patch.object(control_cli, "_check_accepted", lambda *args: None):   # it reads the analysis
             doc = control_cli.build_controllers(CONFIG_DIR, only=name, parts=parts)
     else:
         doc = next(d for s, d in docs.items() if float(s) == speed_rpm)

@@ -152,7 +152,7 @@ def test_gen_rotor_compares_with_the_configs_targets(tmp_path):
     bad = tmp_path / "rotor.toml"
     bad.write_text(text[:start] + text[end:])
     r = gen("rotor", "--config", str(bad))
-    assert r.returncode == 2 and r.stderr.count("\n") == 1 and "fit" in r.stderr and "no target" in r.stderr
+    assert r.returncode == 2 and r.stderr.count("\n") == 1 and "fit" in r.stderr and "only 0 target" in r.stderr
 
 
 @pytest.mark.unit
