@@ -160,13 +160,15 @@ def valid_controller(path: Path, work: Path, variant: str | None = None):
     3-9 s a variant) is left out: it reads the designed controller, not the config."""
     from unittest import mock
 
-    from gen import control
+    from gen import control, control_cli
     from gen.control import load_controller_config
     from gen.control_cli import build_controllers
     cc = load_controller_config(path)
     names = list(cc.variants)
     only = variant if variant in cc.variants else names[0]
-    with mock.patch.object(control, "analyse_controller", lambda ctrl, parts: {}):
+    # the acceptance check (stable, quantised stable, states in Q1.22) reads that analysis: out too
+    with mock.patch.object(control, "analyse_controller", lambda ctrl, parts: {}), \
+            mock.patch.object(control_cli, "_check_accepted", lambda *args: None):
         doc = build_controllers(path.parent, only=only)
     json.dumps(doc, allow_nan=False)   # controller.json must be strict JSON for the C++ loaders
     entry = doc[only]
@@ -362,7 +364,7 @@ def _parse_only(config: str):
             "hardware.toml": load_contract}[config]
 
 
-# At least this many keys per config (the real configs have 138, 33, 9, 70, 33, 12; Ts and the clock left
+# At least this many keys per config (the real configs have 146, 32, 9, 77, 37, 16; Ts and the clock left
 # plant.toml for config/hardware.toml): a walk that finds fewer has lost the document and would
 # pass on nothing.
 MIN_KEYS = {"rotor.toml": 100, "actuator.toml": 25, "plant.toml": 8, "controller.toml": 50, "bench_plant.toml": 25,
