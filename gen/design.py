@@ -48,6 +48,7 @@ LIMITS = {"max_displacement_pu": (1e-3, 1.0), "max_rigid_velocity_pu": (1e-3, 10
           "prefilter_notch_scale": (0.5, 2.0)}
 # First step factors of the pattern search (1.5 for the others): a notch moves by a few per cent.
 PATTERN_STEPS = {"prefilter_notch_scale": 1.03}
+MAX_PATTERN_STEP = 4.0
 ZONE_PEAK = {"A": "A_B", "B": "B_C"}     # the zone's upper limit in gen.sensitivity.ZONE_LIMITS
 
 
@@ -215,9 +216,9 @@ class Designer:
 
     def design_variant(self, name: str, balanced_damping: float | None) -> Evaluation:
         """The configured values first; then random candidates around them (half the budget);
-        then a pattern search from the best so far: each searched value up and down by a factor
-        (halved towards 1 when no step helps), a step kept when it brings the candidate closer to
-        the specs (or, once every spec is met, lowers the displacement per pu force)."""
+        then a pattern search from the best so far: each searched value in turn up and down by its
+        step factor, a step kept when it brings the candidate closer to the specs (the step then
+        doubles, in log scale, up to 4x), a value whose steps both fail has its step halved."""
         spec = self.cc.variants[name]
         keys = searched_keys(spec)
         specs = self.specs
@@ -250,24 +251,24 @@ class Designer:
                     best = ev
                 if best.feasible:
                     break
+            # pattern search, one value at a time: a step that helps is kept and doubled (in log
+            # scale) for the next try of that value, a value whose steps both fail has its step halved
             steps = {k: PATTERN_STEPS.get(k, 1.5) for k in keys}
             while len(tried) < specs.evaluations and max(steps.values()) > 1.01 and not best.feasible:
-                improved = False
                 for k in keys:
-                    if improved:
-                        break
+                    if len(tried) >= specs.evaluations or best.feasible or steps[k] <= 1.01:
+                        continue
                     for f in (steps[k], 1.0 / steps[k]):
-                        if len(tried) >= specs.evaluations:
-                            break
                         value = _clipped(k, getattr(best.spec, k) * f)
-                        if value == getattr(best.spec, k):
+                        if value == getattr(best.spec, k) or len(tried) >= specs.evaluations:
                             continue
                         ev = run(replace(best.spec, **{k: value}))
                         if better(ev, best):
-                            best, improved = ev, True
+                            best = ev
+                            steps[k] = min(steps[k] ** 2, MAX_PATTERN_STEP)
                             break
-                if not improved:
-                    steps = {k: math.sqrt(v) for k, v in steps.items()}
+                    else:
+                        steps[k] = math.sqrt(steps[k])
         if not best.feasible:
             raise ConfigError(self.cc.path, f"design.{_failed_spec(best)}", _failure(name, best, specs))
         print(f"  chosen #{tried.index(best)}: {', '.join(f'{k} = {getattr(best.spec, k):.4g}' for k in keys)}",
