@@ -49,6 +49,7 @@ LIMITS = {"max_displacement_pu": (1e-3, 1.0), "max_rigid_velocity_pu": (1e-3, 10
 # First step factors of the pattern search (1.5 for the others): a notch moves by a few per cent.
 PATTERN_STEPS = {"prefilter_notch_scale": 1.03}
 MAX_PATTERN_STEP = 4.0
+LOWER_BOUND_SPECS = ("attenuating_damping_ratio",)   # met at or above the limit (the others at or below)
 ZONE_PEAK = {"A": "A_B", "B": "B_C"}     # the zone's upper limit in gen.sensitivity.ZONE_LIMITS
 
 
@@ -94,9 +95,12 @@ class Evaluation:
             return math.inf
         total = 0.0
         for name, (value, limit) in (self.violations or {}).items():
+            total += 1e-6               # every violated spec counts, however near its limit
             if name == "spectral_radius_max":
                 # 1e-3 of radius counts as 1, and an unstable loop is worse than any stable one
                 total += 1000.0 * max(0.0, value - limit) + (1.0 if value >= 1.0 else 0.0)
+            elif name in LOWER_BOUND_SPECS:
+                total += max(0.0, 1.0 - value / limit) if limit > 0 else 1.0
             else:
                 total += max(0.0, value / limit - 1.0) if limit > 0 else 1.0
         return total
@@ -237,8 +241,10 @@ class Designer:
             return ev
 
         def better(a: Evaluation, b: Evaluation | None) -> bool:
-            if b is None:
+            if b is None or (a.feasible and not b.feasible):
                 return True
+            if b.feasible and not a.feasible:
+                return False
             if a.feasible and b.feasible:
                 return a.peak_per_pu_force < b.peak_per_pu_force
             return a.badness(specs) < b.badness(specs)

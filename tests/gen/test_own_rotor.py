@@ -240,3 +240,21 @@ def test_unbalance_from_the_balance_grade_and_the_rotors_mass(tmp_path):
     with pytest.raises(ConfigError) as err:
         load_bench_plant(d / "bench_plant.toml", act, 1e8)
     assert "not both" in str(err.value) and err.value.field.startswith("unbalance")
+
+
+@pytest.mark.unit
+def test_a_candidate_meeting_every_spec_beats_any_that_does_not():
+    """The search's order: violations of an upper-bound spec (the radius) and of a lower-bound one
+    (the attenuating variant's damping ratio) both count, and a feasible candidate scores 0."""
+    from gen.control_config import DesignSpecs
+    from gen.design import Evaluation
+
+    specs = DesignSpecs()
+    ok = Evaluation(None, violations={})
+    near = Evaluation(None, violations={"attenuating_damping_ratio": (0.956, 1.0)})
+    far = Evaluation(None, violations={"attenuating_damping_ratio": (0.5, 1.0)})
+    unstable = Evaluation(None, violations={"spectral_radius_max": (1.0001, 0.99995)})
+    failed = Evaluation(None, error="at 0 rpm: budget")
+    assert ok.feasible and not near.feasible
+    assert ok.badness(specs) == 0.0 < near.badness(specs) < far.badness(specs) < unstable.badness(specs)
+    assert failed.badness(specs) == float("inf")
