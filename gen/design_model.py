@@ -123,6 +123,9 @@ def prefilter_discrete(spec: "VariantSpec", ts: float) -> tuple[np.ndarray, ...]
     if spec.prefilter == "lowpass":
         sections = _butterworth_sections(spec.prefilter_order, warp(spec.prefilter_cutoff_hz))
     elif spec.prefilter == "notch_lowpass":
+        if spec.prefilter_notch_modes and not spec.prefilter_notch_hz:
+            raise ValueError(f"{spec.name}: the notches of prefilter_notch_modes are not placed yet "
+                             "(gen.control.notches_from_rotor places them from the rotor model)")
         sections = [_notch_section(warp(f), spec.prefilter_notch_depth_damping, spec.prefilter_notch_damping)
                     for f in spec.prefilter_notch_hz]
         rest = spec.prefilter_order - 2 * len(spec.prefilter_notch_hz)

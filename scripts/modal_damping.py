@@ -19,7 +19,9 @@ SVD-truncated):
    ``fit_quality`` is the fraction of the window's energy that the fit reproduces (1 - |residual|^2 /
    |signal|^2); ``damping_ratio_spread`` is the change of the identified damping between the first
    and the last two thirds of the window, each fitted alone (its pole nearest the whole window's): a
-   second, independent confidence figure.
+   second, independent confidence figure;
+4. steps 1-3 repeated over windows that end N_TAU = 3 ... 5 time constants of that pole after the
+   start: the result is the window with the median damping, and the median spread (window_family).
 
 Why not the logarithmic decrement: in the flexible variants a bending mode appears in the loop as
 two close poles (the plant mode and its observer image, e.g. 392 and 401 Hz for the 2nd mode):
@@ -68,7 +70,13 @@ KEEP = (0.85, 1.15)        # poles kept as the mode's, x the open-loop frequency
 ORDER = 12                 # pencil model order (complex poles: 6 conjugate pairs in the band's reach)
 MIN_WINDOW_S = 0.03
 MIN_SAMPLES = 300          # decimate no further than this many samples in the window
-N_TAU = 4.0                # window: at most this many time constants of the mode (e^-4 = 1.8 %)
+# The window ends these many time constants of the mode after its start (e^-4 = 1.8 %): a family,
+# not one end. Where the band holds more than the mode's pole (flexible_attenuating's 1st mode: an
+# observer pole at 170 Hz, the mode at 192 Hz and a heavily damped pole at 200 Hz), how the pencil
+# splits them between the two sub-windows depends on where the window ends: one end at 4 tau gave
+# a spread of 0.0037 or 0.0147 for a 0.075 Hz move of a notch at 1.7 kHz, and 3.75 tau failed
+# where 4 tau passed. The median over the family is what such a move does not flip.
+N_TAU = (3.0, 3.5, 4.0, 4.5, 5.0)
 # An identification is "confident" when the fit reproduces the window (fit_quality) and the two
 # overlapping sub-windows agree (damping_ratio_spread): within 20 % of the damping, plus 1e-4 for
 # the lightest modes (a tenth of the 2nd bending mode's structural damping, 5.5e-4... of Table II's
@@ -200,6 +208,33 @@ def identify(t: np.ndarray, y: np.ndarray, f0: float, t_start: float, t_end: flo
     return whole
 
 
+def window_family(t: np.ndarray, y: np.ndarray, f0: float, t_start: float, first: dict) -> dict:
+    """The identification refitted over the windows of N_TAU time constants of the mode ``first``
+    found (past them the mode is at the quantisation / noise floor and only biases the fit): the
+    window whose damping is the family's median (the lower one of an even count), with the
+    family's median spread, and every window's figures in ``windows``. ``first`` itself when the
+    record is too short for any of them."""
+    tau = 1.0 / (first["damping_ratio"] * 2 * math.pi * first["frequency_hz"])
+    family = []
+    for n_tau in N_TAU:
+        end = t_start + max(MIN_WINDOW_S, n_tau * tau)
+        r = identify(t, y, f0, t_start, end) if end < t[-1] else None
+        if r is not None and r["damping_ratio"] > 0.0:
+            family.append((n_tau, r))
+    if not family:
+        return first
+    by_damping = sorted(family, key=lambda item: item[1]["damping_ratio"])
+    chosen = dict(by_damping[(len(by_damping) - 1) // 2][1])
+    # A window whose sub-window fits found no pole counts as no agreement (an infinite spread).
+    spreads = sorted(math.inf if r["damping_ratio_spread"] is None else r["damping_ratio_spread"] for _, r in family)
+    median_spread = spreads[(len(spreads) - 1) // 2]
+    chosen["damping_ratio_spread"] = None if math.isinf(median_spread) else median_spread
+    chosen["windows"] = [{"n_tau": n_tau, "window_s": r["window_s"], "damping_ratio": r["damping_ratio"],
+                          "damping_ratio_spread": r["damping_ratio_spread"], "fit_quality": r["fit_quality"]}
+                         for n_tau, r in family]
+    return chosen
+
+
 def identify_run(csv: dict, report: dict, model_dir: Path, settle_s: float = SETTLE_S,
                  max_mode: int | None = None) -> list[dict]:
     """``modal_damping`` of a run: one entry per plane and bending mode with a CSV column (1-4, and
@@ -229,19 +264,14 @@ def identify_run(csv: dict, report: dict, model_dir: Path, settle_s: float = SET
             excited = rms.get((plane, n), 0.0) > EXCITED_FRACTION * max(rms.get((p, n), 0.0) for p in PLANES)
             r = identify(t, csv[name], f0, event + settle_s) if excited else None
             if r is not None and r["damping_ratio"] > 0.0:
-                # Refit over N_TAU time constants of the mode found: past them the mode is at the
-                # quantisation / noise floor and only biases the fit.
-                tau = 1.0 / (r["damping_ratio"] * 2 * math.pi * r["frequency_hz"])
-                end = event + settle_s + max(MIN_WINDOW_S, N_TAU * tau)
-                if end < t[-1]:
-                    r = identify(t, csv[name], f0, event + settle_s, end) or r
+                r = window_family(t, csv[name], f0, event + settle_s, r)
             if r is not None:
                 r["confident"] = bool(r["fit_quality"] >= MIN_FIT_QUALITY and r["damping_ratio_spread"] is not None
                                       and r["damping_ratio_spread"] <= SPREAD_REL * abs(r["damping_ratio"]) + SPREAD_ABS)
             entry = {"mode": n, "plane": plane, "open_loop_hz": f0, "structural_damping_ratio": zeta_ol, "excited": excited,
                      "frequency_hz": None, "damping_ratio": None, "fit_quality": None,
                      "damping_ratio_spread": None, "confident": False, "window_s": None, "rms_um": None,
-                     "poles": []}
+                     "poles": [], "windows": []}
             if r is not None:
                 entry.update(r)
             out.append(entry)

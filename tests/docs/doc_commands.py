@@ -52,6 +52,7 @@ LONG = [
     (re.compile(r"^scripts/(test|run|setup|configure)\.sh\b"), "set-up and the whole suite"),
     (re.compile(r"^scripts/(fuzz_cli|build_speed|bench_speed|soak|portability_check)\.sh\b"), "minutes"),
     (re.compile(r"^\.venv/bin/python -m gen build\b"), "rewrites the model the tests run on"),
+    (re.compile(r"^\.venv/bin/python -m gen design\b"), "searches controller weights for minutes"),
     (re.compile(r"^\.venv/bin/python -m campaign run (?!campaigns/small\.toml)"), "a campaign of minutes"),
     (re.compile(r"--realtime\b"), "runs at wall-clock pace"),
     (re.compile(r"^(AMB_FUZZ_SCALE=\S+ .*|tests/fuzz/cli_fuzz\.py\b.*)"), "a fuzzer's long form"),

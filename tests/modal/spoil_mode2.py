@@ -39,7 +39,7 @@ def main(argv=None) -> int:
     ap.add_argument("--what", choices=["observer", "regulator"], default="observer")
     args = ap.parse_args(argv)
     from gen.control import (assemble_controller, design_model, kalman_design, load_controller_config, load_parts,
-                             lq_design, scale_states)
+                             lq_design, notches_from_rotor, scale_states)
     from gen.controller_programs import write_artefacts
 
     config = ROOT / "config"
@@ -47,8 +47,8 @@ def main(argv=None) -> int:
         shutil.rmtree(args.out)
     shutil.copytree(args.model, args.out, symlinks=False)
     cc = load_controller_config(config / "controller.toml")
-    spec = cc.variants[args.variant]
     parts = load_parts(config)
+    spec = notches_from_rotor(cc.variants[args.variant], parts)
     modal = parts.modal(spec.flexible_modes_per_plane)
     model = design_model(modal, parts.actuator, parts.rotor.stations, parts.cfg, spec, parts.input_delay_s)
     lq = lq_design(model, spec, parts.cfg.ts_s)
