@@ -204,8 +204,11 @@ def test_state_scaling_keeps_the_transfer_function(designs, parts):
 
 
 @pytest.mark.unit
-def test_prefilter_unity_dc_gain_and_notch(config):
-    spec = config.variants["rigid"]
+def test_prefilter_unity_dc_gain_and_notch(config, parts):
+    # The notch by mode index, placed from the rotor model as gen places it (unplaced, the filter
+    # would have no notch to test).
+    spec = ctl.notches_from_rotor(config.variants["rigid"], parts)
+    assert spec.prefilter == "notch_lowpass" and spec.prefilter_notch_hz
     A, B, C, D = ctl.prefilter_discrete(spec, 5e-5)
     assert A.shape == (4, 4)
 
