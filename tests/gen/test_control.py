@@ -204,8 +204,11 @@ def test_state_scaling_keeps_the_transfer_function(designs, parts):
 
 
 @pytest.mark.unit
-def test_prefilter_unity_dc_gain_and_notch(config):
-    spec = config.variants["rigid"]
+def test_prefilter_unity_dc_gain_and_notch(config, parts):
+    # The notch by mode index, placed from the rotor model as gen places it (unplaced, the filter
+    # would have no notch to test).
+    spec = ctl.notches_from_rotor(config.variants["rigid"], parts)
+    assert spec.prefilter == "notch_lowpass" and spec.prefilter_notch_hz
     A, B, C, D = ctl.prefilter_discrete(spec, 5e-5)
     assert A.shape == (4, 4)
 
@@ -248,7 +251,20 @@ def test_determinism(parts, config):
     ("lanes = 1", "lanes = 3", "budget.lanes"),
     ("lanes = 1 ", "program_depth = 3000\nlanes = 1 ", "budget.program_depth"),
     ("max_control_pu = 1.0", "max_contrl_pu = 1.0", "rigid.max_contrl_pu"),
-    ("prefilter_notch_hz = [193.7]", "prefilter_notch_hz = []", "rigid.prefilter_notch_hz"),
+    ("prefilter_notch_modes = [1]", "prefilter_notch_modes = []", "rigid.prefilter_notch_modes"),
+    ("prefilter_notch_modes = [1]", "prefilter_notch_modes = [0]", "rigid.prefilter_notch_modes"),
+    ("prefilter_notch_modes = [1]", "prefilter_notch_modes = [13]", "rigid.prefilter_notch_modes"),
+    ("prefilter_notch_modes = [1]", "prefilter_notch_modes = [1.5]", "rigid.prefilter_notch_modes"),
+    ("prefilter_notch_modes = [1]", 'prefilter_notch_modes = "first"', "rigid.prefilter_notch_modes"),
+    ("prefilter_notch_modes = [1]", "prefilter_notch_modes = [1, 2, 3]", "rigid.prefilter_notch_modes"),
+    ("prefilter_notch_modes = [1]", "prefilter_notch_modes = [1]\nprefilter_notch_hz = [193.7]",
+     "rigid.prefilter_notch_modes"),
+    ("prefilter_notch_modes = [1]", "prefilter_notch_scale = 0.1\nprefilter_notch_modes = [1]",
+     "rigid.prefilter_notch_scale"),
+    ('sensitivity_zone = "B"', 'sensitivity_zone = "C"', "design.sensitivity_zone"),
+    ("evaluations = 60", "evaluations = 0", "design.evaluations"),
+    ("spectral_radius_max = 0.99995", "spectral_radius_max = 1.5", "design.spectral_radius_max"),
+    ("seed = 1 ", "margin = 1 ", "design.margin"),
     ("flexible_modes_per_plane = 4", "flexible_modes_per_plane = 4.5", "flexible_balanced.flexible_modes_per_plane"),
 ])
 def test_bad_config_names_the_field(tmp_path, old, new, field):
@@ -481,7 +497,8 @@ def _written_loop_radius(docs: dict, name: str, speed_rpm: float, parts) -> floa
     u = C_c x_c + D_c y, x_c' = A_c x_c + B_c y, y = C_p x_p (G: the compensation's input map)."""
     if speed_rpm == 0.0:   # designed again, without its analysis (the figures checked against)
         from unittest import mock
-        with mock.patch.object(ctl, "analyse_controller", lambda ctrl, parts: {}):
+        with mock.patch.object(ctl, "analyse_controller", lambda ctrl, parts: {}), \
+                mock.patch.object(control_cli, "_check_accepted", lambda *args: None):   # it reads the analysis
             doc = control_cli.build_controllers(CONFIG_DIR, only=name, parts=parts)
     else:
         doc = next(d for s, d in docs.items() if float(s) == speed_rpm)
@@ -515,7 +532,7 @@ def test_scheduled_designs_stable_at_their_own_speed(schedule, parts, config):
                   f"+{gm[1]:.2f} dB, disk margin {r['disk_phase_margin_deg']:.1f} deg, state peak "
                   f"{r['controller_state_peak_pu']:.3f} pu (limit 2)")
             # build_schedule refuses a design that is unstable (float or Q5.22) or whose states leave
-            # Q1.22 (control_cli._check_scheduled): asserting those figures here could not fail.
+            # Q1.22 (control_cli._check_accepted): asserting those figures here could not fail.
             # Independent of that analysis: the loop closed anew from the written matrices.
             rho = _written_loop_radius(docs, name, r["speed_rpm"], parts)
             print(f"  written controller.json matrices, loop closed here: spectral radius {rho:.6f} "
