@@ -35,7 +35,7 @@ import numpy as np
 
 from gen.config import ConfigError
 from gen.emit import DEFAULT_LAYOUT, compile_state_space
-from gen.fixedpoint import FormatError, Q_COEFFICIENT, Q_VARIABLE
+from gen.fixedpoint import FormatError, Q_COEFFICIENT, Q_VARIABLE, quantise
 from gen.interp_tables import bilinear_image, describe, evaluate_bilinear, write_image
 from gen.statespace import BEARING_AXES, SENSOR_AXES, StateSpace, overall_model
 
@@ -49,6 +49,8 @@ FIGURE_POINTS = 201          # grid of the table figures (per axis)
 # register generator of period 2^32 - 1) per stream; one draw sums the 4 bytes of its state
 # (Irwin-Hall: variance 4 x (2^16 - 1) / 12) and scales that to the std.
 NOISE_SUM_STD_LSB = float(np.sqrt(4 * (256 ** 2 - 1) / 12.0))
+OSCILLATOR_STATES = ("unbalance.cos", "unbalance.sin")   # the rotor angle's cos and sin (at speed)
+SPEED_FOLDER = "speed"       # speed/<rpm>/lanes4/: the program at each speed of the schedule but 0
 
 
 def _linear_pu(act) -> tuple[float, float]:
@@ -106,8 +108,31 @@ def table_figures(act, image: dict) -> dict:
     }
 
 
-def nonlinear_model(modal, act, stations: dict, cfg, h_s: float, speed_rpm: float | None = None) -> StateSpace:
-    """The emulator's discrete per-unit system at update period h_s (see the module docstring)."""
+def unbalance_oscillator(modal, stations: dict, unbalance: list[dict], speed_rpm: float, n: int, dp_rows: slice):
+    """The unbalance of a turning rotor as two more states of the program: the rotor angle's
+    (cos, sin), which turn at Omega (dz/dt = Omega [[0, -1], [1, 0]] z, an exact rotation by Omega h
+    in the ZOH), and the force U Omega^2 (cos(angle + phase), sin(angle + phase)) of every entry of
+    bench_plant.toml's [[unbalance]] at its station, as the C++ plant applies it (host/plant), in
+    the modal accelerations. Returns (A block of the 2 states, the 2 columns into the n states)."""
+    omega = float(speed_rpm) * 2.0 * np.pi / 60.0
+    cols = np.zeros((n, 2))
+    minv = np.linalg.inv(modal.mass)
+    for e in unbalance:
+        f = e["mass_eccentricity_kg_m"] * omega ** 2
+        cp, sp = np.cos(np.radians(e["phase_deg"])), np.sin(np.radians(e["phase_deg"]))
+        phx = np.asarray(modal.shape_at(stations[e["station"]], "x"), dtype=float)
+        phy = np.asarray(modal.shape_at(stations[e["station"]], "y"), dtype=float)
+        cols[dp_rows, 0] += minv @ (f * (cp * phx + sp * phy))     # the cos(angle) state
+        cols[dp_rows, 1] += minv @ (f * (-sp * phx + cp * phy))    # the sin(angle) state
+    return omega * np.array([[0.0, -1.0], [1.0, 0.0]]), cols
+
+
+def nonlinear_model(modal, act, stations: dict, cfg, h_s: float, speed_rpm: float | None = None,
+                    unbalance: list[dict] | None = None) -> StateSpace:
+    """The emulator's discrete per-unit system at update period h_s (see the module docstring).
+    At a speed other than 0 the gyroscopic term of (8) is in A, and ``unbalance`` (bench_plant.toml's
+    entries) adds the two states of :func:`unbalance_oscillator` (``OSCILLATOR_STATES``, started at
+    (1, 0): the rotor angle 0, as the C++ plant starts)."""
     m = overall_model(modal, act, stations, cfg, speed_rpm=speed_rpm)
     cont = m.continuous
     n, nm, na = len(cont.states), m.n_modes, m.n_actuator_states
@@ -133,11 +158,20 @@ def nonlinear_model(modal, act, stations: dict, cfg, h_s: float, speed_rpm: floa
     inputs = list(cont.inputs) + [f"r.{a}" for a in BEARING_AXES]
     outputs = (list(cont.outputs) + [f"i_m.{a}" for a in BEARING_AXES] + [f"x_b.{a}" for a in BEARING_AXES]
                + [f"p.{k}" for k in range(nm)])
-    si = StateSpace(cont.A, B, C, D, list(cont.states), inputs, outputs)
+    A, states, state_base = cont.A, list(cont.states), m.state_base
+    speed = cfg.speed_rpm if speed_rpm is None else speed_rpm
+    if speed != 0.0 and unbalance:
+        rot, cols = unbalance_oscillator(modal, stations, unbalance, speed, n, slice(na + nm, na + 2 * nm))
+        A = np.block([[A, cols], [np.zeros((2, n)), rot]])
+        B = np.vstack([B, np.zeros((2, B.shape[1]))])
+        C = np.hstack([C, np.zeros((C.shape[0], 2))])
+        states += list(OSCILLATOR_STATES)
+        state_base = np.concatenate([state_base, [1.0, 1.0]])
+    si = StateSpace(A, B, C, D, states, inputs, outputs)
     input_base = np.concatenate([m.input_base, np.full(nax, act.force_1pu_n)])
     output_base = np.concatenate([m.output_base, np.full(nax, act.base_current_a), np.full(nax, act.base_position_m),
                                   m.state_base[na:na + nm]])
-    return si.to_per_unit(m.state_base, input_base, output_base).zoh(h_s)
+    return si.to_per_unit(state_base, input_base, output_base).zoh(h_s)
 
 
 def converter_words(settings: dict) -> dict:
@@ -202,17 +236,57 @@ def hdl_parameters(fmt: dict) -> dict:
             "PROCESS_HOLD": fmt["noise"]["process_hold_updates"]}
 
 
-def build(config_dir: Path, speed_rpm: float | None = None) -> dict:
-    """Everything the emulator's files hold (in memory): image, program, description."""
+def oscillator_figures(speed_rpm: float, h_s: float) -> dict:
+    """What the quantised rotation of the unbalance states does (Q5.22 coefficients cos, sin of
+    Omega h, as compile_state_space rounds them): its amplitude factor per update and its relative
+    frequency error (docs/plant_emulator.md, the tolerance at speed)."""
+    wh = float(speed_rpm) * 2.0 * np.pi / 60.0 * h_s
+    c, s = (float(quantise(np.array([v]), Q_COEFFICIENT, "unbalance rotation")[0]) * Q_COEFFICIENT.lsb
+            for v in (np.cos(wh), np.sin(wh)))
+    return {"states": list(OSCILLATOR_STATES), "start_pu": [1.0, 0.0],
+            "amplitude_per_update": float(np.hypot(c, s)),
+            "frequency_error": float(np.arctan2(s, c) / wh - 1.0)}
+
+
+def _program(sys_):
+    return compile_state_space(sys_.A, sys_.B, sys_.C, sys_.D, LANES, "plant_emulator_nonlinear",
+                               layout=DEFAULT_LAYOUT, state_names=sys_.states, input_names=sys_.inputs,
+                               output_names=sys_.outputs)
+
+
+def speeds_rpm(config_dir: Path) -> tuple[float, ...]:
+    """The speeds the emulator's program is compiled at: the controller's design speeds
+    (config/controller.toml [schedule]), so that a run at any of them has both at that speed."""
+    from gen.control_config import load_controller_config
+    return tuple(load_controller_config(Path(config_dir) / "controller.toml").schedule_speeds_rpm)
+
+
+def build(config_dir: Path, speed_rpm: float | None = None, with_speeds: bool = False) -> dict:
+    """Everything the emulator's files hold (in memory): image, program (at ``speed_rpm``, else
+    plant.toml's), description; ``with_speeds``: also the program at every other speed of
+    :func:`speeds_rpm` (``"at_speed"``: {rpm: program})."""
+    from gen.force_field import load_bench_plant
     from gen.statespace_cli import _load
 
     cfg, rotor, act, modal = _load(config_dir)
     fmt = formats(config_dir)
+    unbalance = load_bench_plant(Path(config_dir) / "bench_plant.toml", act, cfg.clock_hz)["unbalance"]
     image = bilinear_image(forward_table(act))
-    sys_ = nonlinear_model(modal, act, rotor.stations, cfg, fmt["update_s"], speed_rpm)
-    program = compile_state_space(sys_.A, sys_.B, sys_.C, sys_.D, LANES, "plant_emulator_nonlinear",
-                                  layout=DEFAULT_LAYOUT, state_names=sys_.states, input_names=sys_.inputs,
-                                  output_names=sys_.outputs)
+    sys_ = nonlinear_model(modal, act, rotor.stations, cfg, fmt["update_s"], speed_rpm, unbalance)
+    program = _program(sys_)
+    at_speed, index = {}, []
+    for speed in (sorted({*speeds_rpm(config_dir), cfg.speed_rpm}) if with_speeds else ()):
+        entry = {"speed_rpm": speed, "folder": f"lanes{LANES}"}
+        if speed != cfg.speed_rpm:
+            at_speed[speed] = _program(nonlinear_model(modal, act, rotor.stations, cfg, fmt["update_s"], speed,
+                                                       unbalance))
+            entry["folder"] = f"{SPEED_FOLDER}/{speed:g}/lanes{LANES}"
+        prog = at_speed.get(speed, program)
+        entry.update(nonzero_coefficients=prog.nonzero_coefficients, cycles_predicted=prog.clocks_predicted)
+        if OSCILLATOR_STATES[0] in prog.state_names:
+            entry["unbalance_oscillator"] = {**oscillator_figures(speed, fmt["update_s"]),
+                                             "addresses": [prog.state_names.index(n) for n in OSCILLATOR_STATES]}
+        index.append(entry)
     desc = {
         "what": "nonlinear plant emulator (hdl/plant_emulator_nonlinear.sv): ZOH state space + forward force table",
         **fmt,
@@ -221,7 +295,9 @@ def build(config_dir: Path, speed_rpm: float | None = None) -> dict:
         "table_figures": table_figures(act, image),
         "program": program.describe(),
     }
-    return {"image": image, "program": program, "describe": desc, "system": sys_}
+    if with_speeds:
+        desc["speeds"] = index
+    return {"image": image, "program": program, "describe": desc, "system": sys_, "at_speed": at_speed}
 
 
 class IntegerModel:
@@ -297,11 +373,13 @@ class IntegerModel:
 def write_artefacts(out_dir: Path, config_dir: Path) -> list[Path]:
     root = Path(out_dir) / FOLDER
     try:
-        parts = build(Path(config_dir))
+        parts = build(Path(config_dir), with_speeds=True)
     except FormatError as exc:
         raise ConfigError(Path(config_dir) / "bench_plant.toml", "emulator", str(exc)) from None
     paths = write_image(root / "table", parts["image"])
     paths += parts["program"].write(root / f"lanes{LANES}")
+    for speed, program in parts["at_speed"].items():
+        paths += program.write(root / SPEED_FOLDER / f"{speed:g}" / f"lanes{LANES}")
     doc = root / "emulator.json"
     doc.write_text(json.dumps(parts["describe"], indent=1) + "\n")
     return paths + [doc]

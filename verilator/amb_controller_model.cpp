@@ -90,6 +90,7 @@ struct AmbControllerModel::Core {
   virtual void set_noise(bool) { no_emulator(); }
   virtual void load_seed(uint32_t) { no_emulator(); }
   virtual void write_emulator_program(int, int, uint64_t) { no_emulator(); }
+  virtual bool write_emulator_variable(unsigned, int64_t) { no_emulator(); }
   virtual AmbControllerModel::EmulatorCounters emulator_counters() const { no_emulator(); }
   virtual int64_t emulator_adc(int) const { no_emulator(); }
   int64_t emulator_outputs[64] = {};
@@ -315,6 +316,24 @@ class CoreImpl final : public AmbControllerModel::Core {
     if constexpr (kHil) {
       program_port_write(top_->emu_prog_en_i, top_->emu_prog_we_i, top_->emu_prog_lane_i, top_->emu_prog_addr_i,
                          top_->emu_prog_wdata_i, lane, address, word);
+    } else {
+      no_emulator();
+    }
+  }
+  // false (nothing written) while the emulator runs an update (emu_var_ready_o low)
+  bool write_emulator_variable(unsigned address, int64_t word) override {
+    if constexpr (kHil) {
+      if (!top_->emu_var_ready_o) return false;
+      top_->emu_var_en_i = 1;
+      top_->emu_var_we_i = 1;
+      top_->emu_var_addr_i = address;
+      top_->emu_var_wdata_i = static_cast<uint32_t>(fx::to_word(word, kVarBits));
+      inputs_changed_ = true;
+      clock(0);
+      top_->emu_var_en_i = 0;
+      top_->emu_var_we_i = 0;
+      inputs_changed_ = true;
+      return true;
     } else {
       no_emulator();
     }
@@ -663,6 +682,11 @@ void AmbControllerModel::write_emulator_program_word(int lane, int address, uint
     throw std::out_of_range("write_emulator_program_word: lane 0..3, address below the plant program depth, "
                             "a word of the instruction width");
   core_->write_emulator_program(lane, address, word);
+}
+void AmbControllerModel::set_emulator_state_word(int i, int64_t word) {
+  if (i < 0 || i >= golden::MacLayout{}.max_states()) throw std::out_of_range("set_emulator_state_word: no such state");
+  if (!core_->write_emulator_variable(static_cast<unsigned>(i), word))
+    throw std::logic_error("set_emulator_state_word: the emulator is running an update (write between updates)");
 }
 int64_t AmbControllerModel::emulator_output_word(int index) const {
   if (!options_.emulator) Core::no_emulator();

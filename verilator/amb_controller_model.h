@@ -187,6 +187,9 @@ class AmbControllerModel {
   void set_emulator_noise(bool on);
   void load_emulator_seed(uint32_t seed);               // one clock
   void write_emulator_program_word(int lane, int address, uint64_t word);  // one clock, any time
+  // State i of the emulator's engine (its variable port, one clock): only between its updates
+  // (std::logic_error while it runs one), e.g. the unbalance states of a program at speed.
+  void set_emulator_state_word(int i, int64_t word);
   // The emulator's engine outputs as its output strobe last gave them (index as its program.json).
   int64_t emulator_output_word(int index) const;
   int64_t emulator_adc_word(int channel) const;         // the emulator's ADC register (emu_adc_o)

@@ -16,23 +16,46 @@ int first_index(const std::vector<std::string>& names, const std::string& prefix
     if (names[i].rfind(prefix, 0) == 0) return static_cast<int>(i);
   throw std::runtime_error(file + ": the emulator has no output " + prefix + "* (rebuild the model target)");
 }
+nlohmann::json read_description(const std::string& emulator_dir) {
+  const std::string file = emulator_dir + "/emulator.json";
+  std::ifstream in(file);
+  if (!in) throw std::runtime_error(file + ": missing (run `cmake --build build --target model`)");
+  return nlohmann::json::parse(in);
+}
 }  // namespace
 
+std::vector<double> emulator_speeds_rpm(const std::string& emulator_dir) {
+  const nlohmann::json j = read_description(emulator_dir);
+  if (!j.contains("speeds"))
+    throw std::runtime_error(emulator_dir + "/emulator.json: no \"speeds\" (an older model; run `cmake --build build --target model`)");
+  std::vector<double> speeds;
+  for (const auto& e : j.at("speeds")) speeds.push_back(e.at("speed_rpm").get<double>());
+  return speeds;
+}
+
 EmulatorPlant::EmulatorPlant(HdlLoop& loop, const plant::PlantModel& model, int step_clocks,
-                             const std::string& emulator_dir, bool noise, uint64_t seed)
+                             const std::string& emulator_dir, bool noise, uint64_t seed, double speed_rpm)
     : loop_(loop),
       step_clocks_(step_clocks),
+      speed_rpm_(speed_rpm),
       position_base_m_(model.position_base_m),
       current_base_a_(model.current_base_a),
       force_base_n_(model.force_base_n) {
   const std::string file = emulator_dir + "/emulator.json";
-  std::ifstream in(file);
-  if (!in) throw std::runtime_error(file + ": missing (run `cmake --build build --target model`)");
-  const nlohmann::json j = nlohmann::json::parse(in);
+  const nlohmann::json j = read_description(emulator_dir);
   if (j.at("update_clocks").get<int>() != step_clocks)
     throw std::runtime_error("--plant emulator: the plant step must be the emulator's update period of " +
                              std::to_string(j.at("update_clocks").get<int>()) + " clocks (drop --plant-step)");
-  const auto names = j.at("program").at("outputs").get<std::vector<std::string>>();
+  const nlohmann::json* at_speed = nullptr;
+  for (const auto& e : j.at("speeds"))
+    if (e.at("speed_rpm").get<double>() == speed_rpm) at_speed = &e;
+  if (!at_speed)
+    throw std::runtime_error(file + ": no emulator program at " + std::to_string(speed_rpm) +
+                             " rpm (it is compiled at config/controller.toml [schedule] speeds_rpm)");
+  const std::string program_dir = emulator_dir + "/" + at_speed->at("folder").get<std::string>();
+  std::ifstream program_in(program_dir + "/program.json");
+  if (!program_in) throw std::runtime_error(program_dir + "/program.json: missing (run `cmake --build build --target model`)");
+  const auto names = nlohmann::json::parse(program_in).at("outputs").get<std::vector<std::string>>();
   sensor_ = first_index(names, "x_m.", file);
   current_ = first_index(names, "i_m.", file);
   bearing_ = first_index(names, "x_b.", file);
@@ -42,13 +65,21 @@ EmulatorPlant::EmulatorPlant(HdlLoop& loop, const plant::PlantModel& model, int 
     throw std::runtime_error(file + ": the emulator has " + std::to_string(modes_) + " modes, the plant model " +
                              std::to_string(model.n_modes) + " (--plant emulator runs plant.json's model)");
   verilated::AmbControllerModel& m = loop_.model();
-  // the model's program through the emulator's program port, one word a clock, before the
-  // controller starts (the image the build baked in is overwritten: --model's folder counts)
+  // the program at the rotor's speed through the emulator's program port, one word a clock, before
+  // the controller starts (the image the build baked in is overwritten: --model's folder counts),
+  // and the unbalance states' start (the rotor angle 0) through its variable port
   const int lanes = j.at("lanes").get<int>();
   for (int lane = 0; lane < lanes; ++lane) {
-    const std::string memh = emulator_dir + "/lanes" + std::to_string(lanes) + "/prog_lane" + std::to_string(lane) + ".memh";
+    const std::string memh = program_dir + "/prog_lane" + std::to_string(lane) + ".memh";
     const std::vector<uint64_t> words = golden::read_memh(memh, contract::kInstructionBits, contract::kPlantProgramDepth);
     for (int a = 0; a < contract::kPlantProgramDepth; ++a) m.write_emulator_program_word(lane, a, words[static_cast<size_t>(a)]);
+  }
+  if (at_speed->contains("unbalance_oscillator")) {
+    const nlohmann::json& osc = at_speed->at("unbalance_oscillator");
+    const auto addresses = osc.at("addresses").get<std::vector<int>>();
+    const auto start = osc.at("start_pu").get<std::vector<double>>();
+    for (size_t k = 0; k < addresses.size() && k < start.size(); ++k)
+      m.set_emulator_state_word(addresses[k], fx::word_of_pu(start[k], "--plant emulator unbalance state"));
   }
   m.set_emulator_noise(noise);
   m.load_emulator_seed(static_cast<uint32_t>(seed ^ (seed >> 32)));
@@ -77,9 +108,9 @@ void EmulatorPlant::set_disturbance_n(double force_x_n, double force_y_n) {
 }
 
 void EmulatorPlant::set_speed_rpm(double speed_rpm) {
-  if (speed_rpm != 0.0)
-    throw std::runtime_error("--plant emulator: the emulator's program is the rotor at standstill; "
-                             "a speed of " + std::to_string(speed_rpm) + " rpm is not supported");
+  if (speed_rpm != speed_rpm_)
+    throw std::runtime_error("--plant emulator: the emulator runs its program at " + std::to_string(speed_rpm_) +
+                             " rpm; a change of speed in the run (" + std::to_string(speed_rpm) + " rpm) is not supported");
 }
 
 uint64_t EmulatorPlant::updates() const { return loop_.model().emulator_updates(); }

@@ -17,13 +17,20 @@
 
 namespace amb::bench {
 
+// The rotor speeds gen compiled the emulator's program at (emulator.json "speeds": the controller's
+// design speeds), ascending. Throws std::runtime_error (one line) when emulator.json is missing.
+std::vector<double> emulator_speeds_rpm(const std::string& emulator_dir);
+
 class EmulatorPlant final : public plant::ExternalDynamics {
  public:
-  // program_json: the emulator's program.json (build/model/plant_emulator_nonlinear/lanes4): the
-  // output names locate x_m, i_m, x_b and p. Throws std::runtime_error (one line) when a name is
-  // missing or the plant step is not the emulator's update period.
+  // emulator_dir: build/model/plant_emulator_nonlinear. The program of `speed_rpm` (one of
+  // emulator_speeds_rpm: at 0 lanes4/, else speed/<rpm>/lanes4/, with the gyroscopic terms and the
+  // unbalance's two states) is written through the emulator's program port, and the unbalance
+  // states through its variable port, before the first update; its program.json's output names
+  // locate x_m, i_m, x_b and p. Throws std::runtime_error (one line) when a name is missing, the
+  // speed has no program or the plant step is not the emulator's update period.
   EmulatorPlant(HdlLoop& loop, const plant::PlantModel& model, int step_clocks, const std::string& emulator_dir,
-                bool noise, uint64_t seed);
+                bool noise, uint64_t seed, double speed_rpm);
 
   void step(plant::ExternalReadout& out) override;
   void set_disturbance_n(double force_x_n, double force_y_n) override;
@@ -34,6 +41,7 @@ class EmulatorPlant final : public plant::ExternalDynamics {
  private:
   HdlLoop& loop_;
   int step_clocks_;
+  double speed_rpm_;
   double position_base_m_, current_base_a_, force_base_n_;
   int sensor_ = 0, current_ = 0, bearing_ = 0, modal_ = 0, modes_ = 0;  // first output index of each
 };

@@ -5,6 +5,7 @@
 #include <filesystem>
 
 #include "amb_controller_model.h"
+#include "bench/emulator_plant.h"
 #include "bench/format.h"
 #include "bench/output_file.h"
 
@@ -235,12 +236,14 @@ Job resolve_request(const BenchRequest& rq, ojson& report) {
   if (rq.plant_model == "emulator") {
     // What the HDL emulator (docs/plant_emulator.md) does not model, or what the closed chip cannot take.
     std::string why;
-    if (speed != 0.0 || sc->speed_ramp)
-      why = "needs a turning rotor; the emulator's program is the rotor at standstill (no gyroscopic terms, no unbalance)";
+    if (sc->speed_ramp)
+      why = "the speed changes in the run; the emulator runs the program of one speed (--speed RPM, a speed of "
+            "config/controller.toml [schedule])";
     else if (fault.kind != FaultKind::kNone)
       why = "a fault acts between the controller and the plant, which are one chip here";
     else if (sc->sweep)
-      why = "the sweep adds its excitation at the amplifiers' input, which is inside the chip here";
+      why = "the sweep adds its excitation at the amplifiers' input, which is inside the chip here (hdl/hil_top.sv has "
+            "no excitation input on its DAC path)";
     else if (!rq.touchdown.empty() && on_off("--touchdown", rq.touchdown, false))
       why = "--touchdown on: the emulator has no retainer contact (it reports a rotor at the clearance as a touchdown)";
     else if (rq.lanes != 1 || rq.interpolator != "sum_of_areas")
@@ -259,6 +262,16 @@ Job resolve_request(const BenchRequest& rq, ojson& report) {
   job.model = model::ModelBundle::load(md, rq.plant_model == "full" ? "plant_full.json" : "plant.json");
   const model::ModelBundle& bundle = *job.model;
   const plant::PlantModel& model = bundle.plant();
+  if (rq.plant_model == "emulator") {
+    // the emulator's program is compiled at the controller's design speeds only (gen/plant_emulator.py)
+    const std::vector<double> speeds = emulator_speeds_rpm(bundle.dir() + "/plant_emulator_nonlinear");
+    if (std::find(speeds.begin(), speeds.end(), speed) == speeds.end()) {
+      std::string list;
+      for (double v : speeds) list += (list.empty() ? "" : ", ") + fmt(v);
+      throw UsageError("--plant emulator --speed " + fmt(speed) + ": the emulator's program is compiled at " + list +
+                       " rpm (config/controller.toml [schedule] speeds_rpm); give one of them");
+    }
+  }
   const std::string controller_json = bundle.controller_file().path();
   const std::vector<std::string>& variants = bundle.variants();
   auto is_compensated = [&](const std::string& v) { return bundle.compensated(v); };

@@ -197,7 +197,7 @@ RunResult run_once(const model::ModelBundle& bundle, const Scenario& scenario, c
     loop = std::move(h);
     if (emulator) {
       emulator_plant = std::make_unique<EmulatorPlant>(*hdl_loop, model, plant.step_clocks(), o.emulator_dir,
-                                                       on_off("--noise", request.noise, true), po.seed);
+                                                       on_off("--noise", request.noise, true), po.seed, po.speed_rpm);
       plant.use_external(emulator_plant.get());
     }
   } else {

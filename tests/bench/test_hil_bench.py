@@ -285,6 +285,9 @@ BAD_INPUTS = {
     "LCM log in a missing folder": (["--lcm-log", "/nonexistent/dir/run.lcm"], "/nonexistent/dir/run.lcm"),
     "design speed that is not a number": (["--design-speed", "fast"], "--design-speed fast"),
     "design speed without a design": (["--design-speed", "4500"], "--design-speed 4500"),
+    "emulator at a speed it has no program for": (["--plant", "emulator", "--speed", "2500"],
+                                                   "--plant emulator --speed 2500"),
+    "emulator on a run-up": (["--plant", "emulator", "--scenario", "runup"], "--plant emulator --scenario runup"),
 }
 
 

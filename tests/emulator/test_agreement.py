@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import csv
 import json
+import math
 import subprocess
 import sys
 from pathlib import Path
@@ -28,7 +29,17 @@ PEAK_REL = 0.02          # |peak_emu - peak_red| / peak_red
 SETTLING_REL = 0.10      # |t_emu - t_red| / t_red (the settling time moves in whole samples)
 TRACE_RMS_OF_PEAK = 0.02  # rms(x1_emu - x1_red) / peak_red
 RATIO_ABS = 0.02         # |ratio_emu - ratio_red|
-CAPS = {"PEAK_REL": 0.05, "SETTLING_REL": 0.10, "TRACE_RMS_OF_PEAK": 0.05, "RATIO_ABS": 0.02}
+# At rotor speed (the unbalance scenario; derivation: docs/plant_emulator.md, "At rotor speed"):
+# the standstill sources plus the quantised rotation of the unbalance states over the run, each
+# bounded by OSCILLATOR_BUDGET (checked against emulator.json below).
+PEAK_REL_SPEED = 0.03
+TRACE_RMS_OF_PEAK_SPEED = 0.03
+OSCILLATOR_BUDGET = 0.004    # amplitude drift, and phase drift 2 pi f T |frequency error|, each
+CAPS = {"PEAK_REL": 0.05, "SETTLING_REL": 0.10, "TRACE_RMS_OF_PEAK": 0.05, "RATIO_ABS": 0.02,
+        "PEAK_REL_SPEED": 0.05, "TRACE_RMS_OF_PEAK_SPEED": 0.05}
+# case: options. The unbalance scenario's 6000 rpm; not 3000 rpm, where the response is 5 ADC LSBs
+# (docs/plant_emulator.md, "At rotor speed": the code-flip floor).
+SPEEDS = {"unbalance": ()}
 
 CASES = {   # scenario: what it is in the paper
     "step": "0.6 pu reference step at sensor one",
@@ -44,15 +55,17 @@ def out_dir() -> Path:
     return report_dir("emulator")
 
 
-def run(scenario: str, plant: str) -> dict:
-    """Report of one run (cached); fails the gate when the run is missing."""
-    key = (scenario, plant)
+def run(scenario: str, plant: str, extra: tuple[str, ...] = (), case: str = "") -> dict:
+    """Report of one run (cached; ``case`` names the files when ``extra`` options are given);
+    fails the gate when the run is missing."""
+    case = case or scenario
+    key = (case, plant)
     if key not in _cache:
-        name = f"{scenario}_{plant}"
+        name = f"{case}_{plant}"
         report, table = out_dir() / f"{name}.json", out_dir() / f"{name}.csv"
         for p in out_dir().glob(f"{name}*"):
             p.unlink()
-        args = [str(hil_bench()), "--scenario", scenario, "--plant", plant, "--noise", "off",
+        args = [str(hil_bench()), "--scenario", scenario, "--plant", plant, "--noise", "off", *extra,
                 "--model", str(model_dir("plant_emulator_nonlinear/emulator.json")),
                 "--report", str(report), "--csv", str(table)]
         result = subprocess.run(args, capture_output=True, text=True, timeout=900)
@@ -94,20 +107,22 @@ def check(name: str, emu: float, red: float, diff: float, tol: float, unit: str 
     return margin >= 0.0
 
 
-def compare_runs(scenario: str, e: dict, r: dict, label: str = "") -> list[str]:
+def compare_runs(scenario: str, e: dict, r: dict, label: str = "", peak_rel: float = PEAK_REL,
+                 trace_rms: float = TRACE_RMS_OF_PEAK, settling: bool = True) -> list[str]:
     tag = scenario + (f".{label}" if label else "")
     failed = []
     pe, pr = figure(e, "sensor1_peak_pu", tag), figure(r, "sensor1_peak_pu", tag)
-    if not check(f"{tag}.peak_rel", pe, pr, abs(pe - pr) / pr, PEAK_REL, " pu"):
+    if not check(f"{tag}.peak_rel", pe, pr, abs(pe - pr) / pr, peak_rel, " pu"):
         failed.append("peak")
-    te, tr = figure(e, "settling_time_s", tag), figure(r, "settling_time_s", tag)
-    if not check(f"{tag}.settling_rel", te, tr, abs(te - tr) / tr, SETTLING_REL, " s"):
-        failed.append("settling")
+    if settling:
+        te, tr = figure(e, "settling_time_s", tag), figure(r, "settling_time_s", tag)
+        if not check(f"{tag}.settling_rel", te, tr, abs(te - tr) / tr, SETTLING_REL, " s"):
+            failed.append("settling")
     xe, xr = trace(scenario, "emulator", label), trace(scenario, "reduced", label)
     if len(xe) != len(xr):
         pytest.fail(f"{tag}: the traces have {len(xe)} and {len(xr)} samples")
     rms = (sum((a - b) ** 2 for a, b in zip(xe, xr)) / len(xr)) ** 0.5
-    if not check(f"{tag}.trace_rms_of_peak", rms, pr, rms / pr, TRACE_RMS_OF_PEAK, " pu",
+    if not check(f"{tag}.trace_rms_of_peak", rms, pr, rms / pr, trace_rms, " pu",
                  ("rms(emulator - reduced)", "reduced peak")):
         failed.append("trace")
     ve, vr = bool(e.get("stable")), bool(r.get("stable"))
@@ -143,3 +158,40 @@ def test_compensation_on_and_off_agree():
     if not check("compensation.peak_ratio", qe, qr, abs(qe - qr), RATIO_ABS):
         failed.append("ratio")
     assert not failed, f"compensation: the emulator and the C++ plant disagree in {', '.join(failed)}"
+
+
+@pytest.mark.parametrize("case", list(SPEEDS))
+def test_at_rotor_speed_the_emulator_agrees_with_the_cpp_plant(case):
+    """The unbalance at speed: the emulator runs the program gen compiled at that speed (gyroscopic
+    terms, the unbalance's two states), the C++ plant integrates the same rotor turning."""
+    e = run("unbalance", "emulator", SPEEDS[case], case)
+    r = run("unbalance", "reduced", SPEEDS[case], case)
+    speed = figure(r, "speed_rpm", case)
+    print(f"{case}: the unbalance of config/bench_plant.toml at {speed:g} rpm")
+    if figure(e, "speed_rpm", case) != speed:
+        pytest.fail(f"{case}: the runs are at {e.get('speed_rpm')} and {speed} rpm")
+    # the derivation's budget for the unbalance states' quantised rotation, at this speed and length
+    doc = json.loads(model_dir("plant_emulator_nonlinear/emulator.json").joinpath(
+        "plant_emulator_nonlinear/emulator.json").read_text())
+    entry = next((s for s in doc.get("speeds", []) if s["speed_rpm"] == speed), None)
+    if entry is None or "unbalance_oscillator" not in entry:
+        pytest.fail(f"{case}: emulator.json has no program with the unbalance states at {speed:g} rpm")
+    osc, duration = entry["unbalance_oscillator"], figure(r, "duration_s", case)
+    updates = duration / doc["update_s"]
+    drift = abs(osc["amplitude_per_update"] ** updates - 1.0)
+    phase = 2 * math.pi * speed / 60.0 * duration * abs(osc["frequency_error"])
+    failed = []
+    if not check(f"{case}.oscillator_amplitude_drift", drift, OSCILLATOR_BUDGET, drift, OSCILLATOR_BUDGET, "",
+                 ("over the run", "budget")):
+        failed.append("oscillator amplitude")
+    if not check(f"{case}.oscillator_phase_drift", phase, OSCILLATOR_BUDGET, phase, OSCILLATOR_BUDGET, " rad",
+                 ("over the run", "budget")):
+        failed.append("oscillator phase")
+    failed += compare_runs(case, e, r, peak_rel=PEAK_REL_SPEED, trace_rms=TRACE_RMS_OF_PEAK_SPEED, settling=False)
+    for bearing in ("bearing_a", "bearing_b"):
+        what = f"{case} vibration_zones.{bearing}"
+        ve = figure(e.get("vibration_zones", {}).get("bearings", {}).get(bearing, {}), "peak_displacement_um", what)
+        vr = figure(r.get("vibration_zones", {}).get("bearings", {}).get(bearing, {}), "peak_displacement_um", what)
+        if not check(f"{case}.{bearing}_orbit_peak_rel", ve, vr, abs(ve - vr) / vr, PEAK_REL_SPEED, " um"):
+            failed.append(f"{bearing} orbit")
+    assert not failed, f"{case}: the emulator and the C++ plant disagree in {', '.join(failed)}"

@@ -27,8 +27,12 @@ def signed24(text: str) -> int:
 
 
 @pytest.mark.unit
-def test_icarus_matches_the_integer_model(tmp_path):
-    parts = build(Path(CONFIG_DIR))
+@pytest.mark.parametrize("speed_rpm", [0.0, 6000.0])
+def test_icarus_matches_the_integer_model(tmp_path, speed_rpm):
+    """At 0 rpm the standstill program; at 6000 rpm the program the bench writes through the
+    program port for the unbalance scenario (gyroscopic terms, the unbalance's two states, here
+    from 0: the testbench does not use the variable port)."""
+    parts = build(Path(CONFIG_DIR), speed_rpm=speed_rpm)
     fmt, program, image = parts["describe"], parts["program"], parts["image"]
     program.write(tmp_path / "lanes4")
     write_image(tmp_path / "table", image)
@@ -64,5 +68,5 @@ def test_icarus_matches_the_integer_model(tmp_path):
         assert got_y == model.outputs[:12], f"update {k}: outputs"
         clocks += [int(s.split()[2]) for s in out.splitlines() if s.startswith(f"c {k} ")]
     assert max(clocks) <= fmt["update_clocks"]
-    print(f"\n[info] Icarus: {UPDATES} emulator updates bit-exact with gen.plant_emulator.IntegerModel, "
+    print(f"\n[info] Icarus, {speed_rpm:g} rpm: {UPDATES} emulator updates bit-exact with gen.plant_emulator.IntegerModel, "
           f"{max(clocks)} clocks each (period {fmt['update_clocks']})")
