@@ -16,7 +16,11 @@ FPGA. ``python -m gen build`` writes, into ``plant_emulator_nonlinear/``:
   over an update); outputs ``x_m`` (4 filtered sensor displacements), ``i_m`` (4 coil currents),
   ``x_b`` (4 bearing displacements), from which the HDL evaluates r for the next update, and the
   modal coordinates ``p`` (for the bench's read-outs only; the HDL passes them on its output strobe).
-* ``emulator.json``: update scheme, converter formats (config/bench_plant.toml), noise, the delay
+* ``speed/<rpm>/lanes4/``: the same program at every other design speed of config/controller.toml
+  [schedule] (:func:`speeds_rpm`), with the gyroscopic term of (8) and the unbalance of
+  bench_plant.toml as two more states (:func:`unbalance_oscillator`); hil_bench writes the one of
+  the run's speed through the emulator's program port (docs/plant_emulator.md, "At rotor speed").
+* ``emulator.json``: update scheme, the program set (``speeds``), converter formats (config/bench_plant.toml), noise, the delay
   line, the linear coefficients, and the Table III-style figures of the forward table against
   the analytic field (gen.actuator.force).
 

@@ -37,9 +37,11 @@ TRACE_RMS_OF_PEAK_SPEED = 0.03
 OSCILLATOR_BUDGET = 0.004    # amplitude drift, and phase drift 2 pi f T |frequency error|, each
 CAPS = {"PEAK_REL": 0.05, "SETTLING_REL": 0.10, "TRACE_RMS_OF_PEAK": 0.05, "RATIO_ABS": 0.02,
         "PEAK_REL_SPEED": 0.05, "TRACE_RMS_OF_PEAK_SPEED": 0.05}
-# case: options. The unbalance scenario's 6000 rpm; not 3000 rpm, where the response is 5 ADC LSBs
-# (docs/plant_emulator.md, "At rotor speed": the code-flip floor).
-SPEEDS = {"unbalance": ()}
+# case: (scenario, options). The unbalance scenario's 6000 rpm (not 3000 rpm, where the response is
+# 5 ADC LSBs: docs/plant_emulator.md, "At rotor speed", the code-flip floor); and the 0.6 pu
+# disturbance step at bearing A at 6000 rpm, whose tilting motion the gyroscopic term shapes (the
+# in-phase unbalance alone hardly excites it).
+SPEEDS = {"unbalance": ("unbalance", ()), "disturbance_6000": ("disturbance", ("--speed", "6000"))}
 
 CASES = {   # scenario: what it is in the paper
     "step": "0.6 pu reference step at sensor one",
@@ -162,12 +164,14 @@ def test_compensation_on_and_off_agree():
 
 @pytest.mark.parametrize("case", list(SPEEDS))
 def test_at_rotor_speed_the_emulator_agrees_with_the_cpp_plant(case):
-    """The unbalance at speed: the emulator runs the program gen compiled at that speed (gyroscopic
-    terms, the unbalance's two states), the C++ plant integrates the same rotor turning."""
-    e = run("unbalance", "emulator", SPEEDS[case], case)
-    r = run("unbalance", "reduced", SPEEDS[case], case)
+    """At rotor speed: the emulator runs the program gen compiled at that speed (gyroscopic terms,
+    the unbalance's two states), the C++ plant integrates the same rotor turning; the peak orbit
+    at each bearing too for the unbalance scenario, the settling time for the step."""
+    scenario, options = SPEEDS[case]
+    e = run(scenario, "emulator", options, case)
+    r = run(scenario, "reduced", options, case)
     speed = figure(r, "speed_rpm", case)
-    print(f"{case}: the unbalance of config/bench_plant.toml at {speed:g} rpm")
+    print(f"{case}: {scenario} with the unbalance of config/bench_plant.toml at {speed:g} rpm")
     if figure(e, "speed_rpm", case) != speed:
         pytest.fail(f"{case}: the runs are at {e.get('speed_rpm')} and {speed} rpm")
     # the derivation's budget for the unbalance states' quantised rotation, at this speed and length
@@ -187,8 +191,9 @@ def test_at_rotor_speed_the_emulator_agrees_with_the_cpp_plant(case):
     if not check(f"{case}.oscillator_phase_drift", phase, OSCILLATOR_BUDGET, phase, OSCILLATOR_BUDGET, " rad",
                  ("over the run", "budget")):
         failed.append("oscillator phase")
-    failed += compare_runs(case, e, r, peak_rel=PEAK_REL_SPEED, trace_rms=TRACE_RMS_OF_PEAK_SPEED, settling=False)
-    for bearing in ("bearing_a", "bearing_b"):
+    step = scenario != "unbalance"
+    failed += compare_runs(case, e, r, peak_rel=PEAK_REL_SPEED, trace_rms=TRACE_RMS_OF_PEAK_SPEED, settling=step)
+    for bearing in () if step else ("bearing_a", "bearing_b"):
         what = f"{case} vibration_zones.{bearing}"
         ve = figure(e.get("vibration_zones", {}).get("bearings", {}).get(bearing, {}), "peak_displacement_um", what)
         vr = figure(r.get("vibration_zones", {}).get("bearings", {}).get(bearing, {}), "peak_displacement_um", what)
