@@ -286,6 +286,11 @@ def build(config_dir: Path, speed_rpm: float | None = None, with_speeds: bool = 
                                                        unbalance))
             entry["folder"] = f"{SPEED_FOLDER}/{speed:g}/lanes{LANES}"
         prog = at_speed.get(speed, program)
+        if prog.outputs_ready_clock > program.outputs_ready_clock:
+            # hdl/hil_top.sv's LEAD (update edges before the tick) is set for the standstill program's
+            raise FormatError(f"the emulator's program at {speed:g} rpm has its outputs ready at clock "
+                              f"{prog.outputs_ready_clock}, later than at standstill ({program.outputs_ready_clock}), "
+                              "which hdl/hil_top.sv's LEAD is set for; raise LEAD")
         entry.update(nonzero_coefficients=prog.nonzero_coefficients, cycles_predicted=prog.clocks_predicted)
         if OSCILLATOR_STATES[0] in prog.state_names:
             entry["unbalance_oscillator"] = {**oscillator_figures(speed, fmt["update_s"]),

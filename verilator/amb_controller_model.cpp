@@ -215,15 +215,7 @@ class CoreImpl final : public AmbControllerModel::Core {
   bool idle() const override { return top_->quiescent_o && top_->var_ready_o; }
 
   void write_variable(unsigned address, int64_t word) override {
-    top_->var_en_i = 1;
-    top_->var_we_i = 1;
-    top_->var_addr_i = address;
-    top_->var_wdata_i = static_cast<uint32_t>(fx::to_word(word, kVarBits));
-    inputs_changed_ = true;
-    clock(0);
-    top_->var_en_i = 0;
-    top_->var_we_i = 0;
-    inputs_changed_ = true;
+    variable_port_write(top_->var_en_i, top_->var_we_i, top_->var_addr_i, top_->var_wdata_i, address, word);
   }
 
   int64_t read_variable(unsigned address) override {
@@ -324,15 +316,8 @@ class CoreImpl final : public AmbControllerModel::Core {
   bool write_emulator_variable(unsigned address, int64_t word) override {
     if constexpr (kHil) {
       if (!top_->emu_var_ready_o) return false;
-      top_->emu_var_en_i = 1;
-      top_->emu_var_we_i = 1;
-      top_->emu_var_addr_i = address;
-      top_->emu_var_wdata_i = static_cast<uint32_t>(fx::to_word(word, kVarBits));
-      inputs_changed_ = true;
-      clock(0);
-      top_->emu_var_en_i = 0;
-      top_->emu_var_we_i = 0;
-      inputs_changed_ = true;
+      variable_port_write(top_->emu_var_en_i, top_->emu_var_we_i, top_->emu_var_addr_i, top_->emu_var_wdata_i,
+                          address, word);
       return true;
     } else {
       no_emulator();
@@ -371,6 +356,20 @@ class CoreImpl final : public AmbControllerModel::Core {
     lane_port = static_cast<Lane>(lane);
     addr_port = static_cast<Addr>(address);
     data_port = static_cast<Data>(word);
+    inputs_changed_ = true;
+    clock(0);
+    en = 0;
+    we = 0;
+    inputs_changed_ = true;
+  }
+
+  // One word through a variable port (the controller's, or the emulator's in hil_top): one clock.
+  template <class En, class We, class Addr, class Data>
+  void variable_port_write(En& en, We& we, Addr& addr_port, Data& data_port, unsigned address, int64_t word) {
+    en = 1;
+    we = 1;
+    addr_port = static_cast<Addr>(address);
+    data_port = static_cast<Data>(fx::to_word(word, kVarBits));
     inputs_changed_ = true;
     clock(0);
     en = 0;
