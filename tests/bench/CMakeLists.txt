@@ -2,7 +2,8 @@
 #   bench.scheduler   GoogleTest (label unit): sample instants, DAC timing, per-clock extensions,
 #                     HDL ticks and latency, skip_idle bits, float-loop offsets, seeds; the gain
 #                     schedule's rule (hysteresis) and its state-layout check
-#                     the sweep's multisine, axis schedule and option checks; ISO 14839 zone limits
+#                     the sweep's multisine, axis schedule and option checks; ISO 14839 zone limits;
+#                     the emulator's state writes between updates only (hil_top)
 #   bench.cli         pytest -m unit: bad input (one line, exit code, report completed), LCM log
 #                     against the CSV, determinism, --list-scenarios, scripts/plot_run.py
 #   bench.scenarios   pytest -m scenario: the paper's tests as gates (paper / ours / margin)
@@ -11,7 +12,7 @@
 #                     at sample ticks, HDL vs float, no touchdown) and off (what happens)
 #   bench.runup.golden GoogleTest (label scenario): the run-up's HDL DAC words against the golden
 #                     controller on the same design schedule, bit for bit, every sample
-add_executable(bench_tests test_scheduler.cpp test_gain_schedule.cpp test_sweep.cpp)
+add_executable(bench_tests test_scheduler.cpp test_gain_schedule.cpp test_sweep.cpp test_emulator_plant.cpp)
 target_link_libraries(bench_tests PRIVATE amb_bench GTest::gtest GTest::gtest_main)
 target_compile_options(bench_tests PRIVATE -Wall -Wextra)
 target_compile_definitions(bench_tests PRIVATE AMB_MODEL_DIR="${AMB_MODEL_DIR}")
