@@ -7,6 +7,7 @@
 
 #include "golden/fixed_point.h"
 #include "golden/mac_engine_model.h"
+#include "model/model_error.h"
 
 namespace amb::bench {
 
@@ -16,10 +17,12 @@ int first_index(const std::vector<std::string>& names, const std::string& prefix
     if (names[i].rfind(prefix, 0) == 0) return static_cast<int>(i);
   throw std::runtime_error(file + ": the emulator has no output " + prefix + "* (rebuild the model target)");
 }
+constexpr const char* kRebuild = "run `cmake --build build --target model`";
+
 nlohmann::json read_description(const std::string& emulator_dir) {
   const std::string file = emulator_dir + "/emulator.json";
   std::ifstream in(file);
-  if (!in) throw std::runtime_error(file + ": missing (run `cmake --build build --target model`)");
+  if (!in) throw model::ModelError(file, "<file>", "missing", kRebuild);
   return nlohmann::json::parse(in);
 }
 }  // namespace
@@ -27,7 +30,7 @@ nlohmann::json read_description(const std::string& emulator_dir) {
 std::vector<double> emulator_speeds_rpm(const std::string& emulator_dir) {
   const nlohmann::json j = read_description(emulator_dir);
   if (!j.contains("speeds"))
-    throw std::runtime_error(emulator_dir + "/emulator.json: no \"speeds\" (an older model; run `cmake --build build --target model`)");
+    throw model::ModelError(emulator_dir + "/emulator.json", "speeds", "missing (a model from before the program set)", kRebuild);
   std::vector<double> speeds;
   for (const auto& e : j.at("speeds")) speeds.push_back(e.at("speed_rpm").get<double>());
   return speeds;
@@ -50,11 +53,11 @@ EmulatorPlant::EmulatorPlant(HdlLoop& loop, const plant::PlantModel& model, int 
   for (const auto& e : j.at("speeds"))
     if (e.at("speed_rpm").get<double>() == speed_rpm) at_speed = &e;
   if (!at_speed)
-    throw std::runtime_error(file + ": no emulator program at " + std::to_string(speed_rpm) +
-                             " rpm (it is compiled at config/controller.toml [schedule] speeds_rpm)");
+    throw model::ModelError(file, "speeds", "no emulator program at " + std::to_string(speed_rpm) + " rpm",
+                            "give a speed of config/controller.toml [schedule] speeds_rpm");
   const std::string program_dir = emulator_dir + "/" + at_speed->at("folder").get<std::string>();
   std::ifstream program_in(program_dir + "/program.json");
-  if (!program_in) throw std::runtime_error(program_dir + "/program.json: missing (run `cmake --build build --target model`)");
+  if (!program_in) throw model::ModelError(program_dir + "/program.json", "<file>", "missing", kRebuild);
   const auto names = nlohmann::json::parse(program_in).at("outputs").get<std::vector<std::string>>();
   sensor_ = first_index(names, "x_m.", file);
   current_ = first_index(names, "i_m.", file);
