@@ -154,7 +154,8 @@ for name, c in ver["configs"].items():
     print(f"  {name:12s} / Icarus: {c['clocks_per_s'] / icarus:.0f}x")
 out = dict(ver)
 out["icarus"] = {"clocks_per_s": icarus, "samples": samples, "dac_writes": writes, "dac_identical": same,
-                 "verilator_cycle_over_icarus": by_clock / icarus}
+                 "verilator_cycle_over_icarus": by_clock / icarus,
+                 "verilator_over_icarus": {name: c["clocks_per_s"] / icarus for name, c in ver["configs"].items()}}
 out["callgrind_instructions_per_clock"] = json.loads(sys.argv[7])
 plants = {}
 for p in ("emulator", "reduced"):

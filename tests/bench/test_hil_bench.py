@@ -25,8 +25,9 @@ import lcm_log_check  # noqa: E402
 sys.path.insert(0, str(ROOT / "tests"))
 import bench_paths  # noqa: E402  (tests/bench_paths.py)
 from bench_paths import hil_bench  # noqa: E402
+sys.path.insert(0, str(ROOT))
+from gen.bench_report import strip_wall_clock  # noqa: E402
 
-WALL_CLOCK_KEYS = {"wall_s", "real_time_factor", "clocks_per_s", "peak_rss_kb_start", "peak_rss_kb_end"}
 
 
 def report_dir() -> Path:
@@ -235,14 +236,6 @@ def test_lcm_log_matches_the_csv(tmp_path):
         for column, cell in zip(header, row):
             assert lcm_log_check.same_value(lcm_log_check.parse_cell(cell, kinds[column]), got[column]), column
     gate("LCM log vs CSV at 1 kHz", "one message per ms, equal to its row", f"{len(messages)} messages", "exact")
-
-
-def strip_wall_clock(value):
-    if isinstance(value, dict):
-        return {k: strip_wall_clock(v) for k, v in value.items() if k not in WALL_CLOCK_KEYS}
-    if isinstance(value, list):
-        return [strip_wall_clock(v) for v in value]
-    return value
 
 
 @pytest.mark.unit

@@ -33,12 +33,11 @@ sys.path.insert(0, str(ROOT))
 
 from campaign.plan import make_points  # noqa: E402
 from campaign.spec import load_campaign  # noqa: E402
+from gen.bench_report import WALL_CLOCK_KEYS  # noqa: E402  (machine-dependent: wall clock, memory)
 sys.path.insert(0, str(ROOT / "tests"))
 from bench_paths import hil_bench, model_dir  # noqa: E402  (tests/bench_paths.py)
 
 pytestmark = pytest.mark.scenario
-WALL_CLOCK_KEYS = {"wall_s", "real_time_factor", "clocks_per_s",
-                   "peak_rss_kb_start", "peak_rss_kb_end"}  # machine-dependent: wall clock, memory
 
 
 def campaign_cmd(campaign: Path, out: Path, *extra: str) -> list[str]:
