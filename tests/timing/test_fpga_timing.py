@@ -21,6 +21,8 @@ CONTROLLER_SEEDS = 3             # the controller tops count the worst of three 
 EXPECTED_TOPS = [
     *(f"mac_engine_lanes{lanes}_banks{banks}" for lanes in (1, 2, 4) for banks in (1, 2)),
     "plant_emulator",
+    "plant_emulator_nonlinear",     # the nonlinear emulator alone, and closed with the controller on one chip
+    "hil_top",
     "interp_bilinear",
     "interp_quadratic",
     *(f"amb_controller_{method}_lanes{lanes}" for lanes in (1, 4) for method in ("sum_of_areas", "quadratic")),
