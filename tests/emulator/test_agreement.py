@@ -9,6 +9,10 @@ compensated / uncompensated peak ratio. Each line prints both figures, the toler
 the gate. The tolerances are derived in docs/plant_emulator.md from the emulator's formats and
 update scheme; the issue's caps (peak 5 %, settling 10 %, trace rms 5 % of the peak, ratio 0.02)
 are the ceiling they may not exceed (checked below).
+
+Every figure compared is also written to $AMB_REPORT_DIR/emulator/agreement.json when the module
+ends (``figures``: per GATE name, nested at its dots, both figures, the difference, the tolerance and the margin), from
+which docs/plant_emulator.md's tables are filled (scripts/update_docs.py).
 """
 from __future__ import annotations
 
@@ -51,6 +55,24 @@ CASES = {   # scenario: what it is in the paper
 }
 PLANTS = ("emulator", "reduced")
 _cache: dict[tuple[str, str], dict] = {}
+_figures: dict[str, dict] = {}     # what check() compared, for agreement.json
+
+
+@pytest.fixture(scope="module", autouse=True)
+def agreement_report():
+    """agreement.json in the gate's folder: whole or not at all (a temporary name, then renamed)."""
+    yield
+    if _figures:
+        nested: dict = {}       # "compensation.uncompensated.peak_rel" -> figures.compensation.uncompensated.peak_rel
+        for name, entry in _figures.items():
+            node = nested
+            for part in name.split(".")[:-1]:
+                node = node.setdefault(part, {})
+            node[name.split(".")[-1]] = entry
+        path = out_dir() / "agreement.json"
+        tmp = path.with_suffix(".json.tmp")
+        tmp.write_text(json.dumps({"figures": nested}, indent=1, sort_keys=True) + "\n")
+        tmp.replace(path)
 
 
 def out_dir() -> Path:
@@ -104,6 +126,7 @@ def figure(r: dict, key: str, what: str) -> float:
 def check(name: str, emu: float, red: float, diff: float, tol: float, unit: str = "",
           labels: tuple[str, str] = ("emulator", "reduced")) -> bool:
     margin = tol - diff
+    _figures[name] = {"emulator": emu, "reduced": red, "difference": diff, "tolerance": tol, "margin": margin}
     print(f"GATE emulator.{name}: {labels[0]} {emu:.6g}{unit} | {labels[1]} {red:.6g}{unit} | difference {diff:.4g} "
           f"| tolerance {tol:.4g} | margin {margin:.4g}")
     return margin >= 0.0
@@ -128,6 +151,7 @@ def compare_runs(scenario: str, e: dict, r: dict, label: str = "", peak_rel: flo
                  ("rms(emulator - reduced)", "reduced peak")):
         failed.append("trace")
     ve, vr = bool(e.get("stable")), bool(r.get("stable"))
+    _figures[f"{tag}.stable"] = {"emulator": ve, "reduced": vr, "equal": ve == vr}
     print(f"GATE emulator.{tag}.stable: emulator {ve} | reduced {vr} | equal {ve == vr}")
     if ve != vr:
         failed.append("verdict")
