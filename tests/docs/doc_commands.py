@@ -191,26 +191,26 @@ WALL_FIGURE = re.compile(r"\d[\d.]*\s*(?:s|ms|min|h|minutes|seconds)\b[^.|\n]{0,
 WALL_CONTEXT = {"a date": re.compile(r"\b20\d\d-\d\d-\d\d\b"),
                 "the load": re.compile(r"\bload\b|\bidle\b", re.I),
                 "the machine": re.compile(r"this\s+machine|\b2-core\b|two\s+cores|\bEPYC\b", re.I)}
-NOT_MEASURED = "<!-- docs: not-measured -->"
 
 
 def wall_clock_gaps(text: str) -> list[tuple[int, str, list[str]]]:
     """(line, figure, what is missing) for each paragraph of a Markdown text that quotes a
     wall-clock figure without its date, machine and load. Code blocks and comments are left out;
     a table or an indented block counts with the paragraph before it (its caption)."""
-    blank = re.sub(r"```.*?```|<!--(?!\s*docs: not-measured).*?-->", lambda m: re.sub(r"[^\n]", " ", m.group(0)),
-                   text, flags=re.S)
-    gaps, previous = [], ""
+    # blanked, not removed: the offsets stay those of ``text``
+    blank = re.sub(r"```.*?```|<!--.*?-->", lambda m: re.sub(r"[^\n]", " ", m.group(0)), text, flags=re.S)
+    gaps, previous, previous_raw = [], "", ""
     for block in re.finditer(r"(?:[^\n]|\n(?![ \t]*\n))+", blank):
         para = block.group(0).lstrip("\n")
         start = block.end() - len(para)
         if not para.strip():
             continue
+        raw = text[start:block.end()]
         follows = para.lstrip().startswith("|") or para.startswith("    ")     # a table, an indented output
-        context = previous + "\n" + para if follows else para
-        previous = para
+        context, context_raw = (previous + "\n" + para, previous_raw + raw) if follows else (para, raw)
+        previous, previous_raw = para, raw
         m = WALL_FIGURE.search(para)
-        if m is None or NOT_MEASURED in context:
+        if m is None or any("not-measured" in parse_directive(d.group(1)) for d in DIRECTIVE.finditer(context_raw)):
             continue
         missing = [what for what, rule in WALL_CONTEXT.items() if not rule.search(context)]
         if missing:
@@ -288,9 +288,10 @@ _passed: dict[str, str] = {}   # command -> where it passed first in this sessio
 def evaluate(example):
     cmd: Command = example.parsed
     what, why = classify(cmd)
-    if "skip" not in cmd.directive:
-        assert not bare_ctest(cmd.script), (
-            f"{bare_ctest(cmd.script)[0]!r}: run from the root without --test-dir build it finds no tests, and without "
+    bare = bare_ctest(cmd.script) if "skip" not in cmd.directive else []
+    if bare:
+        raise AssertionError(
+            f"{bare[0]!r}: run from the root without --test-dir build it finds no tests, and without "
             "--no-tests=error it exits 0 then: write ctest --test-dir build --no-tests=error ...")
     if what == "skip":
         pytest.skip(why)

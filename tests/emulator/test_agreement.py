@@ -26,7 +26,9 @@ from pathlib import Path
 import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 from bench_paths import hil_bench, model_dir, report_dir  # noqa: E402
+from gen.cli_args import write_output  # noqa: E402
 
 # ---- tolerances (derivation: docs/plant_emulator.md, "Agreement") ------------------------------
 PEAK_REL = 0.02          # |peak_emu - peak_red| / peak_red
@@ -60,7 +62,7 @@ _figures: dict[str, dict] = {}     # what check() compared, for agreement.json
 
 @pytest.fixture(scope="module", autouse=True)
 def agreement_report():
-    """agreement.json in the gate's folder: whole or not at all (a temporary name, then renamed)."""
+    """agreement.json in the gate's folder: whole or not at all (gen.cli_args.write_output)."""
     yield
     if _figures:
         nested: dict = {}       # "compensation.uncompensated.peak_rel" -> figures.compensation.uncompensated.peak_rel
@@ -69,10 +71,7 @@ def agreement_report():
             for part in name.split(".")[:-1]:
                 node = node.setdefault(part, {})
             node[name.split(".")[-1]] = entry
-        path = out_dir() / "agreement.json"
-        tmp = path.with_suffix(".json.tmp")
-        tmp.write_text(json.dumps({"figures": nested}, indent=1, sort_keys=True) + "\n")
-        tmp.replace(path)
+        write_output(out_dir() / "agreement.json", json.dumps({"figures": nested}, indent=1, sort_keys=True) + "\n")
 
 
 def out_dir() -> Path:

@@ -40,6 +40,7 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 from gen import sensitivity as sens  # noqa: E402
 from gen.control import load_parts  # noqa: E402
 from gen.config import CONFIG_DIR  # noqa: E402
+from gen.cli_args import write_output  # noqa: E402
 import sweep_gate as gate  # noqa: E402
 
 pytestmark = pytest.mark.accuracy
@@ -92,16 +93,13 @@ def gate_line(name: str, target: str, ours: str, margin: str) -> None:
 
 def write_gate_summary(variant: str, verdicts, dense: dict, limits: dict) -> None:
     """<variant>.gate.json beside the sweep report: what the gate compared, axis by axis, whole or
-    not at all (written to a temporary name, then renamed)."""
+    not at all (gen.cli_args.write_output)."""
     axes = {}
     for v in verdicts:
         d = dense[v.axis]
         axes[v.axis] = {**dataclasses.asdict(v), "dense_peak_db": d["peak_db"], "dense_peak_hz": d["peak_hz"],
                         "dense_zone": sens.zone(10 ** (d["peak_db"] / 20), limits)}
-    path = REPORT_DIR / f"{variant}.gate.json"
-    tmp = path.with_suffix(".json.tmp")
-    tmp.write_text(json.dumps({"variant": variant, "axes": axes}, indent=1) + "\n")
-    tmp.replace(path)
+    write_output(REPORT_DIR / f"{variant}.gate.json", json.dumps({"variant": variant, "axes": axes}, indent=1) + "\n")
 
 
 @pytest.mark.parametrize("variant", VARIANTS)
