@@ -89,8 +89,12 @@ module plant_emulator_nonlinear #(
   localparam int Inputs = 10;                  // i_c (4), f (2), r (4)
   localparam logic [AddrBits-1:0] InputBase = AddrBits'(2) << (AddrBits - 2);
   localparam int Streams = 8;
-  localparam logic signed [47:0] MeasScale = 48'(MEAS_SCALE);
-  localparam logic signed [47:0] ProcScale = 48'(PROC_SCALE);
+  // a scale split at bit 17 (scale = hi * 2^17 + lo, lo unsigned): two products that each fit
+  // one MULT18X18D, registered apart and summed the clock after (no product into a carry chain)
+  localparam logic signed [14:0] MeasHi = 15'(MEAS_SCALE >>> 17);
+  localparam logic signed [17:0] MeasLo = {1'b0, 17'(MEAS_SCALE)};
+  localparam logic signed [14:0] ProcHi = 15'(PROC_SCALE >>> 17);
+  localparam logic signed [17:0] ProcLo = {1'b0, 17'(PROC_SCALE)};
   localparam logic signed [VarBits-1:0] VarMax = {1'b0, {(VarBits-1){1'b1}}};
   localparam logic signed [VarBits-1:0] VarMin = {1'b1, {(VarBits-1){1'b0}}};
 
@@ -173,6 +177,8 @@ module plant_emulator_nonlinear #(
   logic draw_meas_q, draw_proc_q;
   logic [2:0] dac_clip_now_q;
   logic signed [11:0] centred_q [Streams];
+  logic signed [29:0] part_lo_q [Streams];
+  logic signed [26:0] part_hi_q [Streams];
   logic signed [47:0] product_q [Streams];
   logic [Axes*VarBits-1:0] adc_q;
   logic [31:0] dac_clip_q, adc_clip_q, clamp_q;
@@ -300,13 +306,14 @@ module plant_emulator_nonlinear #(
     .batch_clamps_o   (unused_batch_clamps)
   );
 
-  // the ADC of a sensor output in three registered steps: + its measurement noise at the strobe,
-  // the rounded code, the clipped code as a word
+  // the ADC of a sensor output in four registered steps: the word and its channel's measurement
+  // noise as the engine writes them, their saturated sum, the rounded code, the clipped code as a
+  // word (the sum a clock after the strobe: the channel mux and the adder never share a clock)
   logic [VarBits:0] adc_code;
-  logic [VarBits-1:0] adc_in_q;
+  logic [VarBits-1:0] adc_word_q, adc_noise_q, adc_in_q;
   logic signed [VarBits:0] adc_round_q;
-  logic [1:0] adc_ch_q, adc_ch2_q;
-  logic adc_valid_q, adc_valid2_q;
+  logic [1:0] adc_ch0_q, adc_ch_q, adc_ch2_q;
+  logic adc_valid0_q, adc_valid_q, adc_valid2_q;
   assign adc_code = adc_clip(adc_round_q);
 
   logic update_end;
@@ -327,8 +334,12 @@ module plant_emulator_nonlinear #(
       dac_clip_now_q  <= '0;
       draw_proc_q     <= 1'b0;
       adc_q           <= '0;
+      adc_word_q      <= '0;
+      adc_noise_q     <= '0;
       adc_in_q        <= '0;
+      adc_ch0_q       <= '0;
       adc_ch_q        <= '0;
+      adc_valid0_q    <= 1'b0;
       adc_valid_q     <= 1'b0;
       adc_valid2_q    <= 1'b0;
       adc_round_q     <= '0;
@@ -348,6 +359,8 @@ module plant_emulator_nonlinear #(
       for (int s = 0; s < Streams; s++) begin
         rng_q[s] <= 32'(s + 1);
         centred_q[s] <= '0;
+        part_lo_q[s] <= '0;
+        part_hi_q[s] <= '0;
         product_q[s] <= '0;
       end
     end else begin
@@ -391,15 +404,22 @@ module plant_emulator_nonlinear #(
       end else if (state_q != StIdle) begin
         elapsed_q <= elapsed_q + 1'b1;
       end
-      // the noise words, one stage a load clock: byte sums, products, rounded and saturated words
-      // (0 with the noise off); then the remainder inputs (written into the engine from load 6 on)
+      // the noise words, one stage a load clock: byte sums, the two partial products, their sum,
+      // rounded and saturated words (0 with the noise off); then the remainder inputs (written
+      // into the engine from load 6 on)
       if (state_q == StLoad && load_q == 4'd0) begin
         for (int s = 0; s < Streams; s++) centred_q[s] <= noise_centred(rng_q[s]);
       end
       if (state_q == StLoad && load_q == 4'd1) begin
-        for (int s = 0; s < Streams; s++) product_q[s] <= 48'(centred_q[s]) * ((s < Axes) ? MeasScale : ProcScale);
+        for (int s = 0; s < Streams; s++) begin
+          part_lo_q[s] <= 30'(centred_q[s]) * ((s < Axes) ? 30'(MeasLo) : 30'(ProcLo));
+          part_hi_q[s] <= 27'(centred_q[s]) * ((s < Axes) ? 27'(MeasHi) : 27'(ProcHi));
+        end
       end
       if (state_q == StLoad && load_q == 4'd2) begin
+        for (int s = 0; s < Streams; s++) product_q[s] <= (48'(part_hi_q[s]) <<< 17) + 48'(part_lo_q[s]);
+      end
+      if (state_q == StLoad && load_q == 4'd3) begin
         for (int s = 0; s < Axes; s++) begin
           if (!draw_meas_q) meas_q[s] <= '0;
           else meas_q[s] <= noise_round(product_q[s]);
@@ -407,7 +427,7 @@ module plant_emulator_nonlinear #(
           else if (draw_proc_q) proc_q[s] <= noise_round(product_q[Axes + s]);
         end
       end
-      if (state_q == StLoad && load_q == 4'd3) begin
+      if (state_q == StLoad && load_q == 4'd4) begin
         for (int j = 0; j < Axes; j++) r_in_q[j] <= sat_add(r_held_q[j], proc_q[j]);
       end
       if (state_q == StLoad) begin
@@ -416,8 +436,13 @@ module plant_emulator_nonlinear #(
       end
       if (state_q == StRun) begin
         if (engine_done) engine_done_q <= 1'b1;
-        adc_valid_q  <= out_valid && (out_index < 6'd4);
+        adc_valid0_q <= out_valid && (out_index < 6'd4);
+        adc_valid_q  <= adc_valid0_q;
         adc_valid2_q <= adc_valid_q;
+        if (adc_valid0_q) begin
+          adc_in_q <= sat_add(adc_word_q, adc_noise_q);
+          adc_ch_q <= adc_ch0_q;
+        end
         adc_round_q  <= adc_round(adc_in_q);
         adc_ch2_q    <= adc_ch_q;
         if (adc_valid2_q) begin
@@ -428,8 +453,9 @@ module plant_emulator_nonlinear #(
         end
         if (out_valid) begin
           if (out_index < 6'd4) begin
-            adc_in_q <= sat_add(out_word, meas_q[out_index[1:0]]);
-            adc_ch_q <= out_index[1:0];
+            adc_word_q  <= out_word;
+            adc_noise_q <= meas_q[out_index[1:0]];
+            adc_ch0_q   <= out_index[1:0];
           end else if (out_index < 6'd8) begin
             im_q[out_index[1:0]] <= out_word;
             have_q[{1'b0, out_index[1:0]}] <= 1'b1;
