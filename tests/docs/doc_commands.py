@@ -71,6 +71,21 @@ OUTPUT_OPTIONS = {"--report", "--csv", "--out", "--json", "--plot", "--lcm-log",
 TIMEOUT_S = {False: 180, True: 3600}
 
 
+def user_environment(environ=None) -> dict:
+    """The environment a command of the docs runs in: the caller's, without what check_docs.sh adds
+    for pytest itself (tests/docs on PYTHONPATH, AMB_DOCS_ALL). A user typing the command has neither,
+    and a test that watches which paths a process opens (tests/fmi) would see tests/docs."""
+    env = dict(os.environ if environ is None else environ)
+    env.pop("AMB_DOCS_ALL", None)
+    ours = str(ROOT / "tests" / "docs")
+    kept = [p for p in env.get("PYTHONPATH", "").split(os.pathsep) if p and p != ours]
+    if kept:
+        env["PYTHONPATH"] = os.pathsep.join(kept)
+    else:
+        env.pop("PYTHONPATH", None)
+    return env
+
+
 @dataclass
 class Command:
     kind: str                # "sh", "console" or "inline"
@@ -307,7 +322,8 @@ def evaluate(example):
     # hold a pipe open after the block has ended.
     with tempfile.TemporaryFile("w+") as log:
         proc = subprocess.Popen(["bash", "-o", "pipefail", "-e", "-c", cmd.script], cwd=ROOT, text=True,
-                                stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+                                env=user_environment(), stdout=log, stderr=subprocess.STDOUT,
+                                start_new_session=True)
         try:
             proc.wait(timeout=timeout)
         except subprocess.TimeoutExpired:

@@ -73,6 +73,13 @@ def test_a_wall_clock_figure_needs_its_date_machine_and_load():
     assert dc.wall_clock_gaps("```\nreal 12 s wall\n```\n<!-- docs: skip \"30 s at wall pace\" -->\n") == []
 
 
+def test_a_command_runs_without_what_check_docs_adds_to_the_environment():
+    ours = str(dc.ROOT / "tests" / "docs")
+    env = dc.user_environment({"PYTHONPATH": f"{ours}:/opt/lib", "AMB_DOCS_ALL": "1", "HOME": "/root"})
+    assert env == {"PYTHONPATH": "/opt/lib", "HOME": "/root"}
+    assert "PYTHONPATH" not in dc.user_environment({"PYTHONPATH": ours})
+
+
 def test_every_wall_clock_figure_in_the_docs_says_when_where_and_the_load():
     gaps = [f"{path.relative_to(ROOT)}:{line}: {figure!r} without {', '.join(missing)}"
             for path in [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
