@@ -15,15 +15,20 @@ for that mode, and its identified damping depends on the amplitude (0.0011 at 0.
 
 Tolerance of the linear-regime gate, |zeta_id - zeta_pred| <= 10 % of zeta_pred + 1e-4:
 - the identification alone, on the exact linear loop (test_identification_recovers_the_linear_loop,
-  gated at 1 % + 2e-5): measured 0.3 % at most (flexible_attenuating mode 1, which shares its band
-  with a 172 Hz observer pole), 1e-5 for the others;
+  gated at 1 % + 2e-5): damping.gate.json's identification.worst_relative_error (0.3 % at most on
+  2026-12-25, flexible_attenuating mode 1, which shares its band with a 172 Hz observer pole);
 - what the bench has that the linear analysis does not: the fixed-point coefficients (Q5.22) and
   variables (Q1.22), the 16-bit DAC (LSB 3e-5 pu of current against ~0.15 pu in this test), the
   force law's curvature at 0.02 pu of bearing displacement ((x/x0)^2 ~ 4e-4 of the position
   stiffness), the RK4 plant step (1e-9); each is well under a percent of a mode's damping. 10 % is
   the usual confidence of an identified damping ratio (the least accurate modal parameter), and
   leaves room for the pencil's separation of close poles (mode 1 shares its band with a 172 Hz
-  observer pole); measured: 2.4 % at most (flexible_attenuating, mode 1).
+  observer pole); measured today: damping.gate.json's linear_regime.<variant>.worst_relative_error.
+
+What every gate compares is also written to $AMB_REPORT_DIR/modal/damping.gate.json when the module
+ends (GateFigures: identified and predicted damping per variant and mode, the relative errors and
+margins, the Fig. 6 test's modal rms, the compensation run's figures), from which
+docs/modal_damping.md's figures are filled (scripts/update_docs.py).
 """
 from __future__ import annotations
 
@@ -40,6 +45,8 @@ import modal_damping as md  # noqa: E402
 sys.path.insert(0, str(ROOT / "tests"))
 import bench_paths  # noqa: E402  (tests/bench_paths.py)
 from bench_paths import hil_bench, model_dir  # noqa: E402
+sys.path.insert(0, str(ROOT))
+from gen.cli_args import write_output  # noqa: E402
 
 LINEAR_FORCE_PU = 0.1
 LINEAR_ADC_BITS = 20
@@ -55,6 +62,67 @@ def gate(name: str, paper: str, ours: str, margin: str) -> None:
 
 def report_dir() -> Path:
     return bench_paths.report_dir("modal")
+
+
+class GateFigures:
+    """What a module's gates compare, for <report folder>/modal/NAME.gate.json: ``put`` files a
+    figure under a dotted key as it is measured (before the gate's assert, so a failing gate's
+    figures are there too); ``written`` (a module fixture) removes an earlier run's file first and
+    writes the file when the module ends, whole or not at all (gen.cli_args.write_output). A figure
+    not measured is absent (the docs check names it), never 0."""
+
+    def __init__(self, name: str, summarise=None):
+        self.name, self.summarise, self.data = name, summarise, {}
+
+    def path(self) -> Path:
+        return report_dir() / f"{self.name}.gate.json"
+
+    def put(self, key: str, value) -> None:
+        *parents, last = key.split(".")
+        node = self.data
+        for part in parents:
+            node = node.setdefault(part, {})
+        node[last] = value
+
+    def written(self):
+        self.path().unlink(missing_ok=True)
+        yield
+        if self.data:
+            if self.summarise:
+                self.summarise(self.data)
+            write_output(self.path(), json.dumps(self.data, indent=1, sort_keys=True) + "\n")
+
+
+def worst(entries: dict, key: str = "relative_error") -> tuple[str, float] | None:
+    """(name, figure) of the entry with the largest ``key`` among {name: {key: figure}}."""
+    scored = [(n, e[key]) for n, e in entries.items() if isinstance(e, dict) and e.get(key) is not None]
+    return max(scored, key=lambda ne: ne[1]) if scored else None
+
+
+def summarise(data: dict) -> None:
+    """The worst figures the docs quote, from the per-mode entries."""
+    ident = data.get("identification", {})
+    found = [w for w in (worst(ident.get(v, {})) for v in VARIANTS) if w]
+    if found:
+        ident["worst_relative_error"] = max(f for _, f in found)
+    lin = data.get("linear_regime", {})
+    for v in VARIANTS:
+        w = worst(lin.get(v, {}))
+        if w:
+            lin[v]["worst_relative_error"], lin[v]["worst_mode"] = w[1], int(w[0][1:])
+    bal, att = lin.get("flexible_balanced", {}), lin.get("flexible_attenuating", {})
+    for m in MODES:
+        b, a = bal.get(f"x{m}", {}).get("rms_um"), att.get(f"x{m}", {}).get("rms_um")
+        if b and a is not None:
+            lin.setdefault("attenuating_over_balanced_rms", {})[f"x{m}"] = a / b
+
+
+FIGURES = GateFigures("damping", summarise)
+
+
+@pytest.fixture(scope="module", autouse=True)
+def gate_figures():
+    yield from FIGURES.written()
 
 
 def linear_model() -> Path:
@@ -89,6 +157,8 @@ def run(name: str, *args: str, model: Path | None = None) -> tuple[dict, dict]:
     if name in _runs:
         return _runs[name]
     report, csv = report_dir() / f"{name}.json", report_dir() / f"{name}.csv"
+    for f in report_dir().glob(f"{name}.*"):     # an earlier run's outputs (also NAME.uncompensated.csv)
+        f.unlink()
     cmd = [str(hil_bench()), "--model", str(model or model_dir()), *args, "--report", str(report), "--csv", str(csv)]
     r = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
     if r.returncode != 0:
@@ -114,12 +184,16 @@ def identified(rep: dict, csv: dict) -> dict:
 
 
 def linear_run(variant: str) -> dict:
+    """The linear regime's identification, {(plane, mode): entry}; each x mode's modal rms after
+    the step is filed in FIGURES (linear_regime.<variant>.x<m>.rms_um)."""
     rep, csv = run(f"linear_{variant}", "--scenario", "disturbance", "--controller", variant,
                    "--force", str(LINEAR_FORCE_PU), model=linear_model())
     # The regime's own conditions: nothing saturated, the currents inside the DAC range, settled.
     assert rep["saturations"] == 0, f"linear regime: {rep['saturations']} saturations"
     assert rep["max_current_pu"] < 1.0, f"linear regime: current {rep['max_current_pu']} pu at the DAC limit"
     assert rep["stable"] is True and rep["touchdown"] is False
+    for m in MODES:
+        FIGURES.put(f"linear_regime.{variant}.x{m}.rms_um", modal_rms(rep, csv, "x", m))
     return identified(rep, csv)
 
 
@@ -157,6 +231,10 @@ def test_identification_recovers_the_linear_loop(variant):
         assert e["damping_ratio"] is not None, f"x{m}: not identified on the linear loop"
         d = e["damping_ratio"] - p["damping_ratio"]
         tol = IDENTIFICATION_REL * p["damping_ratio"] + IDENTIFICATION_ABS
+        FIGURES.put(f"identification.{variant}.x{m}", {
+            "identified": e["damping_ratio"], "predicted": p["damping_ratio"], "difference": d,
+            "relative_error": abs(d) / p["damping_ratio"], "tolerance": tol, "margin": tol - abs(d),
+            "frequency_hz": e["frequency_hz"], "predicted_hz": p["closed_loop_hz"]})
         gate(f"identification on the linear loop, {variant} x{m}",
              f"eigenvalue zeta {p['damping_ratio']:.5f} (tolerance {tol:.2e})",
              f"zeta {e['damping_ratio']:.5f} ({e['frequency_hz']:.1f} Hz)", f"{tol - abs(d):+.2e}")
@@ -175,6 +253,14 @@ def test_linear_regime_damping_matches_the_prediction(variant):
         assert e["damping_ratio"] is not None, f"x{m}: not identified from the run"
         tol = TOL_REL * p["damping_ratio"] + TOL_ABS
         d = e["damping_ratio"] - p["damping_ratio"]
+        entry = {"identified": e["damping_ratio"], "predicted": p["damping_ratio"], "difference": d,
+                 "relative_error": abs(d) / p["damping_ratio"], "tolerance": tol, "margin": tol - abs(d),
+                 "frequency_hz": e["frequency_hz"], "predicted_hz": p["closed_loop_hz"],
+                 "fit_quality": e["fit_quality"], "damping_ratio_spread": e["damping_ratio_spread"],
+                 "confident": e["confident"],
+                 "nearest_other_pole": nearest_other_pole(model_dir(), variant, p["closed_loop_hz"])}
+        for k, v in entry.items():
+            FIGURES.put(f"linear_regime.{variant}.x{m}.{k}", v)
         gate(f"linear regime {LINEAR_FORCE_PU} pu, {variant} x{m}",
              f"predicted zeta {p['damping_ratio']:.5f} at {p['closed_loop_hz']:.1f} Hz (tolerance {tol:.5f})",
              f"zeta {e['damping_ratio']:.5f} at {e['frequency_hz']:.1f} Hz, difference {d:+.5f}, "
@@ -192,6 +278,9 @@ def test_flexible_variants_damp_more_than_the_structure(variant):
     for m in MODES:
         e = found[("x", m)]
         assert e["damping_ratio"] is not None and e["confident"], f"x{m}: no confident identification"
+        FIGURES.put(f"structure.{variant}.x{m}", {
+            "identified": e["damping_ratio"], "structural": e["structural_damping_ratio"],
+            "margin": e["damping_ratio"] - e["structural_damping_ratio"]})
         gate(f"{variant} x{m} damps more than the structure", f"Table II zeta {e['structural_damping_ratio']:.5f}",
              f"zeta {e['damping_ratio']:.5f}", f"{e['damping_ratio'] - e['structural_damping_ratio']:+.5f}")
         assert e["damping_ratio"] > e["structural_damping_ratio"]
@@ -213,10 +302,29 @@ def test_attenuating_attenuates_modes_1_to_4_more_than_balanced():
     for m in MODES:
         bal = modal_rms(*runs["flexible_balanced"], "x", m)
         att = modal_rms(*runs["flexible_attenuating"], "x", m)
+        FIGURES.put(f"fig6.x{m}", {"balanced_rms_um": bal, "attenuating_rms_um": att, "margin_um": bal - att,
+                                   "margin_percent": 100 * (bal - att) / bal})
         gate(f"Fig. 6 mode x{m}: attenuating attenuates more than balanced",
              "attenuating below balanced", f"rms balanced {bal:.4f} um, attenuating {att:.4f} um",
              f"{bal - att:+.4f} um ({100 * (bal - att) / bal:+.1f} %)")
         assert att < bal
+
+
+def nearest_other_pole(model: Path, variant: str, hz: float) -> dict:
+    """The closed-loop pole nearest in frequency to a mode's own (at ``hz``), other than it, from the
+    model's controller.json analysis (closed_loop_poles_hz_damping): for a bending mode of the
+    flexible variants, its observer image."""
+    poles = json.loads((model / "controller.json").read_text())[variant]["analysis"]["closed_loop_poles_hz_damping"]
+    f, z = min(((f, z) for f, z in poles if abs(f - hz) > 1e-6 * hz), key=lambda fz: abs(fz[0] - hz))
+    return {"hz": f, "damping_ratio": z}
+
+
+def peaks_per_window(csv: dict, plane: str, mode: int, window_s: float = 0.01) -> list[float]:
+    """The largest |modal coordinate| (um) in each window_s of the run, from its start: window i holds
+    the samples of (i, i + 1] * window_s (the first also t = 0)."""
+    t, v = csv["time_s"], np.abs(csv[md.column(plane, mode)])
+    k = np.maximum(np.ceil(t / window_s - 1e-9).astype(int) - 1, 0)
+    return [float(v[k == i].max()) for i in range(int(k.max()) + 1) if np.any(k == i)]
 
 
 def decay_ratio_from_csv(rep: dict, csv: dict, plane: str, mode: int) -> float | None:
@@ -246,6 +354,19 @@ def test_compensation_run_says_which_modes_do_not_decay():
         assert abs(r - e["ratio"]) <= 1e-6 * r, f"{e['plane']}{e['mode']}: report {e['ratio']} vs CSV {r}"
         assert e["decaying"] is (e["ratio"] < 1.0)
     slow = [f"{e['plane']}{e['mode']}" for e in d["modes"] if e["decaying"] is False]
+    FIGURES.put("compensation.saturations", rep["saturations"])
+    FIGURES.put("compensation.not_decaying", d["not_decaying"])
+    FIGURES.put("compensation.x2_peak_per_10ms_um", peaks_per_window(csv, "x", 2))
+    uncompensated = Path(rep["outputs"]["csv"]).with_suffix(".uncompensated.csv")
+    if uncompensated.is_file():
+        FIGURES.put("compensation.uncompensated.x2_peak_per_10ms_um", peaks_per_window(md.read_csv(uncompensated), "x", 2))
+    # The prediction of the controller that ran (its controller.json's analysis), and its time constant.
+    analysis = json.loads((Path(rep["model"]) / "controller.json").read_text())[rep["variant"]]["analysis"]
+    x2 = next(a for a in analysis["flexible_mode_damping"] if (a["plane"], a["mode"]) == ("x", 2))
+    FIGURES.put("compensation.predicted_x2", {
+        "damping_ratio": x2["damping_ratio"], "closed_loop_hz": x2["closed_loop_hz"],
+        "time_constant_s": 1.0 / (x2["damping_ratio"] * 2 * np.pi * x2["closed_loop_hz"]),
+        "nearest_other_pole": nearest_other_pole(Path(rep["model"]), rep["variant"], x2["closed_loop_hz"])})
     gate("compensation: modes not decaying in the final window are named",
          "a growing mode does not report stable silently", f"not decaying: {d['not_decaying'] or 'none'}; "
          f"stable {rep['stable']}", "-")

@@ -37,13 +37,30 @@ import modal_damping as md  # noqa: E402  (first: it limits BLAS to one thread b
 import lcm_log_check  # noqa: E402
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
-from test_modal_damping import gate, hil_bench, model_dir, report_dir  # noqa: E402
+from test_modal_damping import GateFigures, gate, hil_bench, model_dir, report_dir  # noqa: E402
 
 DURATION_S = 0.05
 FREQUENCY_TOL = 0.02
 UNITS = ("um", "pu")
 
 _runs: dict = {}
+
+
+def summarise(data: dict) -> None:
+    """The range of the figures over the x modes beyond the 4th, which the docs quote."""
+    modes = [e for e in data.get("x", {}).values() if isinstance(e, dict)]
+    for key in ("frequency_error", "damping_ratio", "open_loop_hz", "structural_damping_ratio", "time_constant_s"):
+        values = [e[key] for e in modes if e.get(key) is not None]
+        if values:
+            data.setdefault("range", {})[key] = {"min": min(values), "max": max(values)}
+
+
+FIGURES = GateFigures("full_plant", summarise)   # full_plant.gate.json
+
+
+@pytest.fixture(scope="module", autouse=True)
+def gate_figures():
+    yield from FIGURES.written()
 
 
 def run(name: str, *args: str) -> tuple[Path, Path]:
@@ -156,6 +173,11 @@ def test_full_plant_modes_are_identified_near_their_open_loop_frequency():
         assert e["excited"], f"x{n}: not excited by the step (rms {e['rms_um']})"
         assert e["frequency_hz"] is not None and math.isfinite(e["frequency_hz"]), f"x{n}: not identified"
         off = abs(e["frequency_hz"] - e["open_loop_hz"]) / e["open_loop_hz"]
+        zeta = e["structural_damping_ratio"]
+        FIGURES.put(f"x.x{n}", {"frequency_hz": e["frequency_hz"], "open_loop_hz": e["open_loop_hz"],
+                                "frequency_error": off, "damping_ratio": e["damping_ratio"],
+                                "structural_damping_ratio": zeta,
+                                "time_constant_s": 1.0 / (zeta * 2 * math.pi * e["open_loop_hz"]) if zeta else None})
         gate(f"full plant x{n} identified near its open-loop frequency",
              f"{e['open_loop_hz']:.1f} Hz (tolerance {FREQUENCY_TOL:.0%})",
              f"{e['frequency_hz']:.1f} Hz zeta {e['damping_ratio']:.5f} fit {e['fit_quality']:.3f}",
