@@ -140,15 +140,17 @@ def notches_from_rotor(spec: VariantSpec, parts: Parts) -> VariantSpec:
                                                   for k in spec.prefilter_notch_modes))
 
 
-def design_controller(name: str, spec: VariantSpec, parts: Parts, scale: bool = True) -> Controller:
-    """Design model, LQ + integral action, Kalman gains, observer + regulator, state scaling."""
+def design_controller(name: str, spec: VariantSpec, parts: Parts, scale: bool = True,
+                      path: str = "controller.toml") -> Controller:
+    """Design model, LQ + integral action, Kalman gains, observer + regulator, state scaling
+    (a BudgetError names ``path``, the controller.toml the spec came from)."""
     spec = notches_from_rotor(spec, parts)
     modal = parts.modal(spec.flexible_modes_per_plane)
     model = design_model(modal, parts.actuator, parts.rotor.stations, parts.cfg, spec, parts.input_delay_s)
     lq = lq_design(model, spec, parts.cfg.ts_s)
     est = kalman_design(model, spec.noise)
     ctrl = assemble_controller(name, spec, model, lq, est, parts.cfg.ts_s, parts.actuator)
-    return fit_state_scaling(ctrl, parts.plant.system) if scale else ctrl
+    return fit_state_scaling(ctrl, parts.plant.system, path) if scale else ctrl
 
 
 REAL_POLE_TOL = 1e-6   # |z| or |Im z| below this: a delay, or a real pole (3 mHz at Ts = 50 us)

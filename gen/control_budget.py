@@ -62,7 +62,7 @@ def scenario_inputs(spec: VariantSpec, n_dist: int = 2) -> tuple[np.ndarray, lis
 SCENARIO_STEPS = 3000   # 150 ms at Ts = 50 us: the step responses have settled
 
 
-def fit_state_scaling(ctrl: Controller, plant: StateSpace) -> Controller:
+def fit_state_scaling(ctrl: Controller, plant: StateSpace, path: str = "controller.toml") -> Controller:
     """Scale every controller state whose peak in the test scenarios exceeds STATE_PEAK_TARGET_PU
     by a power of two (exact in fixed point), so that all stay within half the +-2 pu range.
 
@@ -70,7 +70,8 @@ def fit_state_scaling(ctrl: Controller, plant: StateSpace) -> Controller:
     larger gains than the paper's: a softer shaft, an off-centre disc), the powers of two are
     chosen from the model instead (:func:`coefficient_fitting_shifts`): the scaling that keeps
     every state within STATE_PEAK_TARGET_PU *and* every coefficient within COEFFICIENT_LIMIT.
-    A system that already fits keeps the first scaling (the paper rotor's controllers, bit for bit)."""
+    A system that already fits keeps the first scaling (the paper rotor's controllers, bit for bit).
+    ``path`` is the controller.toml a BudgetError names."""
     cl = closed_loop(plant, ctrl.system, input_map(ctrl))
     U, _ = scenario_inputs(ctrl.spec, plant.B.shape[1] - 4)
     _, peak = simulate_steps(cl, U, SCENARIO_STEPS)
@@ -81,7 +82,7 @@ def fit_state_scaling(ctrl: Controller, plant: StateSpace) -> Controller:
     scaled = replace(scale_states(ctrl, 2.0 ** -shift), state_scaling="test peaks")
     if _largest_coefficient(scaled.system) <= COEFFICIENT_LIMIT:
         return scaled
-    return replace(scale_states(ctrl, 2.0 ** coefficient_fitting_shifts(ctrl.system, peak_c, ctrl.name)),
+    return replace(scale_states(ctrl, 2.0 ** coefficient_fitting_shifts(ctrl.system, peak_c, ctrl.name, path=path)),
                    state_scaling="coefficient fit")
 
 
@@ -96,7 +97,7 @@ def _largest_coefficient(sys: StateSpace) -> float:
 
 
 def coefficient_fitting_shifts(sys: StateSpace, peak: np.ndarray, what: str,
-                               limit: float = COEFFICIENT_LIMIT) -> np.ndarray:
+                               limit: float = COEFFICIENT_LIMIT, path: str = "controller.toml") -> np.ndarray:
     """Integer exponents s (stored state = 2^s x state) under which every coefficient of ``sys``
     is within ``limit`` and every state's test peak within STATE_PEAK_TARGET_PU.
 
@@ -119,7 +120,7 @@ def coefficient_fitting_shifts(sys: StateSpace, peak: np.ndarray, what: str,
            "(python -m gen design searches them)")
     for label, m in (("A (diagonal)", np.diag(A)), ("D", D.ravel())):   # no scaling changes these
         if m.size and np.max(m) >= Q_COEFFICIENT.max_value:
-            raise BudgetError("controller.toml", what, f"coefficient {label} = {np.max(m):.4g} is outside "
+            raise BudgetError(path, what, f"coefficient {label} = {np.max(m):.4g} is outside "
                               f"{Q_COEFFICIENT.name} whatever the state scaling; {fix}")
 
     def floor_log2(x):
@@ -152,7 +153,7 @@ def coefficient_fitting_shifts(sys: StateSpace, peak: np.ndarray, what: str,
         dist = new
     else:
         worst = int(np.argmax(c_max * np.where(peak > 0, peak, 0.0)))
-        raise BudgetError("controller.toml", what, f"no power-of-two state scaling keeps every coefficient "
+        raise BudgetError(path, what, f"no power-of-two state scaling keeps every coefficient "
                           f"within +-{limit:g} (Q5.22) and every state within {STATE_PEAK_TARGET_PU:g} pu (Q1.22) "
                           f"in the step tests (state {sys.states[worst]!r}: output gain {c_max[worst]:.3g} at a "
                           f"peak of {peak[worst]:.3g} pu); {fix}")

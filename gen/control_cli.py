@@ -81,7 +81,7 @@ def build_controllers(config_dir: Path = CONFIG_DIR, only: str | None = None, sp
         doc["design_speed_rpm"] = float(speed_rpm)
     for name, spec in variants.items():
         try:
-            ctrl = ctl.design_controller(name, spec, parts)
+            ctrl = ctl.design_controller(name, spec, parts, path=cc.path)
         except (ValueError, ArithmeticError) as exc:   # LinAlgError is a ValueError
             # weights or noise values in range but far apart: the Riccati solvers fail
             problem = " ".join(str(exc).split())
