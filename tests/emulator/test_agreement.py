@@ -26,9 +26,8 @@ from pathlib import Path
 import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 from bench_paths import hil_bench, model_dir, report_dir  # noqa: E402
-from gen.cli_args import write_output  # noqa: E402
+from gate_figures import GateFigures  # noqa: E402
 
 # ---- tolerances (derivation: docs/plant_emulator.md, "Agreement") ------------------------------
 PEAK_REL = 0.02          # |peak_emu - peak_red| / peak_red
@@ -57,21 +56,12 @@ CASES = {   # scenario: what it is in the paper
 }
 PLANTS = ("emulator", "reduced")
 _cache: dict[tuple[str, str], dict] = {}
-_figures: dict[str, dict] = {}     # what check() compared, for agreement.json
+FIGURES = GateFigures(lambda: out_dir() / "agreement.json")   # what check() compared, under "figures"
 
 
 @pytest.fixture(scope="module", autouse=True)
 def agreement_report():
-    """agreement.json in the gate's folder: whole or not at all (gen.cli_args.write_output)."""
-    yield
-    if _figures:
-        nested: dict = {}       # "compensation.uncompensated.peak_rel" -> figures.compensation.uncompensated.peak_rel
-        for name, entry in _figures.items():
-            node = nested
-            for part in name.split(".")[:-1]:
-                node = node.setdefault(part, {})
-            node[name.split(".")[-1]] = entry
-        write_output(out_dir() / "agreement.json", json.dumps({"figures": nested}, indent=1, sort_keys=True) + "\n")
+    yield from FIGURES.written()
 
 
 def out_dir() -> Path:
@@ -125,7 +115,7 @@ def figure(r: dict, key: str, what: str) -> float:
 def check(name: str, emu: float, red: float, diff: float, tol: float, unit: str = "",
           labels: tuple[str, str] = ("emulator", "reduced")) -> bool:
     margin = tol - diff
-    _figures[name] = {"emulator": emu, "reduced": red, "difference": diff, "tolerance": tol, "margin": margin}
+    FIGURES.put(f"figures.{name}", {"emulator": emu, "reduced": red, "difference": diff, "tolerance": tol, "margin": margin})
     print(f"GATE emulator.{name}: {labels[0]} {emu:.6g}{unit} | {labels[1]} {red:.6g}{unit} | difference {diff:.4g} "
           f"| tolerance {tol:.4g} | margin {margin:.4g}")
     return margin >= 0.0
@@ -150,7 +140,7 @@ def compare_runs(scenario: str, e: dict, r: dict, label: str = "", peak_rel: flo
                  ("rms(emulator - reduced)", "reduced peak")):
         failed.append("trace")
     ve, vr = bool(e.get("stable")), bool(r.get("stable"))
-    _figures[f"{tag}.stable"] = {"emulator": ve, "reduced": vr, "equal": ve == vr}
+    FIGURES.put(f"figures.{tag}.stable", {"emulator": ve, "reduced": vr, "equal": ve == vr})
     print(f"GATE emulator.{tag}.stable: emulator {ve} | reduced {vr} | equal {ve == vr}")
     if ve != vr:
         failed.append("verdict")

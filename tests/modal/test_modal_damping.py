@@ -45,8 +45,7 @@ import modal_damping as md  # noqa: E402
 sys.path.insert(0, str(ROOT / "tests"))
 import bench_paths  # noqa: E402  (tests/bench_paths.py)
 from bench_paths import hil_bench, model_dir  # noqa: E402
-sys.path.insert(0, str(ROOT))
-from gen.cli_args import write_output  # noqa: E402
+from gate_figures import GateFigures  # noqa: E402  (tests/gate_figures.py)
 
 LINEAR_FORCE_PU = 0.1
 LINEAR_ADC_BITS = 20
@@ -62,35 +61,6 @@ def gate(name: str, paper: str, ours: str, margin: str) -> None:
 
 def report_dir() -> Path:
     return bench_paths.report_dir("modal")
-
-
-class GateFigures:
-    """What a module's gates compare, for <report folder>/modal/NAME.gate.json: ``put`` files a
-    figure under a dotted key as it is measured (before the gate's assert, so a failing gate's
-    figures are there too); ``written`` (a module fixture) removes an earlier run's file first and
-    writes the file when the module ends, whole or not at all (gen.cli_args.write_output). A figure
-    not measured is absent (the docs check names it), never 0."""
-
-    def __init__(self, name: str, summarise=None):
-        self.name, self.summarise, self.data = name, summarise, {}
-
-    def path(self) -> Path:
-        return report_dir() / f"{self.name}.gate.json"
-
-    def put(self, key: str, value) -> None:
-        *parents, last = key.split(".")
-        node = self.data
-        for part in parents:
-            node = node.setdefault(part, {})
-        node[last] = value
-
-    def written(self):
-        self.path().unlink(missing_ok=True)
-        yield
-        if self.data:
-            if self.summarise:
-                self.summarise(self.data)
-            write_output(self.path(), json.dumps(self.data, indent=1, sort_keys=True) + "\n")
 
 
 def worst(entries: dict, key: str = "relative_error") -> tuple[str, float] | None:
@@ -117,7 +87,7 @@ def summarise(data: dict) -> None:
             lin.setdefault("attenuating_over_balanced_rms", {})[f"x{m}"] = a / b
 
 
-FIGURES = GateFigures("damping", summarise)
+FIGURES = GateFigures(lambda: report_dir() / "damping.gate.json", summarise)
 
 
 @pytest.fixture(scope="module", autouse=True)

@@ -37,7 +37,8 @@ import modal_damping as md  # noqa: E402  (first: it limits BLAS to one thread b
 import lcm_log_check  # noqa: E402
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
-from test_modal_damping import GateFigures, gate, hil_bench, model_dir, report_dir  # noqa: E402
+from test_modal_damping import gate, hil_bench, model_dir, report_dir  # noqa: E402  (puts tests/ on the path)
+from gate_figures import GateFigures  # noqa: E402
 
 DURATION_S = 0.05
 FREQUENCY_TOL = 0.02
@@ -55,7 +56,7 @@ def summarise(data: dict) -> None:
             data.setdefault("range", {})[key] = {"min": min(values), "max": max(values)}
 
 
-FIGURES = GateFigures("full_plant", summarise)   # full_plant.gate.json
+FIGURES = GateFigures(lambda: report_dir() / "full_plant.gate.json", summarise)
 
 
 @pytest.fixture(scope="module", autouse=True)

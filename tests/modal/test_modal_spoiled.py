@@ -18,11 +18,12 @@ ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT / "tests"))
 from bench_paths import model_dir  # noqa: E402
 sys.path.insert(0, str(ROOT / "tests" / "modal"))
-from test_modal_damping import GateFigures  # noqa: E402
+from gate_figures import GateFigures  # noqa: E402
+from test_modal_damping import report_dir  # noqa: E402
 
 pytestmark = pytest.mark.accuracy
 VARIANT = "flexible_balanced"
-FIGURES = GateFigures("spoiled")   # spoiled.gate.json
+FIGURES = GateFigures(lambda: report_dir() / "spoiled.gate.json")
 
 
 @pytest.fixture(scope="module", autouse=True)
