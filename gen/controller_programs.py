@@ -41,7 +41,7 @@ Extra program.json keys: ``variant``, ``compensated``, ``ts_s``, ``sample_clocks
 ...        "C": [[1.0]] * 4, "D": [[0.0] * 8] * 4, "ts_s": 5e-5}
 >>> p, info = compile_variant("demo", sys, lanes=1, bank_depth=64, path="controller.json")
 >>> info["predicted_compute_cycles"], info["compensated"], p.nonzero_coefficients
-(31, False, 13)
+(32, False, 13)
 """
 from __future__ import annotations
 

@@ -14,8 +14,8 @@ package amb_pkg;
   localparam int PlantProgramDepth = 1024;  // words of the plant emulator's program a lane
   localparam int OperandReadDelay = 3;  // instruction n reads its operand at edge n + this
   localparam int AccumulateDelay = 8;  // instruction n enters the accumulator at edge n + this
-  localparam int WriteBackDelay = 10;  // a row_end instruction n is written back at edge n + this
-  localparam int PipelineOverhead = 9;  // run clocks minus the longest lane (ending in a row_end)
+  localparam int WriteBackDelay = 11;  // a row_end instruction n is written back at edge n + this
+  localparam int PipelineOverhead = 10;  // run clocks minus the longest lane (ending in a row_end)
   localparam int LoadClocks = 8;  // clocks from the tick to the engine's start (input words)
 
 endpackage

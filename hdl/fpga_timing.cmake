@@ -1,7 +1,8 @@
 # FPGA implementation flow: every HDL top and parameter set the bench uses, synthesised with Yosys
 # synth_ecp5 and placed and routed with nextpnr-ecp5 on an ECP5-85 speed 6 at 100 MHz, out of
 # context (scripts/fpga_timing.py, docs/fpga_timing.md).
-#  - fpga_timing: three placer seeds for the amb_controller tops, one for the others
+#  - fpga_timing: three placer seeds for the amb_controller tops, hil_top and the nonlinear
+#    emulator, one for the others
 #  - fpga_timing_full: three seeds for every top
 #  -> build/reports/fpga_timing.json (ctest label timing: tests/timing)
 # The tops take their source lists from cmake/HdlSources.cmake and their resource reports from the
@@ -87,13 +88,15 @@ function(amb_fpga_timing_define)
            "BILINEAR_TABLE_DIR=\"interp/bilinear\"" "QUADRATIC_TABLE_DIR=\"interp/quadratic\""
            "EMU_IMAGE_DIR=\"plant_emulator_nonlinear/lanes4\"" "EMU_TABLE_DIR=\"plant_emulator_nonlinear/table\""
     FILES ${AMB_HDL_HIL_TOP}
-    DATA ${emu_data} "${AMB_MODEL_DIR}/interp/quadratic=interp/quadratic")
+    DATA ${emu_data} "${AMB_MODEL_DIR}/interp/quadratic=interp/quadratic"
+    CI_SEEDS 3)
   amb_fpga_timing_top(plant_emulator_nonlinear plant_emulator_nonlinear
     PARAMS ${AMB_EMULATOR_NL_FLOW_PARAMS}
            "IMAGE_DIR=\"plant_emulator_nonlinear/lanes4\"" "TABLE_DIR=\"plant_emulator_nonlinear/table\""
     FILES ${AMB_HDL_PLANT_EMULATOR_NONLINEAR}
     DATA ${emu_data}
-    XC2VP "${yosys_dir}/plant_emulator_nonlinear.json")
+    XC2VP "${yosys_dir}/plant_emulator_nonlinear.json"
+    CI_SEEDS 3)
   # the interpolators of Table III with the generated tables
   foreach(method bilinear quadratic)
     string(TOUPPER "${method}" upper)

@@ -41,11 +41,13 @@
 // ---- Timing ----
 // start_i is taken at a clock edge E0 while idle (ignored while busy). Instruction n of a lane
 // reads its operand at edge E(n+3), enters the accumulator at E(n+8) and is written back (if
-// row_end) at edge E(n+10) (the ten stages of hdl/mac_lane.sv); busy_o is high from E0 up to the
-// edge of the last write-back (when done_o rises for one clock and the bank flips), or, when no
-// lane's last instruction is a row_end, up to the last accumulate edge. A run whose longest lane
-// has L instructions ending in a row_end therefore takes L + 9 clocks (kPipelineOverhead in the
-// golden model, PIPELINE_OVERHEAD in gen/emit.py), counted in run_clocks_o. Output rows run first, and each output write is
+// row_end) at edge E(n+11) (the nine stages of hdl/mac_lane.sv and the engine's write-back
+// register; config/hardware.toml's operand_read_delay, accumulate_delay, write_back_delay);
+// busy_o is high from E0 up to the edge of the last write-back (when done_o rises for one clock
+// and the bank flips), or, when no lane's last instruction is a row_end, up to the last
+// accumulate edge. A run whose longest lane has L instructions ending in a row_end therefore
+// takes L + 10 clocks (kPipelineOverhead in the golden model, PIPELINE_OVERHEAD in gen/emit.py),
+// counted in run_clocks_o. Output rows run first, and each output write is
 // signalled (out_valid_o, out_index_o, out_word_o) in the clock after its edge, so a DAC can take
 // y[k] long before x[k+1] is complete.
 //
@@ -137,15 +139,18 @@ module mac_engine #(
   // is active_o after the coming edge): the port-B select of every lane's variable RAM and the
   // start logic start at one flip-flop, not behind an OR of forty lane registers spread over the
   // chip (the 4-lane tops' critical path).
+  // A write-back request of the lanes (stage 9) keeps the engine busy for its write (stage 10).
+  logic busy_d;
   assign busy    = busy_q;
+  assign busy_d  = (|lane_active_next) | (|lane_wb_valid);
   assign start   = start_i & ~busy;
-  assign run_end = busy & ~(|lane_active_next);
+  assign run_end = busy & ~busy_d;
 
   always_ff @(posedge clk_i or negedge rst_ni) begin
     if (!rst_ni) begin
       busy_q <= 1'b0;
     end else begin
-      busy_q <= |lane_active_next;
+      busy_q <= busy_d;
     end
   end
 
@@ -185,20 +190,71 @@ module mac_engine #(
     assign wb_conflict = 1'b0;
   end
 
-  // ---- port B of the variable RAMs: write-back while busy, the host while idle ---------------
-  logic                   var_b_en, var_b_we;
-  logic [VarAddrBits-1:0] var_b_addr, wb_addr, host_addr;
-  logic [VarBits-1:0]     var_b_wdata;
+  // ---- stage 10: the chosen write-back in the engine's registers, written into every copy of
+  // the variable RAM at the next edge. The word reaches the RAMs of all lanes, which the placer
+  // spreads over the chip; with this register the lanes' multiplexer and that route each have a
+  // clock (without it, the route from one lane's stage 9 through the multiplexer into the other
+  // lanes' RAMs was the worst path of the 4-lane tops and of hil_top, 7.5-9.5 ns of it route).
+  // Each lane's RAM has its own copy of the register (keep: synthesis would merge the copies,
+  // which have the same inputs, into one whose outputs must reach every RAM), so each copy can sit
+  // beside its RAM; the output stream takes its own copy.
+  logic [VarAddrBits-1:0] wb_addr, host_addr;
+  logic                   wb_valid_q;
+  logic [AddrBits-1:0]    wb_dest_q;
+  logic [VarBits-1:0]     wb_word_q;
+  logic [LANES-1:0]       var_b_en, var_b_we;
+  logic [VarAddrBits-1:0] var_b_addr [LANES];
+  logic [VarBits-1:0]     var_b_wdata [LANES];
 
-  // x[k+1] goes to the other bank; the host sees the current one (x[k]).
+  // x[k+1] goes to the other bank; the host sees the current one (x[k]). The bank flips at the
+  // edge of the last write, after its address was taken.
   assign wb_addr   = wb_dest[AddrBits-1] ? {2'b10, wb_dest[INDEX_BITS-1:0]}
                                          : {1'b0, ~bank_q, wb_dest[INDEX_BITS-1:0]};
   assign host_addr = var_addr_i[AddrBits-1] ? {2'b10, var_addr_i[INDEX_BITS-1:0]}
                                             : {1'b0, bank_q, var_addr_i[INDEX_BITS-1:0]};
-  assign var_b_en    = busy ? wb_valid : var_en_i;
-  assign var_b_we    = busy ? wb_valid : var_we_i;
-  assign var_b_addr  = busy ? wb_addr : host_addr;
-  assign var_b_wdata = busy ? wb_word : var_wdata_i;
+
+  for (genvar l = 0; l < LANES; l++) begin : g_write
+    logic                   valid_q;
+    logic [VarAddrBits-1:0] addr_q;
+    logic [VarBits-1:0]     word_q;
+    (* keep *) always_ff @(posedge clk_i or negedge rst_ni) begin
+      if (!rst_ni) begin
+        valid_q <= 1'b0;
+      end else begin
+        valid_q <= busy & wb_valid;
+      end
+    end
+    (* keep *) always_ff @(posedge clk_i) begin
+      if (wb_valid) begin
+        addr_q <= wb_addr;
+        word_q <= wb_word;
+      end
+    end
+    // port B of this lane's RAM: the write-back while busy, the host while idle. valid_q implies
+    // busy (busy covers the write's clock), and while busy without a write the port is off, so
+    // address and data are chosen by the local valid_q, not by the one busy register of the engine
+    // (whose route to every RAM became the worst path once the write registers were per lane).
+    assign var_b_en[l]    = valid_q | (~busy & var_en_i);
+    assign var_b_we[l]    = valid_q | (~busy & var_we_i);
+    assign var_b_addr[l]  = valid_q ? addr_q : host_addr;
+    assign var_b_wdata[l] = valid_q ? word_q : var_wdata_i;
+  end
+
+  always_ff @(posedge clk_i or negedge rst_ni) begin
+    if (!rst_ni) begin
+      wb_valid_q <= 1'b0;
+    end else begin
+      wb_valid_q <= busy & wb_valid;
+    end
+  end
+
+  always_ff @(posedge clk_i) begin
+    if (wb_valid) begin
+      wb_dest_q <= wb_dest;
+      wb_word_q <= wb_word;
+    end
+  end
+
   assign var_ready_o = ~busy;
   assign var_rdata_o = lane_var_rdata[0];
 
@@ -252,10 +308,10 @@ module mac_engine #(
       .wb_dest_o      (lane_wb_dest[l]),
       .wb_word_o      (lane_wb_word[l]),
       .wb_saturated_o (lane_wb_saturated[l]),
-      .var_en_i       (var_b_en),
-      .var_we_i       (var_b_we),
-      .var_addr_i     (var_b_addr),
-      .var_wdata_i    (var_b_wdata),
+      .var_en_i       (var_b_en[l]),
+      .var_we_i       (var_b_we[l]),
+      .var_addr_i     (var_b_addr[l]),
+      .var_wdata_i    (var_b_wdata[l]),
       .var_rdata_o    (lane_var_rdata[l]),
       .prog_en_i      (prog_en_i && (LANES == 1 || prog_lane_i == LaneBits'(l))),
       .prog_we_i      (prog_we_i),
@@ -298,7 +354,7 @@ module mac_engine #(
       out_valid_q        <= 1'b0;
     end else begin
       done_q      <= run_end;
-      out_valid_q <= busy & wb_valid & wb_dest[AddrBits-1] & wb_dest[AddrBits-2];
+      out_valid_q <= busy & wb_valid_q & wb_dest_q[AddrBits-1] & wb_dest_q[AddrBits-2];
       if (start) begin
         clock_q <= '0;
       end else if (busy) begin
@@ -318,8 +374,8 @@ module mac_engine #(
   end
 
   always_ff @(posedge clk_i) begin
-    out_index_q <= wb_dest[INDEX_BITS-2:0];
-    out_word_q  <= wb_word;
+    out_index_q <= wb_dest_q[INDEX_BITS-2:0];
+    out_word_q  <= wb_word_q;
   end
 
   assign busy_o             = busy;

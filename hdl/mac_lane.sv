@@ -1,26 +1,32 @@
 // mac_lane: one multiply-accumulate lane of mac_engine (see mac_engine.sv for the instruction word,
 // the variable map and the timing). It owns its program RAM and its copy of the variable RAM
 // (every lane reads all variables through its own port A; the engine writes all copies at once
-// through port B), and a pipeline of ten stages, one instruction a clock. Instruction n of a run
-// started at edge E0 is held by stage k after edge E(n+k):
+// through port B), and a pipeline of nine stages, one instruction a clock, before the engine's
+// write-back register (stage 10). Instruction n of a run started at edge E0 is held by stage k
+// after edge E(n+k):
 //
 //   1  fetch       program RAM word at pc n                 (block-RAM registered read)
 //   2  decode      instruction register; a stop is seen here (the two fetches behind it are dropped)
 //   3  operand     variable RAM word at the source           (block-RAM registered read)
 //   4  operand     the RAM word in a register beside the RAM (the block-RAM clock-to-out has a
 //                  clock to itself, with no long route behind it)
-//   5  operand     operand and coefficient registers beside the multipliers
-//   6  multiply    four partial products, each 18 x 18 bits -> 4 MULT18X18
+//   5  operand     the multipliers' own operand registers (mult18_reg: the DSP's input registers)
+//   6  multiply    four partial products, each 18 x 18 bits, in the DSPs' output registers
 //   7  product     the exact 52-bit product: the middle terms summed into the concatenated outer
 //                  two (two carry chains that overlap, no multiplier or RAM in front)
 //   8  accumulate  acc = (first term of the row ? 2^21 : acc) + product
 //   9  write-back  word = saturate24(acc >>> 22), registered (round half up: the 2^21 is already in)
-//  10  the engine writes the word into every copy of the variable RAM at edge E(n+10)
+//  10  write-back   the engine's register of the chosen lane's word (hdl/mac_engine.sv), which
+//                  goes into every copy of the variable RAM at edge E(n+11)
+//                  (write_back_delay in config/hardware.toml)
 //
 // The stages exist for the clock: every register-to-register path holds at most one block-RAM
 // clock-to-out, one multiplier, or one (double) carry chain, so the lane closes 100 MHz on an ECP5
 // speed 6 (docs/fpga_timing.md), also with four lanes on the chip, where the variable RAM and the
-// multipliers end up far apart: the two operand stages split that distance. Starting the accumulator of each row at 2^21 instead of 0 makes the final
+// multipliers end up far apart: the two operand stages split that distance. Stages 5 and 6 are
+// the registers inside the four MULT18X18D (mult18_reg.sv), so the multiply itself never shares a
+// clock with a route: the route from stage 4 ends at the DSP's inputs, the one to stage 7 starts
+// at its outputs. Starting the accumulator of each row at 2^21 instead of 0 makes the final
 // arithmetic shift a round-half-up of the exact sum, (sum + 2^21) >>> 22, exactly as
 // amb::fx::round_shift, without an extra adder at write-back.
 //
@@ -178,30 +184,32 @@ module mac_lane #(
   logic [VarBits-1:0]  operand4_q;
   logic [CoefBits-1:0] coef4_q;
 
-  // ---- stage 5: operand registers beside the multipliers ---------------------------------------
-  logic                valid5_q, row_end5_q;
-  logic [AddrBits-1:0] dest5_q;
-  logic [VarBits-1:0]  operand5_q;
-  logic [CoefBits-1:0] coef5_q;
-
-  // ---- stage 6: partial products (each fits one MULT18X18) -----------------------------------
+  // ---- stages 5 and 6: the four partial products, each one MULT18X18D with its own registers:
+  // the operand halves of stage 4 load the DSPs' input registers when valid4_q (stage 5), their
+  // products the output registers when valid5_q (stage 6).
   localparam int LoBits = 17;    // low halves a_lo, b_lo: unsigned
   localparam int MidBits = 29;   // |a_lo b_hi| + |a_hi b_lo| < 2^27 + 2^23: 29 bits signed
 
-  logic signed [17:0] a_lo, a_hi, b_lo, b_hi;
-  logic signed [35:0] pp_ll_d, pp_lh_d, pp_hl_d, pp_hh_d;
-  logic               valid6_q, row_end6_q;
+  logic                valid5_q, row_end5_q;
+  logic [AddrBits-1:0] dest5_q;
+  logic signed [17:0]  a_lo, a_hi, b_lo, b_hi;
+  logic                valid6_q, row_end6_q;
   logic [AddrBits-1:0] dest6_q;
-  logic signed [35:0] pp_ll_q, pp_lh_q, pp_hl_q, pp_hh_q;
+  logic signed [35:0]  pp_ll_q, pp_lh_q, pp_hl_q, pp_hh_q;
 
-  assign a_lo = $signed({1'b0, operand5_q[LoBits-1:0]});
-  assign a_hi = 18'($signed(operand5_q[VarBits-1:LoBits]));
-  assign b_lo = $signed({1'b0, coef5_q[LoBits-1:0]});
-  assign b_hi = 18'($signed(coef5_q[CoefBits-1:LoBits]));
-  assign pp_ll_d = a_lo * b_lo;
-  assign pp_lh_d = a_lo * b_hi;
-  assign pp_hl_d = a_hi * b_lo;
-  assign pp_hh_d = a_hi * b_hi;
+  assign a_lo = $signed({1'b0, operand4_q[LoBits-1:0]});
+  assign a_hi = 18'($signed(operand4_q[VarBits-1:LoBits]));
+  assign b_lo = $signed({1'b0, coef4_q[LoBits-1:0]});
+  assign b_hi = 18'($signed(coef4_q[CoefBits-1:LoBits]));
+
+  mult18_reg u_pp_ll (.clk_i, .operand_en_i(valid4_q), .product_en_i(valid5_q),
+                      .a_i(a_lo), .b_i(b_lo), .p_o(pp_ll_q));
+  mult18_reg u_pp_lh (.clk_i, .operand_en_i(valid4_q), .product_en_i(valid5_q),
+                      .a_i(a_lo), .b_i(b_hi), .p_o(pp_lh_q));
+  mult18_reg u_pp_hl (.clk_i, .operand_en_i(valid4_q), .product_en_i(valid5_q),
+                      .a_i(a_hi), .b_i(b_lo), .p_o(pp_hl_q));
+  mult18_reg u_pp_hh (.clk_i, .operand_en_i(valid4_q), .product_en_i(valid5_q),
+                      .a_i(a_hi), .b_i(b_hi), .p_o(pp_hh_q));
 
   // ---- stage 7: product = outer concatenation + (middle sum << 17) ------------------------------
   logic                          valid7_q, row_end7_q;
@@ -297,16 +305,10 @@ module mac_lane #(
       row_end4_q <= row_end3_q;
     end
     if (valid4_q) begin
-      operand5_q <= operand4_q;
-      coef5_q    <= coef4_q;
       dest5_q    <= dest4_q;
       row_end5_q <= row_end4_q;
     end
     if (valid5_q) begin
-      pp_ll_q    <= pp_ll_d;
-      pp_lh_q    <= pp_lh_d;
-      pp_hl_q    <= pp_hl_d;
-      pp_hh_q    <= pp_hh_d;
       dest6_q    <= dest5_q;
       row_end6_q <= row_end5_q;
     end

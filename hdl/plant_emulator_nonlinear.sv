@@ -176,7 +176,6 @@ module plant_emulator_nonlinear #(
   logic [$clog2(PROCESS_HOLD + 1)-1:0] hold_q;
   logic draw_meas_q, draw_proc_q;
   logic [2:0] dac_clip_now_q;
-  logic signed [11:0] centred_q [Streams];
   logic signed [29:0] part_lo_q [Streams];
   logic signed [26:0] part_hi_q [Streams];
   logic signed [47:0] product_q [Streams];
@@ -221,14 +220,23 @@ module plant_emulator_nonlinear #(
   logic [AddrBits-1:0] engine_var_addr;
   logic [VarBits-1:0]  engine_var_wdata, load_word;
 
+  // The word of load k is chosen a clock ahead, in load k - 1 (load 0's at the update edge, where
+  // i_c[0] is the delay line's oldest entry), and registered: the 16-way choice by load_q is not on
+  // the path into the engine's variable RAMs, which spread over the chip. Each word is final by
+  // then: i_c and f at the update edge, r_in at load 4 (written at loads 6..9).
   logic [VarBits-1:0] load_words [16];
+  logic [VarBits-1:0] load_word_q;
   for (genvar k = 0; k < 16; k++) begin : g_load
     if (k < 4)       begin : g_ic assign load_words[k] = ic_q[k]; end
     else if (k < 6)  begin : g_f  assign load_words[k] = f_q[k - 4]; end
     else if (k < 10) begin : g_r  assign load_words[k] = r_in_q[k - 6]; end
     else             begin : g_z  assign load_words[k] = '0; end
   end
-  assign load_word = load_words[load_q];
+  always_ff @(posedge clk_i) begin
+    if (start_update) load_word_q <= dline_q[DELAY-1][0];
+    else if (state_q == StLoad) load_word_q <= load_words[load_q + 4'd1];
+  end
+  assign load_word = load_word_q;
 
   always_comb begin
     if (state_q == StLoad) begin
@@ -319,6 +327,29 @@ module plant_emulator_nonlinear #(
   logic update_end;
   assign update_end = (state_q == StRun) && (engine_done_q || engine_done) && (res_q == 3'd4);
 
+  // the noise products, two a stream (a draw times the low 17 bits of its scale, unsigned, and
+  // times the scale >>> 17), each one MULT18X18D with its own registers: the draw's byte sum
+  // loads the input registers at load 0, the products the output registers at load 1
+  logic noise_operand_en, noise_product_en;
+  assign noise_operand_en = (state_q == StLoad) && (load_q == 4'd0);
+  assign noise_product_en = (state_q == StLoad) && (load_q == 4'd1);
+
+  for (genvar s = 0; s < Streams; s++) begin : g_noise_product
+    localparam logic signed [17:0] ScaleLo = (s < Axes) ? MeasLo : ProcLo;
+    localparam logic signed [17:0] ScaleHi = (s < Axes) ? 18'(MeasHi) : 18'(ProcHi);
+    logic signed [17:0] centred;
+    logic signed [35:0] lo, hi;
+    logic unused_top;
+    assign centred = 18'(noise_centred(rng_q[s]));
+    mult18_reg u_lo (.clk_i, .operand_en_i(noise_operand_en), .product_en_i(noise_product_en),
+                     .a_i(centred), .b_i(ScaleLo), .p_o(lo));
+    mult18_reg u_hi (.clk_i, .operand_en_i(noise_operand_en), .product_en_i(noise_product_en),
+                     .a_i(centred), .b_i(ScaleHi), .p_o(hi));
+    assign part_lo_q[s] = lo[29:0];   // |draw| <= 510: the products fit 30 and 27 bits
+    assign part_hi_q[s] = hi[26:0];
+    assign unused_top = ^{lo[35:30], hi[35:27]};
+  end
+
   // ---- sequencing ----------------------------------------------------------------------------
   always_ff @(posedge clk_i or negedge rst_ni) begin
     if (!rst_ni) begin
@@ -358,9 +389,6 @@ module plant_emulator_nonlinear #(
       f_q[1] <= '0;
       for (int s = 0; s < Streams; s++) begin
         rng_q[s] <= 32'(s + 1);
-        centred_q[s] <= '0;
-        part_lo_q[s] <= '0;
-        part_hi_q[s] <= '0;
         product_q[s] <= '0;
       end
     end else begin
@@ -404,18 +432,9 @@ module plant_emulator_nonlinear #(
       end else if (state_q != StIdle) begin
         elapsed_q <= elapsed_q + 1'b1;
       end
-      // the noise words, one stage a load clock: byte sums, the two partial products, their sum,
-      // rounded and saturated words (0 with the noise off); then the remainder inputs (written
-      // into the engine from load 6 on)
-      if (state_q == StLoad && load_q == 4'd0) begin
-        for (int s = 0; s < Streams; s++) centred_q[s] <= noise_centred(rng_q[s]);
-      end
-      if (state_q == StLoad && load_q == 4'd1) begin
-        for (int s = 0; s < Streams; s++) begin
-          part_lo_q[s] <= 30'(centred_q[s]) * ((s < Axes) ? 30'(MeasLo) : 30'(ProcLo));
-          part_hi_q[s] <= 27'(centred_q[s]) * ((s < Axes) ? 27'(MeasHi) : 27'(ProcHi));
-        end
-      end
+      // the noise words, one stage a load clock: byte sums and the two partial products (loads 0
+      // and 1, in the DSPs above), their sum, rounded and saturated words (0 with the noise
+      // off); then the remainder inputs (written into the engine from load 6 on)
       if (state_q == StLoad && load_q == 4'd2) begin
         for (int s = 0; s < Streams; s++) product_q[s] <= (48'(part_hi_q[s]) <<< 17) + 48'(part_lo_q[s]);
       end

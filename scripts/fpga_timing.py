@@ -152,8 +152,9 @@ def stage(top: dict, folder: Path) -> tuple[list[str], str]:
 
 def yosys_script(top: dict, hdl: list[str]) -> str:
     # SYNTHESIS is defined explicitly (Yosys also defines it): the interpolators read their tables
-    # from TABLE_DIR under it instead of a $value$plusargs folder.
-    reads = "; ".join(f"read_verilog -sv -DSYNTHESIS {f}" for f in hdl)
+    # from TABLE_DIR under it instead of a $value$plusargs folder. AMB_ECP5_DSP: mult18_reg.sv
+    # instantiates the MULT18X18D with its own registers on (synth_ecp5 does not pack them).
+    reads = "; ".join(f"read_verilog -sv -DSYNTHESIS -DAMB_ECP5_DSP {f}" for f in hdl)
     chparam = ""
     if top.get("params"):
         sets = " ".join(f"-set {p.split('=', 1)[0]} {p.split('=', 1)[1]}" for p in top["params"])

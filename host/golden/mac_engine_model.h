@@ -2,9 +2,10 @@
 //
 // It executes the same instruction words (see the header of hdl/mac_engine.sv) over the same
 // variable memory (two state banks and the io region), with the engine's timing (hdl/mac_lane.sv):
-// instruction n of a lane reads its operand at clock edge n + 3 after start (before that edge's
-// writes: the RAM is read-first), enters the accumulator at edge n + 8 and, on row_end, is written
-// back at edge n + 10; two write-backs at one edge are a conflict (the lowest lane is written).
+// instruction n of a lane reads its operand at clock edge n + kOperandReadDelay after start (before
+// that edge's writes: the RAM is read-first), enters the accumulator at edge n + kAccumulateDelay
+// and, on row_end, is written back at edge n + kWriteBackDelay (3, 8, 11: config/hardware.toml);
+// two write-backs at one edge are a conflict (the lowest lane is written).
 // Arithmetic is amb::fx (fixed_point.h): exact products and
 // sums, round_shift by 22 (round half up), saturate to 24 bits. The accumulator of the HDL has
 // 52 + log2(prog_depth) bits and a row has at most prog_depth terms of magnitude <= 2^50, so it

@@ -8,7 +8,8 @@ add_custom_command(
   COMMAND ${CMAKE_COMMAND} -E env PYTHONDONTWRITEBYTECODE=1
           ${AMB_PYTHON} "${CMAKE_CURRENT_SOURCE_DIR}/make_vectors.py" --out "${AMB_MAC_VECTORS}"
   DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/make_vectors.py" "${CMAKE_SOURCE_DIR}/gen/emit.py"
-          "${CMAKE_SOURCE_DIR}/gen/fixedpoint.py"
+          "${CMAKE_SOURCE_DIR}/gen/fixedpoint.py" "${CMAKE_SOURCE_DIR}/gen/contract.py"
+          "${CMAKE_SOURCE_DIR}/config/hardware.toml"
   COMMENT "hdl_mac: compiling the shared MAC test vectors"
   VERBATIM)
 add_custom_target(hdl_mac_vectors ALL DEPENDS "${AMB_MAC_VECTORS}")
