@@ -315,6 +315,8 @@ class IntegerModel:
 
     >>> IntegerModel.convert(-(1 << 21) - 64, 16, 7)
     (-2097152, False)
+    >>> IntegerModel.reference((1 << 22) - (1 << 7), 1 << 7, 16, 7)   # saturated at the DAC's range
+    (4194176, True)
     """
 
     STREAMS = 8
@@ -340,6 +342,14 @@ class IntegerModel:
         return min(max(code, lo), hi) << shift, clipped
 
     @staticmethod
+    def reference(dac_word: int, excitation_word: int, bits: int, shift: int) -> tuple[int, bool]:
+        """The amplifiers' reference: the DAC word's code + the excitation word's code (floor at
+        ``shift``: its lower bits are not read), saturated to ``bits``, as a word."""
+        code = (dac_word >> shift) + (excitation_word >> shift)
+        hi, lo = (1 << (bits - 1)) - 1, -(1 << (bits - 1))
+        return min(max(code, lo), hi) << shift, code > hi or code < lo
+
+    @staticmethod
     def xorshift(x: int) -> int:
         x ^= (x << 13) & 0xFFFFFFFF
         x ^= x >> 17
@@ -356,10 +366,13 @@ class IntegerModel:
             v = (seed ^ (0x9E3779B9 * (s + 1))) & 0xFFFFFFFF
             self.rng[s] = v or 1
 
-    def update(self, dac: list[int], disturbance: list[int], noise: bool) -> None:
+    def update(self, dac: list[int], disturbance: list[int], noise: bool,
+               excitation: tuple[int, ...] = (0, 0, 0, 0)) -> None:
         sat = lambda v: min(max(v, -(1 << 23)), (1 << 23) - 1)  # noqa: E731
+        bits, shift = self.dac["bits"], self.dac["shift"]
         ic = self.line[-1]
-        self.line = [[self.convert(w, self.dac["bits"], self.dac["shift"])[0] for w in dac]] + self.line[:-1]
+        self.line = [[self.reference(self.convert(w, bits, shift)[0], e, bits, shift)[0]
+                      for w, e in zip(dac, excitation)]] + self.line[:-1]
         if noise:
             for s in range(4):
                 self.rng[s] = self.xorshift(self.rng[s])

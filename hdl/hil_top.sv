@@ -11,6 +11,12 @@
 // plant at its own edge (its DAC input is held from that edge for one period), so the controller
 // samples the plant LEAD clocks before its tick (a sensor lag of LEAD x 10 ns).
 //
+// excitation_i: a current per DAC channel summed into the amplifiers' current reference inside the
+// emulator (the summing point of a commissioning sweep: DAC code + excitation code, saturated to
+// the DAC's range), words of the DAC's format (the DAC code x 2^DAC_SHIFT; 0 = none). The emulator
+// registers it with dac_o at each update edge, so a value the host sets when the controller writes
+// that channel reaches the plant with that write.
+//
 // The controller's ports keep their names and meanings (hdl/amb_controller.sv); idle-clock
 // skipping is off here (the emulator works in every sample: skippable_o = 0, skip_i unused).
 // The emulator's program port (emu_prog_*) rewrites its model, e.g. for another rotor speed.
@@ -90,6 +96,7 @@ module hil_top #(
   output logic [31:0]                 prog_swap_count_o,
   // ---- the emulator
   input  logic [2*VarBits-1:0]        disturbance_i,   // force at bearing A, x then y (pu)
+  input  logic [Axes*VarBits-1:0]     excitation_i,    // added to the DAC words at the amplifiers' input (below)
   input  logic                        noise_en_i,
   input  logic                        seed_load_i,
   input  logic [31:0]                 seed_i,
@@ -210,6 +217,7 @@ module hil_top #(
     .rst_ni                 (rst_ni),
     .update_i               (update),
     .dac_i                  (dac_o),
+    .excitation_i           (excitation_i),
     .disturbance_i          (disturbance_i),
     .noise_en_i             (noise_en_i),
     .seed_load_i            (seed_load_i),

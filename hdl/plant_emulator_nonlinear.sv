@@ -9,9 +9,14 @@
 //
 // ---- One update (update_i, taken while idle; edges counted from the update edge U) -----------
 //   U        DAC: every channel of dac_i to its DAC code (round half up at DAC_SHIFT, clipped to
-//            DAC_BITS: the amplifiers' current limit) and back to a word; into the delay line of
-//            DELAY updates (the modulation delay); the noise generators step (process noise when
-//            its hold ends); their words are formed in U+1 .. U+3, the remainder inputs at U+4
+//            DAC_BITS: the amplifiers' current limit) and back to a word, registered with the
+//            channel's excitation_i word; the delay line of DELAY updates (the modulation delay)
+//            shifts; the noise generators step (process noise when its hold ends); their words are
+//            formed in U+1 .. U+3, the remainder inputs at U+4
+//   U+1      the amplifiers' current reference into the delay line: DAC code + excitation code
+//            (excitation_i >>> DAC_SHIFT: the host gives it on the DAC's grid, the low bits are
+//            not read), saturated to DAC_BITS (never wrapped); a channel whose DAC code or sum
+//            was clipped is counted once. 0 excitation: the DAC's word, bit for bit
 //   U+1..10  the 10 inputs written into the engine: i_c (the word DELAY updates old), f = the
 //            disturbance_i words + 0, r = the held remainder + process noise (saturated)
 //   U+10     the engine starts (the last write and the start share the edge)
@@ -54,6 +59,7 @@ module plant_emulator_nonlinear #(
   input  logic                    rst_ni,
   input  logic                    update_i,
   input  logic [Axes*VarBits-1:0] dac_i,          // current references, ch j at [24j +: 24]
+  input  logic [Axes*VarBits-1:0] excitation_i,   // added to dac_i's codes (a commissioning sweep), same format
   input  logic [2*VarBits-1:0]    disturbance_i,  // force at bearing A, x then y (pu of F_1pu)
   input  logic                    noise_en_i,
   input  logic                    seed_load_i,    // one clock: reload the noise generators
@@ -62,7 +68,7 @@ module plant_emulator_nonlinear #(
   output logic                    busy_o,
   output logic                    done_o,
   output logic [15:0]             update_clocks_o,
-  output logic [31:0]             dac_clip_count_o,    // DAC codes clipped (the current limit)
+  output logic [31:0]             dac_clip_count_o,    // DAC codes or their sums clipped (the current limit)
   output logic [31:0]             adc_clip_count_o,
   output logic [31:0]             table_clamp_count_o, // remainders looked up off the table
   output logic [31:0]             mac_saturation_count_o,
@@ -133,6 +139,20 @@ module plant_emulator_nonlinear #(
     else                   dac_convert = {1'b0, VarBits'(code <<< DAC_SHIFT)};
   endfunction
 
+  // the amplifiers' reference: the sum of two codes (the words >>> DAC_SHIFT, wiring), saturated
+  // to DAC_BITS, as a word (the top bit says it saturated)
+  localparam int DacCodeBits = VarBits - DAC_SHIFT;
+  localparam logic signed [DacCodeBits:0] SumHi = (DacCodeBits+1)'((1 << (DAC_BITS - 1)) - 1);
+  localparam logic signed [DacCodeBits:0] SumLo = -(DacCodeBits+1)'(1 << (DAC_BITS - 1));
+  function automatic logic [VarBits:0] dac_sum(input logic signed [VarBits-1:0] dac,
+                                               input logic signed [VarBits-1:0] exc);
+    logic signed [DacCodeBits:0] code;
+    code = $signed({dac[VarBits-1], dac[VarBits-1:DAC_SHIFT]}) + $signed({exc[VarBits-1], exc[VarBits-1:DAC_SHIFT]});
+    if (code > SumHi)      dac_sum = {1'b1, VarBits'(DacHi <<< DAC_SHIFT)};
+    else if (code < SumLo) dac_sum = {1'b1, VarBits'(DacLo <<< DAC_SHIFT)};
+    else                   dac_sum = {1'b0, code[DacCodeBits-1:0], {DAC_SHIFT{1'b0}}};
+  endfunction
+
   function automatic logic [31:0] xorshift(input logic [31:0] x);
     logic [31:0] y;
     y = x ^ (x << 13);
@@ -159,6 +179,8 @@ module plant_emulator_nonlinear #(
   logic [3:0] load_q;
   logic [15:0] elapsed_q;
   logic [VarBits-1:0] dline_q [DELAY][Axes];
+  logic [VarBits-1:0] dac_q [Axes], exc_q [Axes];   // DAC words and excitation of this update (U)
+  logic [Axes-1:0] dac_clipped_q, ref_clip_q;         // clipped at U: the DAC; at U+1: DAC or sum
   logic [VarBits-1:0] ic_q [Axes];             // i_c of this update
   logic [VarBits-1:0] f_q [2];
   logic [VarBits-1:0] r_held_q [Axes], r_next_q [Axes], r_in_q [Axes];
@@ -200,14 +222,14 @@ module plant_emulator_nonlinear #(
   // the DAC of every channel at the update edge, and how many were clipped
   logic [VarBits-1:0] dac_word [Axes];
   logic [Axes-1:0] dac_clip;
-  logic [2:0] dac_clips;
+  logic [VarBits:0] ref_sum [Axes];             // from the registered DAC and excitation words
   for (genvar j = 0; j < Axes; j++) begin : g_dac
     logic [VarBits:0] code;
     assign code        = dac_convert(dac_i[j*VarBits +: VarBits]);
     assign dac_word[j] = code[VarBits-1:0];
     assign dac_clip[j] = code[VarBits];
+    assign ref_sum[j]  = dac_sum(dac_q[j], exc_q[j]);
   end
-  assign dac_clips = 3'(dac_clip[0]) + 3'(dac_clip[1]) + 3'(dac_clip[2]) + 3'(dac_clip[3]);
   assign engine_start = (state_q == StLoad) && (load_q == 4'(Inputs - 1));
 
   // ---- engine variable port: the loader while loading, else the host ------------------------
@@ -325,6 +347,8 @@ module plant_emulator_nonlinear #(
       hold_q          <= '0;
       draw_meas_q     <= 1'b0;
       dac_clip_now_q  <= '0;
+      dac_clipped_q     <= '0;
+      ref_clip_q      <= '0;
       draw_proc_q     <= 1'b0;
       adc_q           <= '0;
       adc_in_q        <= '0;
@@ -340,6 +364,7 @@ module plant_emulator_nonlinear #(
       update_clocks_q <= '0;
       for (int j = 0; j < Axes; j++) begin
         ic_q[j] <= '0; r_held_q[j] <= '0; r_next_q[j] <= '0; r_in_q[j] <= '0;
+        dac_q[j] <= '0; exc_q[j] <= '0;
         im_q[j] <= '0; xb_q[j] <= '0; meas_q[j] <= '0; proc_q[j] <= '0;
         for (int d = 0; d < DELAY; d++) dline_q[d][j] <= '0;
       end
@@ -353,7 +378,9 @@ module plant_emulator_nonlinear #(
     end else begin
       done_q <= update_end;
       dac_clip_q <= dac_clip_q + 32'(dac_clip_now_q);
-      if (!start_update) dac_clip_now_q <= '0;   // set at an update edge (below), counted the clock after
+      // the clipped channels: flagged at U (the DAC) and U+1 (DAC or sum), counted at U+2, added at U+3
+      dac_clip_now_q <= (state_q == StLoad && load_q == 4'd1)
+                        ? 3'(ref_clip_q[0]) + 3'(ref_clip_q[1]) + 3'(ref_clip_q[2]) + 3'(ref_clip_q[3]) : '0;
       if (seed_load_i) begin
         for (int s = 0; s < Streams; s++) begin
           rng_q[s] <= ((seed_i ^ (32'h9E3779B9 * 32'(s + 1))) == 32'd0) ? 32'd1
@@ -368,11 +395,13 @@ module plant_emulator_nonlinear #(
         req_q     <= '0;
         res_q     <= '0;
         engine_done_q <= 1'b0;
-        // DAC -> delay line; i_c = the oldest entry
-        dac_clip_now_q <= dac_clips;   // counted in the next clock (off the DAC's path)
+        // DAC and excitation registered (their sum goes into the delay line at U+1); the line
+        // shifts; i_c = the oldest entry
+        dac_clipped_q <= dac_clip;
         for (int j = 0; j < Axes; j++) begin
+          dac_q[j] <= dac_word[j];
+          exc_q[j] <= excitation_i[j*VarBits +: VarBits];
           for (int d = DELAY - 1; d > 0; d--) dline_q[d][j] <= dline_q[d-1][j];
-          dline_q[0][j] <= dac_word[j];
           ic_q[j] <= dline_q[DELAY-1][j];
         end
         // noise draws: measurement every update, process every PROCESS_HOLD updates; the
@@ -390,6 +419,13 @@ module plant_emulator_nonlinear #(
         f_q[1] <= disturbance_i[VarBits +: VarBits];
       end else if (state_q != StIdle) begin
         elapsed_q <= elapsed_q + 1'b1;
+      end
+      // the amplifiers' current reference of this update, in its own register stage (U+1)
+      if (state_q == StLoad && load_q == 4'd0) begin
+        for (int j = 0; j < Axes; j++) begin
+          dline_q[0][j] <= ref_sum[j][VarBits-1:0];
+          ref_clip_q[j] <= dac_clipped_q[j] | ref_sum[j][VarBits];
+        end
       end
       // the noise words, one stage a load clock: byte sums, products, rounded and saturated words
       // (0 with the noise off); then the remainder inputs (written into the engine from load 6 on)

@@ -37,6 +37,13 @@ int64_t PlantEmulatorNonlinearModel::convert(int64_t word, int bits, int shift, 
   return code * (int64_t{1} << shift);
 }
 
+int64_t PlantEmulatorNonlinearModel::reference(int64_t dac_word, int64_t excitation_word, int bits, int shift,
+                                               bool* clipped) {
+  const int64_t dac = fx::sign_extend(fx::to_word(dac_word, fx::kVariableBits), fx::kVariableBits) >> shift;
+  const int64_t exc = fx::sign_extend(fx::to_word(excitation_word, fx::kVariableBits), fx::kVariableBits) >> shift;
+  return fx::saturate(dac + exc, bits, clipped) * (int64_t{1} << shift);
+}
+
 uint32_t PlantEmulatorNonlinearModel::xorshift(uint32_t x) {
   x ^= x << 13;
   x ^= x >> 17;
@@ -50,13 +57,14 @@ int64_t PlantEmulatorNonlinearModel::noise_word(uint32_t x, int64_t scale) {
 }
 
 void PlantEmulatorNonlinearModel::update(const EmulatorInputs& in) {
-  // DAC and delay line
+  // DAC, + excitation (saturated), into the delay line; a channel clipped in either step counts once
   std::array<int64_t, 4> ic = line_.back();
   for (size_t d = line_.size() - 1; d > 0; --d) line_[d] = line_[d - 1];
   for (size_t j = 0; j < 4; ++j) {
-    bool clipped = false;
-    line_[0][j] = convert(in.dac[j], f_.dac_bits, f_.dac_shift, &clipped);
-    dac_clips_ += clipped;
+    bool dac_clipped = false, sum_clipped = false;
+    const int64_t dac = convert(in.dac[j], f_.dac_bits, f_.dac_shift, &dac_clipped);
+    line_[0][j] = reference(dac, in.excitation[j], f_.dac_bits, f_.dac_shift, &sum_clipped);
+    dac_clips_ += dac_clipped || sum_clipped;
   }
   // noise
   if (in.noise) {

@@ -25,6 +25,7 @@ struct EmulatorFormats {
 
 struct EmulatorInputs {
   std::array<int64_t, 4> dac{};          // current-reference words (Q1.22)
+  std::array<int64_t, 4> excitation{};   // added at the amplifiers' input, DAC grid words (low DAC_SHIFT bits unread)
   std::array<int64_t, 2> disturbance{};  // force at bearing A, x and y (Q1.22 pu)
   bool noise = false;
 };
@@ -44,12 +45,15 @@ class PlantEmulatorNonlinearModel {
   const std::vector<int64_t>& outputs() const { return outputs_; }  // y of the last update (12)
   const std::array<int64_t, 4>& remainder() const { return r_held_; }
   MacEngineModel& engine() { return engine_; }
-  uint32_t dac_clips() const { return dac_clips_; }
+  uint32_t dac_clips() const { return dac_clips_; }  // channels whose DAC code or sum with the excitation clipped
   uint32_t adc_clips() const { return adc_clips_; }
   uint32_t table_clamps() const { return clamps_; }
 
   // The converter step: nearest code at 2^shift (halves up), clipped to `bits`, as a word.
   static int64_t convert(int64_t word, int bits, int shift, bool* clipped);
+  // The amplifiers' reference: the DAC word's code + the excitation word's code (word >> shift,
+  // floor), saturated to `bits` (*clipped), as a word.
+  static int64_t reference(int64_t dac_word, int64_t excitation_word, int bits, int shift, bool* clipped);
   static uint32_t xorshift(uint32_t x);
   static int64_t noise_word(uint32_t x, int64_t scale);
 

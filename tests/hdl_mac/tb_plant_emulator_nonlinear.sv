@@ -1,5 +1,6 @@
 // Icarus testbench of hdl/plant_emulator_nonlinear.sv (tests/hdl_mac/test_iverilog_emulator.py):
-// STIMULUS holds, per update, 4 DAC words, 2 disturbance words and the noise flag (7 words); it
+// STIMULUS holds, per update, 4 DAC words, 2 disturbance words, the noise flag and 4 excitation
+// words (11 words); it
 // loads SEED, runs UPDATES updates and prints "a k j WORD" (ADC word j after update k),
 // "y k i WORD" (engine output i < 12 as the strobe gave it) and "c k CLOCKS".
 `timescale 1ns / 1ps
@@ -14,7 +15,7 @@ module tb_plant_emulator_nonlinear #(
   parameter int MEAS_SCALE = 3719579, PROC_SCALE = 9298948, PROCESS_HOLD = 10
 );
   logic clk = 1'b0, rst_n = 1'b0, update = 1'b0, seed_load = 1'b0, noise_en = 1'b0;
-  logic [95:0] dac = '0;
+  logic [95:0] dac = '0, excitation = '0;
   logic [47:0] disturbance = '0;
   logic [95:0] adc;
   logic busy, done, conflict, out_valid, var_ready;
@@ -23,13 +24,14 @@ module tb_plant_emulator_nonlinear #(
   logic [5:0] out_index;
   logic [23:0] out_word, var_rdata;
   logic [45:0] prog_rdata;
-  logic [23:0] stim [7 * UPDATES];
+  logic [23:0] stim [11 * UPDATES];
   logic [23:0] y [64];
 
   plant_emulator_nonlinear #(.IMAGE_DIR(IMAGE_DIR), .TABLE_DIR(TABLE_DIR), .DELAY(DELAY), .DAC_BITS(DAC_BITS),
     .DAC_SHIFT(DAC_SHIFT), .ADC_BITS(ADC_BITS), .ADC_SHIFT(ADC_SHIFT), .MEAS_SCALE(MEAS_SCALE),
     .PROC_SCALE(PROC_SCALE), .PROCESS_HOLD(PROCESS_HOLD)) dut (
-    .clk_i(clk), .rst_ni(rst_n), .update_i(update), .dac_i(dac), .disturbance_i(disturbance),
+    .clk_i(clk), .rst_ni(rst_n), .update_i(update), .dac_i(dac), .excitation_i(excitation),
+    .disturbance_i(disturbance),
     .noise_en_i(noise_en), .seed_load_i(seed_load), .seed_i(32'(SEED)), .adc_o(adc), .busy_o(busy),
     .done_o(done), .update_clocks_o(clocks), .dac_clip_count_o(dac_clips), .adc_clip_count_o(adc_clips),
     .table_clamp_count_o(clamps), .mac_saturation_count_o(sats), .conflict_o(conflict),
@@ -50,9 +52,10 @@ module tb_plant_emulator_nonlinear #(
     @(posedge clk);
     seed_load <= 1'b0;
     for (int k = 0; k < UPDATES; k++) begin
-      dac <= {stim[7*k+3], stim[7*k+2], stim[7*k+1], stim[7*k]};
-      disturbance <= {stim[7*k+5], stim[7*k+4]};
-      noise_en <= stim[7*k+6][0];
+      dac <= {stim[11*k+3], stim[11*k+2], stim[11*k+1], stim[11*k]};
+      disturbance <= {stim[11*k+5], stim[11*k+4]};
+      noise_en <= stim[11*k+6][0];
+      excitation <= {stim[11*k+10], stim[11*k+9], stim[11*k+8], stim[11*k+7]};
       update <= 1'b1;
       @(posedge clk);
       update <= 1'b0;

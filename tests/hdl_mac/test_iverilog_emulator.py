@@ -1,7 +1,8 @@
 """The nonlinear plant emulator (hdl/plant_emulator_nonlinear.sv) under Icarus Verilog (-g2012) on
 the files gen compiles from the configs (gen/plant_emulator.py, written into a temporary folder):
 its ADC words and engine outputs after every update equal gen.plant_emulator.IntegerModel's, bit
-for bit, on random DAC words (some clipped), disturbances and noise on and off."""
+for bit, on random DAC words (some clipped), disturbances, noise on and off, and excitation words
+(0 in half the updates; some off the DAC's grid, some that saturate the sum)."""
 from __future__ import annotations
 
 import subprocess
@@ -44,8 +45,11 @@ def test_icarus_matches_the_integer_model(tmp_path, speed_rpm):
             dac[k % 4] = (1 << 23) - 1            # beyond the DAC's range: clipped
         dist = [int(v) for v in rng.integers(-(1 << 20), 1 << 20, 2)]
         noise = (k // 10) % 2 == 0
-        vectors.append((dac, dist, noise))
-        stim += [w & 0xFFFFFF for w in dac + dist] + [int(noise)]
+        exc = [0] * 4 if (k // 5) % 2 == 0 else [int(v) for v in rng.integers(-(1 << 21), 1 << 21, 4)]
+        if k % 10 == 7:
+            exc[(k + 1) % 4] = (1 << 23) - 1        # the sum saturates (and its low bits are not read)
+        vectors.append((dac, dist, noise, exc))
+        stim += [w & 0xFFFFFF for w in dac + dist] + [int(noise)] + [w & 0xFFFFFF for w in exc]
     write_memh(tmp_path / "stimulus.memh", [w if w < (1 << 23) else w - (1 << 24) for w in stim], 24, len(stim),
                "stimulus")
     params = {"IMAGE_DIR": f'"{tmp_path}/lanes4"', "TABLE_DIR": f'"{tmp_path}/table"',
@@ -60,8 +64,8 @@ def test_icarus_matches_the_integer_model(tmp_path, speed_rpm):
     model = IntegerModel(program, image, fmt)
     model.load_seed(SEED)
     clocks = []
-    for k, (dac, dist, noise) in enumerate(vectors):
-        model.update(dac, dist, noise)
+    for k, (dac, dist, noise, exc) in enumerate(vectors):
+        model.update(dac, dist, noise, exc)
         got_a = [signed24(s.split()[3]) for s in out.splitlines() if s.startswith(f"a {k} ")]
         got_y = [signed24(s.split()[3]) for s in out.splitlines() if s.startswith(f"y {k} ")]
         assert got_a == model.adc_words, f"update {k}: ADC words"
