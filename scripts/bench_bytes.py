@@ -44,6 +44,12 @@ RUNS = {
     "runup_lanes4": ["--scenario", "runup", "--lanes", "4"],
     "sweep": ["--scenario", "sweep", "--sweep-axes", "0", "--sweep-periods", "2", "--sweep-period-samples", "256"],
     "emulator": ["--scenario", "disturbance", "--plant", "emulator", "--noise", "off", "--no-skip-idle"],
+    "emulator_noise": ["--scenario", "disturbance", "--plant", "emulator"],
+    "emulator_step": ["--scenario", "step", "--plant", "emulator", "--noise", "off"],
+    "emulator_compensation": ["--scenario", "compensation", "--plant", "emulator", "--noise", "off"],
+    "emulator_unbalance": ["--scenario", "unbalance", "--plant", "emulator", "--noise", "off"],
+    "emulator_sweep": ["--scenario", "sweep", "--plant", "emulator", "--noise", "off", "--sweep-axes", "0",
+                       "--sweep-periods", "2", "--sweep-period-samples", "256"],
 }
 
 

@@ -87,6 +87,7 @@ struct AmbControllerModel::Core {
   // hil_top only (the other builds throw)
   virtual void set_external_adc(bool) { no_emulator(); }
   virtual void set_disturbance(int, int64_t) { no_emulator(); }
+  virtual void set_excitation(int, int64_t) { no_emulator(); }
   virtual void set_noise(bool) { no_emulator(); }
   virtual void load_seed(uint32_t) { no_emulator(); }
   virtual void write_emulator_program(int, int, uint64_t) { no_emulator(); }
@@ -138,6 +139,7 @@ class CoreImpl final : public AmbControllerModel::Core {
     if constexpr (kHil) {
       top_->external_adc_i = 0;
       top_->disturbance_i = 0;
+      for (int j = 0; j < AmbControllerModel::kAxes; ++j) put_field(top_->excitation_i.data(), j, 0);
       top_->noise_en_i = 0;
       top_->seed_load_i = 0;
       top_->seed_i = 0;
@@ -288,6 +290,9 @@ class CoreImpl final : public AmbControllerModel::Core {
     } else {
       no_emulator();
     }
+  }
+  void set_excitation(int channel, int64_t word) override {
+    if constexpr (kHil) set_field(top_->excitation_i.data(), channel, word); else no_emulator();
   }
   void set_noise(bool on) override {
     if constexpr (kHil) set_input(top_->noise_en_i, on); else no_emulator();
@@ -673,6 +678,10 @@ void AmbControllerModel::set_external_adc(bool on) { core_->set_external_adc(on)
 void AmbControllerModel::set_emulator_disturbance_word(int axis, int64_t word) {
   if (axis < 0 || axis > 1) throw std::out_of_range("set_emulator_disturbance_word: axis 0 (x) or 1 (y)");
   core_->set_disturbance(axis, word);
+}
+void AmbControllerModel::set_emulator_excitation_word(int channel, int64_t word) {
+  if (channel < 0 || channel >= kAxes) throw std::out_of_range("set_emulator_excitation_word: channel 0..3");
+  core_->set_excitation(channel, word);
 }
 void AmbControllerModel::set_emulator_noise(bool on) { core_->set_noise(on); }
 void AmbControllerModel::load_emulator_seed(uint32_t seed) { core_->load_seed(seed); }

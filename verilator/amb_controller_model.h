@@ -184,6 +184,10 @@ class AmbControllerModel {
   bool emulator() const { return options_.emulator; }
   void set_external_adc(bool on);                       // 1: the ADC words of set_adc_word, not the emulator's
   void set_emulator_disturbance_word(int axis, int64_t word);  // force at bearing A, axis 0 x, 1 y (Q1.22 pu)
+  // A current added to DAC channel `channel` at the amplifiers' input (hdl/hil_top.sv excitation_i):
+  // a word of the DAC's format, the code x 2^DAC_SHIFT (the bits below are not read); 0 = none.
+  // The emulator takes it with the DAC word at its next update edge.
+  void set_emulator_excitation_word(int channel, int64_t word);
   void set_emulator_noise(bool on);
   void load_emulator_seed(uint32_t seed);               // one clock
   void write_emulator_program_word(int lane, int address, uint64_t word);  // one clock, any time

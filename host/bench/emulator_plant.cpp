@@ -7,6 +7,7 @@
 
 #include "golden/fixed_point.h"
 #include "golden/mac_engine_model.h"
+#include "golden/plant_emulator_nonlinear_model.h"
 #include "model/model_error.h"
 
 namespace amb::bench {
@@ -64,6 +65,8 @@ EmulatorPlant::EmulatorPlant(HdlLoop& loop, const plant::PlantModel& model, int 
   bearing_ = first_index(names, "x_b.", file);
   modal_ = first_index(names, "p.", file);
   modes_ = static_cast<int>(names.size()) - modal_;
+  dac_bits_ = j.at("dac").at("bits").get<int>();
+  dac_shift_ = j.at("dac").at("shift").get<int>();
   if (modes_ != model.n_modes)
     throw std::runtime_error(file + ": the emulator has " + std::to_string(modes_) + " modes, the plant model " +
                              std::to_string(model.n_modes) + " (--plant emulator runs plant.json's model)");
@@ -117,5 +120,21 @@ void EmulatorPlant::set_speed_rpm(double speed_rpm) {
 }
 
 uint64_t EmulatorPlant::updates() const { return loop_.model().emulator_updates(); }
+
+int64_t DacGridExcitation::word(int channel, uint64_t sample) const {
+  const int64_t w = fx::word_of_pu(source_.current_a(channel, sample) / base_a_, "--plant emulator excitation");
+  return golden::PlantEmulatorNonlinearModel::convert(w, bits_, shift_, nullptr);
+}
+
+double DacGridExcitation::current_a(int channel, uint64_t sample) const {
+  return fx::pu_of_word(word(channel, sample)) * base_a_;
+}
+
+const ExcitationSource* EmulatorPlant::excite(const ExcitationSource& source) {
+  excitation_ = std::make_unique<DacGridExcitation>(source, current_base_a_, dac_bits_, dac_shift_);
+  const DacGridExcitation* grid = excitation_.get();
+  loop_.set_excitation_words([grid](int channel, uint64_t sample) { return grid->word(channel, sample); });
+  return grid;
+}
 
 }  // namespace amb::bench

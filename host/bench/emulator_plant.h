@@ -8,6 +8,7 @@
 // emulator models and what it leaves out: docs/plant_emulator.md.
 #pragma once
 
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -20,6 +21,22 @@ namespace amb::bench {
 // The rotor speeds gen compiled the emulator's program at (emulator.json "speeds": the controller's
 // design speeds), ascending. Throws std::runtime_error (one line) when emulator.json is missing.
 std::vector<double> emulator_speeds_rpm(const std::string& emulator_dir);
+
+// An excitation (bench/sweep.h) as the emulator's excitation port takes it (hdl/hil_top.sv
+// excitation_i): each value on the DAC's grid, rounded as the DAC rounds the controller's words
+// (nearest code, halves up, clipped to its range: emulator.json "dac").
+class DacGridExcitation final : public ExcitationSource {
+ public:
+  DacGridExcitation(const ExcitationSource& source, double current_base_a, int dac_bits, int dac_shift)
+      : source_(source), base_a_(current_base_a), bits_(dac_bits), shift_(dac_shift) {}
+  int64_t word(int channel, uint64_t sample) const;   // the port's word: the code x 2^dac_shift
+  double current_a(int channel, uint64_t sample) const override;
+
+ private:
+  const ExcitationSource& source_;
+  double base_a_;
+  int bits_, shift_;
+};
 
 class EmulatorPlant final : public plant::ExternalDynamics {
  public:
@@ -37,6 +54,12 @@ class EmulatorPlant final : public plant::ExternalDynamics {
   void set_speed_rpm(double speed_rpm) override;
 
   uint64_t updates() const;
+  // The sweep's summing point on the chip: from now on `source`'s current of sample k for channel
+  // j goes to the emulator's excitation port with that channel's DAC write of sample k
+  // (HdlLoop::set_excitation_words), on the DAC's grid. Returns the same currents on that grid
+  // (owned here), for Scheduler::set_excitation: the plant then records the sweep's excitation d,
+  // DAC current c and their sum u as the emulator has them. `source` is not owned.
+  const ExcitationSource* excite(const ExcitationSource& source);
 
  private:
   HdlLoop& loop_;
@@ -44,6 +67,8 @@ class EmulatorPlant final : public plant::ExternalDynamics {
   double speed_rpm_;
   double position_base_m_, current_base_a_, force_base_n_;
   int sensor_ = 0, current_ = 0, bearing_ = 0, modal_ = 0, modes_ = 0;  // first output index of each
+  int dac_bits_ = 0, dac_shift_ = 0;                                      // emulator.json "dac"
+  std::unique_ptr<DacGridExcitation> excitation_;
 };
 
 }  // namespace amb::bench

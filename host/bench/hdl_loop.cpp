@@ -27,6 +27,8 @@ HdlLoop::HdlLoop(const HdlLoopOptions& options) : options_(options) {
                              " outputs currents, not force references: the compensation needs a compensated variant");
   model_->set_compensation(options_.compensation);
   model_->on_dac_write([this](const verilated::ControllerDacWrite& w) {
+    if (excitation_words_ && enabled_ && w.tick_clock >= base_)
+      model_->set_emulator_excitation_word(w.channel, excitation_words_(w.channel, (w.tick_clock - base_) / kSampleClocks));
     std::vector<DacWrite>* sink = sink_ ? sink_ : (ahead_ > 0 ? &ahead_writes_ : nullptr);
     if (!sink) return;
     DacWrite d;

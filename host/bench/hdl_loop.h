@@ -6,6 +6,7 @@
 // clock 0 and every DAC write is reported at its bench clock.
 #pragma once
 
+#include <functional>
 #include <memory>
 #include <string>
 
@@ -48,6 +49,12 @@ class HdlLoop final : public LoopController, public DesignFollower {
   // The next `clocks` edges now, ahead of the run() calls that would run them (which then run only
   // what is left); their DAC writes go out with the next run(). For the emulator's plant steps.
   void run_ahead(uint64_t clocks);
+  // hil_top builds (the emulator's summing point, bench/emulator_plant.h): from now on every DAC
+  // write of channel j in sample k sets the emulator's excitation port of channel j to
+  // words(j, k) right after the writing edge, so the excitation rides on that write into the
+  // emulator's next update, as ExcitationSource says. Empty: the port stays as it is.
+  using ExcitationWords = std::function<int64_t(int channel, uint64_t sample)>;
+  void set_excitation_words(ExcitationWords words) { excitation_words_ = std::move(words); }
 
   // ---- gain scheduling (bench/gain_schedule.h) ------------------------------------------------
   // The designs' program images, indexed as the GainScheduler's designs (their states were checked).
@@ -69,6 +76,7 @@ class HdlLoop final : public LoopController, public DesignFollower {
   HdlLoopOptions options_;
   std::unique_ptr<verilated::AmbControllerModel> model_;
   std::vector<DacWrite>* sink_ = nullptr;
+  ExcitationWords excitation_words_;
   std::vector<DacWrite> ahead_writes_;  // written in run_ahead, reported by the next run()
   uint64_t ahead_ = 0;                  // edges run ahead of run()
   uint64_t base_ = 0;             // wrapper clock count of the edge of bench clock 0

@@ -182,7 +182,11 @@ ojson run_json(const plant::PlantModel& model, const Scenario& scenario, const R
     sw["rms_a"] = o.rms_pu * model.current_base_a;
     sw["line_amplitude_a"] = r.sweep_line_amplitude_a;
     sw["peak_a"] = r.sweep_peak_a;
-    sw["summing_point"] = "the amplifiers' current reference: DAC current + excitation, clipped to the amplifiers' range";
+    sw["summing_point"] =
+        r.sweep_on_emulator
+            ? "the amplifiers' current reference in the emulator (hdl/hil_top.sv excitation_i): DAC code + excitation "
+              "rounded to the DAC's LSB, saturated to the DAC's range"
+            : "the amplifiers' current reference: DAC current + excitation, clipped to the amplifiers' range";
     sw["estimator"] = "H1 (Welch: rectangular window, one period per segment, no overlap) at the excited lines: "
                       "S = S_du / S_dd, L = -S_dc / S_du, coherence |S_du|^2 / (S_dd S_uu)";
     sw["zone_standard"] = "ISO 14839-3";

@@ -241,9 +241,6 @@ Job resolve_request(const BenchRequest& rq, ojson& report) {
             "config/controller.toml [schedule])";
     else if (fault.kind != FaultKind::kNone)
       why = "a fault acts between the controller and the plant, which are one chip here";
-    else if (sc->sweep)
-      why = "the sweep adds its excitation at the amplifiers' input, which is inside the chip here (hdl/hil_top.sv has "
-            "no excitation input on its DAC path)";
     else if (!rq.touchdown.empty() && on_off("--touchdown", rq.touchdown, false))
       why = "--touchdown on: the emulator has no retainer contact (it reports a rotor at the clearance as a touchdown)";
     else if (rq.lanes != 1 || rq.interpolator != "sum_of_areas")

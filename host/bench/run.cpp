@@ -262,7 +262,8 @@ RunResult run_once(const model::ModelBundle& bundle, const Scenario& scenario, c
   std::unique_ptr<Sweep> sweep;
   if (scenario.sweep) {
     sweep = std::make_unique<Sweep>(sweep_options(request), model.current_base_a);
-    scheduler.set_excitation(sweep.get());
+    // on the chip the sum is the emulator's (its excitation port, on the DAC's grid); the plant records it
+    scheduler.set_excitation(emulator_plant ? emulator_plant->excite(*sweep) : sweep.get());
     scheduler.add(*sweep);
   }
   std::unique_ptr<BearingVibration> vibration;
@@ -355,6 +356,7 @@ RunResult run_once(const model::ModelBundle& bundle, const Scenario& scenario, c
     result.sweep_frequencies_hz = sweep->multisine().frequencies_hz();
     result.sweep_line_amplitude_a = sweep->multisine().line_amplitude();
     result.sweep_peak_a = sweep->multisine().peak();
+    result.sweep_on_emulator = emulator_plant != nullptr;
     result.responses = sweep->estimate();
   }
   if (vibration && vibration->measured()) {

@@ -76,6 +76,7 @@ struct RunResult {
   SweepOptions sweep_options;
   std::vector<double> sweep_frequencies_hz;
   double sweep_line_amplitude_a = 0.0, sweep_peak_a = 0.0;
+  bool sweep_on_emulator = false;  // summed by the HDL emulator (its excitation port, on the DAC's grid)
   std::vector<AxisResponse> responses;
   // unbalance / run-up: the ISO 14839-2 vibration at the bearings
   bool vibration = false;

@@ -18,6 +18,7 @@ class Converter {
   int64_t code(double value_pu) const;                      // NaN -> 0
   double value_pu(int64_t code) const { return static_cast<double>(code) * lsb_pu_; }
   double lsb_pu() const { return lsb_pu_; }
+  int64_t code_max() const { return code_max_; }              // the code range: [-code_max() - 1, code_max()]
 
  private:
   double lsb_pu_ = 0.0;

@@ -227,7 +227,11 @@ void Plant::update_reference() {
     reference_a_ = dac_a_;  // bit for bit the DAC's current, as before any excitation
     return;
   }
-  for (size_t a = 0; a < kAxes; ++a) reference_a_[a] = clip_current(dac_a_[a] + excitation_a_[a]);
+  const double lo = dac_.value_pu(-dac_.code_max() - 1) * current_base_a_, hi = dac_.value_pu(dac_.code_max()) * current_base_a_;
+  for (size_t a = 0; a < kAxes; ++a) {
+    const double sum = dac_a_[a] + excitation_a_[a];
+    reference_a_[a] = external_ ? std::clamp(sum, lo, hi) : clip_current(sum);
+  }
 }
 
 void Plant::set_disturbance_n(double force_x_n, double force_y_n) {

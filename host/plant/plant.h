@@ -117,7 +117,9 @@ class Plant {
   void set_current_reference_a(const Axes& current_a);
   // A current added to the DAC's at the amplifiers' input (the summing point of a commissioning
   // measurement, bench/sweep.h), in amperes, held until changed; the sum is clipped to the
-  // amplifiers' range. Until the first call the DAC's current goes in alone, untouched.
+  // amplifiers' range. Until the first call the DAC's current goes in alone, untouched. With
+  // use_external (the HDL emulator) the emulator does the sum (its excitation port) and this
+  // records it: the sum saturated at the DAC's codes, as the emulator saturates it.
   void set_current_excitation_a(const Axes& excitation_a);
   void set_disturbance_n(double force_x_n, double force_y_n);  // at bearing A
   void set_speed_rpm(double speed_rpm);
