@@ -4,7 +4,8 @@ emulator on one chip) and on ``--plant reduced`` (the nonlinear C++ plant), ``--
 
 Per case it compares the sensor-one peak, the settling time, the rms of the difference of the two
 sensor-one traces (every sample) and the stability verdict; for the compensation test also the
-compensated / uncompensated peak ratio. Each line prints both figures, the tolerance and the margin
+compensated / uncompensated peak ratio. Beyond the paper's tests, the commissioning sweep: per axis
+the peak of |S| and its frequency. Each line prints both figures, the tolerance and the margin
 (tolerance minus difference; negative = failed). A run that fails, or a figure that is null, fails
 the gate. The tolerances are derived in docs/plant_emulator.md from the emulator's formats and
 update scheme; the issue's caps (peak 5 %, settling 10 %, trace rms 5 % of the peak, ratio 0.02)
@@ -23,12 +24,15 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "sweep"))
 from bench_paths import hil_bench, model_dir, report_dir  # noqa: E402
 from gen.cli_args import write_output  # noqa: E402
+from sweep_gate import coverage_factor, random_error  # noqa: E402
 
 # ---- tolerances (derivation: docs/plant_emulator.md, "Agreement") ------------------------------
 PEAK_REL = 0.02          # |peak_emu - peak_red| / peak_red
@@ -41,6 +45,17 @@ RATIO_ABS = 0.02         # |ratio_emu - ratio_red|
 PEAK_REL_SPEED = 0.03
 TRACE_RMS_OF_PEAK_SPEED = 0.03
 OSCILLATOR_BUDGET = 0.004    # amplitude drift, and phase drift 2 pi f T |frequency error|, each
+# The sweep (docs/plant_emulator.md, "The sweep on the chip"): the peak of |S| per axis, from a loop-gain
+# error dL/L of at most the standstill sources at the sweep's small signals: the remainder's lag
+# 2 pi f REMAINDER_LAG_S on the remainder's share of the force, at most (i / i0)^2 at the axis's
+# largest current i (the curvature the sweep gate bounds the same way), plus the table and the
+# fixed-point state space (LOOP_GAIN_FLOOR: 0.6 % + 0.05 %, as at standstill); taken to |S| by
+# |dS/S| <= |S - 1| / |S| |dL/L| times MARGIN; plus the H1 random error of the two runs.
+REMAINDER_LAG_S = 7.5e-6
+LOOP_GAIN_FLOOR = 0.0065
+MARGIN = 1.25
+SWEEP_ARGS = ("--controller", "flexible_balanced", "--sweep-period-samples", "1024", "--sweep-periods", "6",
+              "--sweep-amplitude", "0.1")
 CAPS = {"PEAK_REL": 0.05, "SETTLING_REL": 0.10, "TRACE_RMS_OF_PEAK": 0.05, "RATIO_ABS": 0.02,
         "PEAK_REL_SPEED": 0.05, "TRACE_RMS_OF_PEAK_SPEED": 0.05}
 # case: (scenario, options). The unbalance scenario's 6000 rpm (not 3000 rpm, where the response is
@@ -223,3 +238,57 @@ def test_at_rotor_speed_the_emulator_agrees_with_the_cpp_plant(case):
         if not check(f"{case}.{bearing}_orbit_peak_rel", ve, vr, abs(ve - vr) / vr, PEAK_REL_SPEED, " um"):
             failed.append(f"{bearing} orbit")
     assert not failed, f"{case}: the emulator and the C++ plant disagree in {', '.join(failed)}"
+
+
+def sweep_peak_tolerance(peak_hz: float, peak_magnitude: float, current_pu: float, coherences: tuple[float, float],
+                         averages: int, comparisons: int) -> tuple[float, float, float]:
+    """The relative tolerance of |S| at the peak (the constants above), and its model and noise parts."""
+    loop_gain = 2 * math.pi * peak_hz * REMAINDER_LAG_S * current_pu ** 2 + LOOP_GAIN_FLOOR
+    model = (1.0 + 1.0 / peak_magnitude) * loop_gain          # |S - 1| / |S| <= 1 + 1 / |S|
+    k = coverage_factor(averages, comparisons)
+    noise = k * math.hypot(*(float(random_error(g, averages)) for g in coherences))
+    return MARGIN * model + noise, MARGIN * model, noise
+
+
+def test_the_sweep_on_the_emulator_agrees_with_the_cpp_plant():
+    """The commissioning sweep (not one of the paper's tests) on both plants: per axis the peak of
+    |S| (dB) and the line it is at, as the sweep gate reads them. The frequency may differ only
+    where the peak is flat: to a line whose |S| lies within the magnitude tolerance of the peak in
+    both runs."""
+    e, r = run("sweep", "emulator", SWEEP_ARGS), run("sweep", "reduced", SWEEP_ARGS)
+    if "emulator" not in e.get("sweep", {}).get("summing_point", ""):
+        pytest.fail(f"sweep on the emulator: the report's summing point is {e.get('sweep', {}).get('summing_point')!r}")
+    fe, fr = e.get("frequency_response", {}), r.get("frequency_response", {})
+    axes = r.get("sweep", {}).get("axes", [])
+    if not axes or sorted(fe) != sorted(axes) or sorted(fr) != sorted(axes):
+        pytest.fail(f"missing run: sweep axes {sorted(fe)} on the emulator, {sorted(fr)} on the C++ plant, "
+                    f"{axes} excited")
+    failed = []
+    for axis in axes:
+        a, b = fe[axis], fr[axis]
+        tag = f"sweep.{axis}"
+        if a.get("frequencies") != b.get("frequencies"):
+            pytest.fail(f"{tag}: the runs excited different lines")
+        mag_e, mag_r = np.asarray(a["magnitude_db"], float), np.asarray(b["magnitude_db"], float)
+        f = np.asarray(b["frequencies"], float)
+        pe, pr = figure(a, "peak_db", tag), figure(b, "peak_db", tag)
+        he, hr = figure(a, "peak_hz", tag), figure(b, "peak_hz", tag)
+        m_e, m_r = int(np.argmax(mag_e)), int(np.argmax(mag_r))
+        current = max(figure(a, "max_current_pu", tag), figure(b, "max_current_pu", tag))
+        tol, model, noise = sweep_peak_tolerance(hr, 10 ** (pr / 20), current,
+                                                 (a["coherence"][m_e], b["coherence"][m_r]),
+                                                 min(int(a["averages"]), int(b["averages"])), 2 * len(axes))
+        tol_db = 20 * math.log10(1 + tol)
+        print(f"{tag}: |S| tolerance {100 * tol:.2f} % = the loop-gain bound x {MARGIN} {100 * model:.2f} % (largest "
+              f"current {current:.3f} pu) + the H1 random error {100 * noise:.2f} % (coherence "
+              f"{a['coherence'][m_e]:.4f} / {b['coherence'][m_r]:.4f})")
+        if not check(f"{tag}.tolerance_rel", tol, CAPS["PEAK_REL"], tol, CAPS["PEAK_REL"], "", ("ours", "cap")):
+            failed.append(f"{axis} tolerance above the issue's cap for a peak")
+        if not check(f"{tag}.peak_db", pe, pr, abs(pe - pr), tol_db, " dB"):
+            failed.append(f"{axis} peak")
+        # the flat top: lines within the tolerance of the peak in both runs
+        flat = (mag_e >= pe - tol_db) & (mag_r >= pr - tol_db)
+        tol_hz = float(np.max(np.abs(f[flat] - hr))) if flat[m_e] and flat[m_r] else 0.0
+        if not check(f"{tag}.peak_hz", he, hr, abs(he - hr), tol_hz, " Hz"):
+            failed.append(f"{axis} peak frequency")
+    assert not failed, f"sweep: the emulator and the C++ plant disagree in {', '.join(failed)}"
