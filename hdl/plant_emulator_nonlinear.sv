@@ -180,7 +180,7 @@ module plant_emulator_nonlinear #(
   logic [15:0] elapsed_q;
   logic [VarBits-1:0] dline_q [DELAY][Axes];
   logic [VarBits-1:0] dac_q [Axes], exc_q [Axes];   // DAC words and excitation of this update (U)
-  logic [Axes-1:0] dac_clipped_q, ref_clip_q;         // clipped at U: the DAC; at U+1: DAC or sum
+  logic [Axes-1:0] dac_clipped_q, ref_clip_q;       // clipped at U: the DAC; at U+1: DAC or sum
   logic [VarBits-1:0] ic_q [Axes];             // i_c of this update
   logic [VarBits-1:0] f_q [2];
   logic [VarBits-1:0] r_held_q [Axes], r_next_q [Axes], r_in_q [Axes];
@@ -219,7 +219,7 @@ module plant_emulator_nonlinear #(
   logic start_update;
   assign start_update = update_i && (state_q == StIdle);
 
-  // the DAC of every channel at the update edge, and how many were clipped
+  // the DAC of every channel at the update edge and which were clipped; the sum with the excitation
   logic [VarBits-1:0] dac_word [Axes];
   logic [Axes-1:0] dac_clip;
   logic [VarBits:0] ref_sum [Axes];             // from the registered DAC and excitation words
@@ -347,7 +347,7 @@ module plant_emulator_nonlinear #(
       hold_q          <= '0;
       draw_meas_q     <= 1'b0;
       dac_clip_now_q  <= '0;
-      dac_clipped_q     <= '0;
+      dac_clipped_q   <= '0;
       ref_clip_q      <= '0;
       draw_proc_q     <= 1'b0;
       adc_q           <= '0;
