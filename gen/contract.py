@@ -13,7 +13,7 @@ configure fails when it is not what config/hardware.toml gives (``python -m gen 
 writes it again).
 
 >>> CONTRACT.instruction_bits, CONTRACT.pipeline_overhead, CONTRACT.ts_s
-(46, 9, 5e-05)
+(46, 10, 5e-05)
 """
 from __future__ import annotations
 

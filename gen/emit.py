@@ -20,7 +20,7 @@ and the Verilated engine must agree with it.
 >>> p = compile_state_space(np.array([[0.5]]), np.array([[1.0]]), np.array([[2.0]]),
 ...                         np.zeros((1, 1)), lanes=1, name="demo")
 >>> p.nonzero_coefficients, p.lane_lengths, p.clocks_predicted
-(3, [3], 12)
+(3, [3], 13)
 >>> x1, y, sat = p.step([quantise_variable(0.25)], [quantise_variable(0.125)])
 >>> [v / 2**22 for v in x1], [v / 2**22 for v in y], sat
 ([0.25], [0.5], 0)

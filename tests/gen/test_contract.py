@@ -103,7 +103,7 @@ def test_the_build_has_the_contracts_files():
     ("axes = 4 ", "axes = 4.5 ", "axes.axes"),
     ("controller_program_depth = 4096", "controller_program_depth = 3000", "mac_engine.controller_program_depth"),
     ("fraction_bits = 22", "fraction_bits = 24", "formats.fraction_bits"),
-    ("write_back_delay = 10", "write_back_delay = 8", "mac_engine"),
+    ("write_back_delay = 11", "write_back_delay = 8", "mac_engine"),
     ("[axes]", "[axis]", "axis"),
 ])
 def test_bad_contract_names_the_field(tmp_path, old, new, field):
